@@ -1,0 +1,15 @@
+# Google Benchmark suites, one per concept (<concept>_bench.cpp), sizes as
+# benchmark parameters, JSON output. bench/run builds in Release and runs them.
+find_package(benchmark REQUIRED CONFIG)
+
+function(fieldsense_add_bench name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  fieldsense_target_flags(${name})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark)
+endfunction()
+
+fieldsense_add_bench(cholmod_blas_bench
+  SOURCES cholmod_blas_bench.cpp
+  LIBS fieldsense::core SuiteSparse::CHOLMOD)
+target_include_directories(cholmod_blas_bench SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})

@@ -1,0 +1,64 @@
+#include "fieldsense/runner/cli.h"
+
+#include <omp.h>
+
+#include <CLI/CLI.hpp>
+#include <ostream>
+#include <sstream>
+
+#include "fieldsense/blas.h"
+#include "fieldsense/error.h"
+#include "fieldsense/version.h"
+
+namespace fieldsense::runner {
+
+std::string version_text() {
+  std::ostringstream s;
+  s << "fieldsense " << fieldsense::version() << " (commit " << fieldsense::git_commit() << ")\n"
+    << "BLAS: " << describe(blas_info()) << "\n"
+    << "OpenMP: " << omp_get_max_threads() << " threads (max), " << omp_get_num_procs() << " processors\n"
+    << "Libraries: " << dependency_versions() << "\n";
+  return s.str();
+}
+
+int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+  // Parallelism comes from OpenMP above BLAS; BLAS threads only slow CHOLMOD
+  // down when called from OpenMP work (docs/blas.md).
+  set_blas_threads(1);
+
+  CLI::App app{"fieldsense — active perception of temperature fields in robotic additive manufacturing",
+               "fieldsense"};
+  app.require_subcommand(0, 1);
+  bool show_version = false;
+  app.add_flag("--version", show_version, "Print version, git commit, BLAS in use and OpenMP threads");
+
+  std::vector<const char*> argv;
+  argv.reserve(args.size());
+  for (const auto& a : args) argv.push_back(a.c_str());
+  try {
+    app.parse(static_cast<int>(argv.size()), argv.data());
+  } catch (const CLI::CallForHelp&) {
+    out << app.help();
+    return kExitOk;
+  } catch (const CLI::CallForAllHelp&) {
+    out << app.help("", CLI::AppFormatMode::All);
+    return kExitOk;
+  } catch (const CLI::ParseError& e) {
+    err << "fieldsense: " << e.what() << "\nRun 'fieldsense --help' for the commands and options.\n";
+    return kExitUsage;
+  }
+
+  try {
+    if (show_version) {
+      out << version_text();
+      return kExitOk;
+    }
+    out << app.help();
+    return kExitOk;
+  } catch (const fieldsense::Error& e) {
+    err << "fieldsense: error: " << e.what() << "\n";
+    return kExitError;
+  }
+}
+
+}  // namespace fieldsense::runner

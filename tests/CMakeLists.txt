@@ -1,0 +1,52 @@
+# GoogleTest suite, mirroring core/ and runner/. Each test names the
+# independent reference it compares to.
+find_package(GTest REQUIRED CONFIG)
+include(GoogleTest)
+
+# fieldsense_add_test(<name> SOURCES ... LIBS ...)
+function(fieldsense_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  fieldsense_target_flags(${name})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    FIELDSENSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    FIELDSENSE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+    FIELDSENSE_EXPECTED_VERSION="${PROJECT_VERSION}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
+endfunction()
+
+fieldsense_add_test(core_foundation_test
+  SOURCES core/blas_test.cpp core/version_test.cpp
+  LIBS fieldsense::core)
+
+if(FIELDSENSE_BUILD_RUNNER)
+  fieldsense_add_test(runner_cli_test
+    SOURCES runner/app/cli_test.cpp
+    LIBS fieldsense::runner)
+
+  # The executable itself, as a user runs it.
+  add_test(NAME fieldsense_version COMMAND fieldsense --version)
+  set_tests_properties(fieldsense_version PROPERTIES
+    PASS_REGULAR_EXPRESSION "BLAS: OpenBLAS.*\\(openmp, 1 thread\\)")
+  add_test(NAME fieldsense_unknown_subcommand_exits_2
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:fieldsense> -DARGS=no-such-command -DEXPECT=2
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+  add_test(NAME fieldsense_unknown_option_exits_2
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:fieldsense> -DARGS=--no-such-option -DEXPECT=2
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+endif()
+
+# Others plug the core into their own runners: install the package into a
+# scratch prefix and build examples/minimal_runner against it, then run it.
+# (Not under sanitizers: the example is built without them.)
+if(NOT FIELDSENSE_SANITIZE)
+  add_test(NAME installed_package_minimal_runner
+    COMMAND ${CMAKE_COMMAND}
+      -DBUILD_DIR=${PROJECT_BINARY_DIR}
+      -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+      -DPREFIX=${PROJECT_BINARY_DIR}/_install_test
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/installed_package.cmake)
+  set_tests_properties(installed_package_minimal_runner PROPERTIES TIMEOUT 600)
+endif()

@@ -1,0 +1,51 @@
+// Reference: the exit-code contract in fieldsense/runner/cli.h.
+#include "fieldsense/runner/cli.h"
+
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+namespace fieldsense::runner {
+namespace {
+
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+Result run(std::vector<std::string> args) {
+  args.insert(args.begin(), "fieldsense");
+  std::ostringstream out, err;
+  const int code = run_cli(args, out, err);
+  return {code, out.str(), err.str()};
+}
+
+TEST(Cli, VersionNamesBlasAndThreads) {
+  const Result r = run({"--version"});
+  EXPECT_EQ(r.code, kExitOk);
+  EXPECT_NE(r.out.find("fieldsense " FIELDSENSE_EXPECTED_VERSION), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("BLAS: OpenBLAS"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("OpenMP:"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("commit "), std::string::npos) << r.out;
+}
+
+TEST(Cli, HelpExitsZero) {
+  const Result r = run({"--help"});
+  EXPECT_EQ(r.code, kExitOk);
+  EXPECT_NE(r.out.find("--version"), std::string::npos);
+}
+
+TEST(Cli, UnknownSubcommandIsUsageError) {
+  const Result r = run({"frobnicate"});
+  EXPECT_EQ(r.code, kExitUsage);
+  EXPECT_NE(r.err.find("frobnicate"), std::string::npos) << r.err;
+}
+
+TEST(Cli, UnknownOptionIsUsageError) {
+  const Result r = run({"--frobnicate"});
+  EXPECT_EQ(r.code, kExitUsage);
+  EXPECT_NE(r.err.find("--frobnicate"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace fieldsense::runner
