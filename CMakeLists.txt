@@ -37,6 +37,8 @@ find_package(Eigen3 3.4 REQUIRED CONFIG)
 find_package(CHOLMOD REQUIRED)
 find_package(SUNDIALS 6.4 REQUIRED CONFIG)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(nanoflann REQUIRED CONFIG)
+find_package(tinyobjloader REQUIRED CONFIG)
 
 add_subdirectory(core)
 if(FIELDSENSE_BUILD_RUNNER)

@@ -17,6 +17,13 @@ endif()
 add_library(fieldsense_core ${_fs_core_type}
   src/blas.cpp
   src/version.cpp
+  src/geometry/control_points.cpp
+  src/geometry/inside.cpp
+  src/geometry/mesh.cpp
+  src/geometry/mesh_io.cpp
+  src/geometry/neighbour_graph.cpp
+  src/geometry/point_index.cpp
+  src/geometry/subdivision.cpp
   "${_fs_git_cpp}")
 add_library(fieldsense::core ALIAS fieldsense_core)
 add_dependencies(fieldsense_core fieldsense_git_info)
@@ -44,6 +51,8 @@ target_link_libraries(fieldsense_core
     SUNDIALS::nvecserial_shared
     SUNDIALS::sunmatrixsparse_shared
     SUNDIALS::sunlinsolklu_shared
+    nanoflann::nanoflann
+    tinyobjloader::tinyobjloader_double
     ${CMAKE_DL_LIBS})
 # sunlinsol_klu.h includes <klu.h>, which Debian puts in /usr/include/suitesparse.
 target_include_directories(fieldsense_core SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})

@@ -10,6 +10,8 @@ packages=(
   g++ make cmake git pkg-config ccache
   # core numerics
   libeigen3-dev libsuitesparse-dev libsundials-dev
+  # geometry
+  libnanoflann-dev libtinyobjloader-dev
   # BLAS under CHOLMOD: the OpenMP build (the pthreads build hangs under OpenMP)
   libopenblas0-openmp
   # tests and benchmarks

@@ -1,0 +1,37 @@
+// Nearest-neighbour queries over a fixed point set (a k-d tree, nanoflann).
+// Used to map bounding-box samples to mesh vertices (Sehr et al. §III-A).
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <vector>
+
+#include "fieldsense/geometry/mesh.h"
+
+namespace fieldsense::geometry {
+
+/// Immutable k-d tree over a copy of the points; queries are const and
+/// safe from several threads at once.
+class PointIndex {
+ public:
+  explicit PointIndex(Vertices points);
+  ~PointIndex();
+  PointIndex(PointIndex&&) noexcept;
+  PointIndex& operator=(PointIndex&&) noexcept;
+
+  /// Index of the nearest point and its squared distance (deterministic for a given point set).
+  int nearest(const Eigen::Vector3d& p, double* dist2 = nullptr) const;
+  /// The k nearest, closest first.
+  std::vector<int> knn(const Eigen::Vector3d& p, int k, std::vector<double>* dist2 = nullptr) const;
+  /// All points within `radius`, closest first.
+  std::vector<int> within(const Eigen::Vector3d& p, double radius) const;
+
+  const Vertices& points() const;
+  int size() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace fieldsense::geometry
