@@ -17,6 +17,7 @@ endif()
 add_library(fieldsense_core ${_fs_core_type}
   src/blas.cpp
   src/version.cpp
+  src/geometry/am_part.cpp
   src/geometry/control_points.cpp
   src/geometry/inside.cpp
   src/geometry/mesh.cpp
@@ -24,6 +25,7 @@ add_library(fieldsense_core ${_fs_core_type}
   src/geometry/neighbour_graph.cpp
   src/geometry/point_index.cpp
   src/geometry/subdivision.cpp
+  src/geometry/tool_path.cpp
   "${_fs_git_cpp}")
 add_library(fieldsense::core ALIAS fieldsense_core)
 add_dependencies(fieldsense_core fieldsense_git_info)

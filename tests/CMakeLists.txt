@@ -21,6 +21,15 @@ fieldsense_add_test(core_foundation_test
   SOURCES core/blas_test.cpp core/version_test.cpp
   LIBS fieldsense::core)
 
+fieldsense_add_test(core_geometry_test
+  SOURCES
+    core/geometry/am_part_test.cpp
+    core/geometry/control_points_test.cpp
+    core/geometry/mesh_io_test.cpp
+    core/geometry/neighbour_graph_test.cpp
+    core/geometry/subdivision_test.cpp
+  LIBS fieldsense::core)
+
 if(FIELDSENSE_BUILD_RUNNER)
   fieldsense_add_test(runner_cli_test
     SOURCES runner/app/cli_test.cpp

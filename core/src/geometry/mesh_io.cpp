@@ -172,10 +172,6 @@ MeshReadResult read_obj(const std::string& path, double factor) {
   if (!reader.ParseFromFile(path, config))
     throw InputError(path + ": OBJ parse error: " + reader.Error());
   const tinyobj::attrib_t& attrib = reader.GetAttrib();
-  MeshBuilder b(path);
-  for (size_t i = 0; 3 * i + 2 < attrib.vertices.size(); ++i)
-    b.vertex(attrib.vertices[3 * i], attrib.vertices[3 * i + 1], attrib.vertices[3 * i + 2],
-             "'v' record " + std::to_string(i + 1));
   // tinyobjloader's number parser does not read "nan"/"inf" (it yields 0
   // or stops): scan the 'v' records ourselves so that a NaN in the file
   // never loads as a valid coordinate.
@@ -197,6 +193,10 @@ MeshReadResult read_obj(const std::string& path, double factor) {
       }
     }
   }
+  MeshBuilder b(path);
+  for (size_t i = 0; 3 * i + 2 < attrib.vertices.size(); ++i)
+    b.vertex(attrib.vertices[3 * i], attrib.vertices[3 * i + 1], attrib.vertices[3 * i + 2],
+             "'v' record " + std::to_string(i + 1));
   std::vector<int64_t> idx;
   for (const tinyobj::shape_t& shape : reader.GetShapes()) {
     size_t offset = 0;

@@ -11,22 +11,25 @@ namespace fieldsense::geometry {
 
 NeighbourGraph surface_graph(const TriangleMesh& mesh, const ControlPointSet& points) {
   const int nv = mesh.num_vertices();
-  // Vertex adjacency with edge lengths (CSR).
-  std::vector<std::vector<std::pair<int, double>>> adj(static_cast<size_t>(nv));
+  // Undirected vertex adjacency (boundary edges of open meshes included).
+  std::vector<std::vector<int>> adj(static_cast<size_t>(nv));
   for (int f = 0; f < mesh.num_faces(); ++f)
     for (int e = 0; e < 3; ++e) {
       const int a = mesh.F(f, e), b = mesh.F(f, (e + 1) % 3);
-      if (a < b) {
-        const double len = (mesh.V.row(a) - mesh.V.row(b)).norm();
-        adj[static_cast<size_t>(a)].push_back({b, len});
-        adj[static_cast<size_t>(b)].push_back({a, len});
-      }
+      adj[static_cast<size_t>(a)].push_back(b);
+      adj[static_cast<size_t>(b)].push_back(a);
     }
-  // Multi-source Dijkstra; ties broken by the smaller control-point index so
-  // the regions are deterministic.
-  std::vector<double> dist(static_cast<size_t>(nv), INFINITY);
+  for (auto& n : adj) {
+    std::sort(n.begin(), n.end());
+    n.erase(std::unique(n.begin(), n.end()), n.end());
+  }
+  // Region growing along mesh edges, each vertex claimed by the seed that
+  // is closest in Euclidean distance among the fronts that reach it: on a
+  // smooth surface these are the Voronoi cells of the control points
+  // restricted to the surface, yet every region stays connected through the
+  // mesh, so no region jumps across a thin gap. Ties: smaller point index.
   std::vector<int> label(static_cast<size_t>(nv), -1);
-  using Item = std::tuple<double, int, int>;  // distance, label, vertex
+  using Item = std::tuple<double, int, int>;  // squared distance to the seed, label, vertex
   std::priority_queue<Item, std::vector<Item>, std::greater<>> heap;
   for (int i = 0; i < points.size(); ++i) {
     if (points.kind[static_cast<size_t>(i)] != PointKind::kSurface) continue;
@@ -41,9 +44,9 @@ NeighbourGraph surface_graph(const TriangleMesh& mesh, const ControlPointSet& po
     const auto vi = static_cast<size_t>(v);
     if (label[vi] >= 0) continue;
     label[vi] = l;
-    dist[vi] = d;
-    for (const auto& [w, len] : adj[vi])
-      if (label[static_cast<size_t>(w)] < 0) heap.emplace(d + len, l, w);
+    for (int w : adj[vi])
+      if (label[static_cast<size_t>(w)] < 0)
+        heap.emplace((mesh.V.row(w) - points.p_WP.row(l)).squaredNorm(), l, w);
   }
   NeighbourGraph g;
   g.kind = NeighbourGraph::Kind::kSurface;
@@ -53,23 +56,40 @@ NeighbourGraph surface_graph(const TriangleMesh& mesh, const ControlPointSet& po
     if (label[static_cast<size_t>(v)] >= 0) g.measure[label[static_cast<size_t>(v)]] += va[v];
   // Region boundaries: inside each face, the barycentric dual segment from
   // an edge's midpoint to the face centroid separates the edge's endpoints.
-  std::map<std::pair<int, int>, double> boundary;
+  // Summing the segments' in-surface normals (oriented from region i to j)
+  // gives the integrated normal N_ij of the boundary, which a zigzag of fine
+  // segments reproduces exactly (the normals telescope to the chord's), and
+  // the two-point flux factor is (N_ij · d_ij/|d_ij|) / |d_ij|.
+  std::map<std::pair<int, int>, Eigen::Vector3d> normal_sum;
   for (int f = 0; f < mesh.num_faces(); ++f) {
-    const Eigen::RowVector3d centroid = (mesh.V.row(mesh.F(f, 0)) + mesh.V.row(mesh.F(f, 1)) + mesh.V.row(mesh.F(f, 2))) / 3.0;
+    const Eigen::Vector3d p0 = mesh.V.row(mesh.F(f, 0)).transpose(), p1 = mesh.V.row(mesh.F(f, 1)).transpose(),
+                          p2 = mesh.V.row(mesh.F(f, 2)).transpose();
+    const Eigen::Vector3d centroid = (p0 + p1 + p2) / 3.0;
+    const Eigen::Vector3d nf = (p1 - p0).cross(p2 - p0).normalized();
     for (int e = 0; e < 3; ++e) {
-      const int a = mesh.F(f, e), b = mesh.F(f, (e + 1) % 3);
-      const int la = label[static_cast<size_t>(a)], lb = label[static_cast<size_t>(b)];
+      int a = mesh.F(f, e), b = mesh.F(f, (e + 1) % 3);
+      int la = label[static_cast<size_t>(a)], lb = label[static_cast<size_t>(b)];
       if (la < 0 || lb < 0 || la == lb) continue;
-      const Eigen::RowVector3d mid = 0.5 * (mesh.V.row(a) + mesh.V.row(b));
-      boundary[{std::min(la, lb), std::max(la, lb)}] += (centroid - mid).norm();
+      if (la > lb) {
+        std::swap(a, b);
+        std::swap(la, lb);
+      }
+      const Eigen::Vector3d mid = 0.5 * (mesh.V.row(a) + mesh.V.row(b)).transpose();
+      Eigen::Vector3d n = (centroid - mid).cross(nf);  // |n| = segment length
+      if (n.dot((mesh.V.row(b) - mesh.V.row(a)).transpose()) < 0) n = -n;
+      auto [it, fresh] = normal_sum.try_emplace({la, lb}, Eigen::Vector3d::Zero());
+      it->second += n;
     }
   }
-  for (const auto& [ij, len] : boundary) {
+  for (const auto& [ij, nsum] : normal_sum) {
     GraphEdge e;
     e.i = ij.first;
     e.j = ij.second;
-    e.length = (points.p_WP.row(e.i) - points.p_WP.row(e.j)).norm();
-    e.factor = len / e.length;
+    const Eigen::Vector3d d = (points.p_WP.row(e.j) - points.p_WP.row(e.i)).transpose();
+    e.length = d.norm();
+    const double flux_width = nsum.dot(d) / e.length;
+    if (!(flux_width > 0)) continue;  // regions touching only at a corner, or against the line of centres
+    e.factor = flux_width / e.length;
     g.edges.push_back(e);
   }
   return g;

@@ -30,11 +30,13 @@ struct NeighbourGraph {
 };
 
 /// Surface graph over the surface control points of `points` (each on a
-/// mesh vertex): every mesh vertex joins the region of the control point
-/// nearest along mesh edges (multi-source Dijkstra: geodesic Voronoi regions,
-/// so neighbours never connect through thin gaps); two points are neighbours
-/// when their regions touch. measure = region area (barycentric vertex areas),
-/// factor = length of the shared region boundary (barycentric dual edges) / distance.
+/// mesh vertex): regions grow from the points along mesh edges, each vertex
+/// going to the closest point (Euclidean) whose region reaches it — Voronoi
+/// cells on the surface that stay connected through the mesh, so neighbours
+/// never connect through thin gaps. Two points are neighbours when their
+/// regions share a boundary. measure = region area (barycentric vertex
+/// areas); factor = (integrated boundary normal · unit direction) / distance,
+/// the two-point flux approximation (docs/geometry.md).
 /// Points that are not surface points get no edges and measure 0.
 NeighbourGraph surface_graph(const TriangleMesh& mesh, const ControlPointSet& points);
 

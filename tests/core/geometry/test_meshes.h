@@ -1,0 +1,47 @@
+// Small meshes built in code for geometry tests, and independent reference
+// computations (generalized winding number) to compare against.
+#pragma once
+
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#include "fieldsense/geometry/mesh.h"
+
+namespace fieldsense::geometry::testing {
+
+/// Axis-aligned box [lo, hi] as 12 outward-facing triangles.
+inline TriangleMesh box_mesh(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  TriangleMesh m;
+  m.V.resize(8, 3);
+  for (int c = 0; c < 8; ++c)
+    m.V.row(c) << ((c & 1) ? hi.x() : lo.x()), ((c & 2) ? hi.y() : lo.y()), ((c & 4) ? hi.z() : lo.z());
+  m.F.resize(12, 3);
+  m.F << 0, 2, 1, 1, 2, 3,  // z = lo
+      4, 5, 6, 5, 7, 6,     // z = hi
+      0, 1, 4, 1, 5, 4,     // y = lo
+      2, 6, 3, 3, 6, 7,     // y = hi
+      0, 4, 2, 2, 4, 6,     // x = lo
+      1, 3, 5, 3, 7, 5;     // x = hi
+  return m;
+}
+
+/// Generalized winding number (Jacobson et al. 2013): the sum of signed
+/// solid angles / 4π, brute force over all faces. 1 inside, 0 outside a
+/// closed mesh — an independent reference for the ray-parity inside test.
+inline double winding_number(const TriangleMesh& m, const Eigen::Vector3d& p) {
+  double total = 0;
+  for (int f = 0; f < m.num_faces(); ++f) {
+    const Eigen::Vector3d a = m.V.row(m.F(f, 0)).transpose() - p, b = m.V.row(m.F(f, 1)).transpose() - p,
+                          c = m.V.row(m.F(f, 2)).transpose() - p;
+    const double la = a.norm(), lb = b.norm(), lc = c.norm();
+    const double num = a.dot(b.cross(c));
+    const double den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+    total += 2 * std::atan2(num, den);
+  }
+  return total / (4 * std::numbers::pi);
+}
+
+inline std::string bunny_path() { return std::string(FIELDSENSE_SHARED_DATA_DIR) + "/bunny.obj"; }
+
+}  // namespace fieldsense::geometry::testing
