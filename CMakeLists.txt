@@ -40,6 +40,12 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(nanoflann REQUIRED CONFIG)
 find_package(tinyobjloader REQUIRED CONFIG)
 
+if(FIELDSENSE_BUILD_RUNNER)
+  find_package(CLI11 REQUIRED CONFIG)
+  find_package(yaml-cpp REQUIRED CONFIG)
+  find_package(nlohmann_json 3.10 REQUIRED CONFIG)
+endif()
+
 add_subdirectory(core)
 if(FIELDSENSE_BUILD_RUNNER)
   add_subdirectory(runner)

@@ -1,15 +1,18 @@
 # libfieldsense_runner and the `fieldsense` executable. The runner couples
 # the core to the emulated UR5, the IR camera and the ground-truth process;
 # it depends on core, never the other way round.
-find_package(CLI11 REQUIRED CONFIG)
 
 add_library(fieldsense_runner STATIC
-  src/cli.cpp)
+  src/app/inspect_command.cpp
+  src/cli.cpp
+  src/experiment/config_reader.cpp
+  src/experiment/scenario_config.cpp
+  src/io/vtk_writer.cpp)
 add_library(fieldsense::runner ALIAS fieldsense_runner)
 fieldsense_target_flags(fieldsense_runner)
 target_include_directories(fieldsense_runner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(fieldsense_runner PUBLIC fieldsense::core PRIVATE CLI11::CLI11)
+target_link_libraries(fieldsense_runner PUBLIC fieldsense::core yaml-cpp PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 add_executable(fieldsense app/main.cpp)
 fieldsense_target_flags(fieldsense)

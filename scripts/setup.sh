@@ -17,7 +17,7 @@ packages=(
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # runner
-  libcli11-dev
+  libcli11-dev libyaml-cpp-dev nlohmann-json3-dev
 )
 
 SUDO=""

@@ -32,7 +32,10 @@ fieldsense_add_test(core_geometry_test
 
 if(FIELDSENSE_BUILD_RUNNER)
   fieldsense_add_test(runner_cli_test
-    SOURCES runner/app/cli_test.cpp
+    SOURCES runner/app/cli_test.cpp runner/app/inspect_test.cpp
+    LIBS fieldsense::runner nlohmann_json::nlohmann_json)
+  fieldsense_add_test(runner_experiment_test
+    SOURCES runner/experiment/scenario_config_test.cpp runner/io/vtk_writer_test.cpp
     LIBS fieldsense::runner)
 
   # The executable itself, as a user runs it.

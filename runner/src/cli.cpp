@@ -3,9 +3,11 @@
 #include <omp.h>
 
 #include <CLI/CLI.hpp>
+#include <filesystem>
 #include <ostream>
 #include <sstream>
 
+#include "app/commands.h"
 #include "fieldsense/blas.h"
 #include "fieldsense/error.h"
 #include "fieldsense/version.h"
@@ -31,6 +33,8 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   app.require_subcommand(0, 1);
   bool show_version = false;
   app.add_flag("--version", show_version, "Print version, git commit, BLAS in use and OpenMP threads");
+  CommandContext ctx{out, err, {}};
+  add_inspect_command(app, ctx);
 
   std::vector<const char*> argv;
   argv.reserve(args.size());
@@ -53,9 +57,13 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
       out << version_text();
       return kExitOk;
     }
+    if (ctx.action) return ctx.action();
     out << app.help();
     return kExitOk;
   } catch (const fieldsense::Error& e) {
+    err << "fieldsense: error: " << e.what() << "\n";
+    return kExitError;
+  } catch (const std::filesystem::filesystem_error& e) {
     err << "fieldsense: error: " << e.what() << "\n";
     return kExitError;
   }

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <queue>
 
 #include "fieldsense/error.h"
@@ -131,6 +132,27 @@ TEST(NeighbourGraph, SurfaceWeightsAreConsistentOnAFlatPlate) {
     ++checked;
   }
   EXPECT_GT(checked, 20);
+}
+
+// The heat equation's decay rates are the eigenvalues of M⁻¹L. On the unit
+// sphere the Laplace–Beltrami spectrum is l(l+1): 0, 2 (×3), 6 (×5).
+// Pointwise the two-point fluxes on irregular cells are only O(1)-accurate
+// (quantization of the regions on the fine mesh), but the spectrum — what
+// the model integrates — converges (docs/geometry.md).
+TEST(NeighbourGraph, SphereSpectrumMatchesLaplaceBeltrami) {
+  const TriangleMesh sphere = testing::icosphere(5);  // 10,242 vertices
+  for (int n : {300, 1000}) {
+    BoundingBoxSelectionOptions o;
+    o.target_count = n;
+    const ControlPointSet cp = select_bounding_box(sphere, o);
+    const NeighbourGraph g = surface_graph(sphere, cp);
+    const Eigen::VectorXd is = g.measure.cwiseSqrt().cwiseInverse();
+    const Eigen::MatrixXd S = is.asDiagonal() * Eigen::MatrixXd(graph_laplacian(g)) * is.asDiagonal();
+    const Eigen::VectorXd ev = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(S, Eigen::EigenvaluesOnly).eigenvalues();
+    EXPECT_NEAR(ev[0], 0.0, 1e-10);
+    for (int k = 1; k <= 3; ++k) EXPECT_NEAR(ev[k], 2.0, 0.02 * 2.0) << "N = " << n << ", k = " << k;
+    for (int k = 4; k <= 8; ++k) EXPECT_NEAR(ev[k], 6.0, 0.04 * 6.0) << "N = " << n << ", k = " << k;
+  }
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "fieldsense/geometry/mesh.h"
+#include "fieldsense/geometry/subdivision.h"
 
 namespace fieldsense::geometry::testing {
 
@@ -40,6 +41,22 @@ inline double winding_number(const TriangleMesh& m, const Eigen::Vector3d& p) {
     total += 2 * std::atan2(num, den);
   }
   return total / (4 * std::numbers::pi);
+}
+
+/// Unit sphere: an icosahedron midpoint-subdivided `levels` times, vertices
+/// projected to radius 1 (10 · 4^levels + 2 vertices).
+inline TriangleMesh icosphere(int levels) {
+  const double t = (1 + std::sqrt(5.0)) / 2;
+  TriangleMesh ico;
+  ico.V.resize(12, 3);
+  ico.V << -1, t, 0, 1, t, 0, -1, -t, 0, 1, -t, 0, 0, -1, t, 0, 1, t, 0, -1, -t, 0, 1, -t, t, 0, -1, t, 0, 1, -t, 0, -1,
+      -t, 0, 1;
+  ico.F.resize(20, 3);
+  ico.F << 0, 11, 5, 0, 5, 1, 0, 1, 7, 0, 7, 10, 0, 10, 11, 1, 5, 9, 5, 11, 4, 11, 10, 2, 10, 7, 6, 7, 1, 8, 3, 9, 4, 3, 4,
+      2, 3, 2, 6, 3, 6, 8, 3, 8, 9, 4, 9, 5, 2, 4, 11, 6, 2, 10, 8, 6, 7, 9, 8, 1;
+  TriangleMesh s = subdivide(ico, levels, SubdivisionScheme::kMidpoint);
+  for (int i = 0; i < s.V.rows(); ++i) s.V.row(i).normalize();
+  return s;
 }
 
 inline std::string bunny_path() { return std::string(FIELDSENSE_SHARED_DATA_DIR) + "/bunny.obj"; }

@@ -1,0 +1,19 @@
+// Subcommands of the `fieldsense` executable. Each add_* registers its
+// CLI11 subcommand and sets `action` to what runs once parsing succeeded.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <iosfwd>
+
+namespace fieldsense::runner {
+
+struct CommandContext {
+  std::ostream& out;
+  std::ostream& err;
+  std::function<int()> action;  ///< set by the chosen subcommand's callback
+};
+
+void add_inspect_command(CLI::App& app, CommandContext& ctx);
+
+}  // namespace fieldsense::runner

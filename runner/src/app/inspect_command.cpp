@@ -1,0 +1,247 @@
+// `fieldsense inspect controlpoints|part|refine`: look at what the
+// estimator will work on before running anything (docs/geometry.md).
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <ostream>
+
+#include "commands.h"
+#include "fieldsense/error.h"
+#include "fieldsense/geometry/am_part.h"
+#include "fieldsense/geometry/control_points.h"
+#include "fieldsense/geometry/mesh_io.h"
+#include "fieldsense/geometry/subdivision.h"
+#include "fieldsense/runner/experiment/scenario_config.h"
+#include "fieldsense/runner/io/vtk_writer.h"
+
+namespace fieldsense::runner {
+namespace {
+
+using nlohmann::json;
+
+json rows_json(const geometry::Vertices& v) {
+  json a = json::array();
+  for (int i = 0; i < v.rows(); ++i) a.push_back({v(i, 0), v(i, 1), v(i, 2)});
+  return a;
+}
+
+json quality_json(const geometry::ControlPointQuality& q) {
+  return {{"count", q.count},
+          {"spacing_min_m", q.spacing_min},
+          {"spacing_median_m", q.spacing_median},
+          {"spacing_max_m", q.spacing_max},
+          {"coverage_m", q.coverage}};
+}
+
+// The mesh and its control points in one .vtp: mesh vertices carry
+// control_point = -1, kind = 0; control points kind 1 (surface) / 2 (interior).
+VtkPolyData mesh_and_points(const geometry::TriangleMesh& mesh, const geometry::ControlPointSet& cp) {
+  VtkPolyData d;
+  d.add_mesh(mesh);
+  d.add_points(cp.p_WP);
+  VtkArray index{"control_point", 1, true, {}}, kind{"kind", 1, true, {}}, normal{"normal", 3, false, {}};
+  for (int v = 0; v < mesh.num_vertices(); ++v) {
+    index.values.push_back(-1);
+    kind.values.push_back(0);
+    for (int c = 0; c < 3; ++c) normal.values.push_back(0);
+  }
+  for (int i = 0; i < cp.size(); ++i) {
+    index.values.push_back(i);
+    kind.values.push_back(cp.kind[static_cast<size_t>(i)] == geometry::PointKind::kSurface ? 1 : 2);
+    for (int c = 0; c < 3; ++c) normal.values.push_back(cp.normal(i, c));
+  }
+  d.point_data = {index, kind, normal};
+  return d;
+}
+
+void print_warnings(const geometry::MeshReadReport& r, std::ostream& err) {
+  for (const auto& w : r.warnings) err << "fieldsense: warning: " << w << "\n";
+}
+
+}  // namespace
+
+void add_inspect_command(CLI::App& app, CommandContext& ctx) {
+  CLI::App* inspect = app.add_subcommand("inspect", "Inspect geometry: control points, the AM part, mesh refinement");
+  inspect->require_subcommand(1);
+
+  // --- controlpoints ------------------------------------------------------
+  struct CpArgs {
+    std::string mesh, out, manual;
+    int count = 0;
+    double spacing = 0, scale = 1.0, interior_spacing = 0, merge_fraction = -1, manual_tolerance = 1e-3;
+    std::string units = "m";
+    bool interior = false, json = false;
+  };
+  auto cp_args = std::make_shared<CpArgs>();
+  CLI::App* cp = inspect->add_subcommand("controlpoints", "Select control points on a mesh (Sehr et al. §III-A)");
+  cp->add_option("MESH", cp_args->mesh, "Mesh file (.obj .ply .stl .off)")->required();
+  auto* count = cp->add_option("--count", cp_args->count, "Target number of surface control points (±10%)");
+  auto* spacing = cp->add_option("--spacing", cp_args->spacing, "Bounding-box grid spacing (m, after scaling)");
+  count->excludes(spacing);
+  cp->add_option("--scale", cp_args->scale, "Scale factor applied after the unit conversion");
+  cp->add_option("--units", cp_args->units, "Units of the mesh file")->check(CLI::IsMember({"m", "cm", "mm", "um", "in"}));
+  cp->add_flag("--interior", cp_args->interior, "Add an interior lattice (closed meshes only)");
+  cp->add_option("--interior-spacing", cp_args->interior_spacing, "Interior lattice spacing (m); default: the median surface spacing");
+  cp->add_option("--merge-fraction", cp_args->merge_fraction,
+                 "Merge radius / grid spacing (0 = the paper exactly; default 0.8)");
+  cp->add_option("--manual", cp_args->manual, "CSV of extra points x,y,z[,label] in metres");
+  cp->add_option("--manual-tolerance", cp_args->manual_tolerance, "Distance (m) within which a manual point is on the surface");
+  cp->add_option("-o,--output", cp_args->out, "Write mesh + points as VTK XML PolyData (.vtp)");
+  cp->add_flag("--json", cp_args->json, "Print points, vertex ids, normals, kinds and quality as JSON");
+  cp->callback([&ctx, cp_args] {
+    ctx.action = [&ctx, cp_args] {
+      const CpArgs& a = *cp_args;
+      geometry::MeshReadOptions ro;
+      ro.scale = a.scale;
+      ro.units = a.units;
+      const geometry::MeshReadResult r = geometry::read_mesh(a.mesh, ro);
+      print_warnings(r.report, ctx.err);
+      geometry::BoundingBoxSelectionOptions so;
+      so.target_count = a.count;
+      so.spacing = a.spacing;
+      if (a.count == 0 && a.spacing == 0) so.target_count = std::max(1, std::min(300, r.mesh.num_vertices() / 3));
+      if (a.merge_fraction >= 0) so.merge_fraction = a.merge_fraction;
+      geometry::BoundingBoxSelectionSummary summary;
+      geometry::ControlPointSet points = geometry::select_bounding_box(r.mesh, so, &summary);
+      if (a.interior) {
+        const double h = a.interior_spacing > 0 ? a.interior_spacing : geometry::quality(points, r.mesh).spacing_median;
+        points.append(geometry::interior_lattice(r.mesh, h));
+      }
+      if (!a.manual.empty()) points.append(geometry::read_manual_points(a.manual, r.mesh, a.manual_tolerance));
+      const geometry::ControlPointQuality q = geometry::quality(points, r.mesh);
+      if (!a.out.empty()) write_vtp(a.out, mesh_and_points(r.mesh, points));
+      if (a.json) {
+        json j;
+        j["points"] = rows_json(points.p_WP);
+        j["vertex_ids"] = points.vertex_id;
+        j["normals"] = rows_json(points.normal);
+        json kinds = json::array();
+        for (auto k : points.kind) kinds.push_back(geometry::to_string(k));
+        j["kind"] = kinds;
+        j["quality"] = quality_json(q);
+        j["selection"] = {{"target_count_given", summary.target_count_given},
+                          {"grid_spacing_used_m", summary.spacing_used},
+                          {"grid_samples", summary.grid_samples},
+                          {"iterations", summary.iterations}};
+        ctx.out << j.dump() << "\n";
+      } else {
+        ctx.out << a.mesh << ": " << r.mesh.num_vertices() << " vertices, " << r.mesh.num_faces() << " faces\n"
+                << points.size() << " control points; spacing min/median/max " << q.spacing_min << " / "
+                << q.spacing_median << " / " << q.spacing_max << " m; coverage " << q.coverage << " m\n";
+        if (!a.out.empty()) ctx.out << "wrote " << a.out << "\n";
+      }
+      return 0;
+    };
+  });
+
+  // --- part ---------------------------------------------------------------
+  struct PartArgs {
+    std::string config, out, scan_path;
+    std::vector<std::string> set;
+    double time = -1;
+    bool json = false;
+  };
+  auto part_args = std::make_shared<PartArgs>();
+  CLI::App* part = inspect->add_subcommand("part", "The AM part of the scenario: tool path, deposit, control points");
+  part->add_option("CONFIG", part_args->config, "Scenario YAML (default: the embedded default scenario)");
+  part->add_option("--set", part_args->set, "Override a config key: key.path=value (repeatable)");
+  part->add_option("--time", part_args->time, "Show the part at this time (s); default: finished");
+  part->add_option("--scan-path", part_args->scan_path, "Write the tool path in the scan-path format");
+  part->add_option("-o,--output", part_args->out, "Write deposit + control points as VTK XML PolyData (.vtp)");
+  part->add_flag("--json", part_args->json, "Print the part as JSON");
+  part->callback([&ctx, part_args] {
+    ctx.action = [&ctx, part_args] {
+      const PartArgs& a = *part_args;
+      const ScenarioConfig config = load_scenario(a.config, a.set);
+      const geometry::AmPart p = geometry::make_am_part(config.part);
+      const double t = a.time >= 0 ? a.time : p.path.end_time();
+      if (!a.scan_path.empty()) geometry::write_scan_path(a.scan_path, p.rows, "scenario " + config.name);
+      if (!a.out.empty()) {
+        VtkPolyData d;
+        d.add_mesh(p.deposited_mesh(t, true));
+        const int mesh_points = static_cast<int>(d.points.rows());
+        d.add_points(p.points.p_WP);
+        VtkArray layer{"layer", 1, true, {}}, bead{"bead", 1, true, {}}, tdep{"deposition_time", 1, false, {}},
+            ext{"exterior", 1, true, {}}, dep{"deposited", 1, true, {}};
+        for (int v = 0; v < mesh_points; ++v) {
+          for (VtkArray* arr : {&layer, &bead, &ext, &dep}) arr->values.push_back(-1);
+          tdep.values.push_back(std::nan(""));
+        }
+        for (int i = 0; i < p.points.size(); ++i) {
+          layer.values.push_back(p.layer[static_cast<size_t>(i)]);
+          bead.values.push_back(p.bead[static_cast<size_t>(i)]);
+          tdep.values.push_back(p.deposition_time[static_cast<size_t>(i)]);
+          dep.values.push_back(p.deposited(i, t));
+          ext.values.push_back(p.deposited(i, t) && p.exterior(i, t));
+        }
+        d.point_data = {layer, bead, tdep, ext, dep};
+        write_vtp(a.out, d);
+      }
+      int deposited = 0, exterior = 0;
+      for (int i = 0; i < p.points.size(); ++i)
+        if (p.deposited(i, t)) {
+          ++deposited;
+          exterior += p.exterior(i, t);
+        }
+      if (a.json) {
+        json j;
+        j["time_s"] = t;
+        j["end_time_s"] = p.path.end_time();
+        j["layers"] = p.path.num_layers();
+        j["beads_per_layer"] = config.part.beads_per_layer;
+        j["deposited_volume_m3"] = p.deposited_volume(t);
+        j["final_volume_m3"] = p.final_volume();
+        j["points"] = rows_json(p.points.p_WP);
+        j["layer"] = p.layer;
+        j["bead"] = p.bead;
+        j["deposition_time_s"] = p.deposition_time;
+        json kinds = json::array();
+        for (int i = 0; i < p.points.size(); ++i)
+          kinds.push_back(!p.deposited(i, t) ? "not_deposited" : p.exterior(i, t) ? "exterior" : "interior");
+        j["kind"] = kinds;
+        ctx.out << j.dump() << "\n";
+      } else {
+        ctx.out << "part '" << config.name << "': " << p.path.num_layers() << " layers × " << config.part.beads_per_layer
+                << " beads, built in " << p.path.end_time() << " s\n"
+                << "at t = " << t << " s: " << deposited << " of " << p.points.size() << " control points deposited ("
+                << exterior << " exterior), deposited volume " << p.deposited_volume(t) << " m³ of "
+                << p.final_volume() << " m³\n";
+        if (!a.out.empty()) ctx.out << "wrote " << a.out << "\n";
+        if (!a.scan_path.empty()) ctx.out << "wrote " << a.scan_path << "\n";
+      }
+      return 0;
+    };
+  });
+
+  // --- refine -------------------------------------------------------------
+  struct RefineArgs {
+    std::string mesh, out, scheme = "loop", units = "m";
+    int levels = 1;
+    double scale = 1.0;
+  };
+  auto ref_args = std::make_shared<RefineArgs>();
+  CLI::App* refine = inspect->add_subcommand("refine", "Subdivide a mesh (Loop or midpoint) and write it");
+  refine->add_option("MESH", ref_args->mesh, "Mesh file")->required();
+  refine->add_option("-o,--output", ref_args->out, "Output mesh (.obj .ply .stl .off)")->required();
+  refine->add_option("-n,--levels", ref_args->levels, "Subdivision levels (each ×4 faces)")->check(CLI::Range(0, 8));
+  refine->add_option("--scheme", ref_args->scheme, "loop | midpoint")->check(CLI::IsMember({"loop", "midpoint"}));
+  refine->add_option("--scale", ref_args->scale, "Scale factor applied after the unit conversion");
+  refine->add_option("--units", ref_args->units, "Units of the input file")->check(CLI::IsMember({"m", "cm", "mm", "um", "in"}));
+  refine->callback([&ctx, ref_args] {
+    ctx.action = [&ctx, ref_args] {
+      const RefineArgs& a = *ref_args;
+      geometry::MeshReadOptions ro;
+      ro.scale = a.scale;
+      ro.units = a.units;
+      const geometry::MeshReadResult r = geometry::read_mesh(a.mesh, ro);
+      print_warnings(r.report, ctx.err);
+      const geometry::TriangleMesh m = geometry::subdivide(
+          r.mesh, a.levels, a.scheme == "loop" ? geometry::SubdivisionScheme::kLoop : geometry::SubdivisionScheme::kMidpoint);
+      geometry::write_mesh(a.out, m);
+      ctx.out << "wrote " << a.out << ": " << m.num_vertices() << " vertices, " << m.num_faces() << " faces\n";
+      return 0;
+    };
+  });
+}
+
+}  // namespace fieldsense::runner

@@ -1,0 +1,145 @@
+#include "fieldsense/runner/experiment/config_reader.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "fieldsense/error.h"
+
+namespace fieldsense::runner {
+namespace {
+
+std::string where(const std::string& file, const YAML::Node& n) {
+  const YAML::Mark m = n.Mark();
+  if (m.line < 0) return file;
+  return file + ":" + std::to_string(m.line + 1);
+}
+
+std::string show(double v) {
+  std::ostringstream s;
+  s.precision(15);
+  s << v;
+  return s.str();
+}
+
+std::string scalar_text(const YAML::Node& n) { return n.IsScalar() ? n.Scalar() : "<not a scalar>"; }
+
+}  // namespace
+
+ConfigReader::ConfigReader(YAML::Node root, std::string file) : file_(std::move(file)) {
+  if (root && !root.IsNull() && !root.IsMap())
+    throw InputError(where(file_, root) + ": the config must be a mapping of keys to values");
+  stack_.push_back({root, "", {}});
+}
+
+std::string ConfigReader::path(const std::string& key) const {
+  const std::string& p = stack_.back().path;
+  return p.empty() ? key : p + "." + key;
+}
+
+YAML::Node ConfigReader::get(const std::string& key) {
+  Level& l = stack_.back();
+  l.used.insert(key);
+  if (!l.node || l.node.IsNull()) return YAML::Node(YAML::NodeType::Undefined);
+  // Const access: a missing key must not create a node in the tree.
+  const YAML::Node& node = l.node;
+  return node[key];
+}
+
+void ConfigReader::field(const std::string& key, double& value, double lo, double hi, bool lo_open) {
+  const YAML::Node n = get(key);
+  if (!n) return;
+  double v = 0;
+  try {
+    v = n.as<double>();
+  } catch (const YAML::Exception&) {
+    throw InputError(where(file_, n) + ": " + path(key) + " = '" + scalar_text(n) + "': expected a number");
+  }
+  if (!std::isfinite(v) || v < lo || v > hi || (lo_open && v == lo)) {
+    const std::string range = (lo_open ? "(" : "[") + show(lo) + ", " + show(hi) + "]";
+    throw InputError(where(file_, n) + ": " + path(key) + " = " + show(v) + ": must be finite and in " + range);
+  }
+  value = v;
+}
+
+void ConfigReader::field(const std::string& key, int& value, int lo, int hi) {
+  const YAML::Node n = get(key);
+  if (!n) return;
+  int v = 0;
+  try {
+    v = n.as<int>();
+  } catch (const YAML::Exception&) {
+    throw InputError(where(file_, n) + ": " + path(key) + " = '" + scalar_text(n) + "': expected an integer");
+  }
+  if (v < lo || v > hi)
+    throw InputError(where(file_, n) + ": " + path(key) + " = " + std::to_string(v) + ": must be in [" +
+                     std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  value = v;
+}
+
+void ConfigReader::field(const std::string& key, bool& value) {
+  const YAML::Node n = get(key);
+  if (!n) return;
+  try {
+    value = n.as<bool>();
+  } catch (const YAML::Exception&) {
+    throw InputError(where(file_, n) + ": " + path(key) + " = '" + scalar_text(n) + "': expected true or false");
+  }
+}
+
+void ConfigReader::field(const std::string& key, std::string& value, const std::set<std::string>& allowed) {
+  const YAML::Node n = get(key);
+  if (!n) return;
+  if (!n.IsScalar()) throw InputError(where(file_, n) + ": " + path(key) + ": expected a string");
+  const std::string v = n.Scalar();
+  if (!allowed.empty() && !allowed.count(v)) {
+    std::string list;
+    for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+    throw InputError(where(file_, n) + ": " + path(key) + " = '" + v + "': must be one of " + list);
+  }
+  value = v;
+}
+
+void ConfigReader::begin_section(const std::string& key) {
+  const YAML::Node n = get(key);
+  if (n && !n.IsNull() && !n.IsMap())
+    throw InputError(where(file_, n) + ": " + path(key) + " must be a mapping of keys to values");
+  stack_.push_back({n, path(key), {}});
+}
+
+void ConfigReader::check_unknown(const Level& l) const {
+  if (!l.node || l.node.IsNull()) return;
+  for (const auto& kv : l.node) {
+    const std::string k = kv.first.as<std::string>();
+    if (!l.used.count(k))
+      throw InputError(where(file_, kv.first) + ": unknown key '" + (l.path.empty() ? k : l.path + "." + k) +
+                       "' (docs/config.md lists the keys)");
+  }
+}
+
+void ConfigReader::end_section() {
+  check_unknown(stack_.back());
+  stack_.pop_back();
+}
+
+void ConfigReader::finish() { check_unknown(stack_.front()); }
+
+ConfigWriter::ConfigWriter() {
+  out_.SetDoublePrecision(17);
+  out_ << YAML::BeginMap;
+}
+void ConfigWriter::field(const std::string& key, const double& v, double, double, bool) {
+  out_ << YAML::Key << key << YAML::Value << v;
+}
+void ConfigWriter::field(const std::string& key, const int& v, int, int) { out_ << YAML::Key << key << YAML::Value << v; }
+void ConfigWriter::field(const std::string& key, const bool& v) { out_ << YAML::Key << key << YAML::Value << v; }
+void ConfigWriter::field(const std::string& key, const std::string& v, const std::set<std::string>&) {
+  out_ << YAML::Key << key << YAML::Value << v;
+}
+void ConfigWriter::begin_section(const std::string& key) { out_ << YAML::Key << key << YAML::Value << YAML::BeginMap; }
+void ConfigWriter::end_section() { out_ << YAML::EndMap; }
+std::string ConfigWriter::str() {
+  out_ << YAML::EndMap;
+  return std::string(out_.c_str()) + "\n";
+}
+
+}  // namespace fieldsense::runner

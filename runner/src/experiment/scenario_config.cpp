@@ -1,0 +1,107 @@
+#include "fieldsense/runner/experiment/scenario_config.h"
+
+#include <fstream>
+#include <sstream>
+
+#include "fieldsense/error.h"
+#include "fieldsense/runner/experiment/config_reader.h"
+
+namespace fieldsense::runner {
+namespace {
+
+// The one list of the config's keys, with their ranges (docs/config.md).
+// Works on const (writer, lister) and mutable (reader) configs alike.
+template <typename V, typename C>
+void visit(V& v, C& c) {
+  v.field("name", c.name);
+  v.begin_section("part");
+  auto& p = c.part;
+  v.field("outer_length", p.outer_length, 0.0, kInf, true);
+  v.field("outer_width", p.outer_width, 0.0, kInf, true);
+  v.field("bead_width", p.bead_width, 0.0, kInf, true);
+  v.field("beads_per_layer", p.beads_per_layer, 1, 100);
+  v.field("layer_height", p.layer_height, 0.0, kInf, true);
+  v.field("layers", p.layers, 1, 10000);
+  v.field("torch_speed", p.torch_speed, 0.0, kInf, true);
+  v.field("dwell_between_layers", p.dwell_between_layers, 0.0, kInf);
+  v.field("power", p.power, 0.0, kInf, true);
+  v.field("substrate_length", p.substrate_length, 0.0, kInf, true);
+  v.field("substrate_width", p.substrate_width, 0.0, kInf, true);
+  v.field("substrate_thickness", p.substrate_thickness, 0.0, kInf, true);
+  v.field("control_point_spacing", p.control_point_spacing, 0.0, kInf, true);
+  v.end_section();
+  v.finish();
+}
+
+// Sets root[a][b]... = value for an override "a.b.c=value".
+void apply_override(YAML::Node& root, const std::string& kv) {
+  const auto eq = kv.find('=');
+  if (eq == std::string::npos || eq == 0) throw InputError("--set '" + kv + "': expected key.path=value");
+  const std::string key = kv.substr(0, eq), value = kv.substr(eq + 1);
+  std::vector<std::string> parts;
+  std::stringstream s(key);
+  for (std::string p; std::getline(s, p, '.');) {
+    if (p.empty()) throw InputError("--set '" + kv + "': empty component in key path '" + key + "'");
+    parts.push_back(p);
+  }
+  // yaml-cpp nodes are handles: keep each level's handle so that the
+  // assignment lands in the tree.
+  std::vector<YAML::Node> chain{root};
+  for (size_t i = 0; i + 1 < parts.size(); ++i) {
+    YAML::Node next = chain.back()[parts[i]];
+    if (next && !next.IsNull() && !next.IsMap()) throw InputError("--set '" + kv + "': '" + parts[i] + "' is not a section");
+    if (!next || next.IsNull()) {
+      chain.back()[parts[i]] = YAML::Node(YAML::NodeType::Map);
+      next = chain.back()[parts[i]];
+    }
+    chain.push_back(next);
+  }
+  try {
+    chain.back()[parts.back()] = YAML::Load(value);
+  } catch (const YAML::Exception& e) {
+    throw InputError("--set '" + kv + "': value is not valid YAML: " + e.msg);
+  }
+}
+
+}  // namespace
+
+ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& source,
+                              const std::vector<std::string>& overrides) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::ParserException& e) {
+    throw InputError(source + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
+  }
+  if (!root || root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  for (const std::string& o : overrides) apply_override(root, o);
+  ScenarioConfig c;
+  ConfigReader reader(root, source);
+  visit(reader, c);
+  c.part.validate();  // cross-field checks
+  return c;
+}
+
+ScenarioConfig load_scenario(const std::string& path, const std::vector<std::string>& overrides) {
+  if (path.empty()) return parse_scenario("", "<defaults>", overrides);
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open config file");
+  std::stringstream s;
+  s << in.rdbuf();
+  return parse_scenario(s.str(), path, overrides);
+}
+
+std::string to_yaml(const ScenarioConfig& c) {
+  ConfigWriter w;
+  visit(w, c);
+  return w.str();
+}
+
+std::vector<std::string> scenario_keys() {
+  ConfigKeyLister l;
+  const ScenarioConfig c;
+  visit(l, c);
+  return l.keys;
+}
+
+}  // namespace fieldsense::runner

@@ -1,0 +1,83 @@
+// References: the option structs' documented defaults, docs/config.md (every
+// key must be documented) and configs/default.yaml (must equal the defaults).
+#include "fieldsense/runner/experiment/scenario_config.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "fieldsense/error.h"
+
+namespace fieldsense::runner {
+namespace {
+
+std::string slurp(const std::string& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void expect_input_error(const std::string& yaml, std::vector<std::string> overrides,
+                        std::initializer_list<std::string> fragments) {
+  try {
+    parse_scenario(yaml, "test.yaml", overrides);
+    FAIL() << "accepted: " << yaml;
+  } catch (const InputError& e) {
+    for (const auto& f : fragments) EXPECT_NE(std::string(e.what()).find(f), std::string::npos) << e.what() << " lacks " << f;
+  }
+}
+
+TEST(ScenarioConfig, EmptyConfigGivesDefaults) {
+  const ScenarioConfig c = parse_scenario("", "empty");
+  const geometry::AmPartOptions d;
+  EXPECT_EQ(c.part.layers, d.layers);
+  EXPECT_EQ(c.part.beads_per_layer, 3);
+  EXPECT_DOUBLE_EQ(c.part.outer_length, 0.060);
+  EXPECT_EQ(c.name, "paper_part");
+}
+
+TEST(ScenarioConfig, FileAndOverrides) {
+  const ScenarioConfig c = parse_scenario("name: small\npart:\n  layers: 3\n", "t.yaml",
+                                          {"part.beads_per_layer=2", "part.torch_speed=0.02"});
+  EXPECT_EQ(c.name, "small");
+  EXPECT_EQ(c.part.layers, 3);
+  EXPECT_EQ(c.part.beads_per_layer, 2);
+  EXPECT_DOUBLE_EQ(c.part.torch_speed, 0.02);
+}
+
+TEST(ScenarioConfig, BadInputNamesTheKeyPath) {
+  expect_input_error("part:\n  layres: 3\n", {}, {"test.yaml:2", "unknown key 'part.layres'"});
+  expect_input_error("colour: red\n", {}, {"unknown key 'colour'"});
+  expect_input_error("part:\n  bead_width: -0.004\n", {}, {"test.yaml:2", "part.bead_width = -0.004", "(0, inf]"});
+  expect_input_error("part:\n  layers: many\n", {}, {"part.layers = 'many'", "expected an integer"});
+  expect_input_error("part: 3\n", {}, {"part must be a mapping"});
+  expect_input_error("part:\n  layers: [1\n", {}, {"YAML syntax error"});
+  expect_input_error("", {"part.layers"}, {"expected key.path=value"});
+  expect_input_error("", {"part.layers=0"}, {"part.layers = 0", "[1, 10000]"});
+  expect_input_error("", {"part.beads_per_layer=6"}, {"leaves no pocket"});
+}
+
+TEST(ScenarioConfig, ResolvedYamlRoundTrips) {
+  const ScenarioConfig c = parse_scenario("part:\n  layer_height: 0.0011\n", "t");
+  const std::string y = to_yaml(c);
+  const ScenarioConfig back = parse_scenario(y, "resolved");
+  EXPECT_EQ(to_yaml(back), y);
+  EXPECT_DOUBLE_EQ(back.part.layer_height, 0.0011);
+}
+
+TEST(ScenarioConfig, EveryKeyIsDocumented) {
+  const std::string doc = slurp(std::string(FIELDSENSE_SOURCE_DIR) + "/docs/config.md");
+  ASSERT_FALSE(doc.empty());
+  for (const std::string& k : scenario_keys())
+    EXPECT_NE(doc.find("`" + k + "`"), std::string::npos) << k << " is not documented in docs/config.md";
+}
+
+TEST(ScenarioConfig, ShippedDefaultConfigEqualsTheDefaults) {
+  const std::string path = std::string(FIELDSENSE_SOURCE_DIR) + "/configs/default.yaml";
+  EXPECT_EQ(to_yaml(load_scenario(path)), to_yaml(ScenarioConfig{}));
+}
+
+}  // namespace
+}  // namespace fieldsense::runner
