@@ -7,7 +7,10 @@ function(fieldsense_add_bench name)
   add_executable(${name} ${ARG_SOURCES})
   fieldsense_target_flags(${name})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark)
+  target_compile_definitions(${name} PRIVATE FIELDSENSE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 endfunction()
+
+fieldsense_add_bench(geometry_bench SOURCES geometry_bench.cpp LIBS fieldsense::core)
 
 fieldsense_add_bench(cholmod_blas_bench
   SOURCES cholmod_blas_bench.cpp

@@ -33,15 +33,31 @@ GridEvaluation evaluate_grid(const Eigen::AlignedBox3d& box, double h, const Poi
   if (total > 200'000'000) throw InputError("control points: grid spacing too small for the bounding box");
   std::vector<int> nearest(static_cast<size_t>(total));
   std::vector<float> dist2(static_cast<size_t>(total));
-#pragma omp parallel for schedule(static)
-  for (int64_t s = 0; s < total; ++s) {
-    const int64_t i = s % n[0], j = (s / n[0]) % n[1], k = s / (static_cast<int64_t>(n[0]) * n[1]);
-    const Eigen::Vector3d p = box.min() + Eigen::Vector3d((static_cast<double>(i) + 0.5) * ext[0] / n[0],
-                                                          (static_cast<double>(j) + 0.5) * ext[1] / n[1],
-                                                          (static_cast<double>(k) + 0.5) * ext[2] / n[2]);
-    double d2 = 0;
-    nearest[static_cast<size_t>(s)] = index.nearest(p, &d2);
-    dist2[static_cast<size_t>(s)] = static_cast<float>(d2);
+  const Eigen::Vector3d step(ext[0] / n[0], ext[1] / n[1], ext[2] / n[2]);
+  // Rows along x: the previous sample's nearest vertex v bounds this one's
+  // distance by |s − v| ≤ d_prev + step_x, which prunes the k-d tree search
+  // to a thin shell (exact: the bound is a true upper bound).
+  const int64_t rows = static_cast<int64_t>(n[1]) * n[2];
+#pragma omp parallel for schedule(dynamic, 16)
+  for (int64_t r = 0; r < rows; ++r) {
+    const int64_t j = r % n[1], k = r / n[1];
+    double prev = -1;
+    for (int64_t i = 0; i < n[0]; ++i) {
+      const int64_t s = (k * n[1] + j) * n[0] + i;
+      const Eigen::Vector3d p = box.min() + Eigen::Vector3d((static_cast<double>(i) + 0.5) * step[0],
+                                                            (static_cast<double>(j) + 0.5) * step[1],
+                                                            (static_cast<double>(k) + 0.5) * step[2]);
+      double d2 = 0;
+      int v = -1;
+      if (prev >= 0) {
+        const double b = std::sqrt(prev) + step[0];
+        v = index.nearest_within(p, b * b * (1 + 1e-9) + 1e-300, &d2);
+      }
+      if (v < 0) v = index.nearest(p, &d2);
+      nearest[static_cast<size_t>(s)] = v;
+      dist2[static_cast<size_t>(s)] = static_cast<float>(d2);
+      prev = d2;
+    }
   }
   GridEvaluation e;
   e.samples = static_cast<int>(total);
@@ -158,7 +174,10 @@ ControlPointSet select_bounding_box(const TriangleMesh& mesh, const BoundingBoxS
     // The count of distinct nearest vertices grows like h^-2 (a surface):
     // iterate in log space with the locally measured exponent, keeping a
     // bracket [h_lo (too many), h_hi (too few)] and bisecting inside it.
-    double h = std::sqrt(surface_area(mesh) / n_target);
+    // Starting guess h = κ·sqrt(area / N): κ ≈ 0.93 at the default merge
+    // fraction (measured on the bunny and its refinements, N = 100…10,000),
+    // so a single grid evaluation usually lands inside the tolerance.
+    double h = (1.0 - 0.085 * opt.merge_fraction) * std::sqrt(surface_area(mesh) / n_target);
     double h_lo = 0, h_hi = INFINITY;
     double prev_h = 0, prev_c = 0;
     double best_err = INFINITY;
@@ -232,33 +251,16 @@ ControlPointSet interior_lattice(const TriangleMesh& mesh, double spacing, doubl
     for (int j = 0; j < n[1]; ++j)
       for (int i = 0; i < n[0]; ++i) cand.row(c++) = (origin + spacing * Eigen::Vector3d(i, j, k)).transpose();
   const std::vector<char> in = tester.inside(cand);
-  // Distance to the surface: through the vertex index first (an upper bound),
-  // exact only where that bound is close to the threshold.
-  const PointIndex vindex(mesh.V);
   std::vector<Eigen::Index> keep;
-  for (Eigen::Index r = 0; r < cand.rows(); ++r) {
-    if (!in[static_cast<size_t>(r)]) continue;
-    keep.push_back(r);
-  }
+  for (Eigen::Index r = 0; r < cand.rows(); ++r)
+    if (in[static_cast<size_t>(r)]) keep.push_back(r);
+  const SurfaceDistance surface(mesh);
   std::vector<char> far(keep.size(), 1);
-  const double edge_bound = [&] {
-    double m = 0;
-    for (int f = 0; f < mesh.num_faces(); ++f)
-      for (int e = 0; e < 3; ++e)
-        m = std::max(m, (mesh.V.row(mesh.F(f, e)) - mesh.V.row(mesh.F(f, (e + 1) % 3))).norm());
-    return m;
-  }();
   const auto nk = static_cast<int64_t>(keep.size());
 #pragma omp parallel for schedule(dynamic, 64)
-  for (int64_t s = 0; s < nk; ++s) {
-    const Eigen::Vector3d p = cand.row(keep[static_cast<size_t>(s)]).transpose();
-    double d2 = 0;
-    vindex.nearest(p, &d2);
-    // The surface is within one edge length of the nearest vertex, so a vertex
-    // distance beyond threshold + longest edge proves the point is far enough.
-    if (std::sqrt(d2) > min_surface_distance + edge_bound) continue;
-    if (distance_to_mesh(mesh, p) < min_surface_distance) far[static_cast<size_t>(s)] = 0;
-  }
+  for (int64_t s = 0; s < nk; ++s)
+    if (surface.distance(cand.row(keep[static_cast<size_t>(s)]).transpose()) < min_surface_distance)
+      far[static_cast<size_t>(s)] = 0;
   ControlPointSet cp;
   std::vector<Eigen::Index> rows;
   for (size_t s = 0; s < keep.size(); ++s)
@@ -280,6 +282,7 @@ ControlPointSet read_manual_points(const std::string& csv_path, const TriangleMe
   std::optional<InsideTester> tester;
   if (topo.closed()) tester.emplace(mesh, csv_path);
   const PointIndex vindex(mesh.V);
+  const SurfaceDistance surface(mesh);
   const Vertices normals = vertex_normals(mesh);
   ControlPointSet cp;
   std::vector<Eigen::Vector3d> pts, nrm;
@@ -303,7 +306,7 @@ ControlPointSet read_manual_points(const std::string& csv_path, const TriangleMe
     const Eigen::Vector3d p(xyz[0], xyz[1], xyz[2]);
     if (!p.allFinite())
       throw InputError(csv_path + ": line " + std::to_string(line_no) + ": non-finite coordinate");
-    const double d = distance_to_mesh(mesh, p);
+    const double d = surface.distance(p);
     PointKind kind;
     int vid = -1;
     Eigen::Vector3d n = Eigen::Vector3d::Zero();

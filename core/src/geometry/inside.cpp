@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "fieldsense/error.h"
+#include "fieldsense/geometry/point_index.h"
 
 namespace fieldsense::geometry {
 
@@ -147,6 +148,39 @@ Eigen::Vector3d closest_point_on_triangle(const Eigen::Vector3d& p, const Eigen:
   if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
   const double denom = 1.0 / (va + vb + vc);
   return a + ab * (vb * denom) + ac * (vc * denom);
+}
+
+struct SurfaceDistance::Impl {
+  const TriangleMesh* mesh = nullptr;
+  PointIndex vertices;
+  std::vector<std::vector<int>> faces_of;  // vertex → incident faces
+  double longest_edge = 0;
+  explicit Impl(const TriangleMesh& m) : mesh(&m), vertices(m.V), faces_of(static_cast<size_t>(m.num_vertices())) {
+    for (int f = 0; f < m.num_faces(); ++f)
+      for (int e = 0; e < 3; ++e) {
+        faces_of[static_cast<size_t>(m.F(f, e))].push_back(f);
+        longest_edge = std::max(longest_edge, (m.V.row(m.F(f, e)) - m.V.row(m.F(f, (e + 1) % 3))).norm());
+      }
+  }
+};
+
+SurfaceDistance::SurfaceDistance(const TriangleMesh& mesh) : impl_(std::make_unique<Impl>(mesh)) {}
+SurfaceDistance::~SurfaceDistance() = default;
+SurfaceDistance::SurfaceDistance(SurfaceDistance&&) noexcept = default;
+SurfaceDistance& SurfaceDistance::operator=(SurfaceDistance&&) noexcept = default;
+
+double SurfaceDistance::distance(const Eigen::Vector3d& p) const {
+  const TriangleMesh& m = *impl_->mesh;
+  double dv2 = 0;
+  impl_->vertices.nearest(p, &dv2);
+  double best2 = dv2;
+  for (int v : impl_->vertices.within(p, std::sqrt(dv2) + impl_->longest_edge))
+    for (int f : impl_->faces_of[static_cast<size_t>(v)]) {
+      const Eigen::Vector3d q = closest_point_on_triangle(p, m.V.row(m.F(f, 0)).transpose(), m.V.row(m.F(f, 1)).transpose(),
+                                                          m.V.row(m.F(f, 2)).transpose());
+      best2 = std::min(best2, (q - p).squaredNorm());
+    }
+  return std::sqrt(best2);
 }
 
 double distance_to_mesh(const TriangleMesh& mesh, const Eigen::Vector3d& p) {

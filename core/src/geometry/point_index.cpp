@@ -35,6 +35,35 @@ int PointIndex::nearest(const Eigen::Vector3d& p, double* dist2) const {
   return static_cast<int>(idx);
 }
 
+namespace {
+
+// nanoflann result set keeping the single best point below a bound.
+struct BoundedNearest {
+  double best;
+  uint32_t index = 0;
+  bool found = false;
+  bool full() const { return true; }
+  bool addPoint(double d, uint32_t i) {
+    if (d < best || (d == best && found && i < index)) {
+      best = d;
+      index = i;
+      found = true;
+    }
+    return true;
+  }
+  double worstDist() const { return best; }
+};
+
+}  // namespace
+
+int PointIndex::nearest_within(const Eigen::Vector3d& p, double bound2, double* dist2) const {
+  BoundedNearest r{bound2};
+  impl_->tree->findNeighbors(r, p.data(), nanoflann::SearchParams());
+  if (!r.found) return -1;
+  if (dist2) *dist2 = r.best;
+  return static_cast<int>(r.index);
+}
+
 std::vector<int> PointIndex::knn(const Eigen::Vector3d& p, int k, std::vector<double>* dist2) const {
   std::vector<uint32_t> idx(static_cast<size_t>(k));
   std::vector<double> d2(static_cast<size_t>(k));

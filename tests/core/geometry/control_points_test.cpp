@@ -132,6 +132,18 @@ TEST(InsideTest, RaysThroughEdgesAndVerticesOfACube) {
   EXPECT_NEAR(distance_to_mesh(cube, Eigen::Vector3d(2.0, 2.0, 0.5)), std::sqrt(2.0), 1e-15);
 }
 
+TEST(InsideTest, LocalSurfaceDistanceEqualsBruteForce) {
+  const SurfaceDistance sd(bunny());
+  std::mt19937 rng(7);
+  const Eigen::AlignedBox3d box = bounding_box(bunny());
+  std::uniform_real_distribution<double> u(-0.2, 1.2);
+  for (int s = 0; s < 300; ++s) {
+    const Eigen::Vector3d t(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d p = box.min() + t.cwiseProduct(box.sizes());
+    EXPECT_NEAR(sd.distance(p), distance_to_mesh(bunny(), p), 1e-12) << p.transpose();
+  }
+}
+
 TEST(InteriorLattice, CubeCountIsAnalytic) {
   const TriangleMesh cube = testing::box_mesh(Eigen::Vector3d::Zero(), Eigen::Vector3d::Ones());
   // spacing 0.1: lattice centred in the box, 11 points per axis at 0, 0.1, ..

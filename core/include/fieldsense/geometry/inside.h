@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "fieldsense/geometry/mesh.h"
@@ -31,8 +32,26 @@ class InsideTester {
   int crossings(int axis, const Eigen::Vector3d& p) const;
 };
 
+/// Exact point-to-surface distance, local: the closest point lies on a
+/// triangle whose corners are all within (distance to the nearest vertex +
+/// the longest edge) of p, so only the triangles around those vertices are
+/// tested. Built once per mesh; queries are const and thread-safe.
+class SurfaceDistance {
+ public:
+  explicit SurfaceDistance(const TriangleMesh& mesh);
+  ~SurfaceDistance();
+  SurfaceDistance(SurfaceDistance&&) noexcept;
+  SurfaceDistance& operator=(SurfaceDistance&&) noexcept;
+  double distance(const Eigen::Vector3d& p) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
 /// Euclidean distance from p to the closest point of any triangle (brute
-/// force over all faces: for validating a few points, not for hot loops).
+/// force over all faces: the reference for SurfaceDistance, and for a few
+/// points).
 double distance_to_mesh(const TriangleMesh& mesh, const Eigen::Vector3d& p);
 
 /// Closest point on triangle (a, b, c) to p (Ericson, Real-Time Collision

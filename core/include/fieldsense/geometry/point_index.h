@@ -21,6 +21,10 @@ class PointIndex {
 
   /// Index of the nearest point and its squared distance (deterministic for a given point set).
   int nearest(const Eigen::Vector3d& p, double* dist2 = nullptr) const;
+  /// Nearest point among those with squared distance < bound2, or -1 if
+  /// there is none. A tight bound (e.g. from a neighbouring query) prunes
+  /// most of the tree: the grid sweeps of control-point selection use it.
+  int nearest_within(const Eigen::Vector3d& p, double bound2, double* dist2 = nullptr) const;
   /// The k nearest, closest first.
   std::vector<int> knn(const Eigen::Vector3d& p, int k, std::vector<double>* dist2 = nullptr) const;
   /// All points within `radius`, closest first.
