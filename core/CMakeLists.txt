@@ -26,6 +26,8 @@ add_library(fieldsense_core ${_fs_core_type}
   src/geometry/point_index.cpp
   src/geometry/subdivision.cpp
   src/geometry/tool_path.cpp
+  src/model/heat_model.cpp
+  src/model/thermal_network.cpp
   "${_fs_git_cpp}")
 add_library(fieldsense::core ALIAS fieldsense_core)
 add_dependencies(fieldsense_core fieldsense_git_info)

@@ -30,6 +30,10 @@ fieldsense_add_test(core_geometry_test
     core/geometry/subdivision_test.cpp
   LIBS fieldsense::core)
 
+fieldsense_add_test(core_model_test
+  SOURCES core/model/heat_model_test.cpp
+  LIBS fieldsense::core)
+
 if(FIELDSENSE_BUILD_RUNNER)
   fieldsense_add_test(runner_cli_test
     SOURCES runner/app/cli_test.cpp runner/app/inspect_test.cpp

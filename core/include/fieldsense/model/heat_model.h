@@ -1,0 +1,117 @@
+// The estimator's process model (paper Eqs. 1 and 5, docs/model.md): the
+// interface a filter steps through, and its implementation for the AM part,
+// a thermal network over the active control points that follows the
+// deposition (only the newest `active_layers` layers are estimated).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <memory>
+#include <vector>
+
+#include "fieldsense/geometry/am_part.h"
+#include "fieldsense/model/thermal_network.h"
+
+namespace fieldsense::model {
+
+/// What one model step [t0, t1] does to the state, in the order the filter
+/// applies it: remove `leaving` (state indices before the step), append
+/// `entering` (global point ids, with independent priors), then propagate
+/// through the implicit step M x(t1) = x(t0) + w + dt·b with w ~ N(0, diag W).
+struct ModelStep {
+  double t0 = 0, t1 = 0;
+  std::vector<int> leaving;        ///< indices into the previous state, ascending
+  std::vector<int> entering;       ///< global point ids appended after the survivors
+  Eigen::VectorXd entering_mean;   ///< K
+  Eigen::VectorXd entering_var;    ///< K²
+  Eigen::VectorXd mean;            ///< the mean at t1 through the nonlinear model (CVODE), new state order
+  Eigen::SparseMatrix<double> M;   ///< implicit-step matrix, the linearization at the mean at t0
+  Eigen::VectorXd W;               ///< diagonal process-noise covariance, K²
+  CvodeStats cvode;                ///< CVODE work of this step
+};
+
+/// A process model the filters can run. Implementations for other PDEs or
+/// discretizations plug in here (docs/model.md "Your own model").
+class HeatModel {
+ public:
+  virtual ~HeatModel() = default;
+  /// Number of points a state index can refer to (global ids 0..n-1).
+  virtual int num_points() const = 0;
+  /// Global ids of the points in the state, in state order.
+  virtual const std::vector<int>& active() const = 0;
+  /// Advances from t0 to t1 given the current state mean (size active()).
+  virtual ModelStep step(double t0, double t1, const Eigen::VectorXd& mean) = 0;
+};
+
+/// Material and boundary data (steel, 316L-like defaults). SI units.
+struct MaterialOptions {
+  double density = 7900;          ///< ρ, kg/m³
+  double specific_heat = 500;     ///< c_p, J/(kg·K)
+  double conductivity = 20;       ///< k, W/(m·K)
+  double emissivity = 0.7;        ///< ε, 0 switches radiation off
+  double convection = 15;         ///< h, W/(m²·K)
+  double ambient_temperature = 300;     ///< T_amb, K
+  double deposition_temperature = 1700; ///< prior mean of a new point, K
+  double substrate_temperature = 300;   ///< fixed temperature the first layer couples to, K
+  void validate() const;          ///< "model.material.<key> = v: must be ..."
+};
+
+struct HeatModelOptions {
+  MaterialOptions material;
+  int active_layers = 4;          ///< newest layers in the state
+  double dt = 0.15;               ///< s, filter step
+  double deposition_std = 50;     ///< prior standard deviation of a new point, K
+  /// Process-noise intensity q (K²/s): W_k = q·dt per point. Provisional
+  /// (docs/model.md): the calibration against the ground truth waits for the
+  /// ground-truth simulator.
+  double process_noise = 50;
+  double torch_noise = 0;         ///< extra intensity at the torch, K²/s
+  double torch_noise_radius = 0.004;  ///< m, Gaussian radius of the extra noise
+  bool radiation = true;          ///< include ε σ (T⁴ − T_amb⁴)
+  CvodeOptions cvode;
+  void validate() const;
+};
+
+/// The AM part's model: lattice control points of the part, capacities
+/// ρ c_p V, conductances k·(face area / spacing) between deposited
+/// neighbours, convection and radiation on exposed faces (walls, the faces
+/// toward not-yet-deposited neighbours, the top), the first layer coupled to
+/// the substrate and the lowest active layer to the retired layer below
+/// (its last estimate, fixed). A point enters when the deposit covers it;
+/// when a new layer starts, the oldest active layer leaves.
+class DepositionHeatModel final : public HeatModel {
+ public:
+  DepositionHeatModel(std::shared_ptr<const geometry::AmPart> part, const HeatModelOptions& options);
+
+  int num_points() const override { return part_->points.size(); }
+  const std::vector<int>& active() const override { return active_; }
+  ModelStep step(double t0, double t1, const Eigen::VectorXd& mean) override;
+
+  const HeatModelOptions& options() const { return options_; }
+  const geometry::AmPart& part() const { return *part_; }
+  /// Highest layer with a point in the state (-1 before the first deposit).
+  int top_layer() const { return top_layer_; }
+  /// The network over `ids` at time t: points deposited by t take part, the
+  /// others are frozen (their links carry G = 0, so the pattern does not
+  /// depend on t); with `as_deposited`, every id takes part (the
+  /// linearization of a step).
+  ThermalNetwork network(const std::vector<int>& ids, double t, bool as_deposited) const;
+
+ private:
+  std::shared_ptr<const geometry::AmPart> part_;
+  HeatModelOptions options_;
+  std::vector<int> active_;
+  std::vector<int> order_;            // global ids sorted by deposition time
+  size_t next_ = 0;                   // next entry of order_ to enter
+  int top_layer_ = -1;
+  Eigen::VectorXd boundary_T_;        // last estimate of retired points (NaN otherwise)
+  std::vector<std::array<int, 6>> nb_;  // lattice neighbours ±x, ±y, ±z (-1: none)
+  // The mean's integration set (active layers + the next one) and its CVODE.
+  int integ_lo_ = 0, integ_hi_ = -1;
+  std::vector<int> integ_ids_, integ_index_;
+  ThermalNetwork integ_net_;
+  size_t integ_links_ = 0;
+  std::unique_ptr<NetworkIntegrator> integrator_;
+};
+
+}  // namespace fieldsense::model

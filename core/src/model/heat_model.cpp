@@ -1,0 +1,230 @@
+#include "fieldsense/model/heat_model.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
+
+#include "fieldsense/error.h"
+
+namespace fieldsense::model {
+namespace {
+
+void in_range(const char* key, double v, double lo, double hi, const char* unit) {
+  if (!(std::isfinite(v) && v >= lo && v <= hi))
+    throw InputError(std::string(key) + " = " + std::to_string(v) + ": must be in [" + std::to_string(lo) + ", " +
+                     std::to_string(hi) + "] " + unit);
+}
+
+}  // namespace
+
+void MaterialOptions::validate() const {
+  in_range("model.material.density", density, 100, 30000, "kg/m³");
+  in_range("model.material.specific_heat", specific_heat, 50, 10000, "J/(kg·K)");
+  in_range("model.material.conductivity", conductivity, 0.01, 1000, "W/(m·K)");
+  in_range("model.material.emissivity", emissivity, 0, 1, "");
+  in_range("model.material.convection", convection, 0, 10000, "W/(m²·K)");
+  in_range("model.material.ambient_temperature", ambient_temperature, 1, 2000, "K");
+  in_range("model.material.deposition_temperature", deposition_temperature, 1, 6000, "K");
+  in_range("model.material.substrate_temperature", substrate_temperature, 1, 6000, "K");
+}
+
+void HeatModelOptions::validate() const {
+  material.validate();
+  if (active_layers < 1 || active_layers > 1000)
+    throw InputError("model.active_layers = " + std::to_string(active_layers) + ": must be in [1, 1000]");
+  in_range("model.dt", dt, 1e-6, 100, "s");
+  in_range("model.deposition_std", deposition_std, 1e-6, 1e4, "K");
+  in_range("model.process_noise", process_noise, 0, 1e8, "K²/s");
+  in_range("model.torch_noise", torch_noise, 0, 1e8, "K²/s");
+  in_range("model.torch_noise_radius", torch_noise_radius, 1e-6, 10, "m");
+  cvode.validate();
+}
+
+DepositionHeatModel::DepositionHeatModel(std::shared_ptr<const geometry::AmPart> part, const HeatModelOptions& options)
+    : part_(std::move(part)), options_(options) {
+  options_.validate();
+  const geometry::AmPart& p = *part_;
+  const int n = p.points.size();
+  order_.resize(static_cast<size_t>(n));
+  std::iota(order_.begin(), order_.end(), 0);
+  std::stable_sort(order_.begin(), order_.end(), [&](int a, int b) {
+    return p.deposition_time[static_cast<size_t>(a)] < p.deposition_time[static_cast<size_t>(b)];
+  });
+  boundary_T_ = Eigen::VectorXd::Constant(n, std::nan(""));
+  std::map<std::array<int, 3>, int> index;
+  for (int i = 0; i < n; ++i) index[p.ijk[static_cast<size_t>(i)]] = i;
+  nb_.assign(static_cast<size_t>(n), {-1, -1, -1, -1, -1, -1});
+  for (int i = 0; i < n; ++i)
+    for (int a = 0; a < 3; ++a)
+      for (int s = 0; s < 2; ++s) {
+        std::array<int, 3> q = p.ijk[static_cast<size_t>(i)];
+        q[static_cast<size_t>(a)] += s ? -1 : 1;
+        auto it = index.find(q);
+        if (it != index.end()) nb_[static_cast<size_t>(i)][static_cast<size_t>(2 * a + s)] = it->second;
+      }
+}
+
+ThermalNetwork DepositionHeatModel::network(const std::vector<int>& ids, double t, bool as_deposited) const {
+  const geometry::AmPart& p = *part_;
+  const MaterialOptions& mat = options_.material;
+  const Eigen::Vector3d h = p.lattice_spacing;
+  const double face[3] = {h.y() * h.z(), h.x() * h.z(), h.x() * h.y()};  // face normal to x, y, z
+  ThermalNetwork net;
+  net.ambient = mat.ambient_temperature;
+  net.convection = mat.convection;
+  net.emissivity = options_.radiation ? mat.emissivity : 0.0;
+  const int n = static_cast<int>(ids.size());
+  net.resize(n);
+  std::map<int, int> local;
+  for (int k = 0; k < n; ++k) local[ids[static_cast<size_t>(k)]] = k;
+  // A point not deposited by t is frozen (no flows, no losses) and its
+  // links carry G = 0, so the link list — the Jacobian's pattern — is the
+  // same at every t for the same ids.
+  auto deposited = [&](int g) { return as_deposited || p.deposited(g, t); };
+  for (int k = 0; k < n; ++k) {
+    const int g = ids[static_cast<size_t>(k)];
+    net.capacity[k] = mat.density * mat.specific_heat * h.prod();
+    const bool here = deposited(g);
+    for (int a = 0; a < 3; ++a)
+      for (int s = 0; s < 2; ++s) {
+        const int q = nb_[static_cast<size_t>(g)][static_cast<size_t>(2 * a + s)];
+        const bool down = a == 2 && s == 1;
+        const auto lq = q >= 0 ? local.find(q) : local.end();
+        if (lq != local.end()) {
+          const bool both = here && deposited(q);
+          if (lq->second > k) net.links.push_back({k, lq->second, both ? mat.conductivity * face[a] / h[a] : 0.0});
+          if (here && !both) net.exposed_area[k] += face[a];  // toward material not laid yet
+        } else if (!here) {
+          continue;
+        } else if (down) {
+          // Below: the retired layer's last estimate, or the substrate.
+          if (q >= 0 && std::isfinite(boundary_T_[q])) {
+            net.fixed_G[k] += mat.conductivity * face[2] / h[2];
+            net.fixed_T[k] = boundary_T_[q];
+          } else if (q < 0) {
+            net.fixed_G[k] += mat.conductivity * face[2] / (0.5 * h[2]);
+            net.fixed_T[k] = mat.substrate_temperature;
+          }
+        } else if (q < 0 || !p.deposited(q, t)) {
+          // Outside the part, or a neighbour outside the state not laid yet.
+          net.exposed_area[k] += face[a];
+        }
+      }
+  }
+  return net;
+}
+
+ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd& mean) {
+  if (mean.size() != static_cast<Eigen::Index>(active_.size()))
+    throw InputError("DepositionHeatModel::step: mean has " + std::to_string(mean.size()) + " entries, the state " +
+                     std::to_string(active_.size()));
+  if (!(t1 > t0)) throw InputError("DepositionHeatModel::step: t1 = " + std::to_string(t1) + " must exceed t0 = " + std::to_string(t0));
+  const geometry::AmPart& p = *part_;
+  ModelStep st;
+  st.t0 = t0;
+  st.t1 = t1;
+  // Entering: deposited in (t0, t1] (and anything earlier not yet entered).
+  std::vector<int> entering;
+  while (next_ < order_.size() && p.deposition_time[static_cast<size_t>(order_[next_])] <= t1)
+    entering.push_back(order_[next_++]);
+  int new_top = top_layer_;
+  for (int g : entering) new_top = std::max(new_top, p.layer[static_cast<size_t>(g)]);
+  // Leaving: layers below the window once a new layer starts. Their last
+  // estimate becomes the boundary temperature of the layer above.
+  const int lowest = new_top - options_.active_layers + 1;
+  std::vector<int> survivors;
+  Eigen::VectorXd x0(static_cast<Eigen::Index>(active_.size() + entering.size()));
+  Eigen::Index m = 0;
+  for (size_t k = 0; k < active_.size(); ++k) {
+    const int g = active_[k];
+    if (p.layer[static_cast<size_t>(g)] < lowest) {
+      st.leaving.push_back(static_cast<int>(k));
+      boundary_T_[g] = mean[static_cast<Eigen::Index>(k)];
+    } else {
+      survivors.push_back(g);
+      x0[m++] = mean[static_cast<Eigen::Index>(k)];
+    }
+  }
+  // Entering points of layers already below the window (possible only with
+  // very coarse steps) go straight to the boundary.
+  for (int g : entering) {
+    if (p.layer[static_cast<size_t>(g)] < lowest) {
+      boundary_T_[g] = options_.material.deposition_temperature;
+      continue;
+    }
+    st.entering.push_back(g);
+    survivors.push_back(g);
+    x0[m++] = options_.material.deposition_temperature;
+  }
+  x0.conservativeResize(m);
+  active_ = std::move(survivors);
+  top_layer_ = new_top;
+  const auto ne = static_cast<Eigen::Index>(st.entering.size());
+  st.entering_mean = Eigen::VectorXd::Constant(ne, options_.material.deposition_temperature);
+  st.entering_var = Eigen::VectorXd::Constant(ne, options_.deposition_std * options_.deposition_std);
+
+  // The linearization at the mean at t0, every state point taking part.
+  const double dt = t1 - t0;
+  {
+    const ThermalNetwork net = network(active_, t0, true);
+    st.M = implicit_step_matrix(net.jacobian(x0), dt);
+  }
+  // Process noise: white, optionally larger near the torch.
+  st.W = Eigen::VectorXd::Constant(m, options_.process_noise * dt);
+  if (options_.torch_noise > 0) {
+    const Eigen::Vector3d torch = p.path.position(t0);
+    const double r2 = options_.torch_noise_radius * options_.torch_noise_radius;
+    for (Eigen::Index k = 0; k < m; ++k) {
+      const double d2 = (p.points.p_WP.row(active_[static_cast<size_t>(k)]).transpose() - torch).squaredNorm();
+      st.W[k] += options_.torch_noise * dt * std::exp(-d2 / r2);
+    }
+  }
+  // The mean through the nonlinear model: CVODE between deposition events.
+  // A point not yet deposited holds its deposition temperature until its time.
+  std::vector<double> stops;
+  for (int g : st.entering) {
+    const double td = p.deposition_time[static_cast<size_t>(g)];
+    if (td > t0 && td < t1) stops.push_back(td);
+  }
+  std::sort(stops.begin(), stops.end());
+  stops.erase(std::unique(stops.begin(), stops.end()), stops.end());
+  stops.push_back(t1);
+  // The integration set: every point of the active layers and of the layer
+  // after them. It changes only when a layer starts, so its network pattern,
+  // CVODE memory and KLU analysis persist across steps; points not yet
+  // deposited are frozen at the deposition temperature until their time.
+  const int hi_layer = new_top + 1;
+  if (!integrator_ || integ_lo_ != lowest || integ_hi_ != hi_layer) {
+    integ_lo_ = lowest;
+    integ_hi_ = hi_layer;
+    integ_ids_.clear();
+    for (int g : order_)
+      if (p.layer[static_cast<size_t>(g)] >= lowest && p.layer[static_cast<size_t>(g)] <= hi_layer) integ_ids_.push_back(g);
+    integ_index_.assign(static_cast<size_t>(p.points.size()), -1);
+    for (size_t k = 0; k < integ_ids_.size(); ++k) integ_index_[static_cast<size_t>(integ_ids_[k])] = static_cast<int>(k);
+    integrator_.reset();
+    integ_net_ = network(integ_ids_, t0, false);
+    integ_links_ = integ_net_.links.size();
+    integrator_ = std::make_unique<NetworkIntegrator>(integ_net_, options_.cvode);
+  }
+  Eigen::VectorXd y = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(integ_ids_.size()),
+                                                options_.material.deposition_temperature);
+  for (Eigen::Index k = 0; k < m; ++k) y[integ_index_[static_cast<size_t>(active_[static_cast<size_t>(k)])]] = x0[k];
+  const CvodeStats before = integrator_->stats();
+  double ta = t0;
+  for (double tb : stops) {
+    if (!(tb > ta)) continue;
+    integ_net_ = network(integ_ids_, ta, false);
+    FIELDSENSE_DEMAND(integ_net_.links.size() == integ_links_);
+    integrator_->integrate(y, ta, tb);
+    ta = tb;
+  }
+  st.mean.resize(m);
+  for (Eigen::Index k = 0; k < m; ++k) st.mean[k] = y[integ_index_[static_cast<size_t>(active_[static_cast<size_t>(k)])]];
+  st.cvode = integrator_->stats();
+  st.cvode -= before;
+  return st;
+}
+
+}  // namespace fieldsense::model
