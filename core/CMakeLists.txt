@@ -17,6 +17,9 @@ endif()
 add_library(fieldsense_core ${_fs_core_type}
   src/blas.cpp
   src/version.cpp
+  src/filter/cholmod_cholesky.cpp
+  src/filter/dense_kalman_filter.cpp
+  src/filter/information_filter.cpp
   src/geometry/am_part.cpp
   src/geometry/control_points.cpp
   src/geometry/inside.cpp

@@ -30,6 +30,12 @@ fieldsense_add_test(core_geometry_test
     core/geometry/subdivision_test.cpp
   LIBS fieldsense::core)
 
+fieldsense_add_test(core_filter_test
+  SOURCES core/filter/filter_test.cpp
+  LIBS fieldsense::core SuiteSparse::CHOLMOD)
+# White-box tests of core/src details (the CHOLMOD wrapper).
+target_include_directories(core_filter_test PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
+
 fieldsense_add_test(core_model_test
   SOURCES core/model/heat_model_test.cpp
   LIBS fieldsense::core)

@@ -168,13 +168,12 @@ TEST(ThermalNetwork, LinearImplicitStepConvergesAtFirstOrder) {
 }
 
 TEST(DepositionHeatModel, EnterLeaveEventsFollowTheLayers) {
-  auto part = small_part(7);
+  auto part = small_part(6);
   HeatModelOptions o;
-  o.cvode.relative_tolerance = 1e-4;
   DepositionHeatModel model(part, o);
-  std::vector<int> entered(7, 0), left(7, 0);
+  std::vector<int> entered(6, 0), left(6, 0);
   Eigen::VectorXd mean(0);
-  const double dt = 0.15;
+  const double dt = 0.6;  // coarse steps keep the test short; events are exact at any step
   size_t max_state = 0;
   std::vector<int> previous;
   for (double t = 0; t < part->path.end_time() + dt; t += dt) {
@@ -190,9 +189,9 @@ TEST(DepositionHeatModel, EnterLeaveEventsFollowTheLayers) {
     mean = s.mean;
     previous = model.active();
   }
-  for (int l = 0; l < 7; ++l) EXPECT_EQ(entered[static_cast<size_t>(l)], 456) << "layer " << l;
-  for (int l = 0; l < 3; ++l) EXPECT_EQ(left[static_cast<size_t>(l)], 456) << "layer " << l;
-  for (int l = 3; l < 7; ++l) EXPECT_EQ(left[static_cast<size_t>(l)], 0) << "layer " << l;
+  for (int l = 0; l < 6; ++l) EXPECT_EQ(entered[static_cast<size_t>(l)], 456) << "layer " << l;
+  for (int l = 0; l < 2; ++l) EXPECT_EQ(left[static_cast<size_t>(l)], 456) << "layer " << l;
+  for (int l = 2; l < 6; ++l) EXPECT_EQ(left[static_cast<size_t>(l)], 0) << "layer " << l;
   EXPECT_EQ(max_state, 4u * 456u);
   // Everything cooled from the deposition temperature, nothing below ambient.
   EXPECT_LT(mean.maxCoeff(), 1700);

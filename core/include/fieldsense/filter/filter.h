@@ -1,0 +1,143 @@
+// The belief over the active control points and its two implementations:
+// the sparse information filter (the estimator) and the exact dense
+// covariance-form Kalman filter (the paper's Eq. 7, the yardstick).
+// docs/filter.md states the approximation and its measured accuracy.
+//
+// Thread safety: the const queries of a filter may run concurrently only
+// where the implementation says so; mutating calls never.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace fieldsense::filter {
+
+/// Interface shared by both filters (SUNDIALS' op-table idea): a runner can
+/// repeat any run with the exact filter to check the sparse one.
+class Filter {
+ public:
+  virtual ~Filter() = default;
+  virtual int size() const = 0;
+  virtual const Eigen::VectorXd& mean() const = 0;
+
+  /// Appends independent variables with the given prior means and variances.
+  virtual void add_variables(const Eigen::VectorXd& mean, const Eigen::VectorXd& variance) = 0;
+  /// Marginalizes the variables at `indices` (ascending) out of the belief.
+  virtual void remove_variables(const std::vector<int>& indices) = 0;
+  /// Prediction through the implicit step M x_{k+1} = x_k + w + dt·b,
+  /// w ~ N(0, diag W): the covariance becomes M⁻¹(P + W)M⁻ᵀ; the mean is
+  /// the model's (`mean`, e.g. CVODE through the nonlinear model).
+  virtual void predict(const Eigen::SparseMatrix<double>& M, const Eigen::VectorXd& W, const Eigen::VectorXd& mean) = 0;
+  /// Measurement z = C x + v, v ~ N(0, diag V) (paper Eq. 6). Non-finite
+  /// entries of z or V throw InputError naming the index.
+  virtual void update(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z) = 0;
+
+  /// diag P.
+  virtual Eigen::VectorXd marginal_variances() const = 0;
+  /// P restricted to `indices` (in that order).
+  virtual Eigen::MatrixXd covariance_block(const std::vector<int>& indices) const = 0;
+  /// log det P⁻¹.
+  virtual double log_det_information() const = 0;
+
+  /// (x − x̂)ᵀ P⁻¹ (x − x̂) against a true state.
+  virtual double nees(const Eigen::VectorXd& x_true) const = 0;
+};
+
+/// Checks z and V of an update (finite, V > 0, sizes), naming the index.
+void check_measurement(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z, int n);
+
+/// The exact dense covariance-form Kalman filter with the Joseph update
+/// (Sehr et al. Eq. 7): O(n³) per step, for n up to a few thousand.
+class DenseKalmanFilter final : public Filter {
+ public:
+  int size() const override { return static_cast<int>(x_.size()); }
+  const Eigen::VectorXd& mean() const override { return x_; }
+  void add_variables(const Eigen::VectorXd& mean, const Eigen::VectorXd& variance) override;
+  void remove_variables(const std::vector<int>& indices) override;
+  void predict(const Eigen::SparseMatrix<double>& M, const Eigen::VectorXd& W, const Eigen::VectorXd& mean) override;
+  void update(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z) override;
+  Eigen::VectorXd marginal_variances() const override { return P_.diagonal(); }
+  Eigen::MatrixXd covariance_block(const std::vector<int>& indices) const override;
+  double log_det_information() const override;
+  double nees(const Eigen::VectorXd& x_true) const override;
+  const Eigen::MatrixXd& covariance() const { return P_; }
+
+ private:
+  Eigen::VectorXd x_;
+  Eigen::MatrixXd P_;
+};
+
+struct InformationFilterOptions {
+  /// The information matrix is kept on the k-ring of the model's graph
+  /// (the pattern of M): k = pattern_rings. Larger k: more accurate,
+  /// costlier (docs/filter.md has the measurements).
+  int pattern_rings = 2;
+  /// Extra rings on which the intermediate S = (P + W)⁻¹ is computed before
+  /// the one truncation; 2 makes Mᵀ S M exact on the k-ring.
+  int padding_rings = 2;
+  /// Replace the entries dropped by the truncation with their absolute row
+  /// sums on the diagonal (conservative: never more information than exact).
+  bool compensate = false;
+  void validate() const;  ///< "filter.pattern_rings = 0: must be ≥ 1"
+};
+
+/// Summary of the last operation, Ceres-style: what was asked and what ran.
+struct InformationFilterSummary {
+  int pattern_rings_used = 0;
+  int size = 0;
+  long information_nonzeros = 0;  ///< stored entries of Y
+  long factor_nonzeros = 0;       ///< of the last factor used by a prediction
+  double factor_flops = 0;        ///< CHOLMOD's count for that factorization
+  double predict_seconds = 0, update_seconds = 0;
+};
+
+/// The sparse information filter: Y = P⁻¹ on a k-ring pattern (CHOLMOD),
+/// the mean kept beside it. Exact update; approximate prediction
+/// Y⁻ = trunc_k(Mᵀ S M), S = W⁻¹ − W⁻¹ (Y + W⁻¹)⁻¹ W⁻¹ with (Y + W⁻¹)⁻¹ on
+/// the (k + padding)-ring by selected inversion.
+class InformationFilter final : public Filter {
+ public:
+  explicit InformationFilter(const InformationFilterOptions& options = {});
+  ~InformationFilter() override;
+
+  int size() const override { return static_cast<int>(x_.size()); }
+  const Eigen::VectorXd& mean() const override { return x_; }
+  void add_variables(const Eigen::VectorXd& mean, const Eigen::VectorXd& variance) override;
+  void remove_variables(const std::vector<int>& indices) override;
+  void predict(const Eigen::SparseMatrix<double>& M, const Eigen::VectorXd& W, const Eigen::VectorXd& mean) override;
+  void update(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z) override;
+  Eigen::VectorXd marginal_variances() const override;
+  Eigen::MatrixXd covariance_block(const std::vector<int>& indices) const override;
+  double log_det_information() const override;
+  double nees(const Eigen::VectorXd& x_true) const override;
+
+  /// Y (both triangles stored).
+  const Eigen::SparseMatrix<double>& information() const { return Y_; }
+  const InformationFilterSummary& summary() const { return summary_; }
+
+ private:
+  struct Factor;
+  InformationFilterOptions options_;
+  Eigen::VectorXd x_;
+  Eigen::SparseMatrix<double> Y_;
+  mutable std::unique_ptr<Factor> factor_;  // Cholesky of Y, computed on demand
+  mutable bool factor_valid_ = false;
+  InformationFilterSummary summary_;
+  const Factor& factor() const;
+};
+
+/// Quantile of the standard normal distribution (Acklam's rational
+/// approximation refined by one Halley step: |error| < 1e-12).
+double normal_quantile(double p);
+/// Quantile of the χ² distribution with `dof` degrees of freedom
+/// (Wilson–Hilferty; relative error < 1e-3 for dof ≥ 30): the NEES band.
+double chi_squared_quantile(int dof, double p);
+
+/// The k-ring pattern of a graph given as a sparse matrix's pattern
+/// (diagonal included): entry (i, j) iff the graph distance is ≤ k.
+Eigen::SparseMatrix<double> ring_pattern(const Eigen::SparseMatrix<double>& graph, int k);
+
+}  // namespace fieldsense::filter

@@ -1,0 +1,73 @@
+// RAII wrapper of a CHOLMOD Cholesky factorization of a sparse symmetric
+// positive definite matrix given as an Eigen matrix (lower triangle used).
+// Private to core: CHOLMOD types never reach the public headers.
+#pragma once
+
+#include <cholmod.h>
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <string>
+#include <vector>
+
+namespace fieldsense::filter::detail {
+
+/// One cholmod_common; each thread that calls CHOLMOD needs its own.
+class CholmodCommon {
+ public:
+  CholmodCommon();
+  ~CholmodCommon();
+  CholmodCommon(const CholmodCommon&) = delete;
+  CholmodCommon& operator=(const CholmodCommon&) = delete;
+  cholmod_common* get() { return &c_; }
+
+ private:
+  cholmod_common c_;
+};
+
+/// Entries of A⁻¹ on the pattern of the Cholesky factor (selected inversion).
+struct SelectedInverse {
+  std::vector<int> colptr, rowind;  ///< the factor's lower pattern, permuted ordering
+  std::vector<double> values;       ///< Z = (P A Pᵀ)⁻¹ on that pattern
+  std::vector<int> perm, inv_perm;  ///< row k of P A Pᵀ is row perm[k] of A
+  /// (A⁻¹)_ij if (i, j) lies on the pattern; NaN otherwise.
+  double at(int i, int j) const;
+};
+
+class SparseCholesky {
+ public:
+  SparseCholesky();
+  ~SparseCholesky();
+  SparseCholesky(const SparseCholesky&) = delete;
+  SparseCholesky& operator=(const SparseCholesky&) = delete;
+
+  /// Symbolic analysis (fill-reducing ordering) of A's pattern, explicit
+  /// zeros included. Re-done only when the pattern changes.
+  void analyze(const Eigen::SparseMatrix<double>& A);
+  /// Numeric factorization; analyzes first if A's pattern differs from the
+  /// analyzed one. Throws NumericalError naming `what`, the CHOLMOD status
+  /// and the column where the matrix is not positive definite.
+  void factorize(const Eigen::SparseMatrix<double>& A, const std::string& what);
+  Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
+  Eigen::MatrixXd solve(const Eigen::MatrixXd& B) const;
+  /// log det A = 2 Σ log L_jj (LLᵀ) or Σ log D_jj (LDLᵀ).
+  double log_det() const;
+  /// Floating-point operations of the last numeric factorization (CHOLMOD's count).
+  double flops() const { return flops_; }
+  /// Z = A⁻¹ on the factor's pattern (Takahashi recurrences on a simplicial
+  /// LLᵀ copy of the factor).
+  SelectedInverse selected_inverse() const;
+  int rows() const { return n_; }
+
+ private:
+  mutable CholmodCommon common_;
+  cholmod_factor* L_ = nullptr;
+  int n_ = 0;
+  std::vector<int> pattern_p_, pattern_i_;
+  double flops_ = 0;
+};
+
+/// A non-owning cholmod_sparse view of a compressed Eigen matrix.
+cholmod_sparse view(const Eigen::SparseMatrix<double>& A, int stype);
+
+}  // namespace fieldsense::filter::detail

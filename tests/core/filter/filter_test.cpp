@@ -1,0 +1,252 @@
+// References: the exact dense covariance-form Kalman filter (Joseph form)
+// and dense inverses/determinants of the same matrices.
+#include "fieldsense/filter/filter.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/SparseLU>
+#include <Eigen/Eigenvalues>
+#include <iostream>
+#include <random>
+
+#include "fieldsense/error.h"
+#include "fieldsense/geometry/neighbour_graph.h"
+#include "fieldsense/model/thermal_network.h"
+#include "filter/cholmod_cholesky.h"
+
+namespace fieldsense::filter {
+namespace {
+
+using SpMat = Eigen::SparseMatrix<double>;
+
+// The prototype of the issue: a 12 × 8 × 4 lattice, 2 mm spacing, steel,
+// convection on the exterior faces; its implicit step at dt = 0.15 s.
+struct GridProblem {
+  int nx = 12, ny = 8, nz = 4;
+  std::vector<std::array<int, 3>> ijk;
+  model::ThermalNetwork net;
+  SpMat M;
+  std::vector<int> exterior;
+  double dt = 0.15;
+  GridProblem() {
+    for (int k = 0; k < nz; ++k)
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) ijk.push_back({i, j, k});
+    const Eigen::Vector3d h(0.002, 0.002, 0.002);
+    const geometry::NeighbourGraph g = geometry::lattice_graph(ijk, h);
+    net.ambient = 300;
+    net.resize(static_cast<int>(ijk.size()));
+    net.convection = 15;
+    for (int p = 0; p < net.size(); ++p) {
+      net.capacity[p] = 7900 * 500 * h.prod();
+      const auto& c = ijk[static_cast<size_t>(p)];
+      const int faces = (c[0] == 0) + (c[0] == nx - 1) + (c[1] == 0) + (c[1] == ny - 1) + (c[2] == nz - 1);
+      net.exposed_area[p] = faces * h.x() * h.y();
+      if (c[2] == 0) {  // on a plate
+        net.fixed_G[p] = 20 * h.x() * h.y() / (0.5 * h.z());
+        net.fixed_T[p] = 300;
+      }
+      if (faces > 0) exterior.push_back(p);
+    }
+    for (const auto& e : g.edges) net.links.push_back({e.i, e.j, 20 * e.factor});
+    M = model::implicit_step_matrix(net.jacobian(Eigen::VectorXd::Constant(net.size(), 800)), dt);
+  }
+  int n() const { return net.size(); }
+};
+
+// Point measurements of `points`.
+SpMat selector(const std::vector<int>& points, int n) {
+  SpMat C(static_cast<Eigen::Index>(points.size()), n);
+  std::vector<Eigen::Triplet<double>> t;
+  for (size_t r = 0; r < points.size(); ++r) t.emplace_back(static_cast<int>(r), points[r], 1.0);
+  C.setFromTriplets(t.begin(), t.end());
+  return C;
+}
+
+SpMat random_spd(int n, unsigned seed) {
+  // 2-D grid Laplacian + a random positive diagonal.
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.1, 2.0);
+  const int side = static_cast<int>(std::ceil(std::sqrt(n)));
+  std::vector<Eigen::Triplet<double>> t;
+  for (int i = 0; i < n; ++i) {
+    t.emplace_back(i, i, 4.0 + u(rng));
+    if ((i + 1) % side != 0 && i + 1 < n) t.emplace_back(i, i + 1, -u(rng) * 0.9), t.emplace_back(i + 1, i, t.back().value());
+    if (i + side < n) t.emplace_back(i, i + side, -u(rng) * 0.9), t.emplace_back(i + side, i, t.back().value());
+  }
+  SpMat A(n, n);
+  A.setFromTriplets(t.begin(), t.end());
+  return A;
+}
+
+// Reference: published χ² quantiles (e.g. NIST/SEMATECH tables) and the
+// standard normal's 97.5% point.
+TEST(Consistency, ChiSquaredQuantiles) {
+  EXPECT_NEAR(normal_quantile(0.975), 1.959963984540054, 1e-12);
+  EXPECT_NEAR(normal_quantile(0.001), -3.090232306167813, 1e-11);
+  EXPECT_NEAR(chi_squared_quantile(100, 0.975), 129.5612, 0.05);
+  EXPECT_NEAR(chi_squared_quantile(100, 0.025), 74.2219, 0.05);
+  EXPECT_NEAR(chi_squared_quantile(1000, 0.975), 1089.531, 0.1);
+}
+
+TEST(SelectedInversion, MatchesTheDenseInverse) {
+  const SpMat A = random_spd(600, 1);
+  detail::SparseCholesky chol;
+  chol.factorize(A, "test");
+  const detail::SelectedInverse Z = chol.selected_inverse();
+  const Eigen::MatrixXd Ainv = Eigen::MatrixXd(A).inverse();
+  double worst = 0;
+  for (int c = 0; c < A.outerSize(); ++c)
+    for (SpMat::InnerIterator it(A, c); it; ++it)
+      worst = std::max(worst, std::abs(Z.at(static_cast<int>(it.row()), c) - Ainv(it.row(), c)) / std::abs(Ainv(it.row(), c)));
+  EXPECT_LT(worst, 1e-10);
+  const Eigen::LLT<Eigen::MatrixXd> llt{Eigen::MatrixXd(A)};
+  const double logdet = 2 * Eigen::MatrixXd(llt.matrixL()).diagonal().array().log().sum();
+  EXPECT_NEAR(chol.log_det(), logdet, 1e-10 * std::abs(logdet));
+}
+
+TEST(SelectedInversion, IndefiniteMatrixNamesTheColumn) {
+  SpMat A = random_spd(50, 2);
+  A.coeffRef(20, 20) = -100;
+  detail::SparseCholesky chol;
+  try {
+    chol.factorize(A, "step 7");
+    FAIL();
+  } catch (const NumericalError& e) {
+    EXPECT_NE(std::string(e.what()).find("step 7"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("not positive definite"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("at column"), std::string::npos) << e.what();
+  }
+}
+
+TEST(InformationFilter, QueriesMatchTheDenseFilterExactly) {
+  // Same prior, one prediction with exact information (k large enough to
+  // hold the whole inverse for this tiny problem), one update.
+  GridProblem g;
+  InformationFilter sparse;
+  DenseKalmanFilter dense;
+  const Eigen::VectorXd m0 = Eigen::VectorXd::Constant(g.n(), 1000), v0 = Eigen::VectorXd::Constant(g.n(), 2500);
+  sparse.add_variables(m0, v0);
+  dense.add_variables(m0, v0);
+  std::vector<int> seen(g.exterior.begin(), g.exterior.begin() + 40);
+  const SpMat C = selector(seen, g.n());
+  const Eigen::VectorXd V = Eigen::VectorXd::Constant(40, 9.0), z = Eigen::VectorXd::LinSpaced(40, 900, 1100);
+  sparse.update(C, V, z);
+  dense.update(C, V, z);
+  EXPECT_LT((sparse.mean() - dense.mean()).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT(((sparse.marginal_variances() - dense.marginal_variances()).array() / dense.marginal_variances().array()).abs().maxCoeff(), 1e-10);
+  const std::vector<int> block = {0, 5, 17, 100, 383};
+  EXPECT_LT((sparse.covariance_block(block) - dense.covariance_block(block)).cwiseAbs().maxCoeff(), 1e-10 * 2500);
+  EXPECT_NEAR(sparse.log_det_information(), dense.log_det_information(), 1e-10 * std::abs(dense.log_det_information()));
+  const Eigen::VectorXd xt = Eigen::VectorXd::Constant(g.n(), 1010);
+  EXPECT_NEAR(sparse.nees(xt), dense.nees(xt), 1e-9 * dense.nees(xt));
+}
+
+TEST(InformationFilter, BadMeasurementsAreRejectedWithTheIndex) {
+  InformationFilter f;
+  f.add_variables(Eigen::VectorXd::Constant(3, 1000), Eigen::VectorXd::Constant(3, 100));
+  const SpMat C = selector({0, 2}, 3);
+  try {
+    f.update(C, Eigen::Vector2d(9, 9), Eigen::Vector2d(1000, std::nan("")));
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("measurement 1"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(f.update(C, Eigen::Vector2d(9, -1), Eigen::Vector2d(1000, 1000)), InputError);
+  EXPECT_THROW(InformationFilter(InformationFilterOptions{0, 2}), InputError);
+}
+
+struct Comparison {
+  double mean_rel = 0, max_rel = 0, min_ratio = 1e9;
+};
+
+Comparison compare(const Filter& sparse, const Filter& dense) {
+  const Eigen::VectorXd s = sparse.marginal_variances().cwiseSqrt(), d = dense.marginal_variances().cwiseSqrt();
+  const Eigen::ArrayXd r = s.array() / d.array();
+  return {(r - 1).abs().mean(), (r - 1).abs().maxCoeff(), r.minCoeff()};
+}
+
+// With a pattern that holds every entry, the prediction involves no
+// truncation: Y⁻ = Mᵀ (Y⁻¹ + W)⁻¹ M through selected inversion and
+// Woodbury must equal the dense M⁻¹ (P + W) M⁻ᵀ to rounding, through
+// predictions, updates and the marginalization of a layer.
+TEST(InformationFilter, UntruncatedPredictionEqualsTheDenseFilter) {
+  GridProblem g;
+  const Eigen::VectorXd W = Eigen::VectorXd::Constant(g.n(), 67 * g.dt);
+  InformationFilterOptions o;
+  o.pattern_rings = 40;  // beyond the grid's diameter: the full pattern
+  o.padding_rings = 0;
+  o.compensate = false;
+  InformationFilter sparse(o);
+  DenseKalmanFilter dense;
+  sparse.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
+  dense.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
+  Eigen::SparseLU<SpMat> lu(g.M);
+  for (int c = 0; c < 3; ++c) {
+    for (int s = 0; s < 5; ++s) {
+      sparse.predict(g.M, W, lu.solve(sparse.mean()));
+      dense.predict(g.M, W, lu.solve(dense.mean()));
+    }
+    std::vector<int> seen;
+    for (size_t e = c % 2; e < g.exterior.size(); e += 2) seen.push_back(g.exterior[e]);
+    const SpMat C = selector(seen, g.n());
+    const Eigen::VectorXd V = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(seen.size()), 9.0);
+    const Eigen::VectorXd z = Eigen::VectorXd::LinSpaced(V.size(), 900, 1000);
+    sparse.update(C, V, z);
+    dense.update(C, V, z);
+  }
+  Comparison k = compare(sparse, dense);
+  EXPECT_LT(k.max_rel, 1e-8);
+  EXPECT_LT((sparse.mean() - dense.mean()).cwiseAbs().maxCoeff(), 1e-7);
+  std::vector<int> bottom(static_cast<size_t>(g.nx * g.ny));
+  for (size_t i = 0; i < bottom.size(); ++i) bottom[i] = static_cast<int>(i);
+  sparse.remove_variables(bottom);
+  dense.remove_variables(bottom);
+  ASSERT_EQ(sparse.size(), dense.size());
+  k = compare(sparse, dense);
+  EXPECT_LT(k.max_rel, 1e-8);
+  EXPECT_LT((sparse.mean() - dense.mean()).cwiseAbs().maxCoeff(), 1e-7);
+}
+
+// The first prediction from independent priors is exact on the 2-ring:
+// Y⁻ = Mᵀ (P₀ + W)⁻¹ M has the pattern of MᵀM.
+TEST(InformationFilter, FirstPredictionIsExactOnTheTwoRing) {
+  GridProblem g;
+  const Eigen::VectorXd W = Eigen::VectorXd::Constant(g.n(), 67 * g.dt);
+  InformationFilter sparse;
+  DenseKalmanFilter dense;
+  sparse.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
+  dense.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
+  sparse.predict(g.M, W, sparse.mean());
+  dense.predict(g.M, W, dense.mean());
+  EXPECT_LT(compare(sparse, dense).max_rel, 1e-10);
+  EXPECT_EQ(sparse.summary().pattern_rings_used, 2);
+  EXPECT_GT(sparse.summary().factor_flops, 0);
+}
+
+// Known limitation (docs/filter.md, issue 5 not resolved): truncating the
+// propagated precision to a k-ring loses positive definiteness after a few
+// predictions from diffuse priors on this prototype, for k up to 6. The test
+// pins the failure mode — a NumericalError naming the factorization and the
+// column, never a silent wrong answer.
+TEST(InformationFilter, TruncatedPredictionFailsLoudlyWhenIndefinite) {
+  GridProblem g;
+  const Eigen::VectorXd W = Eigen::VectorXd::Constant(g.n(), 67 * g.dt);
+  InformationFilterOptions o;
+  o.compensate = false;
+  InformationFilter sparse(o);
+  sparse.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
+  bool failed = false;
+  try {
+    for (int s = 0; s < 40; ++s) sparse.predict(g.M, W, sparse.mean());
+  } catch (const NumericalError& e) {
+    failed = true;
+    EXPECT_NE(std::string(e.what()).find("factorization of Y + W⁻¹"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("at column"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(failed) << "the k = 2 truncation stayed positive definite: update docs/filter.md and issue 5";
+}
+
+}  // namespace
+}  // namespace fieldsense::filter
