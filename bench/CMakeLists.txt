@@ -11,6 +11,7 @@ function(fieldsense_add_bench name)
 endfunction()
 
 fieldsense_add_bench(geometry_bench SOURCES geometry_bench.cpp LIBS fieldsense::core)
+fieldsense_add_bench(model_bench SOURCES model_bench.cpp LIBS fieldsense::core)
 
 fieldsense_add_bench(cholmod_blas_bench
   SOURCES cholmod_blas_bench.cpp

@@ -16,3 +16,30 @@ part:
   substrate_width: 0.080       # m
   substrate_thickness: 0.010   # m
   control_point_spacing: 0.002 # m, in-plane lattice spacing (≤ bead_width)
+model:
+  material:                    # steel, 316L-like
+    density: 7900.0            # kg/m³
+    specific_heat: 500.0       # J/(kg·K)
+    conductivity: 20.0         # W/(m·K)
+    emissivity: 0.7
+    convection: 15.0           # W/(m²·K)
+    ambient_temperature: 300.0 # K
+    deposition_temperature: 1700.0  # K, prior mean of a new point
+    substrate_temperature: 300.0    # K
+  active_layers: 4
+  dt: 0.15                     # s
+  deposition_std: 50.0         # K
+  process_noise: 50.0          # K²/s (provisional: docs/model.md)
+  torch_noise: 0.0             # K²/s
+  torch_noise_radius: 0.004    # m
+  radiation: true
+  cvode:
+    relative_tolerance: 0.0001
+    absolute_tolerance: 0.01   # K
+    max_step: 0.0              # s, 0 = unlimited
+    max_steps: 100000
+filter:
+  kind: sparse                 # sparse | dense
+  pattern_rings: 2
+  padding_rings: 2
+  compensate: false

@@ -240,6 +240,10 @@ NetworkIntegrator::NetworkIntegrator(const ThermalNetwork& network, const CvodeO
     check(CVodeSetLinearSolver(m.cvode, m.LS, m.A), "CVodeSetLinearSolver");
     check(CVodeSetJacFn(m.cvode, &Impl::jac), "CVodeSetJacFn");
     check(CVodeSetMaxNumSteps(m.cvode, options.max_steps), "CVodeSetMaxNumSteps");
+    // I − γJ stays close to I for these steps: a Newton matrix with a stale γ
+    // still converges, and each KLU refactorization is the dominant cost.
+    check(CVodeSetDeltaGammaMaxLSetup(m.cvode, 3.0), "CVodeSetDeltaGammaMaxLSetup");
+    check(CVodeSetLSetupFrequency(m.cvode, 50), "CVodeSetLSetupFrequency");
     if (options.max_step > 0) check(CVodeSetMaxStep(m.cvode, options.max_step), "CVodeSetMaxStep");
   } catch (...) {
     delete impl_;

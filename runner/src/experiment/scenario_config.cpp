@@ -1,6 +1,7 @@
 #include "fieldsense/runner/experiment/scenario_config.h"
 
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "fieldsense/error.h"
@@ -29,6 +30,40 @@ void visit(V& v, C& c) {
   v.field("substrate_width", p.substrate_width, 0.0, kInf, true);
   v.field("substrate_thickness", p.substrate_thickness, 0.0, kInf, true);
   v.field("control_point_spacing", p.control_point_spacing, 0.0, kInf, true);
+  v.end_section();
+  v.begin_section("model");
+  auto& m = c.model;
+  v.begin_section("material");
+  auto& mat = m.material;
+  v.field("density", mat.density, 100.0, 30000.0);
+  v.field("specific_heat", mat.specific_heat, 50.0, 10000.0);
+  v.field("conductivity", mat.conductivity, 0.01, 1000.0);
+  v.field("emissivity", mat.emissivity, 0.0, 1.0);
+  v.field("convection", mat.convection, 0.0, 10000.0);
+  v.field("ambient_temperature", mat.ambient_temperature, 1.0, 2000.0);
+  v.field("deposition_temperature", mat.deposition_temperature, 1.0, 6000.0);
+  v.field("substrate_temperature", mat.substrate_temperature, 1.0, 6000.0);
+  v.end_section();
+  v.field("active_layers", m.active_layers, 1, 1000);
+  v.field("dt", m.dt, 1e-6, 100.0);
+  v.field("deposition_std", m.deposition_std, 1e-6, 1e4);
+  v.field("process_noise", m.process_noise, 0.0, 1e8);
+  v.field("torch_noise", m.torch_noise, 0.0, 1e8);
+  v.field("torch_noise_radius", m.torch_noise_radius, 1e-6, 10.0);
+  v.field("radiation", m.radiation);
+  v.begin_section("cvode");
+  v.field("relative_tolerance", m.cvode.relative_tolerance, 0.0, 1.0, true);
+  v.field("absolute_tolerance", m.cvode.absolute_tolerance, 0.0, kInf, true);
+  v.field("max_step", m.cvode.max_step, 0.0, kInf);
+  v.field("max_steps", m.cvode.max_steps, 1, 100000000);
+  v.end_section();
+  v.end_section();
+  v.begin_section("filter");
+  static const std::set<std::string> kFilterKinds = {"sparse", "dense"};
+  v.field("kind", c.filter_kind, kFilterKinds);
+  v.field("pattern_rings", c.filter.pattern_rings, 1, 100);
+  v.field("padding_rings", c.filter.padding_rings, 0, 100);
+  v.field("compensate", c.filter.compensate);
   v.end_section();
   v.finish();
 }
@@ -79,6 +114,8 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
   ConfigReader reader(root, source);
   visit(reader, c);
   c.part.validate();  // cross-field checks
+  c.model.validate();
+  c.filter.validate();
   return c;
 }
 

@@ -56,7 +56,7 @@ struct CvodeOptions {
   double relative_tolerance = 1e-4;  ///< CVODE reltol (0.1 K at 1000 K: far below the model's error)
   double absolute_tolerance = 1e-2;  ///< CVODE abstol, K
   double max_step = 0;               ///< s, 0 = unlimited
-  long max_steps = 100000;           ///< per integrate() call
+  int max_steps = 100000;            ///< per integrate() call
   void validate() const;
 };
 

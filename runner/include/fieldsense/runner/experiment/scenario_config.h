@@ -6,13 +6,18 @@
 #include <string>
 #include <vector>
 
+#include "fieldsense/filter/filter.h"
 #include "fieldsense/geometry/am_part.h"
+#include "fieldsense/model/heat_model.h"
 
 namespace fieldsense::runner {
 
 struct ScenarioConfig {
   std::string name = "paper_part";  ///< names the run directory
   geometry::AmPartOptions part;
+  model::HeatModelOptions model;
+  std::string filter_kind = "sparse";  ///< sparse | dense
+  filter::InformationFilterOptions filter;
 };
 
 /// Parses YAML text (`source` names it in messages), then applies
