@@ -11,7 +11,7 @@ function(fieldsense_add_test name)
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     FIELDSENSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    FIELDSENSE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+    FIELDSENSE_SHARED_DATA_DIR="${FIELDSENSE_SHARED_DIR}/data"
     FIELDSENSE_EXPECTED_VERSION="${PROJECT_VERSION}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
