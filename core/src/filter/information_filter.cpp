@@ -56,6 +56,8 @@ InformationFilter::InformationFilter(const InformationFilterOptions& options) : 
   summary_.pattern_rings_used = options_.pattern_rings;
 }
 InformationFilter::~InformationFilter() = default;
+InformationFilter::InformationFilter(InformationFilter&&) noexcept = default;
+InformationFilter& InformationFilter::operator=(InformationFilter&&) noexcept = default;
 
 const InformationFilter::Factor& InformationFilter::factor() const {
   if (!factor_) factor_ = std::make_unique<Factor>();

@@ -102,6 +102,8 @@ class InformationFilter final : public Filter {
  public:
   explicit InformationFilter(const InformationFilterOptions& options = {});
   ~InformationFilter() override;
+  InformationFilter(InformationFilter&&) noexcept;
+  InformationFilter& operator=(InformationFilter&&) noexcept;
 
   int size() const override { return static_cast<int>(x_.size()); }
   const Eigen::VectorXd& mean() const override { return x_; }
