@@ -54,9 +54,25 @@ VtkPolyData mesh_and_points(const geometry::TriangleMesh& mesh, const geometry::
   return d;
 }
 
-void print_warnings(const geometry::MeshReadReport& r, std::ostream& err) {
-  for (const auto& w : r.warnings) err << "fieldsense: warning: " << w << "\n";
-}
+// The options every mesh-reading subcommand shares, and the read itself
+// (warnings go to stderr).
+struct MeshArgs {
+  std::string mesh, units = "m";
+  double scale = 1.0;
+  void add_to(CLI::App* cmd) {
+    cmd->add_option("MESH", mesh, "Mesh file (.obj .ply .stl .off)")->required();
+    cmd->add_option("--scale", scale, "Scale factor applied after the unit conversion");
+    cmd->add_option("--units", units, "Units of the mesh file")->check(CLI::IsMember({"m", "cm", "mm", "um", "in"}));
+  }
+  geometry::MeshReadResult read(std::ostream& err) const {
+    geometry::MeshReadOptions ro;
+    ro.scale = scale;
+    ro.units = units;
+    geometry::MeshReadResult r = geometry::read_mesh(mesh, ro);
+    for (const auto& w : r.report.warnings) err << "fieldsense: warning: " << w << "\n";
+    return r;
+  }
+};
 
 }  // namespace
 
@@ -65,21 +81,18 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
   inspect->require_subcommand(1);
 
   // --- controlpoints ------------------------------------------------------
-  struct CpArgs {
-    std::string mesh, out, manual;
+  struct CpArgs : MeshArgs {
+    std::string out, manual;
     int count = 0;
-    double spacing = 0, scale = 1.0, interior_spacing = 0, merge_fraction = -1, manual_tolerance = 1e-3;
-    std::string units = "m";
+    double spacing = 0, interior_spacing = 0, merge_fraction = -1, manual_tolerance = 1e-3;
     bool interior = false, json = false;
   };
   auto cp_args = std::make_shared<CpArgs>();
   CLI::App* cp = inspect->add_subcommand("controlpoints", "Select control points on a mesh (Sehr et al. §III-A)");
-  cp->add_option("MESH", cp_args->mesh, "Mesh file (.obj .ply .stl .off)")->required();
+  cp_args->add_to(cp);
   auto* count = cp->add_option("--count", cp_args->count, "Target number of surface control points (±10%)");
   auto* spacing = cp->add_option("--spacing", cp_args->spacing, "Bounding-box grid spacing (m, after scaling)");
   count->excludes(spacing);
-  cp->add_option("--scale", cp_args->scale, "Scale factor applied after the unit conversion");
-  cp->add_option("--units", cp_args->units, "Units of the mesh file")->check(CLI::IsMember({"m", "cm", "mm", "um", "in"}));
   cp->add_flag("--interior", cp_args->interior, "Add an interior lattice (closed meshes only)");
   cp->add_option("--interior-spacing", cp_args->interior_spacing, "Interior lattice spacing (m); default: the median surface spacing");
   cp->add_option("--merge-fraction", cp_args->merge_fraction,
@@ -91,11 +104,7 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
   cp->callback([&ctx, cp_args] {
     ctx.action = [&ctx, cp_args] {
       const CpArgs& a = *cp_args;
-      geometry::MeshReadOptions ro;
-      ro.scale = a.scale;
-      ro.units = a.units;
-      const geometry::MeshReadResult r = geometry::read_mesh(a.mesh, ro);
-      print_warnings(r.report, ctx.err);
+      const geometry::MeshReadResult r = a.read(ctx.err);
       geometry::BoundingBoxSelectionOptions so;
       so.target_count = a.count;
       so.spacing = a.spacing;
@@ -214,27 +223,20 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
   });
 
   // --- refine -------------------------------------------------------------
-  struct RefineArgs {
-    std::string mesh, out, scheme = "loop", units = "m";
+  struct RefineArgs : MeshArgs {
+    std::string out, scheme = "loop";
     int levels = 1;
-    double scale = 1.0;
   };
   auto ref_args = std::make_shared<RefineArgs>();
   CLI::App* refine = inspect->add_subcommand("refine", "Subdivide a mesh (Loop or midpoint) and write it");
-  refine->add_option("MESH", ref_args->mesh, "Mesh file")->required();
+  ref_args->add_to(refine);
   refine->add_option("-o,--output", ref_args->out, "Output mesh (.obj .ply .stl .off)")->required();
   refine->add_option("-n,--levels", ref_args->levels, "Subdivision levels (each ×4 faces)")->check(CLI::Range(0, 8));
   refine->add_option("--scheme", ref_args->scheme, "loop | midpoint")->check(CLI::IsMember({"loop", "midpoint"}));
-  refine->add_option("--scale", ref_args->scale, "Scale factor applied after the unit conversion");
-  refine->add_option("--units", ref_args->units, "Units of the input file")->check(CLI::IsMember({"m", "cm", "mm", "um", "in"}));
   refine->callback([&ctx, ref_args] {
     ctx.action = [&ctx, ref_args] {
       const RefineArgs& a = *ref_args;
-      geometry::MeshReadOptions ro;
-      ro.scale = a.scale;
-      ro.units = a.units;
-      const geometry::MeshReadResult r = geometry::read_mesh(a.mesh, ro);
-      print_warnings(r.report, ctx.err);
+      const geometry::MeshReadResult r = a.read(ctx.err);
       const geometry::TriangleMesh m = geometry::subdivide(
           r.mesh, a.levels, a.scheme == "loop" ? geometry::SubdivisionScheme::kLoop : geometry::SubdivisionScheme::kMidpoint);
       geometry::write_mesh(a.out, m);

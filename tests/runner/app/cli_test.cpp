@@ -1,4 +1,5 @@
 // Reference: the exit-code contract in fieldsense/runner/cli.h.
+#include "cli_runner.h"
 #include "fieldsense/runner/cli.h"
 
 #include <gtest/gtest.h>
@@ -8,17 +9,8 @@
 namespace fieldsense::runner {
 namespace {
 
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-Result run(std::vector<std::string> args) {
-  args.insert(args.begin(), "fieldsense");
-  std::ostringstream out, err;
-  const int code = run_cli(args, out, err);
-  return {code, out.str(), err.str()};
-}
+using testing::run;
+using Result = testing::CliResult;
 
 TEST(Cli, VersionNamesBlasAndThreads) {
   const Result r = run({"--version"});

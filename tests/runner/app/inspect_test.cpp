@@ -7,22 +7,14 @@
 #include <sstream>
 
 #include "fieldsense/geometry/mesh_io.h"
+#include "cli_runner.h"
 #include "fieldsense/runner/cli.h"
 
 namespace fieldsense::runner {
 namespace {
 
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-Result run(std::vector<std::string> args) {
-  args.insert(args.begin(), "fieldsense");
-  std::ostringstream out, err;
-  const int code = run_cli(args, out, err);
-  return {code, out.str(), err.str()};
-}
+using testing::run;
+using Result = testing::CliResult;
 
 const std::string kBunny = std::string(FIELDSENSE_SHARED_DATA_DIR) + "/bunny.obj";
 
