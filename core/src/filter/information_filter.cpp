@@ -1,3 +1,4 @@
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -150,6 +151,131 @@ void InformationFilter::predict(const SpMat& M, const Eigen::VectorXd& W, const 
   if (M.rows() != n || M.cols() != n || W.size() != n || mean.size() != n)
     throw InputError("predict: M, W and the mean must match the state size " + std::to_string(n));
   if (!(W.array() > 0).all()) throw InputError("predict: process noise W must be > 0 for the information prediction");
+  if (options_.prediction == SparsePrediction::kMaxDet) predict_maxdet(M, W);
+  else predict_truncate(M, W);
+  factor_valid_ = false;
+  x_ = mean;
+  summary_.size = n;
+  summary_.information_nonzeros = static_cast<long>(Y_.nonZeros());
+  summary_.predict_seconds = seconds_since(t0);
+}
+
+namespace {
+
+// Maximum-determinant completion on a chordal pattern (Dempster's covariance
+// selection; the closed form for chordal patterns, e.g. Vandenberghe &
+// Andersen, "Chordal Graphs and Semidefinite Optimization", §10): given the
+// entries of a covariance Q on the pattern F of a Cholesky factor (columns
+// in elimination order, rows below the diagonal I_j), the inverse of the
+// completion with the largest determinant is
+//   Y = Σ_j d_j v_j v_jᵀ,  v_j = e_j − Σ_{i∈I_j} u_i e_i,
+//   Q_II u = Q_Ij,  d_j = 1 / (Q_jj − Q_jI u),
+// supported on F, positive definite whenever every Q_{jI,jI} is, and with
+// (Y⁻¹)_ij = Q_ij on F: the sparse Gaussian closest to Q in KL divergence.
+template <typename Lookup>
+SpMat maxdet_inverse(const detail::SelectedInverse& F, const Lookup& q, const std::string& what) {
+  const int n = static_cast<int>(F.perm.size());
+  std::vector<std::vector<Eigen::Triplet<double>>> cols(static_cast<size_t>(n));
+  Eigen::VectorXd d(n);
+  bool failed = false;
+  int failed_col = -1;
+#pragma omp parallel for schedule(dynamic, 16)
+  for (int j = 0; j < n; ++j) {
+    const int s = F.colptr[static_cast<size_t>(j)] + 1, e = F.colptr[static_cast<size_t>(j) + 1];
+    const int m = e - s;
+    const int oj = F.perm[static_cast<size_t>(j)];
+    Eigen::MatrixXd QII(m, m);
+    Eigen::VectorXd QIj(m);
+    for (int a = 0; a < m; ++a) {
+      const int oa = F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(s + a)])];
+      QIj[a] = q(oa, oj);
+      for (int b = 0; b <= a; ++b) QII(a, b) = QII(b, a) = q(oa, F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(s + b)])]);
+    }
+    Eigen::VectorXd u;
+    double schur = q(oj, oj);
+    if (m > 0) {
+      const Eigen::LLT<Eigen::MatrixXd> llt(QII);
+      if (llt.info() != Eigen::Success) {
+#pragma omp critical
+        failed = true, failed_col = j;
+        continue;
+      }
+      u = llt.solve(QIj);
+      schur -= QIj.dot(u);
+    }
+    if (!(schur > 0)) {
+#pragma omp critical
+      failed = true, failed_col = j;
+      continue;
+    }
+    d[j] = 1.0 / schur;
+    auto& c = cols[static_cast<size_t>(j)];
+    c.emplace_back(oj, j, 1.0);
+    for (int a = 0; a < m; ++a) c.emplace_back(F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(s + a)])], j, -u[a]);
+  }
+  if (failed)
+    throw NumericalError(what + ": the covariance block of column " + std::to_string(failed_col) +
+                         " is not positive definite (max-det completion)");
+  std::vector<Eigen::Triplet<double>> t;
+  for (const auto& c : cols) t.insert(t.end(), c.begin(), c.end());
+  SpMat V(n, n);
+  V.setFromTriplets(t.begin(), t.end());
+  SpMat Y = V * d.asDiagonal() * SpMat(V.transpose());
+  Y.makeCompressed();
+  return Y;
+}
+
+// A matrix with A's values on pattern(A) ∪ pattern(P) (explicit zeros elsewhere).
+SpMat padded(const SpMat& A, const SpMat& P) {
+  SpMat B = A + 0.0 * P;
+  B.makeCompressed();
+  return B;
+}
+
+}  // namespace
+
+void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W) {
+  const int n = size();
+  // The chordal pattern F: the filled pattern of the k-ring of the model graph.
+  const SpMat Pk = ring_pattern(M, options_.pattern_rings);
+  detail::SparseCholesky pattern_chol;
+  {
+    SpMat A = Pk;  // a diagonally dominant matrix on the k-ring: only its factor's pattern matters
+    for (int c = 0; c < n; ++c)
+      for (SpMat::InnerIterator it(A, c); it; ++it) it.valueRef() = it.row() == c ? 2.0 * Pk.col(c).nonZeros() : -1.0;
+    pattern_chol.factorize(A, "information filter predict: chordal pattern");
+  }
+  const detail::SelectedInverse F = pattern_chol.selected_inverse();  // its pattern and ordering
+  SpMat Fpattern(n, n);
+  {
+    std::vector<Eigen::Triplet<double>> t;
+    for (int j = 0; j < n; ++j)
+      for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p) {
+        const int a = F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])], b = F.perm[static_cast<size_t>(j)];
+        t.emplace_back(a, b, 1.0);
+        if (a != b) t.emplace_back(b, a, 1.0);
+      }
+    Fpattern.setFromTriplets(t.begin(), t.end());
+  }
+  // 1. P on F, exactly, from the current Y (selected inversion).
+  if (!factor_) factor_ = std::make_unique<Factor>();
+  factor_->chol.factorize(padded(Y_, Fpattern), "information filter predict: factorization of Y");
+  const detail::SelectedInverse Py = factor_->chol.selected_inverse();
+  // 2. Ŝ ≈ (P + W)⁻¹: the max-det completion of P + W on F.
+  const SpMat S = maxdet_inverse(
+      F, [&](int i, int j) { return Py.at(i, j) + (i == j ? W[i] : 0.0); }, "information filter predict (P + W)");
+  // 3. The exact prediction of that Gaussian: Mᵀ Ŝ M (F widened by two rings).
+  const SpMat Yb = padded(SpMat(SpMat(M.transpose()) * (S * M)), Fpattern);
+  factor_->chol.factorize(Yb, "information filter predict: factorization of Mᵀ S M");
+  summary_.factor_flops = factor_->chol.flops();
+  const detail::SelectedInverse Pb = factor_->chol.selected_inverse();
+  summary_.factor_nonzeros = static_cast<long>(Pb.values.size());
+  // 4. Back to F: the max-det completion of the predicted covariance on F.
+  Y_ = maxdet_inverse(F, [&](int i, int j) { return Pb.at(i, j); }, "information filter predict (P⁻)");
+}
+
+void InformationFilter::predict_truncate(const SpMat& M, const Eigen::VectorXd& W) {
+  const int n = size();
   const int k = options_.pattern_rings, pad = options_.padding_rings;
   const SpMat Pk = ring_pattern(M, k);
   const SpMat Ppad = pad > 0 ? ring_pattern(M, k + pad) : Pk;
@@ -159,7 +285,6 @@ void InformationFilter::predict(const SpMat& M, const Eigen::VectorXd& W, const 
   A.makeCompressed();
   if (!factor_) factor_ = std::make_unique<Factor>();
   factor_->chol.factorize(A, "information filter predict: factorization of Y + W⁻¹");
-  factor_valid_ = false;  // the factor now holds Y + W⁻¹, not Y
   summary_.factor_flops = factor_->chol.flops();
   const detail::SelectedInverse Z = factor_->chol.selected_inverse();
   summary_.factor_nonzeros = static_cast<long>(Z.values.size());
@@ -188,10 +313,6 @@ void InformationFilter::predict(const SpMat& M, const Eigen::VectorXd& W, const 
   }
   Y_ = 0.5 * (Ynew + SpMat(Ynew.transpose()));
   Y_.makeCompressed();
-  x_ = mean;
-  summary_.size = n;
-  summary_.information_nonzeros = static_cast<long>(Y_.nonZeros());
-  summary_.predict_seconds = seconds_since(t0);
 }
 
 void InformationFilter::update(const SpMat& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z) {

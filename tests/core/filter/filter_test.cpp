@@ -178,6 +178,7 @@ TEST(InformationFilter, UntruncatedPredictionEqualsTheDenseFilter) {
   o.pattern_rings = 40;  // beyond the grid's diameter: the full pattern
   o.padding_rings = 0;
   o.compensate = false;
+  o.prediction = SparsePrediction::kTruncate;
   InformationFilter sparse(o);
   DenseKalmanFilter dense;
   sparse.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
@@ -225,16 +226,15 @@ TEST(InformationFilter, FirstPredictionIsExactOnTheTwoRing) {
   EXPECT_GT(sparse.summary().factor_flops, 0);
 }
 
-// Known limitation (docs/filter.md, issue 5 not resolved): truncating the
-// propagated precision to a k-ring loses positive definiteness after a few
-// predictions from diffuse priors on this prototype, for k up to 6. The test
-// pins the failure mode — a NumericalError naming the factorization and the
-// column, never a silent wrong answer.
+// The issue's recipe (truncating Mᵀ S M to the k-ring) loses positive
+// definiteness after a few predictions from diffuse priors on this
+// prototype, for k up to 6 (docs/filter.md): kept as an option, it fails
+// loudly — a NumericalError naming the factorization and the column.
 TEST(InformationFilter, TruncatedPredictionFailsLoudlyWhenIndefinite) {
   GridProblem g;
   const Eigen::VectorXd W = Eigen::VectorXd::Constant(g.n(), 67 * g.dt);
   InformationFilterOptions o;
-  o.compensate = false;
+  o.prediction = SparsePrediction::kTruncate;
   InformationFilter sparse(o);
   sparse.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
   bool failed = false;
@@ -246,6 +246,75 @@ TEST(InformationFilter, TruncatedPredictionFailsLoudlyWhenIndefinite) {
     EXPECT_NE(std::string(e.what()).find("at column"), std::string::npos) << e.what();
   }
   EXPECT_TRUE(failed) << "the k = 2 truncation stayed positive definite: update docs/filter.md and issue 5";
+}
+
+// The issue's prototype with the default (max-det) prediction: exterior
+// points observed every 6 s with 3 K noise, 40 predictions of 0.15 s between
+// captures, q = 67 K²/s; both filters get the same measurements of a truth
+// drawn from the model (the matched case), then the bottom layer retires.
+TEST(InformationFilter, MaxDetPredictionTracksTheExactFilter) {
+  GridProblem g;
+  const double q = 67;
+  const Eigen::VectorXd W = Eigen::VectorXd::Constant(g.n(), q * g.dt);
+  Eigen::SparseLU<SpMat> lu(g.M);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> normal;
+  Eigen::VectorXd truth = Eigen::VectorXd::Constant(g.n(), 1000);
+  for (int i = 0; i < g.n(); ++i) truth[i] += 50 * normal(rng);
+  InformationFilter sparse;
+  DenseKalmanFilter dense;
+  sparse.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
+  dense.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
+  const int cycles = 6;
+  const double lo = chi_squared_quantile(g.n(), 0.025), hi = chi_squared_quantile(g.n(), 0.975);
+  int in_band_sparse = 0, in_band_dense = 0;
+  Comparison worst{0, 0, 1e9};
+  double worst_mean_err = 0;
+  for (int c = 0; c < cycles; ++c) {
+    for (int s = 0; s < 40; ++s) {
+      Eigen::VectorXd w(g.n());
+      for (int i = 0; i < g.n(); ++i) w[i] = std::sqrt(W[i]) * normal(rng);
+      truth = lu.solve(Eigen::VectorXd(truth + w)).eval();  // no aliasing through the lazy Solve
+      sparse.predict(g.M, W, lu.solve(sparse.mean()));
+      dense.predict(g.M, W, lu.solve(dense.mean()));
+    }
+    std::vector<int> seen;
+    for (size_t e = c % 2; e < g.exterior.size(); e += 2) seen.push_back(g.exterior[e]);
+    const SpMat C = selector(seen, g.n());
+    const Eigen::VectorXd V = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(seen.size()), 9.0);
+    Eigen::VectorXd z = C * truth;
+    for (Eigen::Index r = 0; r < z.size(); ++r) z[r] += 3.0 * normal(rng);
+    sparse.update(C, V, z);
+    dense.update(C, V, z);
+    const Comparison k = compare(sparse, dense);
+    worst.mean_rel = std::max(worst.mean_rel, k.mean_rel);
+    worst.max_rel = std::max(worst.max_rel, k.max_rel);
+    worst.min_ratio = std::min(worst.min_ratio, k.min_ratio);
+    const Eigen::VectorXd sd = dense.marginal_variances().cwiseSqrt();
+    worst_mean_err = std::max(worst_mean_err, ((sparse.mean() - dense.mean()).array().abs() / sd.array()).mean());
+    const double ns = sparse.nees(truth), nd = dense.nees(truth);
+    in_band_sparse += ns >= lo && ns <= hi;
+    in_band_dense += nd >= lo && nd <= hi;
+  }
+  std::cout << "max-det k = 2, worst over " << cycles << " captures: mean |σs/σe − 1| = " << worst.mean_rel
+            << ", max = " << worst.max_rel << ", min σs/σe = " << worst.min_ratio << ", mean |Δx̂|/σe = " << worst_mean_err
+            << "; NEES in the 95% band: sparse " << in_band_sparse << ", dense " << in_band_dense << "\n";
+  EXPECT_LE(worst.mean_rel, 0.01);
+  EXPECT_LE(worst.max_rel, 0.05);
+  EXPECT_GE(worst.min_ratio, 0.98);
+  EXPECT_LE(worst_mean_err, 0.05);
+  EXPECT_GE(in_band_sparse, 0.9 * cycles);
+  EXPECT_GE(in_band_dense, 0.9 * cycles);
+  // Retire the bottom layer.
+  std::vector<int> bottom(static_cast<size_t>(g.nx * g.ny));
+  for (size_t i = 0; i < bottom.size(); ++i) bottom[i] = static_cast<int>(i);
+  sparse.remove_variables(bottom);
+  dense.remove_variables(bottom);
+  const Comparison m = compare(sparse, dense);
+  std::cout << "after retiring a layer: mean |σs/σe − 1| = " << m.mean_rel << ", max = " << m.max_rel << "\n";
+  EXPECT_LE(m.mean_rel, 0.01);
+  EXPECT_LE(m.max_rel, 0.05);
+  EXPECT_GE(m.min_ratio, 0.98);
 }
 
 }  // namespace

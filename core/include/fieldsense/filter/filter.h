@@ -70,6 +70,16 @@ class DenseKalmanFilter final : public Filter {
   Eigen::MatrixXd P_;
 };
 
+/// How the information prediction returns to a sparse pattern.
+enum class SparsePrediction {
+  /// Maximum-determinant (covariance-selection) projection on a chordal
+  /// pattern: positive definite by construction (docs/filter.md).
+  kMaxDet,
+  /// Y⁻ = Mᵀ S M truncated to the k-ring (the recipe): loses
+  /// definiteness from diffuse priors; kept for comparison.
+  kTruncate,
+};
+
 struct InformationFilterOptions {
   /// The information matrix is kept on the k-ring of the model's graph
   /// (the pattern of M): k = pattern_rings. Larger k: more accurate,
@@ -81,6 +91,8 @@ struct InformationFilterOptions {
   /// Replace the entries dropped by the truncation with their absolute row
   /// sums on the diagonal (conservative: never more information than exact).
   bool compensate = false;
+  /// The projection; kMaxDet by default.
+  SparsePrediction prediction = SparsePrediction::kMaxDet;
   void validate() const;  ///< "filter.pattern_rings = 0: must be ≥ 1"
 };
 
@@ -122,6 +134,8 @@ class InformationFilter final : public Filter {
 
  private:
   struct Factor;
+  void predict_truncate(const Eigen::SparseMatrix<double>& M, const Eigen::VectorXd& W);
+  void predict_maxdet(const Eigen::SparseMatrix<double>& M, const Eigen::VectorXd& W);
   InformationFilterOptions options_;
   Eigen::VectorXd x_;
   Eigen::SparseMatrix<double> Y_;
