@@ -6,9 +6,8 @@
 // same prediction and update at n ≤ 4k, in the same run. Reports CHOLMOD's
 // flop count as GFLOP/s.
 //
-// The sparse prediction is timed from independent priors (where it is
-// exact); docs/filter.md explains why repeated truncated predictions are not
-// yet usable.
+// The sparse prediction (max-det, the default) is timed from independent
+// priors.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -114,7 +113,9 @@ void BM_DenseUpdate(benchmark::State& state) {
 }
 
 // n, layers (4 volumetric, 1 surface-like)
-BENCHMARK(BM_SparsePredict)->ArgNames({"n", "layers"})->ArgsProduct({{1024, 4096, 16384, 65536}, {4, 1}})
+// Sizes stop at 4k while the max-det prediction is slower than the dense
+// filter there (docs/filter.md); the goals want 1k…256k.
+BENCHMARK(BM_SparsePredict)->ArgNames({"n", "layers"})->ArgsProduct({{1024, 4096}, {4, 1}})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_SparseUpdateAndQueries)->ArgNames({"n", "layers", "op"})->ArgsProduct({{1024, 4096, 16384}, {4}, {0, 1, 2}})
     ->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -43,3 +43,4 @@ filter:
   pattern_rings: 2
   padding_rings: 2
   compensate: false
+  prediction: maxdet           # maxdet | truncate

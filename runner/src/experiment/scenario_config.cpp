@@ -64,6 +64,8 @@ void visit(V& v, C& c) {
   v.field("pattern_rings", c.filter.pattern_rings, 1, 100);
   v.field("padding_rings", c.filter.padding_rings, 0, 100);
   v.field("compensate", c.filter.compensate);
+  static const std::set<std::string> kPredictions = {"maxdet", "truncate"};
+  v.field("prediction", c.filter_prediction, kPredictions);
   v.end_section();
   v.finish();
 }
@@ -113,6 +115,8 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
   ScenarioConfig c;
   ConfigReader reader(root, source);
   visit(reader, c);
+  c.filter.prediction =
+      c.filter_prediction == "truncate" ? filter::SparsePrediction::kTruncate : filter::SparsePrediction::kMaxDet;
   c.part.validate();  // cross-field checks
   c.model.validate();
   c.filter.validate();

@@ -17,6 +17,7 @@ struct ScenarioConfig {
   geometry::AmPartOptions part;
   model::HeatModelOptions model;
   std::string filter_kind = "sparse";  ///< sparse | dense
+  std::string filter_prediction = "maxdet";  ///< maxdet | truncate (sets filter.prediction)
   filter::InformationFilterOptions filter;
 };
 
