@@ -64,6 +64,13 @@ SpMat selector(const std::vector<int>& points, int n) {
   return C;
 }
 
+// The half of the exterior a moving camera sees at capture c (alternating).
+std::vector<int> half_exterior(const GridProblem& g, int c) {
+  std::vector<int> seen;
+  for (size_t e = static_cast<size_t>(c % 2); e < g.exterior.size(); e += 2) seen.push_back(g.exterior[e]);
+  return seen;
+}
+
 SpMat random_spd(int n, unsigned seed) {
   // 2-D grid Laplacian + a random positive diagonal.
   std::mt19937 rng(seed);
@@ -189,8 +196,7 @@ TEST(InformationFilter, UntruncatedPredictionEqualsTheDenseFilter) {
       sparse.predict(g.M, W, lu.solve(sparse.mean()));
       dense.predict(g.M, W, lu.solve(dense.mean()));
     }
-    std::vector<int> seen;
-    for (size_t e = c % 2; e < g.exterior.size(); e += 2) seen.push_back(g.exterior[e]);
+    const std::vector<int> seen = half_exterior(g, c);
     const SpMat C = selector(seen, g.n());
     const Eigen::VectorXd V = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(seen.size()), 9.0);
     const Eigen::VectorXd z = Eigen::VectorXd::LinSpaced(V.size(), 900, 1000);
@@ -278,8 +284,7 @@ TEST(InformationFilter, MaxDetPredictionTracksTheExactFilter) {
       sparse.predict(g.M, W, lu.solve(sparse.mean()));
       dense.predict(g.M, W, lu.solve(dense.mean()));
     }
-    std::vector<int> seen;
-    for (size_t e = c % 2; e < g.exterior.size(); e += 2) seen.push_back(g.exterior[e]);
+    const std::vector<int> seen = half_exterior(g, c);
     const SpMat C = selector(seen, g.n());
     const Eigen::VectorXd V = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(seen.size()), 9.0);
     Eigen::VectorXd z = C * truth;
