@@ -175,43 +175,60 @@ namespace {
 template <typename Lookup>
 SpMat maxdet_inverse(const detail::SelectedInverse& F, const Lookup& q, const std::string& what) {
   const int n = static_cast<int>(F.perm.size());
+  // Q on F once, aligned with F's (permuted, lower) storage: nnz(F) lookups
+  // instead of Σ |I_j|² inside the columns.
+  std::vector<double> QF(F.rowind.size());
+#pragma omp parallel for schedule(dynamic, 64)
+  for (int j = 0; j < n; ++j)
+    for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p)
+      QF[static_cast<size_t>(p)] = q(F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])], F.perm[static_cast<size_t>(j)]);
   std::vector<std::vector<Eigen::Triplet<double>>> cols(static_cast<size_t>(n));
   Eigen::VectorXd d(n);
   bool failed = false;
   int failed_col = -1;
-#pragma omp parallel for schedule(dynamic, 16)
-  for (int j = 0; j < n; ++j) {
-    const int s = F.colptr[static_cast<size_t>(j)] + 1, e = F.colptr[static_cast<size_t>(j) + 1];
-    const int m = e - s;
-    const int oj = F.perm[static_cast<size_t>(j)];
-    Eigen::MatrixXd QII(m, m);
-    Eigen::VectorXd QIj(m);
-    for (int a = 0; a < m; ++a) {
-      const int oa = F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(s + a)])];
-      QIj[a] = q(oa, oj);
-      for (int b = 0; b <= a; ++b) QII(a, b) = QII(b, a) = q(oa, F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(s + b)])]);
-    }
-    Eigen::VectorXd u;
-    double schur = q(oj, oj);
-    if (m > 0) {
-      const Eigen::LLT<Eigen::MatrixXd> llt(QII);
-      if (llt.info() != Eigen::Success) {
+#pragma omp parallel
+  {
+    std::vector<int> pos(static_cast<size_t>(n), -1);  // row → position in I (per thread)
+#pragma omp for schedule(dynamic, 16)
+    for (int j = 0; j < n; ++j) {
+      const int s = F.colptr[static_cast<size_t>(j)] + 1, e = F.colptr[static_cast<size_t>(j) + 1];
+      const int m = e - s;
+      const int oj = F.perm[static_cast<size_t>(j)];
+      Eigen::MatrixXd QII(m, m);
+      Eigen::VectorXd QIj(m);
+      for (int a = 0; a < m; ++a) pos[static_cast<size_t>(F.rowind[static_cast<size_t>(s + a)])] = a;
+      for (int a = 0; a < m; ++a) {
+        QIj[a] = QF[static_cast<size_t>(s + a)];
+        // Column I[a] of F holds every I[b] ≥ I[a] (the rows of a column
+        // form a clique of the chordal pattern).
+        const int r = F.rowind[static_cast<size_t>(s + a)];
+        for (int p = F.colptr[static_cast<size_t>(r)]; p < F.colptr[static_cast<size_t>(r) + 1]; ++p) {
+          const int b = pos[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])];
+          if (b >= 0) QII(a, b) = QII(b, a) = QF[static_cast<size_t>(p)];
+        }
+      }
+      for (int a = 0; a < m; ++a) pos[static_cast<size_t>(F.rowind[static_cast<size_t>(s + a)])] = -1;
+      Eigen::VectorXd u;
+      double schur = QF[static_cast<size_t>(s - 1)];
+      bool ok = true;
+      if (m > 0) {
+        const Eigen::LLT<Eigen::MatrixXd> llt(QII);
+        ok = llt.info() == Eigen::Success;
+        if (ok) {
+          u = llt.solve(QIj);
+          schur -= QIj.dot(u);
+        }
+      }
+      if (!ok || !(schur > 0)) {
 #pragma omp critical
         failed = true, failed_col = j;
         continue;
       }
-      u = llt.solve(QIj);
-      schur -= QIj.dot(u);
+      d[j] = 1.0 / schur;
+      auto& c = cols[static_cast<size_t>(j)];
+      c.emplace_back(oj, j, 1.0);
+      for (int a = 0; a < m; ++a) c.emplace_back(F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(s + a)])], j, -u[a]);
     }
-    if (!(schur > 0)) {
-#pragma omp critical
-      failed = true, failed_col = j;
-      continue;
-    }
-    d[j] = 1.0 / schur;
-    auto& c = cols[static_cast<size_t>(j)];
-    c.emplace_back(oj, j, 1.0);
-    for (int a = 0; a < m; ++a) c.emplace_back(F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(s + a)])], j, -u[a]);
   }
   if (failed)
     throw NumericalError(what + ": the covariance block of column " + std::to_string(failed_col) +
