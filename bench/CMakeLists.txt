@@ -18,3 +18,13 @@ fieldsense_add_bench(cholmod_blas_bench
   SOURCES cholmod_blas_bench.cpp
   LIBS fieldsense::core SuiteSparse::CHOLMOD)
 target_include_directories(cholmod_blas_bench SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})
+
+# Issue 5's acceptance replay (sparse vs dense filter on the AM model), a
+# library shared by bench/filter_acceptance and the acceptance test.
+add_library(fieldsense_am_replay STATIC acceptance/am_replay.cpp)
+fieldsense_target_flags(fieldsense_am_replay)
+target_include_directories(fieldsense_am_replay PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(fieldsense_am_replay PUBLIC fieldsense::core)
+add_executable(filter_acceptance filter_acceptance.cpp)
+fieldsense_target_flags(filter_acceptance)
+target_link_libraries(filter_acceptance PRIVATE fieldsense_am_replay)

@@ -6,8 +6,9 @@
 // same prediction and update at n ≤ 4k, in the same run. Reports CHOLMOD's
 // flop count as GFLOP/s.
 //
-// The sparse prediction (max-det, the default) is timed from independent
-// priors.
+// The sparse prediction (max-det, the default) is timed in steady state:
+// repeated predictions of one filter, the pattern and the symbolic analyses
+// reused (the first prediction, which builds them, is not timed).
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -57,13 +58,9 @@ void BM_SparsePredict(benchmark::State& state) {
   const int n = static_cast<int>(M.rows());
   const Eigen::VectorXd W = Eigen::VectorXd::Constant(n, 10.0), x = Eigen::VectorXd::Constant(n, 1000);
   filter::InformationFilter f;
-  for (auto _ : state) {
-    state.PauseTiming();
-    f = filter::InformationFilter();
-    f.add_variables(x, Eigen::VectorXd::Constant(n, 2500));
-    state.ResumeTiming();
-    f.predict(M, W, x);
-  }
+  f.add_variables(x, Eigen::VectorXd::Constant(n, 2500));
+  f.predict(M, W, x);  // the first prediction builds the pattern and the analyses
+  for (auto _ : state) f.predict(M, W, x);
   state.counters["n"] = n;
   state.counters["factor_nnz"] = static_cast<double>(f.summary().factor_nonzeros);
   state.counters["GFLOPs"] = benchmark::Counter(f.summary().factor_flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);

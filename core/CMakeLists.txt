@@ -54,6 +54,8 @@ target_link_libraries(fieldsense_core
     OpenMP::OpenMP_CXX
   PRIVATE
     SuiteSparse::CHOLMOD
+    LAPACK::LAPACK
+    BLAS::BLAS
     SUNDIALS::cvode_shared
     SUNDIALS::nvecserial_shared
     SUNDIALS::sunmatrixsparse_shared

@@ -36,6 +36,14 @@ fieldsense_add_test(core_filter_test
 # White-box tests of core/src details (the CHOLMOD wrapper).
 target_include_directories(core_filter_test PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
 
+# Issue 5's acceptance on the AM model (a small part; bench/filter_acceptance
+# runs the default one). Needs the bench tree (not in the sanitizer build).
+if(TARGET fieldsense_am_replay)
+  fieldsense_add_test(core_filter_acceptance_test
+    SOURCES core/filter/filter_acceptance_test.cpp
+    LIBS fieldsense_am_replay)
+endif()
+
 fieldsense_add_test(core_model_test
   SOURCES core/model/heat_model_test.cpp
   LIBS fieldsense::core)

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "dense_blas.h"
 #include "fieldsense/error.h"
 
 namespace fieldsense::filter::detail {
@@ -129,53 +130,80 @@ SelectedInverse SparseCholesky::selected_inverse() const {
   const int n = static_cast<int>(F->n);
   const auto* Lp = static_cast<const int*>(F->p);
   const auto* Li = static_cast<const int*>(F->i);
-  const auto* Lx = static_cast<const double*>(F->x);
-  SelectedInverse z;
-  z.colptr.assign(Lp, Lp + n + 1);
-  z.rowind.assign(Li, Li + Lp[n]);
-  z.values.assign(static_cast<size_t>(Lp[n]), 0.0);
-  z.perm.resize(static_cast<size_t>(n));
-  z.inv_perm.resize(static_cast<size_t>(n));
   const auto* P = static_cast<const int*>(F->Perm);
-  for (int k = 0; k < n; ++k) {
-    z.perm[static_cast<size_t>(k)] = P ? P[k] : k;
-    z.inv_perm[static_cast<size_t>(z.perm[static_cast<size_t>(k)])] = k;
-  }
-  // Takahashi: for j = n-1 … 0, with I = struct(L_{:,j}) \ {j}:
-  //   Z_Ij = −Z_II L_Ij / L_jj,   Z_jj = 1/L_jj² − L_Ijᵀ Z_Ij / L_jj.
-  // Z_II lies on the factor's pattern (the rows of a column form a clique of
-  // the filled graph); a merge-walk down each column of I finds it.
-  std::vector<double> zIj;
-  std::vector<int> pos(static_cast<size_t>(n), -1);  // row → position in I
-  for (int j = n - 1; j >= 0; --j) {
-    const int s = Lp[j], e = Lp[j + 1];
-    const double ljj = Lx[s];
-    const int m = e - s - 1;
-    zIj.assign(static_cast<size_t>(m), 0.0);
-    for (int a = 0; a < m; ++a) pos[static_cast<size_t>(Li[s + 1 + a])] = a;
-    for (int a = 0; a < m; ++a) {
-      const int r = Li[s + 1 + a];
-      const double lr = Lx[s + 1 + a];
-      // Column r holds Z(r, r) (first) and Z(q, r) for q > r.
-      for (int p = Lp[r]; p < Lp[r + 1]; ++p) {
-        const int q = Li[p];
-        const int b = pos[static_cast<size_t>(q)];
-        if (b < 0) continue;
-        const double zqr = z.values[static_cast<size_t>(p)];
-        zIj[static_cast<size_t>(a)] += zqr * Lx[s + 1 + b];
-        if (q != r) zIj[static_cast<size_t>(b)] += zqr * lr;
-      }
-    }
-    double diag = 1.0 / (ljj * ljj);
-    for (int a = 0; a < m; ++a) {
-      zIj[static_cast<size_t>(a)] = -zIj[static_cast<size_t>(a)] / ljj;
-      diag -= Lx[s + 1 + a] * zIj[static_cast<size_t>(a)] / ljj;
-      z.values[static_cast<size_t>(s + 1 + a)] = zIj[static_cast<size_t>(a)];
-    }
-    z.values[static_cast<size_t>(s)] = diag;
-    for (int a = 0; a < m; ++a) pos[static_cast<size_t>(Li[s + 1 + a])] = -1;
-  }
+  std::vector<int> perm(static_cast<size_t>(n));
+  for (int k = 0; k < n; ++k) perm[static_cast<size_t>(k)] = P ? P[k] : k;
+  SelectedInverse z = takahashi(std::vector<int>(Lp, Lp + n + 1), std::vector<int>(Li, Li + Lp[n]),
+                                static_cast<const double*>(F->x), perm);
   cholmod_free_factor(&F, common_.get());
+  return z;
+}
+
+SelectedInverse takahashi(const std::vector<int>& colptr, const std::vector<int>& rowind, const double* Lx,
+                          const std::vector<int>& perm) {
+  const int n = static_cast<int>(perm.size());
+  SelectedInverse z;
+  z.colptr = colptr;
+  z.rowind = rowind;
+  z.values.assign(rowind.size(), 0.0);
+  z.perm = perm;
+  z.inv_perm.resize(static_cast<size_t>(n));
+  for (int k = 0; k < n; ++k) z.inv_perm[static_cast<size_t>(perm[static_cast<size_t>(k)])] = k;
+  const int* Lp = colptr.data();
+  const int* Li = rowind.data();
+  // Supernodal Takahashi recurrences. A supernode is a run of columns J
+  // sharing the rows I below them (struct(j) = {j} ∪ struct(j + 1)); with
+  // the dense blocks L_JJ, L_IJ and Z_II (Z_II lies on the pattern: I is a
+  // clique of the filled graph, and its columns are done already):
+  //   Z_IJ = −Z_II L_IJ L_JJ⁻¹,   Z_JJ = L_JJ⁻ᵀ (L_JJ⁻¹ − L_IJᵀ Z_IJ),
+  // from Z L = L⁻ᵀ (upper) and Lᵀ Z = L⁻¹ (lower). Dense products instead
+  // of one scalar recurrence per entry.
+  std::vector<int> super{0};
+  for (int j = 0; j + 1 < n; ++j) {
+    const int cj = Lp[j + 1] - Lp[j], cn = Lp[j + 2] - Lp[j + 1];
+    if (!(cj == cn + 1 && cj > 1 && Li[Lp[j] + 1] == j + 1)) super.push_back(j + 1);
+  }
+  if (n > 0) super.push_back(n);
+  std::vector<int> pos(static_cast<size_t>(n), -1);  // row → position in I
+  Eigen::MatrixXd Ljj, Lij, Zii, Zij, Zjj, R;
+  for (int sn = static_cast<int>(super.size()) - 2; sn >= 0; --sn) {
+    const int j0 = super[static_cast<size_t>(sn)], nj = super[static_cast<size_t>(sn) + 1] - j0;
+    const int sz = Lp[j0 + 1] - Lp[j0], ni = sz - nj;
+    const int* rows = Li + Lp[j0];
+    Ljj.setZero(nj, nj);
+    Lij.resize(ni, nj);
+    for (int t = 0; t < nj; ++t) {
+      const double* x = Lx + Lp[j0 + t];  // rows[t], …, rows[sz − 1]
+      for (int a = t; a < nj; ++a) Ljj(a, t) = x[a - t];
+      for (int a = 0; a < ni; ++a) Lij(a, t) = x[nj + a - t];
+    }
+    // R = L_JJ⁻¹ (lower).
+    R.setIdentity(nj, nj);
+    blas::trsm_lower('L', 'N', 1.0, Ljj, R);
+    Zjj = R;  // becomes R − L_IJᵀ Z_IJ, then Rᵀ (…)
+    if (ni > 0) {
+      for (int a = 0; a < ni; ++a) pos[static_cast<size_t>(rows[nj + a])] = a;
+      Zii.resize(ni, ni);  // lower triangle only (read by symm)
+      for (int b = 0; b < ni; ++b) {
+        const int r = rows[nj + b];
+        for (int p = Lp[r]; p < Lp[r + 1]; ++p) {
+          const int a = pos[static_cast<size_t>(Li[p])];
+          if (a >= 0) Zii(a, b) = z.values[static_cast<size_t>(p)];
+        }
+      }
+      for (int a = 0; a < ni; ++a) pos[static_cast<size_t>(rows[nj + a])] = -1;
+      Zij.resize(ni, nj);
+      blas::symm_left_lower(-1.0, Zii, Lij, 0.0, Zij);  // −Z_II L_IJ
+      blas::trmm_lower('R', 'N', 1.0, R, Zij);         // · L_JJ⁻¹
+      blas::gemm('T', 'N', -1.0, Lij, Zij, 1.0, Zjj);
+    }
+    blas::trmm_lower('L', 'T', 1.0, R, Zjj);
+    for (int t = 0; t < nj; ++t) {
+      double* zv = z.values.data() + Lp[j0 + t];
+      for (int a = t; a < nj; ++a) zv[a - t] = Zjj(a, t);
+      for (int a = 0; a < ni; ++a) zv[nj + a - t] = Zij(a, t);
+    }
+  }
   return z;
 }
 

@@ -34,6 +34,12 @@ struct SelectedInverse {
   double at(int i, int j) const;
 };
 
+/// Takahashi recurrences: Z = (L Lᵀ)⁻¹ on the pattern of a lower-triangular
+/// factor L given column-wise (`colptr`, `rowind`, diagonal first in each
+/// column, values `Lx`), in the ordering `perm`.
+SelectedInverse takahashi(const std::vector<int>& colptr, const std::vector<int>& rowind, const double* Lx,
+                          const std::vector<int>& perm);
+
 class SparseCholesky {
  public:
   SparseCholesky();

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "cholmod_cholesky.h"
+#include "dense_blas.h"
 #include "fieldsense/error.h"
 #include "fieldsense/filter/filter.h"
 
@@ -87,6 +88,7 @@ void InformationFilter::add_variables(const Eigen::VectorXd& mean, const Eigen::
   Y.setFromTriplets(t.begin(), t.end());
   Y_ = std::move(Y);
   factor_valid_ = false;
+  maxdet_.reset();
 }
 
 void InformationFilter::remove_variables(const std::vector<int>& indices) {
@@ -143,6 +145,7 @@ void InformationFilter::remove_variables(const std::vector<int>& indices) {
   Y_ = std::move(Ykk);
   Y_.makeCompressed();
   factor_valid_ = false;
+  maxdet_.reset();
 }
 
 void InformationFilter::predict(const SpMat& M, const Eigen::VectorXd& W, const Eigen::VectorXd& mean) {
@@ -152,7 +155,10 @@ void InformationFilter::predict(const SpMat& M, const Eigen::VectorXd& W, const 
     throw InputError("predict: M, W and the mean must match the state size " + std::to_string(n));
   if (!(W.array() > 0).all()) throw InputError("predict: process noise W must be > 0 for the information prediction");
   if (options_.prediction == SparsePrediction::kMaxDet) predict_maxdet(M, W);
-  else predict_truncate(M, W);
+  else {
+    maxdet_.reset();
+    predict_truncate(M, W);
+  }
   factor_valid_ = false;
   x_ = mean;
   summary_.size = n;
@@ -167,77 +173,100 @@ namespace {
 // Andersen, "Chordal Graphs and Semidefinite Optimization", §10): given the
 // entries of a covariance Q on the pattern F of a Cholesky factor (columns
 // in elimination order, rows below the diagonal I_j), the inverse of the
-// completion with the largest determinant is
-//   Y = Σ_j d_j v_j v_jᵀ,  v_j = e_j − Σ_{i∈I_j} u_i e_i,
-//   Q_II u = Q_Ij,  d_j = 1 / (Q_jj − Q_jI u),
-// supported on F, positive definite whenever every Q_{jI,jI} is, and with
-// (Y⁻¹)_ij = Q_ij on F: the sparse Gaussian closest to Q in KL divergence.
-template <typename Lookup>
-SpMat maxdet_inverse(const detail::SelectedInverse& F, const Lookup& q, const std::string& what) {
+// completion with the largest determinant is Y = G Gᵀ with G lower
+// triangular on F,
+//   G_{:,j} = √d_j (e_j − Σ_{i∈I_j} u_i e_i),  Q_II u = Q_Ij,  d_j = 1 / (Q_jj − Q_jI u),
+// positive definite whenever every Q_{jI,jI} is, and with (Y⁻¹)_ij = Q_ij
+// on F: the sparse Gaussian closest to Q in KL divergence.
+//
+// Column j depends only on the trailing block of the clique K = Q_{jI,jI},
+// so a supernode (columns J sharing one clique J ∪ I) is done at once: with
+// the reverse Cholesky K = U Uᵀ (U upper), K⁻¹ = U⁻ᵀ U⁻¹ and the columns J
+// of G are the first |J| columns of U⁻ᵀ. One dense factorization per
+// supernode instead of one per column.
+
+// Fundamental supernodes of a chordal factor pattern: column j + 1 joins
+// column j's supernode when struct(j) = {j} ∪ struct(j + 1).
+std::vector<int> supernodes(const detail::SelectedInverse& F) {
   const int n = static_cast<int>(F.perm.size());
-  // Q on F once, aligned with F's (permuted, lower) storage: nnz(F) lookups
-  // instead of Σ |I_j|² inside the columns.
-  std::vector<double> QF(F.rowind.size());
-#pragma omp parallel for schedule(dynamic, 64)
-  for (int j = 0; j < n; ++j)
-    for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p)
-      QF[static_cast<size_t>(p)] = q(F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])], F.perm[static_cast<size_t>(j)]);
-  std::vector<std::vector<Eigen::Triplet<double>>> cols(static_cast<size_t>(n));
-  Eigen::VectorXd d(n);
-  bool failed = false;
+  std::vector<int> super{0};
+  for (int j = 0; j + 1 < n; ++j) {
+    const int cj = F.colptr[static_cast<size_t>(j) + 1] - F.colptr[static_cast<size_t>(j)];
+    const int cn = F.colptr[static_cast<size_t>(j) + 2] - F.colptr[static_cast<size_t>(j) + 1];
+    const bool chain = cj == cn + 1 && cj > 1 && F.rowind[static_cast<size_t>(F.colptr[static_cast<size_t>(j)]) + 1] == j + 1;
+    if (!chain) super.push_back(j + 1);
+  }
+  super.push_back(n);
+  return super;
+}
+
+// G on F's layout from Q on F's layout (QF[p] = Q at entry p of F).
+std::vector<double> maxdet_factor(const detail::SelectedInverse& F, const std::vector<int>& super,
+                                  const std::vector<double>& QF, const std::string& what) {
+  const int n = static_cast<int>(F.perm.size());
+  const int ns = static_cast<int>(super.size()) - 1;
+  std::vector<double> G(F.rowind.size(), 0.0);
   int failed_col = -1;
 #pragma omp parallel
   {
-    std::vector<int> pos(static_cast<size_t>(n), -1);  // row → position in I (per thread)
-#pragma omp for schedule(dynamic, 16)
-    for (int j = 0; j < n; ++j) {
-      const int s = F.colptr[static_cast<size_t>(j)] + 1, e = F.colptr[static_cast<size_t>(j) + 1];
-      const int m = e - s;
-      const int oj = F.perm[static_cast<size_t>(j)];
-      Eigen::MatrixXd QII(m, m);
-      Eigen::VectorXd QIj(m);
-      for (int a = 0; a < m; ++a) pos[static_cast<size_t>(F.rowind[static_cast<size_t>(s + a)])] = a;
-      for (int a = 0; a < m; ++a) {
-        QIj[a] = QF[static_cast<size_t>(s + a)];
-        // Column I[a] of F holds every I[b] ≥ I[a] (the rows of a column
-        // form a clique of the chordal pattern).
-        const int r = F.rowind[static_cast<size_t>(s + a)];
-        for (int p = F.colptr[static_cast<size_t>(r)]; p < F.colptr[static_cast<size_t>(r) + 1]; ++p) {
-          const int b = pos[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])];
-          if (b >= 0) QII(a, b) = QII(b, a) = QF[static_cast<size_t>(p)];
+    std::vector<int> pos(static_cast<size_t>(n), -1);  // row → position in the clique (per thread)
+    Eigen::MatrixXd K;
+#pragma omp for schedule(dynamic, 4)
+    for (int sn = 0; sn < ns; ++sn) {
+      const int j0 = super[static_cast<size_t>(sn)], nj = super[static_cast<size_t>(sn) + 1] - j0;
+      const int s0 = F.colptr[static_cast<size_t>(j0)];
+      const int sz = F.colptr[static_cast<size_t>(j0) + 1] - s0;
+      const int* rows = F.rowind.data() + s0;
+      for (int a = 0; a < sz; ++a) pos[static_cast<size_t>(rows[a])] = a;
+      // K reversed (index sz − 1 − a), so that its ordinary Cholesky is the
+      // reverse Cholesky of K.
+      K.resize(sz, sz);
+      for (int b = 0; b < sz; ++b) {
+        const int c = rows[b];
+        for (int p = F.colptr[static_cast<size_t>(c)]; p < F.colptr[static_cast<size_t>(c) + 1]; ++p) {
+          const int a = pos[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])];
+          if (a < 0) continue;
+          K(sz - 1 - a, sz - 1 - b) = K(sz - 1 - b, sz - 1 - a) = QF[static_cast<size_t>(p)];
         }
       }
-      for (int a = 0; a < m; ++a) pos[static_cast<size_t>(F.rowind[static_cast<size_t>(s + a)])] = -1;
-      Eigen::VectorXd u;
-      double schur = QF[static_cast<size_t>(s - 1)];
-      bool ok = true;
-      if (m > 0) {
-        const Eigen::LLT<Eigen::MatrixXd> llt(QII);
-        ok = llt.info() == Eigen::Success;
-        if (ok) {
-          u = llt.solve(QIj);
-          schur -= QIj.dot(u);
-        }
-      }
-      if (!ok || !(schur > 0)) {
+      for (int a = 0; a < sz; ++a) pos[static_cast<size_t>(rows[a])] = -1;
+      if (!detail::blas::potrf_lower(K)) {  // K's lower triangle becomes R, Kr = R Rᵀ
 #pragma omp critical
-        failed = true, failed_col = j;
+        failed_col = failed_col < 0 ? j0 : std::min(failed_col, j0);
         continue;
       }
-      d[j] = 1.0 / schur;
-      auto& c = cols[static_cast<size_t>(j)];
-      c.emplace_back(oj, j, 1.0);
-      for (int a = 0; a < m; ++a) c.emplace_back(F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(s + a)])], j, -u[a]);
+      // U = rev(R) (upper), U⁻ᵀ = rev(R⁻ᵀ): the first nj columns of U⁻ᵀ are
+      // the last nj columns of R⁻ᵀ reversed. R⁻ᵀ is upper: its column
+      // sz − 1 − t has rows 0 … sz − 1 − t, i.e. rows t … sz − 1 of U⁻ᵀ.
+      Eigen::MatrixXd X = Eigen::MatrixXd::Zero(sz, nj);
+      for (int t = 0; t < nj; ++t) X(sz - 1 - t, t) = 1.0;
+      detail::blas::trsm_lower('L', 'T', 1.0, K, X);  // Rᵀ X = E
+      for (int t = 0; t < nj; ++t) {
+        const int j = j0 + t;
+        const int p0 = F.colptr[static_cast<size_t>(j)];
+        FIELDSENSE_DEMAND(F.colptr[static_cast<size_t>(j) + 1] - p0 == sz - t);
+        for (int a = t; a < sz; ++a) G[static_cast<size_t>(p0 + a - t)] = X(sz - 1 - a, t);
+      }
     }
   }
-  if (failed)
+  if (failed_col >= 0)
     throw NumericalError(what + ": the covariance block of column " + std::to_string(failed_col) +
                          " is not positive definite (max-det completion)");
+  return G;
+}
+
+// Y = G Gᵀ in the original ordering.
+SpMat factor_product(const detail::SelectedInverse& F, const std::vector<double>& G) {
+  const int n = static_cast<int>(F.perm.size());
   std::vector<Eigen::Triplet<double>> t;
-  for (const auto& c : cols) t.insert(t.end(), c.begin(), c.end());
-  SpMat V(n, n);
-  V.setFromTriplets(t.begin(), t.end());
-  SpMat Y = V * d.asDiagonal() * SpMat(V.transpose());
+  t.reserve(G.size());
+  for (int j = 0; j < n; ++j)
+    for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p)
+      t.emplace_back(F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])], F.perm[static_cast<size_t>(j)],
+                     G[static_cast<size_t>(p)]);
+  SpMat L(n, n);
+  L.setFromTriplets(t.begin(), t.end());
+  SpMat Y = L * SpMat(L.transpose());
   Y.makeCompressed();
   return Y;
 }
@@ -251,44 +280,92 @@ SpMat padded(const SpMat& A, const SpMat& P) {
 
 }  // namespace
 
+// What the max-det prediction reuses while the model's pattern stays: the
+// chordal pattern F with its ordering and supernodes, the symbolic analyses
+// of the two factorizations, and G with Y = G Gᵀ on F when Y is the last
+// prediction's output (then P on F needs no new factorization).
+struct InformationFilter::MaxDetCache {
+  std::vector<int> key_outer, key_inner;  // M's pattern
+  detail::SelectedInverse F;              // pattern and ordering (values unused)
+  std::vector<int> super;
+  SpMat Fpattern;                         // F in the original ordering, both triangles
+  detail::SparseCholesky chol_y, chol_b;
+  std::vector<double> G;
+  bool g_valid = false;
+  bool matches(const SpMat& M) const {
+    return static_cast<Eigen::Index>(key_outer.size()) == M.outerSize() + 1 &&
+           static_cast<Eigen::Index>(key_inner.size()) == M.nonZeros() &&
+           std::equal(key_outer.begin(), key_outer.end(), M.outerIndexPtr()) &&
+           std::equal(key_inner.begin(), key_inner.end(), M.innerIndexPtr());
+  }
+};
+
 void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W) {
   const int n = size();
-  // The chordal pattern F: the filled pattern of the k-ring of the model graph.
-  const SpMat Pk = ring_pattern(M, options_.pattern_rings);
-  detail::SparseCholesky pattern_chol;
-  {
-    SpMat A = Pk;  // a diagonally dominant matrix on the k-ring: only its factor's pattern matters
-    for (int c = 0; c < n; ++c)
-      for (SpMat::InnerIterator it(A, c); it; ++it) it.valueRef() = it.row() == c ? 2.0 * Pk.col(c).nonZeros() : -1.0;
+  if (!maxdet_ || !maxdet_->matches(M)) {
+    maxdet_ = std::make_unique<MaxDetCache>();
+    auto& c = *maxdet_;
+    c.key_outer.assign(M.outerIndexPtr(), M.outerIndexPtr() + M.outerSize() + 1);
+    c.key_inner.assign(M.innerIndexPtr(), M.innerIndexPtr() + M.nonZeros());
+    // The chordal pattern F: the filled pattern of the k-ring of the model graph.
+    SpMat A = ring_pattern(M, options_.pattern_rings);
+    Eigen::VectorXd deg(n);
+    for (int j = 0; j < n; ++j) deg[j] = static_cast<double>(A.col(j).nonZeros());
+    for (int j = 0; j < n; ++j)  // diagonally dominant: only its factor's pattern matters
+      for (SpMat::InnerIterator it(A, j); it; ++it) it.valueRef() = it.row() == j ? 2.0 * deg[j] : -1.0;
+    detail::SparseCholesky pattern_chol;
     pattern_chol.factorize(A, "information filter predict: chordal pattern");
-  }
-  const detail::SelectedInverse F = pattern_chol.selected_inverse();  // its pattern and ordering
-  SpMat Fpattern(n, n);
-  {
+    c.F = pattern_chol.selected_inverse();
+    c.F.values.clear();
+    c.super = supernodes(c.F);
     std::vector<Eigen::Triplet<double>> t;
     for (int j = 0; j < n; ++j)
-      for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p) {
-        const int a = F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])], b = F.perm[static_cast<size_t>(j)];
+      for (int p = c.F.colptr[static_cast<size_t>(j)]; p < c.F.colptr[static_cast<size_t>(j) + 1]; ++p) {
+        const int a = c.F.perm[static_cast<size_t>(c.F.rowind[static_cast<size_t>(p)])], b = c.F.perm[static_cast<size_t>(j)];
         t.emplace_back(a, b, 1.0);
         if (a != b) t.emplace_back(b, a, 1.0);
       }
-    Fpattern.setFromTriplets(t.begin(), t.end());
+    c.Fpattern.resize(n, n);
+    c.Fpattern.setFromTriplets(t.begin(), t.end());
   }
-  // 1. P on F, exactly, from the current Y (selected inversion).
-  if (!factor_) factor_ = std::make_unique<Factor>();
-  factor_->chol.factorize(padded(Y_, Fpattern), "information filter predict: factorization of Y");
-  const detail::SelectedInverse Py = factor_->chol.selected_inverse();
+  auto& c = *maxdet_;
+  const detail::SelectedInverse& F = c.F;
+  const size_t nnzF = F.rowind.size();
+  // Q on F's layout from a selected inverse Z: directly when Z has F's
+  // layout, else by lookup.
+  const auto gather = [&](const detail::SelectedInverse& Z, std::vector<double>& QF) {
+    QF.resize(nnzF);
+    if (Z.perm == F.perm && Z.colptr == F.colptr && Z.rowind == F.rowind) {
+      std::copy(Z.values.begin(), Z.values.end(), QF.begin());
+      return;
+    }
+#pragma omp parallel for schedule(dynamic, 64)
+    for (int j = 0; j < n; ++j)
+      for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p)
+        QF[static_cast<size_t>(p)] = Z.at(F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])], F.perm[static_cast<size_t>(j)]);
+  };
+  std::vector<double> QF;
+  // 1. P on F, exactly, from the current Y (selected inversion), then + W.
+  if (c.g_valid) {
+    gather(detail::takahashi(F.colptr, F.rowind, c.G.data(), F.perm), QF);
+  } else {
+    c.chol_y.factorize(padded(Y_, c.Fpattern), "information filter predict: factorization of Y");
+    gather(c.chol_y.selected_inverse(), QF);
+  }
+  for (int j = 0; j < n; ++j) QF[static_cast<size_t>(F.colptr[static_cast<size_t>(j)])] += W[F.perm[static_cast<size_t>(j)]];
   // 2. Ŝ ≈ (P + W)⁻¹: the max-det completion of P + W on F.
-  const SpMat S = maxdet_inverse(
-      F, [&](int i, int j) { return Py.at(i, j) + (i == j ? W[i] : 0.0); }, "information filter predict (P + W)");
+  const SpMat S = factor_product(F, maxdet_factor(F, c.super, QF, "information filter predict (P + W)"));
   // 3. The exact prediction of that Gaussian: Mᵀ Ŝ M (F widened by two rings).
-  const SpMat Yb = padded(SpMat(SpMat(M.transpose()) * (S * M)), Fpattern);
-  factor_->chol.factorize(Yb, "information filter predict: factorization of Mᵀ S M");
-  summary_.factor_flops = factor_->chol.flops();
-  const detail::SelectedInverse Pb = factor_->chol.selected_inverse();
+  const SpMat Yb = padded(SpMat(SpMat(M.transpose()) * (S * M)), c.Fpattern);
+  c.chol_b.factorize(Yb, "information filter predict: factorization of Mᵀ S M");
+  summary_.factor_flops = c.chol_b.flops();
+  const detail::SelectedInverse Pb = c.chol_b.selected_inverse();
   summary_.factor_nonzeros = static_cast<long>(Pb.values.size());
   // 4. Back to F: the max-det completion of the predicted covariance on F.
-  Y_ = maxdet_inverse(F, [&](int i, int j) { return Pb.at(i, j); }, "information filter predict (P⁻)");
+  gather(Pb, QF);
+  c.G = maxdet_factor(F, c.super, QF, "information filter predict (P⁻)");
+  Y_ = factor_product(F, c.G);
+  c.g_valid = true;
 }
 
 void InformationFilter::predict_truncate(const SpMat& M, const Eigen::VectorXd& W) {
@@ -340,6 +417,7 @@ void InformationFilter::update(const SpMat& C, const Eigen::VectorXd& V, const E
   Y_ = Y_ + CtVinv * C;
   Y_.makeCompressed();
   factor_valid_ = false;
+  if (maxdet_) maxdet_->g_valid = false;
   const Eigen::VectorXd innovation = z - C * x_;
   x_ += factor().chol.solve(Eigen::VectorXd(CtVinv * innovation));
   summary_.update_seconds = seconds_since(t0);

@@ -134,6 +134,7 @@ class InformationFilter final : public Filter {
 
  private:
   struct Factor;
+  struct MaxDetCache;
   void predict_truncate(const Eigen::SparseMatrix<double>& M, const Eigen::VectorXd& W);
   void predict_maxdet(const Eigen::SparseMatrix<double>& M, const Eigen::VectorXd& W);
   InformationFilterOptions options_;
@@ -141,6 +142,7 @@ class InformationFilter final : public Filter {
   Eigen::SparseMatrix<double> Y_;
   mutable std::unique_ptr<Factor> factor_;  // Cholesky of Y, computed on demand
   mutable bool factor_valid_ = false;
+  std::unique_ptr<MaxDetCache> maxdet_;
   InformationFilterSummary summary_;
   const Factor& factor() const;
 };

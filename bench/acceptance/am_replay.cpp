@@ -1,0 +1,156 @@
+#include "am_replay.h"
+
+#include <Eigen/SparseLU>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <random>
+
+#include "fieldsense/error.h"
+
+namespace fieldsense::acceptance {
+namespace {
+
+using SpMat = Eigen::SparseMatrix<double>;
+using Clock = std::chrono::steady_clock;
+
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+Eigen::VectorXd remove_entries(const Eigen::VectorXd& x, const std::vector<int>& leaving) {
+  std::vector<char> drop(static_cast<size_t>(x.size()), 0);
+  for (int i : leaving) drop[static_cast<size_t>(i)] = 1;
+  Eigen::VectorXd y(x.size() - static_cast<Eigen::Index>(leaving.size()));
+  Eigen::Index k = 0;
+  for (Eigen::Index i = 0; i < x.size(); ++i)
+    if (!drop[static_cast<size_t>(i)]) y[k++] = x[i];
+  return y;
+}
+
+Eigen::VectorXd append(const Eigen::VectorXd& x, const Eigen::VectorXd& tail) {
+  Eigen::VectorXd y(x.size() + tail.size());
+  y << x, tail;
+  return y;
+}
+
+}  // namespace
+
+AmReplayResult run_am_replay(const AmReplayOptions& o) {
+  auto part = std::make_shared<const geometry::AmPart>(geometry::make_am_part(o.part));
+  model::DepositionHeatModel model(part, o.model);
+  filter::InformationFilter sparse(o.sparse);
+  filter::DenseKalmanFilter dense;
+  std::mt19937_64 rng(o.seed);
+  std::normal_distribution<double> normal;
+  const double dt = o.model.dt;
+  const int steps_per_capture = std::max(1, static_cast<int>(std::lround(o.capture_interval / dt)));
+  const int total_steps = steps_per_capture * o.cycles;
+  Eigen::VectorXd nominal(0), truth(0);  // the model's own trajectory (linearization point), the truth
+  AmReplayResult r;
+  double t = 0;
+  for (int k = 1; k <= total_steps; ++k) {
+    model::ModelStep s = model.step(t, t + dt, nominal);
+    t += dt;
+    // Leave and enter, identically for the nominal, the truth and both filters.
+    nominal = append(remove_entries(nominal, s.leaving), s.entering_mean);
+    Eigen::VectorXd entering_truth = s.entering_mean;
+    for (Eigen::Index i = 0; i < entering_truth.size(); ++i) entering_truth[i] += std::sqrt(s.entering_var[i]) * normal(rng);
+    truth = append(remove_entries(truth, s.leaving), entering_truth);
+    const auto t0 = Clock::now();
+    sparse.remove_variables(s.leaving);
+    sparse.add_variables(s.entering_mean, s.entering_var);
+    const double ts = since(t0);
+    double td = 0;
+    if (o.run_dense) {
+      const auto t1 = Clock::now();
+      dense.remove_variables(s.leaving);
+      dense.add_variables(s.entering_mean, s.entering_var);
+      td = since(t1);
+    }
+    const int n = static_cast<int>(nominal.size());
+    if (n == 0) {
+      nominal = s.mean;
+      continue;
+    }
+    // The LTV system through the nominal: M x⁺ = x + u + w, u = M x̄⁺ − x̄.
+    Eigen::SparseLU<SpMat> lu(s.M);
+    if (lu.info() != Eigen::Success) throw NumericalError("acceptance: LU of the step matrix failed at step " + std::to_string(k));
+    const Eigen::VectorXd u = s.M * s.mean - nominal;
+    nominal = s.mean;
+    Eigen::VectorXd w(n);
+    for (int i = 0; i < n; ++i) w[i] = std::sqrt(s.W[i]) * normal(rng);
+    truth = lu.solve(Eigen::VectorXd(truth + u + w)).eval();
+    const auto t2 = Clock::now();
+    sparse.predict(s.M, s.W, lu.solve(Eigen::VectorXd(sparse.mean() + u)).eval());
+    const double tsp = since(t2);
+    r.sparse_predict_seconds += tsp;
+    r.sparse_seconds += ts + tsp;
+    if (o.run_dense) {
+      const auto t3 = Clock::now();
+      dense.predict(s.M, s.W, lu.solve(Eigen::VectorXd(dense.mean() + u)).eval());
+      td += since(t3);
+    }
+    r.max_n = std::max(r.max_n, n);
+    if (k % steps_per_capture == 0) {
+      // The view: the exterior point the reference is least sure of (the
+      // paper's max-uncertainty rule); every exterior point within the
+      // view radius of it is observed.
+      const std::vector<int>& ids = model.active();
+      const Eigen::VectorXd var = o.run_dense ? dense.marginal_variances() : sparse.marginal_variances();
+      int target = -1;
+      for (int i = 0; i < n; ++i)
+        if (part->exterior(ids[static_cast<size_t>(i)], t) && (target < 0 || var[i] > var[target])) target = i;
+      std::vector<Eigen::Triplet<double>> c;
+      if (target >= 0) {
+        const Eigen::Vector3d pt = part->points.p_WP.row(ids[static_cast<size_t>(target)]).transpose();
+        for (int i = 0; i < n; ++i) {
+          const int id = ids[static_cast<size_t>(i)];
+          if (part->exterior(id, t) && (part->points.p_WP.row(id).transpose() - pt).norm() <= o.view_radius)
+            c.emplace_back(static_cast<int>(c.size()), i, 1.0);
+        }
+      }
+      SpMat C(static_cast<Eigen::Index>(c.size()), n);
+      C.setFromTriplets(c.begin(), c.end());
+      const Eigen::VectorXd V = Eigen::VectorXd::Constant(C.rows(), o.noise_std * o.noise_std);
+      Eigen::VectorXd z = C * truth;
+      for (Eigen::Index i = 0; i < z.size(); ++i) z[i] += o.noise_std * normal(rng);
+      const auto t4 = Clock::now();
+      sparse.update(C, V, z);
+      const double tsu = since(t4);
+      r.sparse_update_seconds += tsu;
+      r.sparse_seconds += tsu;
+      CycleRecord rec;
+      rec.time = t;
+      rec.n = n;
+      rec.observed = static_cast<int>(C.rows());
+      rec.nees_sparse = sparse.nees(truth);
+      rec.nees_lo = filter::chi_squared_quantile(n, 0.025);
+      rec.nees_hi = filter::chi_squared_quantile(n, 0.975);
+      if (o.run_dense) {
+        const auto t5 = Clock::now();
+        dense.update(C, V, z);
+        td += since(t5);
+        const Eigen::VectorXd ss = sparse.marginal_variances().cwiseSqrt(), se = dense.marginal_variances().cwiseSqrt();
+        const Eigen::ArrayXd ratio = ss.array() / se.array();
+        rec.mean_rel = (ratio - 1).abs().mean();
+        rec.max_rel = (ratio - 1).abs().maxCoeff();
+        rec.min_ratio = ratio.minCoeff();
+        rec.mean_err = ((sparse.mean() - dense.mean()).array().abs() / se.array()).mean();
+        rec.nees_dense = dense.nees(truth);
+        r.worst_mean_rel = std::max(r.worst_mean_rel, rec.mean_rel);
+        r.worst_max_rel = std::max(r.worst_max_rel, rec.max_rel);
+        r.worst_min_ratio = std::min(r.worst_min_ratio, rec.min_ratio);
+        r.worst_mean_err = std::max(r.worst_mean_err, rec.mean_err);
+        r.nees_in_band_dense += rec.nees_dense >= rec.nees_lo && rec.nees_dense <= rec.nees_hi;
+      }
+      r.nees_in_band_sparse += rec.nees_sparse >= rec.nees_lo && rec.nees_sparse <= rec.nees_hi;
+      r.cycles.push_back(rec);
+    }
+    r.dense_seconds += td;
+  }
+  r.steps = total_steps;
+  r.simulated_seconds = t;
+  return r;
+}
+
+}  // namespace fieldsense::acceptance

@@ -1,0 +1,52 @@
+// The filter acceptance of issue 5 on the AM scenario's own model: the
+// sparse information filter and the exact dense filter fed the same model
+// steps (points entering and retiring with the deposition), the same views
+// (chosen by the paper's max-uncertainty rule on the dense filter) and the
+// same measurements of a truth drawn from that model (the matched case), so
+// that the comparison is of the filters alone. Shared by the acceptance
+// test (a small part) and bench/filter_acceptance (the default part).
+#pragma once
+
+#include <vector>
+
+#include "fieldsense/filter/filter.h"
+#include "fieldsense/geometry/am_part.h"
+#include "fieldsense/model/heat_model.h"
+
+namespace fieldsense::acceptance {
+
+struct AmReplayOptions {
+  geometry::AmPartOptions part;
+  model::HeatModelOptions model;
+  filter::InformationFilterOptions sparse;
+  double capture_interval = 6.0;  ///< s between captures (paper: ≈ 6 s)
+  int cycles = 50;                ///< captures
+  double view_radius = 0.02;      ///< m: exterior points this close to the target are observed
+  double noise_std = 3.0;         ///< K, measurement noise
+  unsigned seed = 1;
+  bool run_dense = true;          ///< false: sparse only (speed at sizes the dense filter cannot reach)
+};
+
+/// One capture: after its update, sparse against dense.
+struct CycleRecord {
+  double time = 0;
+  int n = 0, observed = 0;
+  double mean_rel = 0, max_rel = 0, min_ratio = 1;  ///< over points: |σs/σe − 1|, σs/σe
+  double mean_err = 0;                              ///< mean |x̂s − x̂e| / σe
+  double nees_sparse = 0, nees_dense = 0, nees_lo = 0, nees_hi = 0;  ///< NEES and its 95% band
+};
+
+struct AmReplayResult {
+  std::vector<CycleRecord> cycles;
+  int steps = 0, max_n = 0;
+  double simulated_seconds = 0;
+  double sparse_seconds = 0, dense_seconds = 0;  ///< filter wall time (predict + update), s
+  double sparse_predict_seconds = 0, sparse_update_seconds = 0;
+  /// Worst over cycles, and counts of NEES in the band.
+  double worst_mean_rel = 0, worst_max_rel = 0, worst_min_ratio = 1, worst_mean_err = 0;
+  int nees_in_band_sparse = 0, nees_in_band_dense = 0;
+};
+
+AmReplayResult run_am_replay(const AmReplayOptions& options);
+
+}  // namespace fieldsense::acceptance

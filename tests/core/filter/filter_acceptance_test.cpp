@@ -1,0 +1,39 @@
+// Issue 5's acceptance bars on the AM scenario's own model, against the exact
+// dense filter (the reference): a small part — one bead per layer, 10 layers,
+// ≈ 330 active points, a capture every 1.5 s, 50 captures — so that it runs
+// in the test suite. bench/filter_acceptance runs the default part
+// (≈ 1,800 active points, a capture every 6 s) with the same code.
+#include <gtest/gtest.h>
+
+#include <iostream>
+
+#include "acceptance/am_replay.h"
+
+namespace fieldsense::acceptance {
+namespace {
+
+TEST(AmScenario, SparseFilterMatchesTheExactFilter) {
+  AmReplayOptions o;
+  o.part.outer_length = 0.030;
+  o.part.outer_width = 0.020;
+  o.part.beads_per_layer = 1;
+  o.part.layers = 10;
+  o.capture_interval = 1.5;
+  o.cycles = 50;
+  o.view_radius = 0.01;
+  const AmReplayResult r = run_am_replay(o);
+  ASSERT_EQ(r.cycles.size(), 50u);
+  std::cout << "max active " << r.max_n << ", worst: mean |σs/σe − 1| = " << r.worst_mean_rel << ", max = " << r.worst_max_rel
+            << ", min σs/σe = " << r.worst_min_ratio << ", mean |Δx̂|/σe = " << r.worst_mean_err << "; NEES in band: sparse "
+            << r.nees_in_band_sparse << ", dense " << r.nees_in_band_dense << " of 50\n";
+  EXPECT_GT(r.max_n, 250);
+  EXPECT_LE(r.worst_mean_rel, 0.01);
+  EXPECT_LE(r.worst_max_rel, 0.05);
+  EXPECT_GE(r.worst_min_ratio, 0.98);
+  EXPECT_LE(r.worst_mean_err, 0.05);
+  EXPECT_GE(r.nees_in_band_sparse, 45);
+  EXPECT_GE(r.nees_in_band_dense, 45);
+}
+
+}  // namespace
+}  // namespace fieldsense::acceptance
