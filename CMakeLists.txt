@@ -42,6 +42,7 @@ find_package(LAPACK REQUIRED)
 find_package(SUNDIALS 6.4 REQUIRED CONFIG)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(nanoflann REQUIRED CONFIG)
+find_package(embree 3 REQUIRED CONFIG)
 find_package(tinyobjloader REQUIRED CONFIG)
 
 if(FIELDSENSE_BUILD_RUNNER)

@@ -31,6 +31,9 @@ add_library(fieldsense_core ${_fs_core_type}
   src/geometry/tool_path.cpp
   src/model/heat_model.cpp
   src/model/thermal_network.cpp
+  src/planning/planner.cpp
+  src/sensing/camera.cpp
+  src/sensing/visibility.cpp
   "${_fs_git_cpp}")
 add_library(fieldsense::core ALIAS fieldsense_core)
 add_dependencies(fieldsense_core fieldsense_git_info)
@@ -61,6 +64,7 @@ target_link_libraries(fieldsense_core
     SUNDIALS::sunmatrixsparse_shared
     SUNDIALS::sunlinsolklu_shared
     nanoflann::nanoflann
+    embree
     tinyobjloader::tinyobjloader_double
     ${CMAKE_DL_LIBS})
 # sunlinsol_klu.h includes <klu.h>, which Debian puts in /usr/include/suitesparse.

@@ -44,6 +44,10 @@ if(TARGET fieldsense_am_replay)
     LIBS fieldsense_am_replay)
 endif()
 
+fieldsense_add_test(core_sensing_test
+  SOURCES core/sensing/sensing_test.cpp core/planning/planning_test.cpp
+  LIBS fieldsense::core)
+
 fieldsense_add_test(core_model_test
   SOURCES core/model/heat_model_test.cpp
   LIBS fieldsense::core)

@@ -1,0 +1,77 @@
+// Choosing the next view (docs/planning.md): candidate camera poses, the
+// exact information gain of each in parallel, and the policies — the
+// paper's two rules (Algorithm 3) and the information-driven ones. No robot
+// code: reachability and travel time come in through a callback.
+//
+// The belief given to these functions should be the one predicted to the
+// time the camera will arrive (the runner predicts a copy of its filter).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "fieldsense/filter/filter.h"
+#include "fieldsense/geometry/mesh.h"
+#include "fieldsense/sensing/visibility.h"
+
+namespace fieldsense::planning {
+
+struct CandidateView {
+  Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();  ///< optical camera pose
+  int target = -1;            ///< the point a paper-rule view aims at (-1 for sampled views)
+  double travel_time = 0;     ///< s, from the reachability callback
+};
+
+/// Paper Algorithm 3's view of point p_WT: sensor at c + α (p_WT − c),
+/// looking along −d/‖d‖ (back through the point towards the centre c), α
+/// chosen so that the stand-off ‖sensor − p_WT‖ is `standoff`.
+CandidateView paper_view(const Eigen::Vector3d& p_WT, const Eigen::Vector3d& center, double standoff = 0.4,
+                         const Eigen::Vector3d& up_W = Eigen::Vector3d::UnitZ());
+
+/// `count` views on a sphere (or the upper hemisphere, z ≥ centre) of
+/// radius `radius` around `center`, looking at it: a Fibonacci lattice.
+std::vector<CandidateView> sphere_views(const Eigen::Vector3d& center, double radius, int count, bool hemisphere,
+                                        const Eigen::Vector3d& up_W = Eigen::Vector3d::UnitZ());
+
+/// Travel time (s) to a camera pose, or nothing if it cannot be reached.
+using ReachabilityFn = std::function<std::optional<double>(const Eigen::Isometry3d& X_WC)>;
+
+/// Keeps the views whose camera centre lies outside every keep-out box and
+/// that `reach` accepts (their travel time recorded); `reach` may be empty.
+std::vector<CandidateView> filter_views(const std::vector<CandidateView>& views, const ReachabilityFn& reach,
+                                        const std::vector<Eigen::AlignedBox3d>& keep_out = {});
+
+/// Exact information gains IG_v = ½ log det(I + V^{-1/2} C_v P C_vᵀ V^{-1/2})
+/// of many views on one belief: one covariance block over the union of the
+/// observed points, then one small Cholesky per view, in parallel (OpenMP;
+/// results do not depend on the thread count).
+std::vector<double> information_gains(const filter::Filter& belief, const std::vector<sensing::Observation>& views);
+
+/// Lazy-greedy batch of `count` views maximizing the joint information gain
+/// (submodular for independent view noise): returns the chosen view indices
+/// in selection order and each one's marginal gain.
+struct BatchSelection {
+  std::vector<int> views;
+  std::vector<double> gains;
+};
+BatchSelection greedy_batch(const filter::Filter& belief, const std::vector<sensing::Observation>& views, int count);
+
+enum class Policy { kMaxValue, kMaxUncertainty, kMaxInformation, kInformationRate };
+Policy parse_policy(const std::string& name);  ///< "max_value", ...; InputError naming the value otherwise
+std::string to_string(Policy p);
+
+/// The paper's rules: the state index with the highest mean (kMaxValue) or
+/// marginal variance (kMaxUncertainty) among `eligible` (all if empty).
+int paper_target(const filter::Filter& belief, Policy policy, const std::vector<int>& eligible = {});
+
+/// Index of the best view by information (kMaxInformation: argmax IG) or
+/// information rate (kInformationRate: IG / (travel_time + settle)); ties go
+/// to the lower index. −1 if there are no views.
+int best_view(const std::vector<double>& gains, const std::vector<CandidateView>& views, Policy policy,
+              double settle_time = 0.5);
+
+}  // namespace fieldsense::planning

@@ -1,0 +1,83 @@
+// Which control points a camera pose observes (the rows of C_k, paper
+// Eq. 6): the paper's rotation-and-slice rule (Algorithm 2) and a physical
+// ray cast with Embree (docs/sensing.md).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <memory>
+#include <vector>
+
+#include "fieldsense/geometry/mesh.h"
+#include "fieldsense/sensing/camera.h"
+
+namespace fieldsense::sensing {
+
+/// Paper Algorithm 2: the points in the sensor frame S, Γ_rot = Rᵀ(Γ − x_s);
+/// the slice |y| ≤ ḡ (y_max − y_min) around y = 0; x̄ = mean x over the
+/// slice; observed = every point with x < x̄. Faithful, including its
+/// limits: no frustum, no occlusion, meant for smooth convex-ish objects.
+/// `X_WS` is the paper's sensor pose (x forward); `gbar` ∈ (0, 0.5].
+std::vector<int> paper_visibility(const geometry::Vertices& p_WP, const Eigen::Isometry3d& X_WS, double gbar = 0.1);
+
+/// Measurement variance per observed point (K²):
+///   V = σ² · (1 / cos θ if angle_scaling) · max(1, d / d_ref)²,
+/// θ the incidence angle, d the distance to the camera.
+struct NoiseModel {
+  double sigma = 2.0;               ///< K at normal incidence within d_ref
+  bool angle_scaling = true;
+  double reference_distance = 0.5;  ///< m
+  double variance(double cos_theta, double distance) const;
+};
+
+struct RaycastOptions {
+  double max_incidence_deg = 75;   ///< θ_max between the normal and the direction to the camera
+  /// A point counts as seen when the first surface hit on the ray from the
+  /// camera lies within this distance before it (control points that sit
+  /// just under the surface, e.g. lattice points at mid-layer), m.
+  double surface_tolerance = 1e-4;
+  NoiseModel noise;
+};
+
+/// What one view observes.
+struct Observation {
+  std::vector<int> indices;   ///< point indices, ascending
+  Eigen::VectorXd variance;   ///< K², one per index
+};
+
+/// An Embree scene of the current geometry plus occluders (e.g. Robot A's
+/// torch). Built once per geometry change (RTC_SCENE_FLAG_ROBUST); const
+/// queries are safe from many threads.
+class RaycastScene {
+ public:
+  explicit RaycastScene(const geometry::TriangleMesh& geometry,
+                        const std::vector<geometry::TriangleMesh>& occluders = {});
+  ~RaycastScene();
+  RaycastScene(RaycastScene&&) noexcept;
+  RaycastScene& operator=(RaycastScene&&) noexcept;
+
+  /// Distance along the unit direction `dir` from `origin` to the first hit
+  /// within (t_near, t_far), or +inf.
+  double first_hit(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double t_near, double t_far) const;
+  /// First hits of many rays at once (parallel), +inf where none.
+  std::vector<double> first_hits(const Eigen::Vector3d& origin, const std::vector<Eigen::Vector3d>& dirs, double t_near,
+                                 double t_far) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Points inside the frustum and range, facing the camera (normal within
+/// θ_max of the direction to the camera; points with a zero normal are
+/// interior and never seen) and not occluded. X_WC is optical.
+Observation raycast_visibility(const RaycastScene& scene, const geometry::Vertices& p_WP,
+                               const geometry::Vertices& normal_W, const Eigen::Isometry3d& X_WC,
+                               const PinholeCamera& camera, const RaycastOptions& options = {});
+
+/// Variances for the paper rule's points (no geometry: θ from the normals
+/// where given).
+Observation with_variances(const std::vector<int>& indices, const geometry::Vertices& p_WP,
+                           const geometry::Vertices& normal_W, const Eigen::Vector3d& p_WCamera, const NoiseModel& noise);
+
+}  // namespace fieldsense::sensing

@@ -1,0 +1,220 @@
+#include "fieldsense/planning/planner.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <queue>
+
+#include "fieldsense/error.h"
+#include "fieldsense/sensing/camera.h"
+
+namespace fieldsense::planning {
+
+CandidateView paper_view(const Eigen::Vector3d& p_WT, const Eigen::Vector3d& center, double standoff,
+                         const Eigen::Vector3d& up_W) {
+  const Eigen::Vector3d r = p_WT - center;
+  if (!(r.norm() > 0)) throw InputError("paper view: the target is the object's centre; no direction to look from");
+  if (!(standoff > 0)) throw InputError("planning.standoff = " + std::to_string(standoff) + ": must be > 0 m");
+  const double alpha = 1.0 + standoff / r.norm();
+  const Eigen::Vector3d d = alpha * r;
+  CandidateView v;
+  const Eigen::Vector3d eye = center + d;
+  // Looking along −d; if that is parallel to up, any perpendicular up will do.
+  Eigen::Vector3d up = up_W;
+  if (d.normalized().cross(up.normalized()).norm() < 1e-6) up = Eigen::Vector3d::UnitX();
+  v.X_WC = sensing::look_at(eye, eye - d, up);
+  return v;
+}
+
+std::vector<CandidateView> sphere_views(const Eigen::Vector3d& center, double radius, int count, bool hemisphere,
+                                        const Eigen::Vector3d& up_W) {
+  if (count < 1) throw InputError("planning.sphere_views = " + std::to_string(count) + ": must be ≥ 1");
+  if (!(radius > 0)) throw InputError("planning.sphere_radius = " + std::to_string(radius) + ": must be > 0 m");
+  std::vector<CandidateView> views;
+  const double golden = std::numbers::pi * (3.0 - std::sqrt(5.0));
+  for (int k = 0; k < count; ++k) {
+    // z from 1 to −1 (sphere) or 1 to 0 (hemisphere), evenly in area.
+    const double z = hemisphere ? 1.0 - (k + 0.5) / count : 1.0 - 2.0 * (k + 0.5) / count;
+    const double rho = std::sqrt(std::max(0.0, 1.0 - z * z));
+    const Eigen::Vector3d dir(rho * std::cos(golden * k), rho * std::sin(golden * k), z);
+    CandidateView v;
+    Eigen::Vector3d up = up_W;
+    if (dir.cross(up.normalized()).norm() < 1e-6) up = Eigen::Vector3d::UnitX();
+    v.X_WC = sensing::look_at(center + radius * dir, center, up);
+    views.push_back(v);
+  }
+  return views;
+}
+
+std::vector<CandidateView> filter_views(const std::vector<CandidateView>& views, const ReachabilityFn& reach,
+                                        const std::vector<Eigen::AlignedBox3d>& keep_out) {
+  std::vector<CandidateView> out;
+  for (const CandidateView& v : views) {
+    bool blocked = false;
+    for (const auto& box : keep_out) blocked = blocked || box.contains(v.X_WC.translation());
+    if (blocked) continue;
+    CandidateView w = v;
+    if (reach) {
+      const std::optional<double> t = reach(v.X_WC);
+      if (!t) continue;
+      w.travel_time = *t;
+    }
+    out.push_back(w);
+  }
+  return out;
+}
+
+namespace {
+
+// The union of the views' indices and, per view, the positions in it.
+struct UnionBlock {
+  std::vector<int> indices;
+  std::vector<std::vector<int>> where;
+};
+
+UnionBlock union_of(const std::vector<sensing::Observation>& views, int n) {
+  UnionBlock u;
+  std::vector<int> pos(static_cast<size_t>(n), -1);
+  for (const auto& v : views)
+    for (int i : v.indices) {
+      if (i < 0 || i >= n) throw InputError("information gain: point " + std::to_string(i) + " outside the state of " + std::to_string(n));
+      pos[static_cast<size_t>(i)] = 0;
+    }
+  for (int i = 0; i < n; ++i)
+    if (pos[static_cast<size_t>(i)] == 0) {
+      pos[static_cast<size_t>(i)] = static_cast<int>(u.indices.size());
+      u.indices.push_back(i);
+    }
+  for (const auto& v : views) {
+    if (v.variance.size() != static_cast<Eigen::Index>(v.indices.size()))
+      throw InputError("information gain: a view has " + std::to_string(v.indices.size()) + " points and " +
+                       std::to_string(v.variance.size()) + " variances");
+    std::vector<int> w;
+    w.reserve(v.indices.size());
+    for (int i : v.indices) w.push_back(pos[static_cast<size_t>(i)]);
+    u.where.push_back(std::move(w));
+  }
+  return u;
+}
+
+// ½ log det(I + V^{-1/2} B_vv V^{-1/2}) with B the block over the union.
+double gain_from_block(const Eigen::MatrixXd& B, const std::vector<int>& w, const Eigen::VectorXd& var) {
+  const Eigen::Index m = static_cast<Eigen::Index>(w.size());
+  if (m == 0) return 0.0;
+  Eigen::MatrixXd S(m, m);
+  const Eigen::VectorXd s = var.cwiseSqrt().cwiseInverse();
+  for (Eigen::Index b = 0; b < m; ++b)
+    for (Eigen::Index a = 0; a < m; ++a) S(a, b) = s[a] * B(w[static_cast<size_t>(a)], w[static_cast<size_t>(b)]) * s[b];
+  S.diagonal().array() += 1.0;
+  const Eigen::LLT<Eigen::MatrixXd> llt(S);
+  if (llt.info() != Eigen::Success) throw NumericalError("information gain: I + V^{-1/2} C P Cᵀ V^{-1/2} is not positive definite");
+  return llt.matrixLLT().diagonal().array().log().sum();  // ½ log det = Σ log L_ii
+}
+
+}  // namespace
+
+std::vector<double> information_gains(const filter::Filter& belief, const std::vector<sensing::Observation>& views) {
+  for (const auto& v : views)
+    for (Eigen::Index k = 0; k < v.variance.size(); ++k)
+      if (!(v.variance[k] > 0 && std::isfinite(v.variance[k])))
+        throw InputError("information gain: variance " + std::to_string(v.variance[k]) + " of point " +
+                         std::to_string(v.indices[static_cast<size_t>(k)]) + " must be finite and > 0");
+  const UnionBlock u = union_of(views, belief.size());
+  std::vector<double> gains(views.size(), 0.0);
+  if (u.indices.empty()) return gains;
+  const Eigen::MatrixXd B = belief.covariance_block(u.indices);
+  const long nv = static_cast<long>(views.size());
+#pragma omp parallel for schedule(dynamic, 1)
+  for (long v = 0; v < nv; ++v)
+    gains[static_cast<size_t>(v)] = gain_from_block(B, u.where[static_cast<size_t>(v)], views[static_cast<size_t>(v)].variance);
+  return gains;
+}
+
+BatchSelection greedy_batch(const filter::Filter& belief, const std::vector<sensing::Observation>& views, int count) {
+  BatchSelection sel;
+  if (count < 1 || views.empty()) return sel;
+  const UnionBlock u = union_of(views, belief.size());
+  if (u.indices.empty()) return sel;
+  Eigen::MatrixXd B = belief.covariance_block(u.indices);  // conditioned on the views chosen so far
+  // Lazy greedy: gains only shrink as views are added (submodularity), so a
+  // stale gain is an upper bound; re-evaluate the top until it stays on top.
+  std::priority_queue<std::pair<double, int>> heap;  // (upper bound, −index) for lowest-index ties
+  for (size_t v = 0; v < views.size(); ++v)
+    heap.emplace(gain_from_block(B, u.where[v], views[v].variance), -static_cast<int>(v));
+  std::vector<int> fresh_round(views.size(), 0);
+  int round = 0;
+  while (static_cast<int>(sel.views.size()) < count && !heap.empty()) {
+    auto [bound, negv] = heap.top();
+    heap.pop();
+    const int v = -negv;
+    if (fresh_round[static_cast<size_t>(v)] != round) {
+      heap.emplace(gain_from_block(B, u.where[static_cast<size_t>(v)], views[static_cast<size_t>(v)].variance), negv);
+      fresh_round[static_cast<size_t>(v)] = round;
+      continue;
+    }
+    sel.views.push_back(v);
+    sel.gains.push_back(bound);
+    // Condition B on view v: B ← B − B_:w (B_ww + V)⁻¹ B_w: (exact Kalman update of the block).
+    const auto& w = u.where[static_cast<size_t>(v)];
+    const Eigen::Index m = static_cast<Eigen::Index>(w.size());
+    Eigen::MatrixXd Bw(B.rows(), m), Sww(m, m);
+    for (Eigen::Index a = 0; a < m; ++a) Bw.col(a) = B.col(w[static_cast<size_t>(a)]);
+    for (Eigen::Index a = 0; a < m; ++a) Sww.row(a) = Bw.row(w[static_cast<size_t>(a)]);
+    Sww.diagonal() += views[static_cast<size_t>(v)].variance;
+    const Eigen::LLT<Eigen::MatrixXd> llt(Sww);
+    B -= Bw * llt.solve(Bw.transpose());
+    B = 0.5 * (B + B.transpose()).eval();
+    ++round;
+  }
+  return sel;
+}
+
+Policy parse_policy(const std::string& name) {
+  if (name == "max_value") return Policy::kMaxValue;
+  if (name == "max_uncertainty") return Policy::kMaxUncertainty;
+  if (name == "max_information") return Policy::kMaxInformation;
+  if (name == "information_rate") return Policy::kInformationRate;
+  throw InputError("policy = " + name + ": must be one of max_value, max_uncertainty, max_information, information_rate");
+}
+
+std::string to_string(Policy p) {
+  switch (p) {
+    case Policy::kMaxValue: return "max_value";
+    case Policy::kMaxUncertainty: return "max_uncertainty";
+    case Policy::kMaxInformation: return "max_information";
+    case Policy::kInformationRate: return "information_rate";
+  }
+  return "?";
+}
+
+int paper_target(const filter::Filter& belief, Policy policy, const std::vector<int>& eligible) {
+  if (policy != Policy::kMaxValue && policy != Policy::kMaxUncertainty)
+    throw InputError("paper_target: policy " + to_string(policy) + " is not one of the paper's rules");
+  const Eigen::VectorXd score = policy == Policy::kMaxValue ? belief.mean() : belief.marginal_variances();
+  int best = -1;
+  const auto consider = [&](int i) {
+    if (best < 0 || score[i] > score[best]) best = i;
+  };
+  if (eligible.empty())
+    for (int i = 0; i < belief.size(); ++i) consider(i);
+  else
+    for (int i : eligible) consider(i);
+  return best;
+}
+
+int best_view(const std::vector<double>& gains, const std::vector<CandidateView>& views, Policy policy, double settle_time) {
+  if (gains.size() != views.size()) throw InputError("best_view: one gain per view");
+  int best = -1;
+  double best_score = -1;
+  for (size_t v = 0; v < gains.size(); ++v) {
+    double s = gains[v];
+    if (policy == Policy::kInformationRate) s /= std::max(views[v].travel_time + settle_time, 1e-9);
+    else if (policy != Policy::kMaxInformation)
+      throw InputError("best_view: policy " + to_string(policy) + " does not score views");
+    if (best < 0 || s > best_score) best = static_cast<int>(v), best_score = s;
+  }
+  return best;
+}
+
+}  // namespace fieldsense::planning

@@ -1,0 +1,191 @@
+// References: log-determinants of dense matrices (the information form of
+// the gain, ½[log det(Y + Cᵀ V⁻¹ C) − log det Y], against our covariance
+// block route), the scalar formula ½ log(1 + σ²/V), and hand-built beliefs
+// whose best view is known.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <random>
+
+#include "fieldsense/error.h"
+#include "fieldsense/filter/filter.h"
+#include "fieldsense/geometry/neighbour_graph.h"
+#include "fieldsense/model/thermal_network.h"
+#include "fieldsense/planning/planner.h"
+
+namespace fieldsense::planning {
+namespace {
+
+using SpMat = Eigen::SparseMatrix<double>;
+using sensing::Observation;
+
+// A 2,000-point belief with correlations: a 20 × 25 × 4 lattice, a few
+// predictions and one update of the sparse filter.
+const filter::InformationFilter& correlated_belief() {
+  static const filter::InformationFilter belief = [] {
+  std::vector<std::array<int, 3>> ijk;
+  for (int k = 0; k < 4; ++k)
+    for (int j = 0; j < 25; ++j)
+      for (int i = 0; i < 20; ++i) ijk.push_back({i, j, k});
+  const Eigen::Vector3d h(0.002, 0.002, 0.0015);
+  const geometry::NeighbourGraph g = geometry::lattice_graph(ijk, h);
+  model::ThermalNetwork net;
+  net.resize(static_cast<int>(ijk.size()));
+  for (int p = 0; p < net.size(); ++p) net.capacity[p] = 7900 * 500 * h.prod();
+  for (const auto& e : g.edges) net.links.push_back({e.i, e.j, 20 * e.factor});
+  const SpMat M = model::implicit_step_matrix(net.jacobian(Eigen::VectorXd::Constant(net.size(), 1000)), 0.15);
+  const int n = net.size();
+  filter::InformationFilter f;
+  f.add_variables(Eigen::VectorXd::Constant(n, 1000), Eigen::VectorXd::Constant(n, 400));
+  for (int s = 0; s < 2; ++s) f.predict(M, Eigen::VectorXd::Constant(n, 7.5), f.mean());
+  std::vector<Eigen::Triplet<double>> t;
+  for (int i = 0, r = 0; i < n; i += 7) t.emplace_back(r++, i, 1.0);
+  SpMat C((n + 6) / 7, n);
+  C.setFromTriplets(t.begin(), t.end());
+  f.update(C, Eigen::VectorXd::Constant(C.rows(), 9.0), C * f.mean());
+  return f;
+  }();
+  return belief;
+}
+
+std::vector<Observation> random_views(int n, int count, int size, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> start(0, n - 1);
+  std::uniform_real_distribution<double> var(1.0, 16.0);
+  std::vector<Observation> views;
+  for (int v = 0; v < count; ++v) {
+    // A compact patch (neighbouring indices) like a camera footprint, plus a few scattered points.
+    std::vector<int> idx;
+    const int s0 = start(rng);
+    for (int k = 0; k < size; ++k) idx.push_back((s0 + k * (k % 3 == 0 ? 1 : 20)) % n);
+    std::sort(idx.begin(), idx.end());
+    idx.erase(std::unique(idx.begin(), idx.end()), idx.end());
+    Observation o;
+    o.indices = idx;
+    o.variance.resize(static_cast<Eigen::Index>(idx.size()));
+    for (auto& x : o.variance) x = var(rng);
+    views.push_back(o);
+  }
+  return views;
+}
+
+double dense_log_det(const Eigen::MatrixXd& A) {
+  const Eigen::LLT<Eigen::MatrixXd> llt(A);
+  EXPECT_EQ(llt.info(), Eigen::Success);
+  return 2.0 * llt.matrixLLT().diagonal().array().log().sum();
+}
+
+TEST(InformationGain, EqualsTheDenseInformationFormReference) {
+  const filter::InformationFilter& f = correlated_belief();
+  const int n = f.size();
+  ASSERT_EQ(n, 2000);
+  const std::vector<Observation> views = random_views(n, 8, 60, 4);
+  const std::vector<double> ig = information_gains(f, views);
+  const Eigen::MatrixXd Y(f.information());
+  const double ld = dense_log_det(Y);
+  for (size_t v = 0; v < views.size(); ++v) {
+    Eigen::MatrixXd Yp = Y;
+    for (size_t k = 0; k < views[v].indices.size(); ++k)
+      Yp(views[v].indices[k], views[v].indices[k]) += 1.0 / views[v].variance[static_cast<Eigen::Index>(k)];
+    const double ref = 0.5 * (dense_log_det(Yp) - ld);
+    EXPECT_NEAR(ig[v], ref, 1e-8 * std::abs(ref)) << "view " << v;
+    EXPECT_GT(ig[v], 0);
+  }
+}
+
+TEST(InformationGain, BitIdenticalWithOneAndTwoThreads) {
+  const filter::InformationFilter& f = correlated_belief();
+  const std::vector<Observation> views = random_views(f.size(), 40, 80, 9);
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const std::vector<double> one = information_gains(f, views);
+  omp_set_num_threads(2);
+  const std::vector<double> two = information_gains(f, views);
+  omp_set_num_threads(saved);
+  ASSERT_EQ(one.size(), two.size());
+  for (size_t v = 0; v < one.size(); ++v) EXPECT_EQ(one[v], two[v]) << "view " << v;
+}
+
+// A diagonal belief: variances 1, 4, 9, 16 K², means 500, 900, 700, 600 K.
+filter::DenseKalmanFilter diagonal_belief() {
+  filter::DenseKalmanFilter f;
+  f.add_variables(Eigen::Vector4d(500, 900, 700, 600), Eigen::Vector4d(1, 4, 9, 16));
+  return f;
+}
+
+Observation single(int i, double var) {
+  Observation o;
+  o.indices = {i};
+  o.variance = Eigen::VectorXd::Constant(1, var);
+  return o;
+}
+
+TEST(Policies, PickTheAnalyticallyExpectedView) {
+  const filter::DenseKalmanFilter f = diagonal_belief();
+  EXPECT_EQ(paper_target(f, Policy::kMaxValue), 1);
+  EXPECT_EQ(paper_target(f, Policy::kMaxUncertainty), 3);
+  EXPECT_EQ(paper_target(f, Policy::kMaxUncertainty, {0, 1, 2}), 2);
+  const std::vector<Observation> obs = {single(0, 4), single(1, 4), single(2, 4), single(3, 4)};
+  const std::vector<double> ig = information_gains(f, obs);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(ig[static_cast<size_t>(i)], 0.5 * std::log(1 + (i + 1.0) * (i + 1.0) / 4), 1e-14);
+  std::vector<CandidateView> views(4);
+  EXPECT_EQ(best_view(ig, views, Policy::kMaxInformation), 3);
+  // Information rate: the most informative view is 20 s away, the next 1 s.
+  views[0].travel_time = views[1].travel_time = 10;
+  views[3].travel_time = 20;
+  views[2].travel_time = 1;
+  EXPECT_EQ(best_view(ig, views, Policy::kInformationRate, 0.5), 2);
+  EXPECT_THROW(best_view(ig, views, Policy::kMaxValue), InputError);
+  EXPECT_THROW(parse_policy("hottest"), InputError);
+  EXPECT_EQ(parse_policy("information_rate"), Policy::kInformationRate);
+}
+
+TEST(Policies, GreedyBatchConditionsOnTheViewsChosen) {
+  const filter::DenseKalmanFilter f = diagonal_belief();
+  // Views 0 and 1 both see point 3 (σ² = 16); view 2 sees point 2 (σ² = 9).
+  const std::vector<Observation> obs = {single(3, 4), single(3, 4), single(2, 4)};
+  const BatchSelection b = greedy_batch(f, obs, 2);
+  ASSERT_EQ(b.views.size(), 2u);
+  EXPECT_EQ(b.views[0], 0);
+  EXPECT_NEAR(b.gains[0], 0.5 * std::log(1 + 16.0 / 4), 1e-12);
+  // After view 0, point 3 has σ² = 16·4/20 = 3.2: a second look gains ½ log(1.8) < ½ log(3.25).
+  EXPECT_EQ(b.views[1], 2);
+  EXPECT_NEAR(b.gains[1], 0.5 * std::log(1 + 9.0 / 4), 1e-12);
+  const BatchSelection c = greedy_batch(f, obs, 3);
+  ASSERT_EQ(c.views.size(), 3u);
+  EXPECT_NEAR(c.gains[2], 0.5 * std::log(1 + 3.2 / 4), 1e-12);
+}
+
+TEST(CandidateViews, PaperRuleAndSphere) {
+  const Eigen::Vector3d c(0, 0, 0), p(0.1, 0, 0);
+  const CandidateView v = paper_view(p, c, 0.4);
+  EXPECT_LT((v.X_WC.translation() - Eigen::Vector3d(0.5, 0, 0)).norm(), 1e-12);  // stand-off 0.4 m beyond the point
+  EXPECT_LT((v.X_WC.linear().col(2) - Eigen::Vector3d(-1, 0, 0)).norm(), 1e-12);  // looking back along −d
+  EXPECT_THROW(paper_view(c, c), InputError);
+  const std::vector<CandidateView> s = sphere_views(c, 0.5, 100, true);
+  ASSERT_EQ(s.size(), 100u);
+  for (const auto& w : s) {
+    EXPECT_NEAR(w.X_WC.translation().norm(), 0.5, 1e-12);
+    EXPECT_GE(w.X_WC.translation().z(), 0);
+    EXPECT_LT((w.X_WC.linear().col(2) + w.X_WC.translation().normalized()).norm(), 1e-9);  // looks at the centre
+  }
+  // Keep-out and reachability.
+  const std::vector<CandidateView> kept = filter_views(
+      s, [](const Eigen::Isometry3d& X) -> std::optional<double> {
+        if (X.translation().x() < 0) return std::nullopt;
+        return X.translation().norm();
+      },
+      {Eigen::AlignedBox3d(Eigen::Vector3d(-1, -1, 0.45), Eigen::Vector3d(1, 1, 1))});
+  for (const auto& w : kept) {
+    EXPECT_GE(w.X_WC.translation().x(), 0);
+    EXPECT_LT(w.X_WC.translation().z(), 0.45);
+    EXPECT_NEAR(w.travel_time, 0.5, 1e-12);
+  }
+  EXPECT_GT(kept.size(), 20u);
+  EXPECT_LT(kept.size(), 60u);
+}
+
+}  // namespace
+}  // namespace fieldsense::planning
