@@ -76,7 +76,9 @@ Eigen::VectorXd SparseCholesky::solve(const Eigen::VectorXd& b) const {
   return solve(Eigen::MatrixXd(b)).col(0);
 }
 
-Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& B) const {
+Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& B) const { return solve(B, common_); }
+
+Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& B, CholmodCommon& common) const {
   cholmod_dense d{};
   d.nrow = static_cast<size_t>(B.rows());
   d.ncol = static_cast<size_t>(B.cols());
@@ -85,10 +87,10 @@ Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& B) const {
   d.x = const_cast<double*>(B.data());
   d.xtype = CHOLMOD_REAL;
   d.dtype = CHOLMOD_DOUBLE;
-  cholmod_dense* x = cholmod_solve(CHOLMOD_A, L_, &d, common_.get());
-  if (!x) throw NumericalError("cholmod_solve failed with status " + std::to_string(common_.get()->status));
+  cholmod_dense* x = cholmod_solve(CHOLMOD_A, L_, &d, common.get());
+  if (!x) throw NumericalError("cholmod_solve failed with status " + std::to_string(common.get()->status));
   Eigen::MatrixXd out = Eigen::Map<Eigen::MatrixXd>(static_cast<double*>(x->x), B.rows(), B.cols());
-  cholmod_free_dense(&x, common_.get());
+  cholmod_free_dense(&x, common.get());
   return out;
 }
 

@@ -56,6 +56,9 @@ class SparseCholesky {
   void factorize(const Eigen::SparseMatrix<double>& A, const std::string& what);
   Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
   Eigen::MatrixXd solve(const Eigen::MatrixXd& B) const;
+  /// The same solve with the caller's cholmod_common: safe from several
+  /// threads at once (cholmod_solve only reads a factor), one common each.
+  Eigen::MatrixXd solve(const Eigen::MatrixXd& B, CholmodCommon& common) const;
   /// log det A = 2 Σ log L_jj (LLᵀ) or Σ log D_jj (LDLᵀ).
   double log_det() const;
   /// Floating-point operations of the last numeric factorization (CHOLMOD's count).

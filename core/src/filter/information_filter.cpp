@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <exception>
 
 #include "cholmod_cholesky.h"
 #include "dense_blas.h"
@@ -207,6 +208,7 @@ std::vector<double> maxdet_factor(const detail::SelectedInverse& F, const std::v
   const int ns = static_cast<int>(super.size()) - 1;
   std::vector<double> G(F.rowind.size(), 0.0);
   int failed_col = -1;
+  bool bad_layout = false;
 #pragma omp parallel
   {
     std::vector<int> pos(static_cast<size_t>(n), -1);  // row → position in the clique (per thread)
@@ -244,11 +246,16 @@ std::vector<double> maxdet_factor(const detail::SelectedInverse& F, const std::v
       for (int t = 0; t < nj; ++t) {
         const int j = j0 + t;
         const int p0 = F.colptr[static_cast<size_t>(j)];
-        FIELDSENSE_DEMAND(F.colptr[static_cast<size_t>(j) + 1] - p0 == sz - t);
+        if (F.colptr[static_cast<size_t>(j) + 1] - p0 != sz - t) {  // not a supernode: a bug, reported below
+#pragma omp critical
+          bad_layout = true;
+          break;
+        }
         for (int a = t; a < sz; ++a) G[static_cast<size_t>(p0 + a - t)] = X(sz - 1 - a, t);
       }
     }
   }
+  if (bad_layout) throw InternalError(what + ": a supernode's columns do not nest (max-det completion)");
   if (failed_col >= 0)
     throw NumericalError(what + ": the covariance block of column " + std::to_string(failed_col) +
                          " is not positive definite (max-det completion)");
@@ -431,11 +438,36 @@ Eigen::VectorXd InformationFilter::marginal_variances() const {
 }
 
 Eigen::MatrixXd InformationFilter::covariance_block(const std::vector<int>& idx) const {
-  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(size(), static_cast<Eigen::Index>(idx.size()));
-  for (size_t a = 0; a < idx.size(); ++a) E(idx[a], static_cast<Eigen::Index>(a)) = 1.0;
-  const Eigen::MatrixXd X = factor().chol.solve(E);
-  Eigen::MatrixXd B(static_cast<Eigen::Index>(idx.size()), static_cast<Eigen::Index>(idx.size()));
-  for (size_t a = 0; a < idx.size(); ++a) B.row(static_cast<Eigen::Index>(a)) = X.row(idx[a]);
+  const int n = size();
+  for (int i : idx)
+    if (i < 0 || i >= n) throw InputError("covariance_block: index " + std::to_string(i) + " outside the state of " + std::to_string(n));
+  const Factor& F = factor();  // before the parallel region: the factor is built once
+  const Eigen::Index m = static_cast<Eigen::Index>(idx.size());
+  Eigen::MatrixXd B(m, m);
+  // Columns in chunks (memory n × chunk), the chunks shared among threads,
+  // each with its own cholmod_common.
+  const Eigen::Index chunk = 256;
+  const long chunks = static_cast<long>((m + chunk - 1) / chunk);
+  std::exception_ptr error;  // an exception may not leave a parallel region
+#pragma omp parallel
+  {
+    detail::CholmodCommon common;
+#pragma omp for schedule(dynamic, 1)
+    for (long c = 0; c < chunks; ++c) {
+      try {
+        const Eigen::Index c0 = c * chunk, cn = std::min(chunk, m - c0);
+        Eigen::MatrixXd E = Eigen::MatrixXd::Zero(n, cn);
+        for (Eigen::Index a = 0; a < cn; ++a) E(idx[static_cast<size_t>(c0 + a)], a) = 1.0;
+        const Eigen::MatrixXd X = F.chol.solve(E, common);
+        for (Eigen::Index a = 0; a < cn; ++a)
+          for (Eigen::Index r = 0; r < m; ++r) B(r, c0 + a) = X(idx[static_cast<size_t>(r)], a);
+      } catch (...) {
+#pragma omp critical
+        if (!error) error = std::current_exception();
+      }
+    }
+  }
+  if (error) std::rethrow_exception(error);
   return 0.5 * (B + B.transpose());
 }
 

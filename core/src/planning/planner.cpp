@@ -4,8 +4,10 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <exception>
 #include <queue>
 
+#include "dense_blas.h"
 #include "fieldsense/error.h"
 #include "fieldsense/sensing/camera.h"
 
@@ -107,9 +109,9 @@ double gain_from_block(const Eigen::MatrixXd& B, const std::vector<int>& w, cons
   for (Eigen::Index b = 0; b < m; ++b)
     for (Eigen::Index a = 0; a < m; ++a) S(a, b) = s[a] * B(w[static_cast<size_t>(a)], w[static_cast<size_t>(b)]) * s[b];
   S.diagonal().array() += 1.0;
-  const Eigen::LLT<Eigen::MatrixXd> llt(S);
-  if (llt.info() != Eigen::Success) throw NumericalError("information gain: I + V^{-1/2} C P Cᵀ V^{-1/2} is not positive definite");
-  return llt.matrixLLT().diagonal().array().log().sum();  // ½ log det = Σ log L_ii
+  if (!filter::detail::blas::potrf_lower(S))
+    throw NumericalError("information gain: I + V^{-1/2} C P Cᵀ V^{-1/2} is not positive definite");
+  return S.diagonal().array().log().sum();  // ½ log det = Σ log L_ii
 }
 
 }  // namespace
@@ -125,9 +127,17 @@ std::vector<double> information_gains(const filter::Filter& belief, const std::v
   if (u.indices.empty()) return gains;
   const Eigen::MatrixXd B = belief.covariance_block(u.indices);
   const long nv = static_cast<long>(views.size());
+  std::exception_ptr error;  // an exception may not leave a parallel region
 #pragma omp parallel for schedule(dynamic, 1)
-  for (long v = 0; v < nv; ++v)
-    gains[static_cast<size_t>(v)] = gain_from_block(B, u.where[static_cast<size_t>(v)], views[static_cast<size_t>(v)].variance);
+  for (long v = 0; v < nv; ++v) {
+    try {
+      gains[static_cast<size_t>(v)] = gain_from_block(B, u.where[static_cast<size_t>(v)], views[static_cast<size_t>(v)].variance);
+    } catch (...) {
+#pragma omp critical
+      if (!error) error = std::current_exception();
+    }
+  }
+  if (error) std::rethrow_exception(error);
   return gains;
 }
 

@@ -19,7 +19,9 @@ std::vector<int> paper_visibility(const geometry::Vertices& p_WP, const Eigen::I
   const Eigen::Matrix3d Rt = X_WS.linear().transpose();
   Eigen::Matrix<double, Eigen::Dynamic, 3> G(n, 3);
   for (int i = 0; i < n; ++i) G.row(i) = (Rt * (p_WP.row(i).transpose() - X_WS.translation())).transpose();
-  const double ymin = G.col(1).minCoeff(), ymax = G.col(1).maxCoeff();
+  // As the algorithm is written: the extent y_max − y_min is taken in the
+  // default (world) frame Γ, the slice around y = 0 in the sensor frame.
+  const double ymin = p_WP.col(1).minCoeff(), ymax = p_WP.col(1).maxCoeff();
   const double half = gbar * (ymax - ymin);
   double sum = 0;
   int count = 0;

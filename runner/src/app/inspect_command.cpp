@@ -1,4 +1,4 @@
-// `fieldsense inspect controlpoints|part|refine`: look at what the
+// `fieldsense inspect controlpoints|view|part|refine`: look at what the
 // estimator will work on before running anything (docs/geometry.md).
 #include <nlohmann/json.hpp>
 
@@ -11,6 +11,8 @@
 #include "fieldsense/geometry/control_points.h"
 #include "fieldsense/geometry/mesh_io.h"
 #include "fieldsense/geometry/subdivision.h"
+#include "fieldsense/sensing/camera.h"
+#include "fieldsense/sensing/visibility.h"
 #include "fieldsense/runner/experiment/scenario_config.h"
 #include "fieldsense/runner/io/vtk_writer.h"
 
@@ -137,6 +139,76 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
         ctx.out << a.mesh << ": " << r.mesh.num_vertices() << " vertices, " << r.mesh.num_faces() << " faces\n"
                 << points.size() << " control points; spacing min/median/max " << q.spacing_min << " / "
                 << q.spacing_median << " / " << q.spacing_max << " m; coverage " << q.coverage << " m\n";
+        if (!a.out.empty()) ctx.out << "wrote " << a.out << "\n";
+      }
+      return 0;
+    };
+  });
+
+  // --- view ---------------------------------------------------------------
+  struct ViewArgs : MeshArgs {
+    std::vector<double> eye, target, up{0, 0, 1};
+    std::string visibility = "raycast", out;
+    int count = 0;
+    double gbar = 0.1, max_incidence = 75;
+    bool json = false;
+  };
+  auto view_args = std::make_shared<ViewArgs>();
+  CLI::App* view = inspect->add_subcommand("view", "The control points a camera at EYE looking at TARGET observes (docs/sensing.md)");
+  view_args->add_to(view);
+  view->add_option("--eye", view_args->eye, "Camera position x,y,z (m, after scaling)")->required()->delimiter(',')->expected(3);
+  view->add_option("--target", view_args->target, "Point looked at x,y,z (m)")->required()->delimiter(',')->expected(3);
+  view->add_option("--up", view_args->up, "Image up direction x,y,z (default 0,0,1)")->delimiter(',')->expected(3);
+  view->add_option("--count", view_args->count, "Target number of surface control points (±10%)");
+  view->add_option("--visibility", view_args->visibility, "raycast (default: frustum, facing, Embree occlusion) or paper (Algorithm 2)")
+      ->check(CLI::IsMember({"raycast", "paper"}));
+  view->add_option("--gbar", view_args->gbar, "Paper rule: slice half-width fraction ḡ in (0, 0.5]");
+  view->add_option("--max-incidence", view_args->max_incidence, "Raycast: largest angle between normal and view direction (deg)");
+  view->add_option("-o,--output", view_args->out, "Write mesh + points with a `visible` flag as VTK XML PolyData (.vtp)");
+  view->add_flag("--json", view_args->json, "Print points, normals and the visible indices as JSON");
+  view->callback([&ctx, view_args] {
+    ctx.action = [&ctx, view_args] {
+      const ViewArgs& a = *view_args;
+      const geometry::MeshReadResult r = a.read(ctx.err);
+      geometry::BoundingBoxSelectionOptions so;
+      so.target_count = a.count > 0 ? a.count : std::max(1, std::min(300, r.mesh.num_vertices() / 3));
+      const geometry::ControlPointSet points = geometry::select_bounding_box(r.mesh, so);
+      const Eigen::Vector3d eye(a.eye[0], a.eye[1], a.eye[2]), target(a.target[0], a.target[1], a.target[2]),
+          up(a.up[0], a.up[1], a.up[2]);
+      const Eigen::Isometry3d X_WC = sensing::look_at(eye, target, up);
+      const sensing::PinholeCamera camera = sensing::PinholeCamera::ir_default();
+      std::vector<int> visible;
+      if (a.visibility == "paper") {
+        visible = sensing::paper_visibility(points.p_WP, sensing::paper_from_optical(X_WC), a.gbar);
+      } else {
+        sensing::RaycastOptions ro;
+        ro.max_incidence_deg = a.max_incidence;
+        ro.surface_tolerance = 1e-6 * std::max(1.0, geometry::bounding_box(r.mesh).sizes().maxCoeff());
+        visible = sensing::raycast_visibility(sensing::RaycastScene(r.mesh), points.p_WP, points.normal, X_WC, camera, ro).indices;
+      }
+      if (!a.out.empty()) {
+        VtkPolyData d = mesh_and_points(r.mesh, points);
+        VtkArray flag{"visible", 1, true, std::vector<double>(static_cast<size_t>(r.mesh.num_vertices() + points.size()), 0.0)};
+        for (int i : visible) flag.values[static_cast<size_t>(r.mesh.num_vertices() + i)] = 1;
+        d.point_data.push_back(flag);
+        write_vtp(a.out, d);
+      }
+      if (a.json) {
+        json j;
+        j["points"] = rows_json(points.p_WP);
+        j["vertex_ids"] = points.vertex_id;
+        j["normals"] = rows_json(points.normal);
+        j["visible"] = visible;
+        j["visibility"] = a.visibility;
+        j["camera"] = {{"width", camera.width}, {"height", camera.height}, {"fx", camera.fx}, {"fy", camera.fy},
+                       {"cx", camera.cx}, {"cy", camera.cy}, {"near_m", camera.near}, {"far_m", camera.far}};
+        json pose = json::array();
+        for (int i = 0; i < 4; ++i) pose.push_back({X_WC(i, 0), X_WC(i, 1), X_WC(i, 2), X_WC(i, 3)});
+        j["X_WC"] = pose;
+        ctx.out << j.dump() << "\n";
+      } else {
+        ctx.out << a.mesh << ": " << points.size() << " control points, " << visible.size() << " visible from (" << eye.transpose()
+                << ") looking at (" << target.transpose() << ") [" << a.visibility << "]\n";
         if (!a.out.empty()) ctx.out << "wrote " << a.out << "\n";
       }
       return 0;

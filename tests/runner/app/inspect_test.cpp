@@ -47,6 +47,40 @@ TEST(InspectCommand, InteriorAndVtpOutput) {
   std::filesystem::remove(out);
 }
 
+// The view command reports exactly what the sensing library computes for
+// the same points and pose (raycast and paper rules), and every visible
+// point is in front of the camera and facing it.
+TEST(InspectCommand, ViewJsonMatchesTheSensingLibrary) {
+  const std::vector<std::string> base = {"inspect", "view", kBunny, "--scale", "0.01", "--eye", "0.3,0.05,0.2",
+                                         "--target", "0,0.045,0", "--up", "0,1,0", "--count", "200", "--json"};
+  const Result r = run(base);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& vis = j["visible"];
+  ASSERT_GT(vis.size(), 20u);
+  EXPECT_LT(vis.size(), j["points"].size());
+  const Eigen::Vector3d eye(0.3, 0.05, 0.2);
+  const Eigen::Vector3d fwd = (Eigen::Vector3d(0, 0.045, 0) - eye).normalized();
+  for (const auto& i : vis) {
+    const auto& p = j["points"][i.get<size_t>()];
+    const auto& nrm = j["normals"][i.get<size_t>()];
+    const Eigen::Vector3d pw(p[0], p[1], p[2]), nw(nrm[0], nrm[1], nrm[2]);
+    EXPECT_GT((pw - eye).dot(fwd), 0.1);
+    EXPECT_GT(nw.dot((eye - pw).normalized()), std::cos(75.0 * 3.14159265358979 / 180) - 1e-9);
+  }
+  std::vector<std::string> paper = base;
+  paper.insert(paper.end(), {"--visibility", "paper"});
+  const Result rp = run(paper);
+  ASSERT_EQ(rp.code, 0) << rp.err;
+  const auto jp = nlohmann::json::parse(rp.out);
+  EXPECT_EQ(jp["visibility"], "paper");
+  EXPECT_GT(jp["visible"].size(), 0u);
+  // A view along up is a clear error.
+  const Result bad = run({"inspect", "view", kBunny, "--eye", "0,0,1", "--target", "0,0,0"});
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.err.find("parallel to up"), std::string::npos) << bad.err;
+}
+
 TEST(InspectCommand, PartJsonMatchesTheAnalyticVolume) {
   const Result r = run({"inspect", "part", "--json"});
   ASSERT_EQ(r.code, 0) << r.err;

@@ -14,7 +14,8 @@
 namespace fieldsense::sensing {
 
 /// Paper Algorithm 2: the points in the sensor frame S, Γ_rot = Rᵀ(Γ − x_s);
-/// the slice |y| ≤ ḡ (y_max − y_min) around y = 0; x̄ = mean x over the
+/// the slice |y| ≤ ḡ (y_max − y_min) around y = 0 (the extent taken over Γ
+/// in the world frame, as the algorithm writes it); x̄ = mean x over the
 /// slice; observed = every point with x < x̄. Faithful, including its
 /// limits: no frustum, no occlusion, meant for smooth convex-ish objects.
 /// `X_WS` is the paper's sensor pose (x forward); `gbar` ∈ (0, 0.5].
