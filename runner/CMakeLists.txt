@@ -7,12 +7,15 @@ add_library(fieldsense_runner STATIC
   src/cli.cpp
   src/experiment/config_reader.cpp
   src/experiment/scenario_config.cpp
-  src/io/vtk_writer.cpp)
+  src/io/vtk_writer.cpp
+  src/process/voxel_simulator.cpp)
 add_library(fieldsense::runner ALIAS fieldsense_runner)
 fieldsense_target_flags(fieldsense_runner)
 target_include_directories(fieldsense_runner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(fieldsense_runner PUBLIC fieldsense::core yaml-cpp PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(fieldsense_runner PUBLIC fieldsense::core yaml-cpp
+  PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
+    SUNDIALS::sunlinsolspgmr_shared HDF5::HDF5)
 
 add_executable(fieldsense app/main.cpp)
 fieldsense_target_flags(fieldsense)

@@ -60,6 +60,10 @@ if(FIELDSENSE_BUILD_RUNNER)
     SOURCES runner/experiment/scenario_config_test.cpp runner/io/vtk_writer_test.cpp
     LIBS fieldsense::runner)
 
+  fieldsense_add_test(runner_process_test
+    SOURCES runner/process/voxel_simulator_test.cpp
+    LIBS fieldsense::runner)
+
   # The executable itself, as a user runs it.
   add_test(NAME fieldsense_version COMMAND fieldsense --version)
   set_tests_properties(fieldsense_version PROPERTIES

@@ -95,33 +95,16 @@ AmPart make_am_part(const AmPartOptions& o) {
   const int ny = std::max(1, static_cast<int>(std::ceil(o.outer_width / o.control_point_spacing - 1e-9)));
   const double sx = o.outer_length / nx, sy = o.outer_width / ny;
   part.lattice_spacing = Eigen::Vector3d(sx, sy, o.layer_height);
-  auto bead_of = [&](double x, double y) {
-    const double inset = std::min({x - x0, x1 - x, y - y0, y1 - y});
-    const int b = static_cast<int>(std::floor(inset / w));
-    return b < o.beads_per_layer ? b : -1;
-  };
-  // Depositing segments by (layer, bead), for deposition times.
-  std::map<std::pair<int, int>, std::vector<const PathSegment*>> loops;
-  for (const PathSegment& s : part.path.segments)
-    if (s.depositing()) loops[{s.layer, s.bead}].push_back(&s);
   std::map<std::array<int, 3>, int> index;
   std::vector<Eigen::Vector3d> pts;
   for (int l = 0; l < o.layers; ++l)
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i < nx; ++i) {
         const double x = x0 + (i + 0.5) * sx, y = y0 + (j + 0.5) * sy, z = (l + 0.5) * o.layer_height;
-        const int b = bead_of(x, y);
-        if (b < 0) continue;
-        double t_dep = INFINITY;
-        for (const PathSegment* s : loops.at({l, b})) {
-          const double len = (s->p_end - s->p_start).norm();
-          const Eigen::AlignedBox3d box = segment_box(*s, len, w, o.layer_height);
-          if (!box.contains(Eigen::Vector3d(x, y, z))) continue;
-          const Eigen::Vector3d u = (s->p_end - s->p_start) / len;
-          const double tau = (Eigen::Vector3d(x, y, z) - (s->p_start - 0.5 * w * u)).dot(u);
-          t_dep = s->t_start + std::clamp(tau, 0.0, len) / len * (s->t_end - s->t_start);
-          break;
-        }
+        const double inset = std::min({x - x0, x1 - x, y - y0, y1 - y});
+        const int b = static_cast<int>(std::floor(inset / w));
+        if (b >= o.beads_per_layer) continue;  // in the pocket
+        const double t_dep = part.deposition_time_at(Eigen::Vector3d(x, y, z));
         FIELDSENSE_DEMAND(std::isfinite(t_dep));
         index[{i, j, l}] = static_cast<int>(pts.size());
         pts.emplace_back(x, y, z);
@@ -152,6 +135,30 @@ AmPart make_am_part(const AmPartOptions& o) {
     if (up != index.end()) part.above[static_cast<size_t>(p)] = up->second;
   }
   return part;
+}
+
+double AmPart::deposition_time_at(const Eigen::Vector3d& p) const {
+  const AmPartOptions& o = options;
+  const double x0 = -0.5 * o.outer_length, x1 = 0.5 * o.outer_length;
+  const double y0 = -0.5 * o.outer_width, y1 = 0.5 * o.outer_width;
+  const double w = o.bead_width;
+  const double inset = std::min({p.x() - x0, x1 - p.x(), p.y() - y0, y1 - p.y()});
+  if (!(inset >= 0) || !(p.z() >= 0) || !(p.z() <= o.layers * o.layer_height)) return INFINITY;
+  const int b = static_cast<int>(std::floor(inset / w));
+  if (b >= o.beads_per_layer) return INFINITY;
+  const int l = std::min(o.layers - 1, static_cast<int>(std::floor(p.z() / o.layer_height)));
+  // The layer's box test uses the bead's mid-height (boxes are closed, so a
+  // point on a layer boundary belongs to the lower layer's box as well).
+  const Eigen::Vector3d q(p.x(), p.y(), (l + 0.5) * o.layer_height);
+  for (const PathSegment& s : path.segments) {
+    if (!s.depositing() || s.layer != l || s.bead != b) continue;
+    const double len = (s.p_end - s.p_start).norm();
+    if (!segment_box(s, len, w, o.layer_height).contains(q)) continue;
+    const Eigen::Vector3d u = (s.p_end - s.p_start) / len;
+    const double tau = (q - (s.p_start - 0.5 * w * u)).dot(u);
+    return s.t_start + std::clamp(tau, 0.0, len) / len * (s.t_end - s.t_start);
+  }
+  return INFINITY;
 }
 
 bool AmPart::exterior(int p, double t) const {

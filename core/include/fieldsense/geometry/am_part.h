@@ -53,6 +53,9 @@ struct AmPart {
   std::vector<char> wall;                ///< on the outer or the pocket wall (laterally exposed)
   std::vector<int> above;                ///< index of the point directly above, -1 if none
 
+  /// When the torch's deposit first covers the point p_WP (m): its layer
+  /// from z, its bead from the inset; +inf outside the part.
+  double deposition_time_at(const Eigen::Vector3d& p_WP) const;
   /// Deposited at time t (deposition_time ≤ t).
   bool deposited(int p, double t) const { return deposition_time[static_cast<size_t>(p)] <= t; }
   /// On an exposed face at time t: outer or pocket wall, or the top of the

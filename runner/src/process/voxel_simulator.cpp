@@ -1,0 +1,634 @@
+#include "fieldsense/runner/process/voxel_simulator.h"
+
+#include <cvode/cvode.h>
+#include <nvector/nvector_serial.h>
+#include <sunlinsol/sunlinsol_spgmr.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "fieldsense/error.h"
+#include "fieldsense/geometry/inside.h"
+#include "fieldsense/sensing/visibility.h"
+
+namespace fieldsense::runner::process {
+namespace {
+
+constexpr double kSigma = 5.670374419e-8;  // Stefan–Boltzmann, W/(m²·K⁴)
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+[[noreturn]] void bad(const std::string& key, double v, const std::string& expected) {
+  throw InputError("process." + key + " = " + std::to_string(v) + ": must be " + expected);
+}
+
+void positive(const std::string& key, double v) {
+  if (!(v > 0 && std::isfinite(v))) bad(key, v, "> 0 and finite");
+}
+
+// Edges from a to b in steps of h (rounded to a whole number of cells).
+void uniform_edges(std::vector<double>& e, double a, double b, double h) {
+  const int n = std::max(1, static_cast<int>(std::lround((b - a) / h)));
+  for (int i = 0; i <= n; ++i) e.push_back(a + (b - a) * i / n);
+}
+
+// Edges growing geometrically from `from` (exclusive) toward `to`, first
+// cell h: a cell that would pass `to` is merged into the last.
+std::vector<double> growing_edges(double from, double to, double h, double growth) {
+  std::vector<double> e;
+  const double dir = to > from ? 1.0 : -1.0;
+  double x = from, step = h;
+  while (dir * (to - x) > 1e-12) {
+    double next = x + dir * step;
+    if (dir * (to - next) < 0.5 * step) next = to;
+    e.push_back(next);
+    x = next;
+    step *= growth;
+  }
+  return e;
+}
+
+// Edges over [lo, hi]: uniform cells of about h over [flo, fhi] (clipped to
+// [lo, hi]), growing by `growth` from there to the ends.
+std::vector<double> graded_edges(double lo, double hi, double flo, double fhi, double h, double growth) {
+  flo = std::max(lo, flo), fhi = std::min(hi, fhi);
+  std::vector<double> down = growing_edges(flo, lo, h, growth);
+  std::vector<double> e(down.rbegin(), down.rend());
+  uniform_edges(e, flo, fhi, h);
+  for (double v : growing_edges(fhi, hi, h, growth)) e.push_back(v);
+  return e;
+}
+
+}  // namespace
+
+double PropertyTable::at(double t) const {
+  if (T.size() == 1 || t <= T.front()) return value.front();
+  if (t >= T.back()) return value.back();
+  const auto it = std::upper_bound(T.begin(), T.end(), t);
+  const size_t k = static_cast<size_t>(it - T.begin());
+  const double w = (t - T[k - 1]) / (T[k] - T[k - 1]);
+  return (1 - w) * value[k - 1] + w * value[k];
+}
+
+void PropertyTable::validate(const std::string& key) const {
+  if (T.empty() || T.size() != value.size())
+    throw InputError("process." + key + ": needs as many temperatures as values (got " + std::to_string(T.size()) + " and " +
+                     std::to_string(value.size()) + ")");
+  for (size_t i = 0; i < T.size(); ++i) {
+    if (!(T[i] > 0 && std::isfinite(T[i]))) bad(key + ".T[" + std::to_string(i) + "]", T[i], "> 0 K");
+    if (i > 0 && !(T[i] > T[i - 1])) bad(key + ".T[" + std::to_string(i) + "]", T[i], "ascending");
+    if (!(value[i] > 0 && std::isfinite(value[i]))) bad(key + ".value[" + std::to_string(i) + "]", value[i], "> 0");
+  }
+}
+
+void ProcessMaterial::validate() const {
+  positive("material.density", density);
+  conductivity.validate("material.conductivity");
+  specific_heat.validate("material.specific_heat");
+  positive("material.solidus", solidus);
+  if (!(liquidus > solidus)) bad("material.liquidus", liquidus, "> solidus (" + std::to_string(solidus) + " K)");
+  if (!(latent_heat >= 0 && std::isfinite(latent_heat))) bad("material.latent_heat", latent_heat, "≥ 0 J/kg");
+  if (!(emissivity >= 0 && emissivity <= 1)) bad("material.emissivity", emissivity, "in [0, 1]");
+  if (!(convection >= 0 && std::isfinite(convection))) bad("material.convection", convection, "≥ 0 W/(m²·K)");
+  positive("material.ambient", ambient);
+}
+
+double GoldakSource::density(const Eigen::Vector3d& d, const Eigen::Vector3d& u, const Eigen::Vector3d& n, double power) const {
+  const double zeta = d.dot(n);
+  if (zeta > 0 || power <= 0) return 0.0;
+  const double xi = d.dot(u);
+  const Eigen::Vector3d across = n.cross(u);
+  const double eta = d.dot(across);
+  const double a = xi >= 0 ? a_front : a_rear, f = xi >= 0 ? f_front : f_rear;
+  const double k = 6.0 * std::sqrt(3.0) * f * efficiency * power / (a * b * c * std::numbers::pi * std::sqrt(std::numbers::pi));
+  return k * std::exp(-3 * xi * xi / (a * a) - 3 * eta * eta / (b * b) - 3 * zeta * zeta / (c * c));
+}
+
+void GoldakSource::validate() const {
+  if (!(efficiency > 0 && efficiency <= 1)) bad("source.efficiency", efficiency, "in (0, 1]");
+  positive("source.a_front", a_front);
+  positive("source.a_rear", a_rear);
+  positive("source.b", b);
+  positive("source.c", c);
+  positive("source.f_front", f_front);
+  positive("source.f_rear", f_rear);
+  if (std::abs(f_front + f_rear - 2.0) > 1e-9)
+    bad("source.f_rear", f_rear, "such that f_front + f_rear = 2 (f_front = " + std::to_string(f_front) + ")");
+}
+
+void ProcessOptions::validate() const {
+  positive("voxel", voxel);
+  if (!(voxel_z >= 0 && std::isfinite(voxel_z))) bad("voxel_z", voxel_z, "≥ 0 m (0: half the layer height)");
+  if (!(growth >= 1 && growth <= 3)) bad("growth", growth, "in [1, 3]");
+  material.validate();
+  source.validate();
+  positive("initial_temperature", initial_temperature);
+  positive("birth_temperature", birth_temperature);
+  if (bottom != "convective" && bottom != "fixed")
+    throw InputError("process.bottom = " + bottom + ": must be convective or fixed");
+  if (!(bottom_convection >= 0 && std::isfinite(bottom_convection))) bad("bottom_convection", bottom_convection, "≥ 0");
+  positive("bottom_temperature", bottom_temperature);
+  positive("output_interval", output_interval);
+  positive("birth_interval", birth_interval);
+  const double ratio = output_interval / birth_interval;
+  if (std::abs(ratio - std::round(ratio)) > 1e-9)
+    bad("output_interval", output_interval, "a whole multiple of birth_interval (" + std::to_string(birth_interval) + " s)");
+  if (!(max_step >= 0 && std::isfinite(max_step))) bad("max_step", max_step, "≥ 0 s (0: automatic)");
+  if (!(cool_down >= 0 && std::isfinite(cool_down))) bad("cool_down", cool_down, "≥ 0 s");
+  positive("relative_tolerance", relative_tolerance);
+  positive("absolute_tolerance", absolute_tolerance);
+}
+
+Eigen::Vector3d RectilinearGrid::center(int i, int j, int k) const {
+  return {0.5 * (x[static_cast<size_t>(i)] + x[static_cast<size_t>(i) + 1]),
+          0.5 * (y[static_cast<size_t>(j)] + y[static_cast<size_t>(j) + 1]),
+          0.5 * (z[static_cast<size_t>(k)] + z[static_cast<size_t>(k) + 1])};
+}
+
+ProcessScenario am_part_scenario(const geometry::AmPart& part, const ProcessOptions& o) {
+  o.validate();
+  const geometry::AmPartOptions& p = part.options;
+  const double hz = o.voxel_z > 0 ? o.voxel_z : 0.5 * p.layer_height;
+  if (!(o.voxel <= 0.5 * p.control_point_spacing + 1e-12))
+    bad("voxel", o.voxel, "≤ half the control-point spacing (" + std::to_string(0.5 * p.control_point_spacing) + " m)");
+  if (!(hz <= 0.5 * p.layer_height + 1e-12))
+    bad("voxel_z", hz, "≤ half the layer height (" + std::to_string(0.5 * p.layer_height) + " m)");
+  ProcessScenario s;
+  s.kind = "am_part";
+  const double mx = 0.5 * p.outer_length + 2 * o.voxel, my = 0.5 * p.outer_width + 2 * o.voxel;
+  s.grid.x = graded_edges(-0.5 * p.substrate_length, 0.5 * p.substrate_length, -mx, mx, o.voxel, o.growth);
+  s.grid.y = graded_edges(-0.5 * p.substrate_width, 0.5 * p.substrate_width, -my, my, o.voxel, o.growth);
+  std::vector<double> down = growing_edges(0.0, -p.substrate_thickness, std::min(o.voxel, p.substrate_thickness), o.growth);
+  s.grid.z.assign(down.rbegin(), down.rend());
+  s.grid.z.push_back(0.0);
+  const int layers_cells = std::max(1, static_cast<int>(std::lround(p.layer_height / hz)));
+  for (int l = 0; l < p.layers; ++l)
+    for (int c = 1; c <= layers_cells; ++c) s.grid.z.push_back((l + static_cast<double>(c) / layers_cells) * p.layer_height);
+  s.activation_time.assign(static_cast<size_t>(s.grid.cells()), kInf);
+  for (int k = 0; k < s.grid.nz(); ++k)
+    for (int j = 0; j < s.grid.ny(); ++j)
+      for (int i = 0; i < s.grid.nx(); ++i) {
+        const Eigen::Vector3d c = s.grid.center(i, j, k);
+        s.activation_time[static_cast<size_t>(s.grid.cell(i, j, k))] = c.z() < 0 ? 0.0 : part.deposition_time_at(c);
+      }
+  s.source_path = part.path;
+  s.source_normal = Eigen::Vector3d::UnitZ();
+  s.end_time = part.path.end_time() + o.cool_down;
+  s.bottom_is_plate = true;
+  return s;
+}
+
+ProcessScenario box_scenario(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, double h, double duration, double power,
+                             const Eigen::Vector3d& from, const Eigen::Vector3d& to, double speed, double growth,
+                             const Eigen::AlignedBox3d& fine) {
+  positive("box.voxel", h);
+  positive("box.duration", duration);
+  for (int a = 0; a < 3; ++a)
+    if (!(hi[a] > lo[a])) bad("box.size", hi[a] - lo[a], "> 0 along every axis");
+  ProcessScenario s;
+  s.kind = "box";
+  if (!(growth >= 1 && growth <= 3)) bad("box.growth", growth, "in [1, 3]");
+  const Eigen::AlignedBox3d f = fine.isEmpty() ? Eigen::AlignedBox3d(lo, hi) : fine;
+  s.grid.x = graded_edges(lo.x(), hi.x(), f.min().x(), f.max().x(), h, growth);
+  s.grid.y = graded_edges(lo.y(), hi.y(), f.min().y(), f.max().y(), h, growth);
+  s.grid.z = graded_edges(lo.z(), hi.z(), f.min().z(), f.max().z(), h, growth);
+  s.activation_time.assign(static_cast<size_t>(s.grid.cells()), 0.0);
+  std::vector<geometry::ScanRow> rows;
+  if (power > 0) {
+    const Eigen::AlignedBox3d box(lo, hi);
+    if (!box.contains(from) || !box.contains(to))
+      throw InputError("process.box.source: the path from (" + std::to_string(from.x()) + ", " + std::to_string(from.y()) + ", " +
+                       std::to_string(from.z()) + ") lies outside the domain");
+    positive("box.source.speed", speed);
+    rows.push_back({1, from, 0.0, 0.0});
+    rows.push_back({0, to, power, speed});
+  } else {
+    rows.push_back({1, 0.5 * (lo + hi), 0.0, 0.0});
+  }
+  rows.push_back({1, rows.back().p, 0.0, duration});
+  s.source_path = geometry::tool_path_from_rows(rows);
+  s.end_time = duration;
+  s.bottom_is_plate = false;
+  return s;
+}
+
+ProcessScenario mesh_scenario(const geometry::TriangleMesh& mesh, double h, double duration, double power, double speed) {
+  positive("mesh.voxel", h);
+  positive("mesh.duration", duration);
+  positive("mesh.source.speed", speed);
+  geometry::require_closed(mesh, "process mesh", "voxelization");
+  const Eigen::AlignedBox3d bb = geometry::bounding_box(mesh);
+  ProcessScenario s;
+  s.kind = "mesh";
+  uniform_edges(s.grid.x, bb.min().x() - h, bb.max().x() + h, h);
+  uniform_edges(s.grid.y, bb.min().y() - h, bb.max().y() + h, h);
+  uniform_edges(s.grid.z, bb.min().z() - h, bb.max().z() + h, h);
+  geometry::Vertices centers(s.grid.cells(), 3);
+  for (int k = 0; k < s.grid.nz(); ++k)
+    for (int j = 0; j < s.grid.ny(); ++j)
+      for (int i = 0; i < s.grid.nx(); ++i) centers.row(s.grid.cell(i, j, k)) = s.grid.center(i, j, k).transpose();
+  const std::vector<char> in = geometry::InsideTester(mesh, "process mesh").inside(centers);
+  s.activation_time.assign(static_cast<size_t>(s.grid.cells()), kInf);
+  for (long c = 0; c < s.grid.cells(); ++c)
+    if (in[static_cast<size_t>(c)]) s.activation_time[static_cast<size_t>(c)] = 0.0;
+  // The spot's path: along x over the middle of the object, on the surface
+  // seen from above, one point per cell.
+  const sensing::RaycastScene scene(mesh);
+  std::vector<geometry::ScanRow> rows;
+  const double y = bb.center().y(), top = bb.max().z() + 1.0;
+  for (double x = bb.min().x() + 2 * h; x <= bb.max().x() - 2 * h; x += h) {
+    const double t = scene.first_hit({x, y, top}, -Eigen::Vector3d::UnitZ(), 0.0, kInf);
+    if (!std::isfinite(t)) continue;
+    const Eigen::Vector3d p(x, y, top - t);
+    rows.push_back(rows.empty() ? geometry::ScanRow{1, p, 0.0, 0.0} : geometry::ScanRow{0, p, power, speed});
+  }
+  if (rows.size() < 2) throw InputError("process mesh: the spot finds no surface to travel over");
+  rows.push_back({1, rows.back().p, 0.0, duration});
+  s.source_path = geometry::tool_path_from_rows(rows);
+  s.end_time = std::max(duration, s.source_path.end_time());
+  s.bottom_is_plate = false;
+  return s;
+}
+
+// ----------------------------------------------------------------------------
+
+struct VoxelSimulator::Impl {
+  ProcessScenario sc;
+  ProcessOptions opt;
+  std::vector<long> cells;              // node → cell
+  int n = 0;
+  std::vector<Eigen::Vector3d> center;
+  std::vector<double> volume, activation, h_start;
+  struct Face {
+    int nb;        // neighbour node, −1: none
+    float area, d; // face area (m²), distance centre → face (m)
+    char kind;     // 0 interior/exposed, 1 plate bottom
+  };
+  std::vector<std::array<Face, 6>> faces;
+  std::vector<double> half[3];          // half-widths per axis index
+  // Enthalpy table at 1 K.
+  std::vector<double> Htab;
+  double Tmax = 6000;
+  // Per-evaluation work.
+  std::vector<char> active;
+  std::vector<double> T, k, dTdH;
+  double t_window = 0;
+  // Preconditioner.
+  std::vector<double> pdiag;
+  SUNContext ctx = nullptr;
+
+  double enthalpy(double t) const {
+    const double x = std::clamp(t, 0.0, Tmax - 1);
+    const size_t i = static_cast<size_t>(x);
+    const double w = x - static_cast<double>(i);
+    return (1 - w) * Htab[i] + w * Htab[i + 1];
+  }
+  double temperature(double H) const {
+    if (H <= Htab.front()) return 0.0;
+    if (H >= Htab.back()) return Tmax;
+    const size_t i = static_cast<size_t>(std::upper_bound(Htab.begin(), Htab.end(), H) - Htab.begin()) - 1;
+    return static_cast<double>(i) + (H - Htab[i]) / (Htab[i + 1] - Htab[i]);
+  }
+  double capacity(double t) const {  // dH/dT = ρ c_app
+    const ProcessMaterial& m = opt.material;
+    double c = m.specific_heat.at(t);
+    if (t > m.solidus && t < m.liquidus) c += m.latent_heat / (m.liquidus - m.solidus);
+    return m.density * c;
+  }
+
+  void build() {
+    const ProcessMaterial& m = opt.material;
+    Htab.resize(static_cast<size_t>(Tmax) + 1);
+    Htab[0] = 0;
+    for (size_t i = 1; i < Htab.size(); ++i) {
+      const double a = static_cast<double>(i - 1), b = static_cast<double>(i);
+      // Trapezoid on c_p (exact for the piecewise-linear table at integer knots) plus latent heat.
+      double dh = 0.5 * (m.specific_heat.at(a) + m.specific_heat.at(b));
+      const double lo = std::max(a, m.solidus), hi = std::min(b, m.liquidus);
+      if (hi > lo) dh += m.latent_heat * (hi - lo) / (m.liquidus - m.solidus);
+      Htab[i] = Htab[i - 1] + m.density * dh;
+    }
+    const RectilinearGrid& g = sc.grid;
+    std::vector<int> node_of(static_cast<size_t>(g.cells()), -1);
+    for (long c = 0; c < g.cells(); ++c)
+      if (std::isfinite(sc.activation_time[static_cast<size_t>(c)])) {
+        node_of[static_cast<size_t>(c)] = static_cast<int>(cells.size());
+        cells.push_back(c);
+      }
+    n = static_cast<int>(cells.size());
+    if (n == 0) throw InputError("process: the domain holds no material");
+    center.resize(static_cast<size_t>(n));
+    volume.resize(static_cast<size_t>(n));
+    activation.resize(static_cast<size_t>(n));
+    h_start.resize(static_cast<size_t>(n));
+    faces.resize(static_cast<size_t>(n));
+    for (int p = 0; p < n; ++p) {
+      const long c = cells[static_cast<size_t>(p)];
+      const int i = static_cast<int>(c % g.nx()), j = static_cast<int>((c / g.nx()) % g.ny()), kk = static_cast<int>(c / (static_cast<long>(g.nx()) * g.ny()));
+      const double dx = g.x[static_cast<size_t>(i) + 1] - g.x[static_cast<size_t>(i)];
+      const double dy = g.y[static_cast<size_t>(j) + 1] - g.y[static_cast<size_t>(j)];
+      const double dz = g.z[static_cast<size_t>(kk) + 1] - g.z[static_cast<size_t>(kk)];
+      center[static_cast<size_t>(p)] = g.center(i, j, kk);
+      volume[static_cast<size_t>(p)] = dx * dy * dz;
+      activation[static_cast<size_t>(p)] = sc.activation_time[static_cast<size_t>(c)];
+      h_start[static_cast<size_t>(p)] = enthalpy(activation[static_cast<size_t>(p)] <= 0 ? opt.initial_temperature : opt.birth_temperature);
+      const int di[6] = {-1, 1, 0, 0, 0, 0}, dj[6] = {0, 0, -1, 1, 0, 0}, dk[6] = {0, 0, 0, 0, -1, 1};
+      const double area[6] = {dy * dz, dy * dz, dx * dz, dx * dz, dx * dy, dx * dy};
+      const double d[6] = {0.5 * dx, 0.5 * dx, 0.5 * dy, 0.5 * dy, 0.5 * dz, 0.5 * dz};
+      for (int f = 0; f < 6; ++f) {
+        const int a = i + di[f], b = j + dj[f], e = kk + dk[f];
+        int nb = -1;
+        if (a >= 0 && a < g.nx() && b >= 0 && b < g.ny() && e >= 0 && e < g.nz()) nb = node_of[static_cast<size_t>(g.cell(a, b, e))];
+        const char kind = (f == 4 && kk == 0 && sc.bottom_is_plate) ? 1 : 0;
+        faces[static_cast<size_t>(p)][static_cast<size_t>(f)] = {nb, static_cast<float>(area[f]), static_cast<float>(d[f]), kind};
+      }
+    }
+    active.assign(static_cast<size_t>(n), 0);
+    T.assign(static_cast<size_t>(n), 0);
+    k.assign(static_cast<size_t>(n), 0);
+    dTdH.assign(static_cast<size_t>(n), 0);
+    pdiag.assign(static_cast<size_t>(n), 1);
+  }
+
+  // Heat (W) the source puts into cell i: the Goldak density integrated
+  // over the cell with 3 × 3 × 3 midpoints (cells far from the source skip).
+  double source_power(size_t i, const Eigen::Vector3d& ps, const Eigen::Vector3d& u, const Eigen::Vector3d& nrm, double power) const {
+    const GoldakSource& g = opt.source;
+    const Eigen::Vector3d d = center[i] - ps;
+    const Eigen::Vector3d h(2 * faces[i][0].d, 2 * faces[i][2].d, 2 * faces[i][4].d);
+    const double reach = 3.0 * std::max({g.a_front, g.a_rear, g.b, g.c});
+    if ((d.cwiseAbs() - 0.5 * h).maxCoeff() > reach) return 0.0;
+    double sum = 0;
+    for (int a = -1; a <= 1; ++a)
+      for (int b = -1; b <= 1; ++b)
+        for (int c = -1; c <= 1; ++c) sum += g.density(d + Eigen::Vector3d(a * h.x(), b * h.y(), c * h.z()) / 3.0, u, nrm, power);
+    return sum / 27.0 * volume[i];
+  }
+
+  // ydot = f(t, y); y = [H (n), E_in, E_lost].
+  void rhs(double t, const double* y, double* ydot) {
+    const ProcessMaterial& m = opt.material;
+    const double Ta = m.ambient;
+    const int seg = sc.source_path.segment_at(t);
+    double power = 0;
+    Eigen::Vector3d ps = Eigen::Vector3d::Zero(), u = Eigen::Vector3d::UnitX();
+    if (seg >= 0) {
+      const geometry::PathSegment& s = sc.source_path.segments[static_cast<size_t>(seg)];
+      if (s.depositing() && t >= s.t_start && t <= s.t_end) {
+        power = s.power;
+        ps = sc.source_path.position(t);
+        const Eigen::Vector3d dir = s.p_end - s.p_start;
+        if (dir.norm() > 0) u = dir.normalized();
+      }
+    }
+    const Eigen::Vector3d nrm = sc.source_normal;
+#pragma omp parallel for schedule(static)
+    for (int p = 0; p < n; ++p) {
+      T[static_cast<size_t>(p)] = temperature(y[p]);
+      k[static_cast<size_t>(p)] = m.conductivity.at(T[static_cast<size_t>(p)]);
+    }
+    double e_in = 0, e_lost = 0;
+    const bool fixed_bottom = opt.bottom == "fixed";
+#pragma omp parallel for schedule(static) reduction(+ : e_in, e_lost)
+    for (int p = 0; p < n; ++p) {
+      const size_t i = static_cast<size_t>(p);
+      if (!active[i]) {
+        ydot[p] = 0;
+        continue;
+      }
+      const double Ti = T[i], ki = k[i];
+      double flux = 0, lost = 0;
+      for (int fi = 0; fi < 6; ++fi) {
+        const Face& f = faces[i][static_cast<size_t>(fi)];
+        if (f.nb >= 0 && active[static_cast<size_t>(f.nb)]) {
+          // Conduction to a present neighbour: G = A / (d_i/k_i + d_j/k_j).
+          const size_t j = static_cast<size_t>(f.nb);
+          const double G = f.area / (f.d / ki + faces[j][static_cast<size_t>(fi ^ 1)].d / k[j]);
+          flux += G * (T[j] - Ti);
+        } else if (f.kind == 1) {  // the plate's bottom: fixed, or a film in series with the half cell
+          lost += fixed_bottom ? f.area * (Ti - opt.bottom_temperature) * ki / f.d
+                               : (opt.bottom_convection > 0 ? f.area * (Ti - opt.bottom_temperature) / (f.d / ki + 1.0 / opt.bottom_convection) : 0.0);
+        } else {
+          // Exposed: convection and radiation, h_eff = h + εσ(T² + T_a²)(T + T_a)
+          // (exact: εσ(T⁴ − T_a⁴) = h_rad (T − T_a)), in series with the
+          // half cell's conduction to the face.
+          const double h_eff = m.convection + m.emissivity * kSigma * (Ti * Ti + Ta * Ta) * (Ti + Ta);
+          if (h_eff > 0) lost += f.area * (Ti - Ta) / (f.d / ki + 1.0 / h_eff);
+        }
+      }
+      double q_src = 0;
+      if (power > 0) q_src = source_power(i, ps, u, nrm, power);
+      ydot[p] = (flux - lost + q_src) / volume[i];
+      e_in += q_src;
+      e_lost += lost;
+    }
+    ydot[n] = e_in;
+    ydot[n + 1] = e_lost;
+  }
+
+  // Jacobi preconditioner: the diagonal of I − γ J.
+  void psetup(double gamma) {
+    const ProcessMaterial& m = opt.material;
+    const bool fixed_bottom = opt.bottom == "fixed";
+#pragma omp parallel for schedule(static)
+    for (int p = 0; p < n; ++p) {
+      const size_t i = static_cast<size_t>(p);
+      if (!active[i]) {
+        pdiag[i] = 1;
+        continue;
+      }
+      const double Ti = T[i], ki = k[i];
+      double dsum = 0;  // ∂(net outflow)/∂T_i
+      for (int fi = 0; fi < 6; ++fi) {
+        const Face& f = faces[i][static_cast<size_t>(fi)];
+        if (f.nb >= 0 && active[static_cast<size_t>(f.nb)]) {
+          const size_t j = static_cast<size_t>(f.nb);
+          dsum += f.area / (f.d / ki + faces[j][static_cast<size_t>(fi ^ 1)].d / k[j]);
+        } else if (f.kind == 1) {
+          dsum += fixed_bottom ? f.area * ki / f.d
+                               : (opt.bottom_convection > 0 ? f.area / (f.d / ki + 1.0 / opt.bottom_convection) : 0.0);
+        } else {
+          const double h_eff = m.convection + 4 * m.emissivity * kSigma * Ti * Ti * Ti;
+          if (h_eff > 0) dsum += f.area / (f.d / ki + 1.0 / h_eff);
+        }
+      }
+      pdiag[i] = 1 + gamma * dsum / (volume[i] * capacity(Ti));
+    }
+  }
+
+  ProcessSummary run(const std::function<void(const ProcessFrame&)>& sink, const ProcessFrame* resume, double until,
+                     const std::function<void(double, double)>& progress);
+};
+
+namespace {
+
+int cv_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void* data) {
+  static_cast<VoxelSimulator::Impl*>(data)->rhs(t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
+  return 0;
+}
+int cv_psetup(sunrealtype, N_Vector, N_Vector, sunbooleantype, sunbooleantype* jcur, sunrealtype gamma, void* data) {
+  static_cast<VoxelSimulator::Impl*>(data)->psetup(gamma);
+  *jcur = SUNTRUE;
+  return 0;
+}
+int cv_psolve(sunrealtype, N_Vector, N_Vector, N_Vector r, N_Vector z, sunrealtype, sunrealtype, int, void* data) {
+  auto* s = static_cast<VoxelSimulator::Impl*>(data);
+  const double* rv = N_VGetArrayPointer(r);
+  double* zv = N_VGetArrayPointer(z);
+  for (int i = 0; i < s->n; ++i) zv[i] = rv[i] / s->pdiag[static_cast<size_t>(i)];
+  zv[s->n] = rv[s->n];
+  zv[s->n + 1] = rv[s->n + 1];
+  return 0;
+}
+
+void check(int flag, const char* call, double t) {
+  if (flag < 0)
+    throw NumericalError(std::string("process simulation: ") + call + " failed with flag " + std::to_string(flag) + " at t = " +
+                         std::to_string(t) + " s");
+}
+
+}  // namespace
+
+ProcessSummary VoxelSimulator::Impl::run(const std::function<void(const ProcessFrame&)>& sink, const ProcessFrame* resume,
+                                         double until, const std::function<void(double, double)>& progress) {
+  const double bw = opt.birth_interval;
+  const long out_every = std::lround(opt.output_interval / bw);
+  const double t_end = until > 0 ? std::min(until, sc.end_time) : sc.end_time;
+  const long windows = static_cast<long>(std::ceil(sc.end_time / bw - 1e-9));
+  const long last_window = std::min(windows, static_cast<long>(std::ceil(t_end / bw - 1e-9)));
+  ProcessSummary sum;
+  sum.nodes = n;
+  if (!ctx) check(SUNContext_Create(nullptr, &ctx), "SUNContext_Create", 0);
+  N_Vector y = N_VNew_Serial(n + 2, ctx);
+  N_Vector atol = N_VNew_Serial(n + 2, ctx);
+  double* yv = N_VGetArrayPointer(y);
+  double* av = N_VGetArrayPointer(atol);
+  const double atolH = opt.absolute_tolerance * capacity(opt.material.ambient);
+  for (int i = 0; i < n; ++i) av[i] = atolH;
+  av[n] = av[n + 1] = 1e-3;
+  long window0 = 0, frame = 0;
+  if (resume) {
+    if (static_cast<int>(resume->enthalpy.size()) != n)
+      throw InputError("process resume: the checkpoint has " + std::to_string(resume->enthalpy.size()) + " nodes, the scenario " +
+                       std::to_string(n));
+    std::copy(resume->enthalpy.begin(), resume->enthalpy.end(), yv);
+    yv[n] = resume->energy_in;
+    yv[n + 1] = resume->energy_lost;
+    window0 = std::lround(resume->time / bw);
+    frame = resume->index;
+  } else {
+    for (int i = 0; i < n; ++i) yv[i] = h_start[static_cast<size_t>(i)];
+    yv[n] = yv[n + 1] = 0;
+  }
+  void* mem = CVodeCreate(CV_BDF, ctx);
+  SUNLinearSolver LS = SUNLinSol_SPGMR(y, SUN_PREC_LEFT, 5, ctx);
+  const double t0 = static_cast<double>(window0) * bw;
+  check(CVodeInit(mem, cv_rhs, t0, y), "CVodeInit", t0);
+  check(CVodeSetUserData(mem, this), "CVodeSetUserData", t0);
+  check(CVodeSVtolerances(mem, opt.relative_tolerance, atol), "CVodeSVtolerances", t0);
+  check(CVodeSetLinearSolver(mem, LS, nullptr), "CVodeSetLinearSolver", t0);
+  check(CVodeSetPreconditioner(mem, cv_psetup, cv_psolve), "CVodeSetPreconditioner", t0);
+  check(CVodeSetMaxNumSteps(mem, 1000000), "CVodeSetMaxNumSteps", t0);
+  double max_step = opt.max_step;
+  if (max_step <= 0) {
+    double speed = 0;
+    for (const auto& s : sc.source_path.segments)
+      if (s.depositing()) speed = std::max(speed, (s.p_end - s.p_start).norm() / std::max(1e-12, s.t_end - s.t_start));
+    const double len = std::min({opt.source.a_front, opt.source.b, opt.source.c});
+    max_step = speed > 0 ? 0.25 * len / speed : opt.output_interval;
+  }
+  check(CVodeSetMaxStep(mem, max_step), "CVodeSetMaxStep", t0);
+  const auto emit = [&](double t, long index) {
+    ProcessFrame f;
+    f.time = t;
+    f.index = index;
+    f.temperature.resize(static_cast<size_t>(n));
+    f.enthalpy.assign(yv, yv + n);
+    f.energy_in = yv[n];
+    f.energy_lost = yv[n + 1];
+    for (int i = 0; i < n; ++i)
+      f.temperature[static_cast<size_t>(i)] =
+          activation[static_cast<size_t>(i)] <= t + 1e-12 ? static_cast<float>(temperature(yv[i])) : std::numeric_limits<float>::quiet_NaN();
+    sink(f);
+  };
+  if (!resume) emit(t0, frame);
+  // CVODE's counters restart with every CVodeReInit: accumulate them.
+  const auto add_stats = [&] {
+    long v = 0;
+    CVodeGetNumSteps(mem, &v), sum.steps += v;
+    CVodeGetNumRhsEvals(mem, &v), sum.rhs_evals += v;
+    CVodeGetNumNonlinSolvIters(mem, &v), sum.newton_iters += v;
+    CVodeGetNumLinSolvSetups(mem, &v), sum.linear_setups += v;
+    CVodeGetNumLinIters(mem, &v), sum.linear_iters += v;
+  };
+  bool reinit = false;
+  double t = t0;
+  for (long w = window0; w < last_window; ++w) {
+    const double ta = static_cast<double>(w) * bw, tb = std::min(sc.end_time, static_cast<double>(w + 1) * bw);
+    // Cells born by the window's end take part in it (material ahead of the arc).
+    bool changed = false;
+    for (int i = 0; i < n; ++i) {
+      const bool a = activation[static_cast<size_t>(i)] <= tb + 1e-12;
+      if (a != static_cast<bool>(active[static_cast<size_t>(i)])) changed = true;
+      active[static_cast<size_t>(i)] = a;
+    }
+    if (changed || reinit) {
+      add_stats();
+      check(CVodeReInit(mem, ta, y), "CVodeReInit", ta);
+      ++sum.restarts;
+      reinit = false;
+    }
+    check(CVodeSetStopTime(mem, tb), "CVodeSetStopTime", ta);
+    check(CVode(mem, tb, y, &t, CV_NORMAL), "CVode", ta);
+    t = tb;
+    if ((w + 1) % out_every == 0 || w + 1 == windows) {
+      emit(t, ++frame);
+      reinit = true;  // restart from the stored state, so that a resumed run is identical
+    }
+    if (progress) progress(t, t_end);
+  }
+  add_stats();
+  sum.time = t;
+  sum.energy_in = yv[n];
+  sum.energy_lost = yv[n + 1];
+  for (int i = 0; i < n; ++i)
+    if (activation[static_cast<size_t>(i)] <= t + 1e-12) {
+      sum.energy_stored += volume[static_cast<size_t>(i)] * (yv[i] - h_start[static_cast<size_t>(i)]);
+      sum.peak_temperature = std::max(sum.peak_temperature, temperature(yv[i]));
+    }
+  sum.frames = frame + 1;
+  CVodeFree(&mem);
+  SUNLinSolFree(LS);
+  N_VDestroy(y);
+  N_VDestroy(atol);
+  return sum;
+}
+
+VoxelSimulator::VoxelSimulator(ProcessScenario scenario, const ProcessOptions& options) : impl_(std::make_unique<Impl>()) {
+  options.validate();
+  if (static_cast<long>(scenario.activation_time.size()) != scenario.grid.cells())
+    throw InputError("process: one activation time per cell expected");
+  impl_->sc = std::move(scenario);
+  impl_->opt = options;
+  impl_->build();
+}
+VoxelSimulator::~VoxelSimulator() {
+  if (impl_ && impl_->ctx) SUNContext_Free(&impl_->ctx);
+}
+const std::vector<long>& VoxelSimulator::node_cells() const { return impl_->cells; }
+const ProcessScenario& VoxelSimulator::scenario() const { return impl_->sc; }
+Eigen::Matrix<double, Eigen::Dynamic, 3> VoxelSimulator::node_positions() const {
+  Eigen::Matrix<double, Eigen::Dynamic, 3> P(impl_->n, 3);
+  for (int i = 0; i < impl_->n; ++i) P.row(i) = impl_->center[static_cast<size_t>(i)].transpose();
+  return P;
+}
+std::vector<double> VoxelSimulator::node_activation() const { return impl_->activation; }
+ProcessSummary VoxelSimulator::run(const std::function<void(const ProcessFrame&)>& sink, const ProcessFrame* resume_from,
+                                   double until, const std::function<void(double, double)>& progress) {
+  return impl_->run(sink, resume_from, until, progress);
+}
+double VoxelSimulator::enthalpy(double T) const { return impl_->enthalpy(T); }
+double VoxelSimulator::temperature(double H) const { return impl_->temperature(H); }
+
+}  // namespace fieldsense::runner::process
