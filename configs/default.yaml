@@ -44,3 +44,38 @@ filter:
   padding_rings: 2
   compensate: false
   prediction: maxdet           # maxdet | truncate
+process:                       # the ground truth: fieldsense simulate (docs/ground_truth.md)
+  voxel: 0.001                 # m, in-plane cell edge over the part
+  voxel_z: 0.0                 # m, 0 = half the layer height
+  growth: 1.5                  # cell growth toward the plate's edges and bottom
+  material:                    # 316L-like, temperature dependent
+    density: 7900.0
+    conductivity_T: [300, 500, 800, 1200, 1658, 1723]   # K
+    conductivity: [14, 17, 21, 26, 30, 30]              # W/(m·K)
+    specific_heat_T: [300, 600, 900, 1200, 1658, 1723]  # K
+    specific_heat: [470, 540, 590, 630, 670, 770]       # J/(kg·K)
+    solidus: 1658.0            # K
+    liquidus: 1723.0           # K
+    latent_heat: 270000.0      # J/kg
+    emissivity: 0.7
+    convection: 15.0           # W/(m²·K)
+    ambient_temperature: 300.0 # K
+  source:                      # Goldak double ellipsoid; power from the tool path
+    efficiency: 0.8
+    a_front: 0.002             # m
+    a_rear: 0.004              # m
+    b: 0.002                   # m
+    c: 0.0015                  # m
+    f_front: 0.6
+    f_rear: 1.4
+  initial_temperature: 300.0   # K
+  birth_temperature: 300.0     # K
+  bottom: convective           # convective | fixed
+  bottom_convection: 15.0      # W/(m²·K)
+  bottom_temperature: 300.0    # K
+  output_interval: 0.6         # s
+  birth_interval: 0.1          # s
+  max_step: 0.0                # s, 0 = automatic
+  cool_down: 0.0               # s
+  relative_tolerance: 0.0001
+  absolute_tolerance: 0.01     # K

@@ -4,10 +4,12 @@
 
 add_library(fieldsense_runner STATIC
   src/app/inspect_command.cpp
+  src/app/simulate_command.cpp
   src/cli.cpp
   src/experiment/config_reader.cpp
   src/experiment/scenario_config.cpp
   src/io/vtk_writer.cpp
+  src/process/ground_truth_table.cpp
   src/process/voxel_simulator.cpp)
 add_library(fieldsense::runner ALIAS fieldsense_runner)
 fieldsense_target_flags(fieldsense_runner)

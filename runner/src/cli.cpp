@@ -35,6 +35,7 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   app.add_flag("--version", show_version, "Print version, git commit, BLAS in use and OpenMP threads");
   CommandContext ctx{out, err, {}};
   add_inspect_command(app, ctx);
+  add_simulate_command(app, ctx);
 
   std::vector<const char*> argv;
   argv.reserve(args.size());

@@ -15,5 +15,6 @@ struct CommandContext {
 };
 
 void add_inspect_command(CLI::App& app, CommandContext& ctx);
+void add_simulate_command(CLI::App& app, CommandContext& ctx);
 
 }  // namespace fieldsense::runner

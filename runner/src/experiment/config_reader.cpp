@@ -99,6 +99,30 @@ void ConfigReader::field(const std::string& key, std::string& value, const std::
   value = v;
 }
 
+void ConfigReader::field(const std::string& key, std::vector<double>& value, double lo, double hi, bool lo_open) {
+  const YAML::Node n = get(key);
+  if (!n) return;
+  if (!n.IsSequence() || n.size() == 0)
+    throw InputError(where(file_, n) + ": " + path(key) + ": expected a non-empty list of numbers, e.g. [300, 1700]");
+  std::vector<double> out;
+  for (size_t i = 0; i < n.size(); ++i) {
+    double v = 0;
+    try {
+      v = n[i].as<double>();
+    } catch (const YAML::Exception&) {
+      throw InputError(where(file_, n[i]) + ": " + path(key) + "[" + std::to_string(i) + "] = '" + scalar_text(n[i]) +
+                       "': expected a number");
+    }
+    if (!std::isfinite(v) || v < lo || v > hi || (lo_open && v == lo)) {
+      const std::string range = (lo_open ? "(" : "[") + show(lo) + ", " + show(hi) + "]";
+      throw InputError(where(file_, n[i]) + ": " + path(key) + "[" + std::to_string(i) + "] = " + show(v) +
+                       ": must be finite and in " + range);
+    }
+    out.push_back(v);
+  }
+  value = out;
+}
+
 void ConfigReader::begin_section(const std::string& key) {
   const YAML::Node n = get(key);
   if (n && !n.IsNull() && !n.IsMap())
@@ -134,6 +158,11 @@ void ConfigWriter::field(const std::string& key, const int& v, int, int) { out_ 
 void ConfigWriter::field(const std::string& key, const bool& v) { out_ << YAML::Key << key << YAML::Value << v; }
 void ConfigWriter::field(const std::string& key, const std::string& v, const std::set<std::string>&) {
   out_ << YAML::Key << key << YAML::Value << v;
+}
+void ConfigWriter::field(const std::string& key, const std::vector<double>& v, double, double, bool) {
+  out_ << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (double x : v) out_ << x;
+  out_ << YAML::EndSeq;
 }
 void ConfigWriter::begin_section(const std::string& key) { out_ << YAML::Key << key << YAML::Value << YAML::BeginMap; }
 void ConfigWriter::end_section() { out_ << YAML::EndMap; }

@@ -67,6 +67,48 @@ void visit(V& v, C& c) {
   static const std::set<std::string> kPredictions = {"maxdet", "truncate"};
   v.field("prediction", c.filter_prediction, kPredictions);
   v.end_section();
+  v.begin_section("process");
+  auto& pr = c.process;
+  v.field("voxel", pr.voxel, 0.0, 1.0, true);
+  v.field("voxel_z", pr.voxel_z, 0.0, 1.0);
+  v.field("growth", pr.growth, 1.0, 3.0);
+  v.begin_section("material");
+  auto& pm = pr.material;
+  v.field("density", pm.density, 100.0, 30000.0);
+  v.field("conductivity_T", pm.conductivity.T, 0.0, 1e5, true);
+  v.field("conductivity", pm.conductivity.value, 0.0, 1e4, true);
+  v.field("specific_heat_T", pm.specific_heat.T, 0.0, 1e5, true);
+  v.field("specific_heat", pm.specific_heat.value, 0.0, 1e5, true);
+  v.field("solidus", pm.solidus, 1.0, 1e4);
+  v.field("liquidus", pm.liquidus, 1.0, 1e4);
+  v.field("latent_heat", pm.latent_heat, 0.0, 1e8);
+  v.field("emissivity", pm.emissivity, 0.0, 1.0);
+  v.field("convection", pm.convection, 0.0, 1e5);
+  v.field("ambient_temperature", pm.ambient, 1.0, 2000.0);
+  v.end_section();
+  v.begin_section("source");
+  auto& g = pr.source;
+  v.field("efficiency", g.efficiency, 0.0, 1.0, true);
+  v.field("a_front", g.a_front, 0.0, 1.0, true);
+  v.field("a_rear", g.a_rear, 0.0, 1.0, true);
+  v.field("b", g.b, 0.0, 1.0, true);
+  v.field("c", g.c, 0.0, 1.0, true);
+  v.field("f_front", g.f_front, 0.0, 2.0, true);
+  v.field("f_rear", g.f_rear, 0.0, 2.0, true);
+  v.end_section();
+  v.field("initial_temperature", pr.initial_temperature, 1.0, 6000.0);
+  v.field("birth_temperature", pr.birth_temperature, 1.0, 6000.0);
+  static const std::set<std::string> kBottoms = {"convective", "fixed"};
+  v.field("bottom", pr.bottom, kBottoms);
+  v.field("bottom_convection", pr.bottom_convection, 0.0, 1e5);
+  v.field("bottom_temperature", pr.bottom_temperature, 1.0, 6000.0);
+  v.field("output_interval", pr.output_interval, 0.0, 1e6, true);
+  v.field("birth_interval", pr.birth_interval, 0.0, 1e6, true);
+  v.field("max_step", pr.max_step, 0.0, 1e6);
+  v.field("cool_down", pr.cool_down, 0.0, 1e7);
+  v.field("relative_tolerance", pr.relative_tolerance, 0.0, 1.0, true);
+  v.field("absolute_tolerance", pr.absolute_tolerance, 0.0, 1e6, true);
+  v.end_section();
   v.finish();
 }
 
@@ -120,6 +162,7 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
   c.part.validate();  // cross-field checks
   c.model.validate();
   c.filter.validate();
+  c.process.validate();
   return c;
 }
 

@@ -29,6 +29,8 @@ class ConfigReader {
              int hi = std::numeric_limits<int>::max());
   void field(const std::string& key, bool& value);
   void field(const std::string& key, std::string& value, const std::set<std::string>& allowed = {});
+  /// A non-empty list of numbers, each in [lo, hi] (lo < v with lo_open).
+  void field(const std::string& key, std::vector<double>& value, double lo = -kInf, double hi = kInf, bool lo_open = false);
   void begin_section(const std::string& key);
   /// Ends the innermost section; throws InputError for a key in it nobody read.
   void end_section();
@@ -55,6 +57,7 @@ class ConfigWriter {
   void field(const std::string& key, const int& value, int = 0, int = 0);
   void field(const std::string& key, const bool& value);
   void field(const std::string& key, const std::string& value, const std::set<std::string>& = {});
+  void field(const std::string& key, const std::vector<double>& value, double = 0, double = 0, bool = false);
   void begin_section(const std::string& key);
   void end_section();
   void finish() {}

@@ -9,6 +9,7 @@
 #include "fieldsense/filter/filter.h"
 #include "fieldsense/geometry/am_part.h"
 #include "fieldsense/model/heat_model.h"
+#include "fieldsense/runner/process/voxel_simulator.h"
 
 namespace fieldsense::runner {
 
@@ -19,6 +20,7 @@ struct ScenarioConfig {
   std::string filter_kind = "sparse";  ///< sparse | dense
   std::string filter_prediction = "maxdet";  ///< maxdet | truncate (sets filter.prediction)
   filter::InformationFilterOptions filter;
+  process::ProcessOptions process;  ///< the ground-truth simulation (`fieldsense simulate`)
 };
 
 /// Parses YAML text (`source` names it in messages), then applies

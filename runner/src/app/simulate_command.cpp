@@ -1,0 +1,120 @@
+// `fieldsense simulate [CONFIG] -o truth.h5`: the ground-truth process of
+// the scenario's AM part as an HDF5 look-up table (docs/ground_truth.md).
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ostream>
+
+#include "commands.h"
+#include "fieldsense/error.h"
+#include "fieldsense/runner/experiment/scenario_config.h"
+#include "fieldsense/runner/process/ground_truth.h"
+#include "fieldsense/runner/process/voxel_simulator.h"
+
+namespace fieldsense::runner {
+
+namespace process {
+
+process::TableGrid table_grid(const VoxelSimulator& sim) {
+  const RectilinearGrid& g = sim.scenario().grid;
+  TableGrid t;
+  for (int i = 0; i < g.nx(); ++i) t.x.push_back(0.5 * (g.x[static_cast<size_t>(i)] + g.x[static_cast<size_t>(i) + 1]));
+  for (int j = 0; j < g.ny(); ++j) t.y.push_back(0.5 * (g.y[static_cast<size_t>(j)] + g.y[static_cast<size_t>(j) + 1]));
+  for (int k = 0; k < g.nz(); ++k) t.z.push_back(0.5 * (g.z[static_cast<size_t>(k)] + g.z[static_cast<size_t>(k) + 1]));
+  t.node_of_cell.assign(static_cast<size_t>(g.cells()), -1);
+  const auto& cells = sim.node_cells();
+  for (size_t n = 0; n < cells.size(); ++n) t.node_of_cell[static_cast<size_t>(cells[n])] = static_cast<int>(n);
+  return t;
+}
+
+}  // namespace process
+
+namespace {
+
+std::string format_duration(double s) {
+  char buf[32];
+  if (s < 120) std::snprintf(buf, sizeof buf, "%.0f s", s);
+  else if (s < 7200) std::snprintf(buf, sizeof buf, "%.1f min", s / 60);
+  else std::snprintf(buf, sizeof buf, "%.1f h", s / 3600);
+  return buf;
+}
+
+}  // namespace
+
+void add_simulate_command(CLI::App& app, CommandContext& ctx) {
+  struct Args {
+    std::string config, out = "truth.h5";
+    std::vector<std::string> set;
+    double until = 0;
+    bool resume = false, quiet = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app.add_subcommand("simulate", "Simulate the ground-truth process of the scenario's AM part into an HDF5 table");
+  cmd->add_option("CONFIG", args->config, "Scenario YAML (default: the embedded default scenario)");
+  cmd->add_option("--set", args->set, "Override a config key: key.path=value (repeatable)");
+  cmd->add_option("-o,--output", args->out, "The HDF5 table to write (default truth.h5)");
+  cmd->add_option("--until", args->until, "Stop at this simulated time (s); the table stays resumable");
+  cmd->add_flag("--resume", args->resume, "Continue an interrupted table from its last frame (its stored config is used)");
+  cmd->add_flag("-q,--quiet", args->quiet, "No progress lines");
+  cmd->callback([&ctx, args] {
+    ctx.action = [&ctx, args] {
+      const Args& a = *args;
+      std::unique_ptr<process::TableWriter> writer;
+      process::ProcessFrame checkpoint;
+      ScenarioConfig config;
+      if (a.resume) {
+        std::string yaml;
+        writer = process::TableWriter::reopen(a.out, checkpoint, yaml);
+        config = parse_scenario(yaml, a.out + ":/config");
+        if (!a.config.empty() || !a.set.empty())
+          ctx.err << "fieldsense: warning: --resume uses the config stored in " << a.out << "; CONFIG and --set are ignored\n";
+      } else {
+        config = load_scenario(a.config, a.set);
+      }
+      const geometry::AmPart part = geometry::make_am_part(config.part);
+      process::VoxelSimulator sim(process::am_part_scenario(part, config.process), config.process);
+      if (!writer) {
+        const process::TableGrid grid = process::table_grid(sim);
+        writer = std::make_unique<process::TableWriter>(a.out, sim.node_positions(), sim.node_activation(), &grid,
+                                                        process::table_parameters(config.process), to_yaml(config));
+      }
+      const auto& g = sim.scenario().grid;
+      ctx.out << "simulate: " << config.name << ", " << g.nx() << " × " << g.ny() << " × " << g.nz() << " cells, "
+              << sim.node_cells().size() << " nodes, until " << (a.until > 0 ? std::min(a.until, sim.scenario().end_time) : sim.scenario().end_time)
+              << " s, frames every " << config.process.output_interval << " s → " << a.out << "\n";
+      ctx.out.flush();
+      const auto t0 = std::chrono::steady_clock::now();
+      double last_print = -1e9;
+      const double start = a.resume ? checkpoint.time : 0.0;
+      auto progress = [&](double t, double t_end) {
+        if (a.quiet) return;
+        const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        if (wall - last_print < 5 && t < t_end) return;
+        last_print = wall;
+        const double done = (t - start) / std::max(1e-9, t_end - start);
+        const double eta = done > 0 ? wall * (1 - done) / done : 0;
+        char buf[160];
+        std::snprintf(buf, sizeof buf, "simulate: %.1f / %.1f s simulated (%.0f%%), wall %s, ETA %s\n", t, t_end, 100 * done,
+                      format_duration(wall).c_str(), format_duration(eta).c_str());
+        ctx.err << buf;
+        ctx.err.flush();
+      };
+      const process::ProcessSummary s =
+          sim.run([&](const process::ProcessFrame& f) { writer->append(f); }, a.resume ? &checkpoint : nullptr, a.until, progress);
+      const bool done = s.time >= sim.scenario().end_time - 1e-9;
+      if (done) writer->finish(s);
+      const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      char buf[400];
+      std::snprintf(buf, sizeof buf,
+                    "simulate: %s at t = %.2f s in %s: %ld frames, peak %.0f K, energy in %.1f J = lost %.1f J + stored %.1f J "
+                    "(balance %.2e), CVODE %ld steps, %ld Newton, %ld linear setups, %ld Krylov iterations, %ld restarts\n",
+                    done ? "complete" : "stopped (resumable)", s.time, format_duration(wall).c_str(), writer->frames(),
+                    s.peak_temperature, s.energy_in, s.energy_lost, s.energy_stored, s.balance_error(), s.steps, s.newton_iters,
+                    s.linear_setups, s.linear_iters, s.restarts);
+      ctx.out << buf;
+      return 0;
+    };
+  });
+}
+
+}  // namespace fieldsense::runner
