@@ -61,8 +61,8 @@ if(FIELDSENSE_BUILD_RUNNER)
     LIBS fieldsense::runner)
 
   fieldsense_add_test(runner_process_test
-    SOURCES runner/process/voxel_simulator_test.cpp
-    LIBS fieldsense::runner)
+    SOURCES runner/process/voxel_simulator_test.cpp runner/process/ground_truth_test.cpp
+    LIBS fieldsense::runner HDF5::HDF5)
 
   # The executable itself, as a user runs it.
   add_test(NAME fieldsense_version COMMAND fieldsense --version)

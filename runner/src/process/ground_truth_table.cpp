@@ -43,10 +43,8 @@ std::string read_attr_string(hid_t obj, const char* name) {
   const hid_t t = H5Aget_type(a);
   const size_t n = H5Tget_size(t);
   std::string s(n, '\0');
-  const hid_t mt = H5Tcopy(H5T_C_S1);
-  H5Tset_size(mt, n);
-  H5Aread(a, mt, s.data());
-  H5Tclose(mt), H5Tclose(t), H5Aclose(a);
+  if (H5Tget_class(t) == H5T_STRING && !H5Tis_variable_str(t)) H5Aread(a, t, s.data());
+  H5Tclose(t), H5Aclose(a);
   while (!s.empty() && (s.back() == '\0' || s.back() == ' ')) s.pop_back();
   return s;
 }
@@ -87,13 +85,14 @@ double read_scalar(hid_t loc, const char* name) {
 
 // Dataset extent along each dimension; throws naming the file and dataset.
 std::vector<hsize_t> extent(hid_t file, const std::string& file_name, const char* name, int rank) {
-  if (H5Lexists(file, name, H5P_DEFAULT) <= 0) throw InputError(file_name + ": dataset " + name + " is missing (docs/ground_truth.md)");
+  if (H5Lexists(file, name, H5P_DEFAULT) <= 0)
+    throw InputError(file_name + ": dataset /" + std::string(name) + " is missing (docs/ground_truth.md)");
   const hid_t d = H5Dopen2(file, name, H5P_DEFAULT);
   const hid_t sp = H5Dget_space(d);
   const int r = H5Sget_simple_extent_ndims(sp);
   if (r != rank) {
     H5Sclose(sp), H5Dclose(d);
-    throw InputError(file_name + ": dataset " + std::string(name) + " has rank " + std::to_string(r) + ", expected " + std::to_string(rank));
+    throw InputError(file_name + ": dataset /" + std::string(name) + " has rank " + std::to_string(r) + ", expected " + std::to_string(rank));
   }
   std::vector<hsize_t> dims(static_cast<size_t>(rank));
   H5Sget_simple_extent_dims(sp, dims.data(), nullptr);
@@ -238,7 +237,7 @@ TableWriter::TableWriter(const std::string& file, const Eigen::Matrix<double, Ei
 std::unique_ptr<TableWriter> TableWriter::reopen(const std::string& file, ProcessFrame& cp, std::string& config_yaml) {
   std::unique_ptr<TableWriter> w(new TableWriter());
   w->file_ = H5Fopen(file.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
-  if (w->file_ < 0) throw InputError(file + ": cannot open the table to resume (not an HDF5 file, or damaged)");
+  if (w->file_ < 0) throw InputError(file + ": cannot open the table to resume (not an HDF5 file, damaged, or open in another program)");
   if (read_attr_string(w->file_, "format") != kFormat) throw InputError(file + ": not a fieldsense ground-truth table");
   if (read_scalar(w->file_, "complete") != 0) throw InputError(file + ": the table is complete; nothing to resume");
   config_yaml = read_attr_string(w->file_, "config");

@@ -1,0 +1,143 @@
+// References: a linear field in space and time (trilinear and linear-in-time
+// interpolation reproduce it exactly), the uninterrupted simulation (an
+// interrupted and resumed one must equal it bit for bit), and the layout
+// rules of docs/ground_truth.md (errors name the dataset).
+#include <gtest/gtest.h>
+#include <hdf5.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "../app/cli_runner.h"
+#include "fieldsense/error.h"
+#include "fieldsense/runner/process/ground_truth.h"
+
+namespace fieldsense::runner::process {
+namespace {
+
+std::string temp(const std::string& name) { return (std::filesystem::temp_directory_path() / name).string(); }
+
+double linear_field(const Eigen::Vector3d& p, double t) { return 300 + 1e4 * p.x() - 5e3 * p.y() + 2e4 * p.z() + 3 * t; }
+
+TEST(GroundTruthTable, InterpolatesALinearFieldExactly) {
+  // A 6 × 5 × 4 grid of 1 mm cells; the cells with k = 3 never exist.
+  TableGrid grid;
+  for (int i = 0; i < 6; ++i) grid.x.push_back(0.0005 + 0.001 * i);
+  for (int j = 0; j < 5; ++j) grid.y.push_back(0.0005 + 0.001 * j);
+  for (int k = 0; k < 4; ++k) grid.z.push_back(0.0005 + 0.001 * k);
+  Eigen::Matrix<double, Eigen::Dynamic, 3> nodes(6 * 5 * 3, 3);
+  std::vector<double> act;
+  int n = 0;
+  for (int k = 0; k < 4; ++k)
+    for (int j = 0; j < 5; ++j)
+      for (int i = 0; i < 6; ++i) {
+        if (k == 3) {
+          grid.node_of_cell.push_back(-1);
+          continue;
+        }
+        grid.node_of_cell.push_back(n);
+        nodes.row(n) << grid.x[static_cast<size_t>(i)], grid.y[static_cast<size_t>(j)], grid.z[static_cast<size_t>(k)];
+        act.push_back(k == 2 ? 1.0 : 0.0);  // the top layer is born at t = 1
+        ++n;
+      }
+  const std::string file = temp("fs_linear.h5");
+  {
+    TableWriter w(file, nodes, act, &grid, {{"voxel", 0.001, "m"}}, "name: linear\n");
+    for (int f = 0; f < 4; ++f) {
+      ProcessFrame fr;
+      fr.time = 0.6 * f;
+      fr.index = f;
+      fr.enthalpy.assign(static_cast<size_t>(n), 0.0);
+      for (int i = 0; i < n; ++i)
+        fr.temperature.push_back(act[static_cast<size_t>(i)] <= fr.time ? static_cast<float>(linear_field(nodes.row(i).transpose(), fr.time))
+                                                                         : std::nanf(""));
+      w.append(fr);
+    }
+    w.finish(ProcessSummary{});
+  }
+  const TableGroundTruth gt(file);
+  EXPECT_TRUE(gt.complete());
+  EXPECT_EQ(gt.times().size(), 4u);
+  EXPECT_EQ(gt.config_yaml(), "name: linear\n");
+  // Inside the lower two layers, between frames: exact up to float storage.
+  for (const Eigen::Vector3d& p : {Eigen::Vector3d(0.0011, 0.0023, 0.0007), Eigen::Vector3d(0.0045, 0.0005, 0.0013),
+                                  Eigen::Vector3d(0.0030, 0.0040, 0.0010)})
+    for (double t : {0.0, 0.3, 0.95, 1.7}) EXPECT_NEAR(gt.temperature(p, t), linear_field(p, t), 2e-4) << p.transpose() << " t " << t;
+  // The top layer: present from t = 1.2 (the first frame after its birth).
+  const Eigen::Vector3d top(0.0025, 0.0025, 0.0025);
+  EXPECT_NEAR(gt.temperature(top, 1.5), linear_field(top, 1.5), 2e-4);
+  // Above the material (k = 3 never exists): extrapolated from below, finite.
+  EXPECT_TRUE(std::isfinite(gt.temperature(Eigen::Vector3d(0.002, 0.002, 0.0034), 1.5)));
+  // Batch queries equal single ones.
+  Eigen::Matrix<double, Eigen::Dynamic, 3> P(3, 3);
+  P << 0.001, 0.001, 0.001, 0.002, 0.003, 0.0015, 0.004, 0.002, 0.0005;
+  const Eigen::VectorXd b = gt.temperatures(P, 0.9);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(b[i], gt.temperature(P.row(i).transpose(), 0.9));
+  std::filesystem::remove(file);
+}
+
+TEST(GroundTruthTable, MissingDatasetIsNamed) {
+  const std::string file = temp("fs_bad.h5");
+  const hid_t f = H5Fcreate(file.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  H5Fclose(f);
+  try {
+    TableGroundTruth gt(file);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nodes"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(TableGroundTruth(temp("does_not_exist.h5")), InputError);
+  std::filesystem::remove(file);
+}
+
+// `fieldsense simulate` on a small part: stopped with --until and resumed,
+// the table equals an uninterrupted run's frame for frame.
+TEST(SimulateCommand, ResumeEqualsAnUninterruptedRun) {
+  const std::vector<std::string> small = {"--set", "part.layers=1",           "--set", "part.outer_length=0.03",
+                                          "--set", "part.outer_width=0.02",   "--set", "part.beads_per_layer=1",
+                                          "--set", "part.substrate_length=0.05", "--set", "part.substrate_width=0.04",
+                                          "-q"};
+  const std::string full = temp("fs_full.h5"), part = temp("fs_part.h5");
+  std::vector<std::string> a = {"simulate", "-o", full};
+  a.insert(a.end(), small.begin(), small.end());
+  const auto r1 = testing::run(a);
+  ASSERT_EQ(r1.code, 0) << r1.err;
+  EXPECT_NE(r1.out.find("complete"), std::string::npos) << r1.out;
+  std::vector<std::string> b = {"simulate", "-o", part, "--until", "4.2"};
+  b.insert(b.end(), small.begin(), small.end());
+  const auto r2 = testing::run(b);
+  ASSERT_EQ(r2.code, 0) << r2.err;
+  EXPECT_NE(r2.out.find("stopped (resumable)"), std::string::npos) << r2.out;
+  {
+    const TableGroundTruth interrupted(part);  // a valid, readable table of the time simulated so far
+    EXPECT_FALSE(interrupted.complete());
+    EXPECT_NEAR(interrupted.end_time(), 4.2, 1e-9);
+  }
+  const auto r3 = testing::run({"simulate", "-o", part, "--resume", "-q"});
+  ASSERT_EQ(r3.code, 0) << r3.err;
+  {
+  const TableGroundTruth x(full), y(part);
+  ASSERT_TRUE(y.complete());
+  ASSERT_EQ(x.times().size(), y.times().size());
+  for (size_t f = 0; f < x.times().size(); ++f) {
+    EXPECT_EQ(x.times()[f], y.times()[f]);
+    const std::vector<float> u = x.frame(static_cast<long>(f)), v = y.frame(static_cast<long>(f));
+    ASSERT_EQ(u.size(), v.size());
+    size_t differ = 0;
+    for (size_t i = 0; i < u.size(); ++i) differ += !(u[i] == v[i] || (std::isnan(u[i]) && std::isnan(v[i])));
+    EXPECT_EQ(differ, 0u) << "frame " << f;
+  }
+  }
+  // A complete table cannot be resumed; a bad key is named.
+  const auto r4 = testing::run({"simulate", "-o", part, "--resume", "-q"});
+  EXPECT_EQ(r4.code, 1);
+  EXPECT_NE(r4.err.find("complete"), std::string::npos) << r4.err;
+  const auto r5 = testing::run({"simulate", "-o", temp("fs_x.h5"), "--set", "process.voxel=-1"});
+  EXPECT_EQ(r5.code, 1);
+  EXPECT_NE(r5.err.find("process.voxel"), std::string::npos) << r5.err;
+  std::filesystem::remove(full);
+  std::filesystem::remove(part);
+}
+
+}  // namespace
+}  // namespace fieldsense::runner::process
