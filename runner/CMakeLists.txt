@@ -10,7 +10,8 @@ add_library(fieldsense_runner STATIC
   src/experiment/scenario_config.cpp
   src/io/vtk_writer.cpp
   src/process/ground_truth_table.cpp
-  src/process/voxel_simulator.cpp)
+  src/process/voxel_simulator.cpp
+  src/robot/ur_kinematics.cpp)
 add_library(fieldsense::runner ALIAS fieldsense_runner)
 fieldsense_target_flags(fieldsense_runner)
 target_include_directories(fieldsense_runner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -64,6 +64,10 @@ if(FIELDSENSE_BUILD_RUNNER)
     SOURCES runner/process/voxel_simulator_test.cpp runner/process/ground_truth_test.cpp
     LIBS fieldsense::runner HDF5::HDF5)
 
+  fieldsense_add_test(runner_robot_test
+    SOURCES runner/robot/ur_kinematics_test.cpp
+    LIBS fieldsense::runner)
+
   # The executable itself, as a user runs it.
   add_test(NAME fieldsense_version COMMAND fieldsense --version)
   set_tests_properties(fieldsense_version PROPERTIES

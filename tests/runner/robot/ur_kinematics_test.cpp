@@ -1,0 +1,89 @@
+// References: the closed-form flange position at q = 0, FK∘IK round trips
+// on a grid of joint values and random ones, and the published DH tables.
+#include "fieldsense/runner/robot/ur_kinematics.h"
+
+#include <gtest/gtest.h>
+
+#include <numbers>
+#include <random>
+
+#include "fieldsense/error.h"
+
+namespace fieldsense::runner::robot {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+std::vector<UrModel> models() { return {UrModel::ur5(), UrModel::ur5e(), UrModel::ur10()}; }
+
+double pose_error(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return (a.translation() - b.translation()).norm() + (a.linear() - b.linear()).norm();
+}
+
+TEST(UrKinematics, ZeroPoseIsTheClosedForm) {
+  for (const UrModel& m : models()) {
+    const Eigen::Isometry3d X = forward_kinematics(m, {0, 0, 0, 0, 0, 0});
+    EXPECT_LT((X.translation() - Eigen::Vector3d(m.a2 + m.a3, -(m.d4 + m.d6), m.d1 - m.d5)).norm(), 1e-12) << m.name;
+  }
+  EXPECT_THROW(UrModel::by_name("ur3"), InputError);
+}
+
+// Every IK solution reproduces the pose, and the joints we started from are among them.
+void round_trip(const UrModel& m, const Joints& q, int& checked) {
+  const Eigen::Isometry3d X = forward_kinematics(m, q);
+  const std::vector<Joints> sols = inverse_kinematics(m, X, q[5]);
+  ASSERT_FALSE(sols.empty()) << m.name;
+  bool found = false;
+  for (const Joints& s : sols) {
+    EXPECT_LT(pose_error(forward_kinematics(m, s), X), 1e-9) << m.name;
+    double dmax = 0;
+    for (int i = 0; i < 6; ++i)
+      dmax = std::max(dmax, std::abs(std::remainder(s[static_cast<size_t>(i)] - q[static_cast<size_t>(i)], 2 * kPi)));
+    found = found || dmax < 1e-6;
+  }
+  EXPECT_TRUE(found) << m.name;
+  ++checked;
+}
+
+TEST(UrKinematics, RoundTripsOnMultiplesOfHalfPiAndRandomJoints) {
+  int checked = 0;
+  for (const UrModel& m : models()) {
+    // Multiples of π/2, skipping the singular ones (sin q5 = 0 is the wrist
+    // singularity; q3 = 0 or π the elbow; wrist centre on the base axis).
+    for (int a = -2; a <= 2; ++a)
+      for (int b = -2; b <= 2; ++b)
+        for (int c = -1; c <= 1; c += 2)
+          for (int d = -2; d <= 2; ++d)
+            for (int e = -1; e <= 1; e += 2)
+              for (int f = -2; f <= 2; f += 2) {
+                const Joints q = {a * kPi / 2, b * kPi / 2, c * kPi / 2, d * kPi / 2, e * kPi / 2, f * kPi / 2};
+                round_trip(m, q, checked);
+              }
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> u(-kPi, kPi);
+    for (int k = 0; k < 1000; ++k) {
+      Joints q;
+      for (double& v : q) v = u(rng);
+      if (std::abs(std::sin(q[4])) < 1e-3 || std::abs(std::sin(q[2])) < 1e-3) continue;
+      round_trip(m, q, checked);
+    }
+  }
+  EXPECT_GT(checked, 3000);
+}
+
+TEST(UrKinematics, NearestSolutionAndRotationVectors) {
+  const UrModel m = UrModel::ur5();
+  const Joints q = {0.3, -1.2, 1.4, -1.5, -1.6, 0.4};
+  const auto sols = sorted_by_distance(inverse_kinematics(m, forward_kinematics(m, q), q[5]), q);
+  ASSERT_FALSE(sols.empty());
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(sols[0][static_cast<size_t>(i)], q[static_cast<size_t>(i)], 1e-9);
+  const Eigen::Vector3d r(0.1, -0.7, 1.9);
+  EXPECT_LT((rotation_vector(from_rotation_vector(r)) - r).norm(), 1e-12);
+  // Unreachable: beyond the arm's reach.
+  Eigen::Isometry3d far = Eigen::Isometry3d::Identity();
+  far.translation() << 2.0, 0, 0.2;
+  EXPECT_TRUE(inverse_kinematics(m, far).empty());
+}
+
+}  // namespace
+}  // namespace fieldsense::runner::robot
