@@ -4,6 +4,7 @@
 
 add_library(fieldsense_runner STATIC
   src/app/inspect_command.cpp
+  src/app/robot_command.cpp
   src/app/simulate_command.cpp
   src/cli.cpp
   src/experiment/config_reader.cpp
@@ -11,6 +12,7 @@ add_library(fieldsense_runner STATIC
   src/io/vtk_writer.cpp
   src/process/ground_truth_table.cpp
   src/process/voxel_simulator.cpp
+  src/robot/emulated_ur.cpp
   src/robot/ur_kinematics.cpp)
 add_library(fieldsense::runner ALIAS fieldsense_runner)
 fieldsense_target_flags(fieldsense_runner)

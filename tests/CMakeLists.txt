@@ -54,7 +54,7 @@ fieldsense_add_test(core_model_test
 
 if(FIELDSENSE_BUILD_RUNNER)
   fieldsense_add_test(runner_cli_test
-    SOURCES runner/app/cli_test.cpp runner/app/inspect_test.cpp
+    SOURCES runner/app/cli_test.cpp runner/app/inspect_test.cpp runner/app/robot_cli_test.cpp
     LIBS fieldsense::runner nlohmann_json::nlohmann_json)
   fieldsense_add_test(runner_experiment_test
     SOURCES runner/experiment/scenario_config_test.cpp runner/io/vtk_writer_test.cpp

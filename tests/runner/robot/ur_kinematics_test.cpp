@@ -87,3 +87,72 @@ TEST(UrKinematics, NearestSolutionAndRotationVectors) {
 
 }  // namespace
 }  // namespace fieldsense::runner::robot
+
+#include "fieldsense/runner/robot/robot_driver.h"
+
+namespace fieldsense::runner::robot {
+namespace {
+
+TEST(EmulatedUr, MoveJFollowsTheLeadingJointTrapezoid) {
+  EmulatedUrOptions o;
+  EmulatedUr ur(o);
+  const double v = o.limits.joint_speed, a = o.limits.joint_accel;
+  // Long move: cruise reached, t = d/v + v/a.
+  Joints q = o.home;
+  q[0] += 2.0;
+  q[1] += 0.5;  // not leading
+  EXPECT_NEAR(ur.move_j_time(o.home, q), 2.0 / v + v / a, 1e-12);
+  // Short move: triangular, t = 2√(d/a).
+  Joints s = o.home;
+  s[3] += 0.2;
+  EXPECT_NEAR(ur.move_j_time(o.home, s), 2 * std::sqrt(0.2 / a), 1e-12);
+  const MoveResult r = ur.move_j(q);
+  ASSERT_TRUE(r.ok);
+  EXPECT_NEAR(r.duration, 2.0 / v + v / a, 1e-12);
+  EXPECT_EQ(ur.joints(), q);
+  EXPECT_NEAR(trapezoid_time(0.5, 0.25, 1.2), 0.5 / 0.25 + 0.25 / 1.2, 1e-12);  // moveL defaults
+}
+
+TEST(EmulatedUr, CameraTargetsReasonsAndKeepOut) {
+  EmulatedUrOptions o;
+  EmulatedUr free_ur(o);
+  // A camera pose the arm reaches: the flange pose of some joints.
+  const Joints q = {0.4, -1.3, 1.2, -1.4, -1.5, 0.2};
+  const Eigen::Isometry3d target = free_ur.camera_pose(q);
+  const MoveResult r = free_ur.plan_camera(target);
+  ASSERT_TRUE(r.ok) << to_string(r.reason);
+  EXPECT_LT((free_ur.camera_pose(r.waypoints.back()).matrix() - target.matrix()).norm(), 1e-9);
+  EXPECT_GT(r.duration, 0);
+  // Out of reach.
+  Eigen::Isometry3d far = target;
+  far.translation() << 3, 0, 0.3;
+  EXPECT_EQ(free_ur.plan_camera(far).reason, Unreachable::kOutOfReach);
+  // A keep-out box around the target camera position: rejected as keep-out.
+  EmulatedUrOptions k = o;
+  k.keep_out.push_back(Eigen::AlignedBox3d(target.translation() - Eigen::Vector3d::Constant(0.05),
+                                           target.translation() + Eigen::Vector3d::Constant(0.05)));
+  EmulatedUr boxed(k);
+  EXPECT_EQ(boxed.plan_camera(target).reason, Unreachable::kKeepOut);
+  // A wall between home and the target: the direct path is blocked; the
+  // result is a via-point path or a "path blocked" rejection, never a
+  // path through the wall.
+  EmulatedUrOptions w = o;
+  const Eigen::Vector3d mid = 0.5 * (free_ur.camera_pose(o.home).translation() + target.translation());
+  w.keep_out.push_back(Eigen::AlignedBox3d(mid - Eigen::Vector3d(0.02, 0.02, 0.02), mid + Eigen::Vector3d(0.02, 0.02, 0.02)));
+  EmulatedUr walled(w);
+  if (walled.configuration_clear(q)) {
+    const MoveResult m = walled.plan_camera(target);
+    if (m.ok) {
+      Joints from = w.home;
+      for (const Joints& p : m.waypoints) {
+        EXPECT_TRUE(walled.segment_clear(from, p));
+        from = p;
+      }
+    } else {
+      EXPECT_EQ(m.reason, Unreachable::kPathBlocked);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace fieldsense::runner::robot

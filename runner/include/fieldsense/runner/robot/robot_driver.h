@@ -1,0 +1,100 @@
+// Robot B behind a driver interface (docs/drivers.md), and the emulated UR
+// that runs in virtual time: URScript-like moveJ/moveL timing, joint limits,
+// and a keep-out check along the whole motion.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "fieldsense/runner/robot/ur_kinematics.h"
+
+namespace fieldsense::runner::robot {
+
+/// Why a target cannot be reached.
+enum class Unreachable { kNone, kOutOfReach, kJointLimit, kKeepOut, kSingular, kPathBlocked };
+std::string to_string(Unreachable u);
+
+/// The result of planning or commanding a move.
+struct MoveResult {
+  bool ok = false;
+  Unreachable reason = Unreachable::kNone;
+  double duration = 0;              ///< s, travel only (settling apart)
+  std::vector<Joints> waypoints;    ///< joint targets in order (via points, then the target)
+};
+
+/// What a real or emulated robot offers the runner. A real UR (e.g.
+/// through ur_rtde) implements this without touching core.
+class RobotDriver {
+ public:
+  virtual ~RobotDriver() = default;
+  virtual Joints joints() const = 0;
+  /// Flange pose in the world.
+  virtual Eigen::Isometry3d flange_pose() const = 0;
+  /// Plans without moving: can the camera pose X_WC be reached, how long.
+  virtual MoveResult plan_camera(const Eigen::Isometry3d& X_WC) const = 0;
+  /// moveJ to the joint target (URScript semantics); returns the duration.
+  virtual MoveResult move_j(const Joints& q) = 0;
+  /// Moves so the camera reaches X_WC (IK, nearest solution, via points).
+  virtual MoveResult move_camera(const Eigen::Isometry3d& X_WC) = 0;
+  virtual bool is_steady() const = 0;
+  virtual void stop() = 0;
+};
+
+struct MotionLimits {
+  double joint_speed = 1.05;    ///< rad/s, moveJ default (≤ π)
+  double joint_accel = 1.4;     ///< rad/s²
+  double linear_speed = 0.25;   ///< m/s, moveL
+  double linear_accel = 1.2;    ///< m/s²
+  double joint_limit = 2 * 3.14159265358979323846;  ///< ±rad
+};
+
+/// Duration of a trapezoidal (or triangular) profile over distance d.
+double trapezoid_time(double d, double v, double a);
+
+struct EmulatedUrOptions {
+  std::string model = "ur5";
+  Eigen::Isometry3d X_WBase = Eigen::Isometry3d::Identity();   ///< robot base in the world
+  Eigen::Isometry3d X_FlangeCamera = Eigen::Isometry3d::Identity();  ///< camera (optical) on the flange
+  MotionLimits limits;
+  Joints home = {0, -1.5708, 1.5708, -1.5708, -1.5708, 0};
+  std::vector<Eigen::AlignedBox3d> keep_out;  ///< world boxes the links, flange and camera must not enter
+  double link_radius = 0.05;   ///< m: links as capsules of this radius
+  double camera_radius = 0.06; ///< m: camera as a sphere at its origin
+  double path_step = 0.02;     ///< rad between collision samples along a motion
+};
+
+/// A UR in virtual time: moves complete instantly in wall time and report
+/// their duration; the caller advances the clock.
+class EmulatedUr final : public RobotDriver {
+ public:
+  explicit EmulatedUr(const EmulatedUrOptions& options);
+  Joints joints() const override { return q_; }
+  Eigen::Isometry3d flange_pose() const override;
+  MoveResult plan_camera(const Eigen::Isometry3d& X_WC) const override;
+  MoveResult move_j(const Joints& q) override;
+  MoveResult move_camera(const Eigen::Isometry3d& X_WC) override;
+  bool is_steady() const override { return true; }
+  void stop() override {}
+
+  const UrModel& model() const { return model_; }
+  const EmulatedUrOptions& options() const { return o_; }
+  /// moveJ duration from a to b (the leading joint's trapezoid).
+  double move_j_time(const Joints& a, const Joints& b) const;
+  /// moveL duration over a straight flange path a → b.
+  double move_l_time(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) const;
+  /// First keep-out collision along the joint-space segment a → b (sampled).
+  bool segment_clear(const Joints& a, const Joints& b) const;
+  bool configuration_clear(const Joints& q) const;
+  /// Camera pose in the world for joints q.
+  Eigen::Isometry3d camera_pose(const Joints& q) const;
+
+ private:
+  UrModel model_;
+  EmulatedUrOptions o_;
+  Joints q_;
+  MoveResult plan_from(const Joints& from, const Eigen::Isometry3d& X_WC) const;
+};
+
+}  // namespace fieldsense::runner::robot
