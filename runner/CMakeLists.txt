@@ -6,6 +6,7 @@ add_library(fieldsense_runner STATIC
   src/app/inspect_command.cpp
   src/app/robot_command.cpp
   src/app/simulate_command.cpp
+  src/camera/emulated_ir_camera.cpp
   src/cli.cpp
   src/experiment/config_reader.cpp
   src/experiment/scenario_config.cpp

@@ -65,7 +65,7 @@ if(FIELDSENSE_BUILD_RUNNER)
     LIBS fieldsense::runner HDF5::HDF5)
 
   fieldsense_add_test(runner_robot_test
-    SOURCES runner/robot/ur_kinematics_test.cpp
+    SOURCES runner/robot/ur_kinematics_test.cpp runner/camera/camera_test.cpp
     LIBS fieldsense::runner)
 
   # The executable itself, as a user runs it.

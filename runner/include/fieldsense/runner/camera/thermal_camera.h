@@ -1,0 +1,82 @@
+// The IR camera behind a driver interface (docs/drivers.md) and the
+// emulated Optris-like camera: every pixel's ray cast against the deposited
+// geometry and Robot A's torch (Embree), temperature from the ground truth
+// at the hit, NETD noise, a per-frame offset, saturation.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <functional>
+#include <memory>
+#include <random>
+#include <vector>
+
+#include "fieldsense/runner/process/ground_truth.h"
+#include "fieldsense/sensing/camera.h"
+#include "fieldsense/sensing/visibility.h"
+
+namespace fieldsense::runner::camera {
+
+/// One captured frame: temperatures in K, row-major (v, u), NaN where the
+/// pixel sees nothing (or saturates low, see `saturated`).
+struct ThermalFrame {
+  int width = 0, height = 0;
+  std::vector<float> kelvin;
+  double time = 0;                 ///< s
+  Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
+  double offset = 0;               ///< K, this frame's offset (emulation only; a real camera does not know it)
+  long saturated = 0;              ///< pixels clipped at the range limits
+  float at(int u, int v) const { return kelvin[static_cast<size_t>(v) * width + u]; }
+};
+
+class ThermalCamera {
+ public:
+  virtual ~ThermalCamera() = default;
+  virtual const sensing::PinholeCamera& intrinsics() const = 0;
+  /// Captures at time t from the camera's current pose.
+  virtual ThermalFrame capture(double t) = 0;
+};
+
+struct IrCameraOptions {
+  sensing::PinholeCamera intrinsics = sensing::PinholeCamera::ir_default();
+  double frame_rate = 27;            ///< Hz (metadata; one frame per capture is rendered)
+  double netd = 0.08;                ///< K, per-pixel Gaussian noise
+  double offset_band = 2.0;          ///< K, per-frame offset uniform in ±band
+  double range_min = 423, range_max = 2173;  ///< K, measurement range (saturation)
+  double emissivity = 1.0;           ///< < 1: apparent temperature of a grey body (off by default)
+  bool view_angle_effects = false;   ///< emissivity falling with incidence (cos θ law)
+  unsigned seed = 1;
+  void validate() const;
+};
+
+/// The scene at time t (deposited geometry + occluders) for the ray casts.
+using SceneAt = std::function<std::shared_ptr<const sensing::RaycastScene>(double t)>;
+
+class EmulatedIrCamera final : public ThermalCamera {
+ public:
+  EmulatedIrCamera(const IrCameraOptions& options, std::shared_ptr<const process::GroundTruth> truth, SceneAt scene,
+                   std::function<Eigen::Isometry3d()> pose);
+  const sensing::PinholeCamera& intrinsics() const override { return o_.intrinsics; }
+  ThermalFrame capture(double t) override;
+
+ private:
+  IrCameraOptions o_;
+  std::shared_ptr<const process::GroundTruth> truth_;
+  SceneAt scene_;
+  std::function<Eigen::Isometry3d()> pose_;
+  std::mt19937_64 rng_;
+};
+
+/// Paper Algorithm 3, line 3: the measurement of each observed control point
+/// from the frame — the pixel nearest to its projection (`footprint_radius`
+/// 0) or the mean of the finite pixels within that many pixels of it.
+/// Points whose pixel is NaN are dropped. Variance: the visibility's model
+/// plus NETD² + band²/3 (the offset as if it were independent noise).
+struct Measurement {
+  std::vector<int> indices;  ///< state indices
+  Eigen::VectorXd z, variance;
+};
+Measurement assemble_measurement(const ThermalFrame& frame, const sensing::PinholeCamera& camera,
+                                 const geometry::Vertices& p_WP, const sensing::Observation& observed,
+                                 const IrCameraOptions& noise, int footprint_radius = 0);
+
+}  // namespace fieldsense::runner::camera

@@ -1,0 +1,101 @@
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "fieldsense/error.h"
+#include "fieldsense/runner/camera/thermal_camera.h"
+
+namespace fieldsense::runner::camera {
+
+void IrCameraOptions::validate() const {
+  intrinsics.validate();
+  if (!(frame_rate > 0)) throw InputError("camera.frame_rate = " + std::to_string(frame_rate) + ": must be > 0 Hz");
+  if (!(netd >= 0 && std::isfinite(netd))) throw InputError("camera.netd = " + std::to_string(netd) + ": must be ≥ 0 K");
+  if (!(offset_band >= 0 && std::isfinite(offset_band)))
+    throw InputError("camera.offset_band = " + std::to_string(offset_band) + ": must be ≥ 0 K");
+  if (!(range_max > range_min && range_min > 0))
+    throw InputError("camera.range_max = " + std::to_string(range_max) + ": must be > range_min (" + std::to_string(range_min) + " K) > 0");
+  if (!(emissivity > 0 && emissivity <= 1)) throw InputError("camera.emissivity = " + std::to_string(emissivity) + ": must be in (0, 1]");
+}
+
+EmulatedIrCamera::EmulatedIrCamera(const IrCameraOptions& o, std::shared_ptr<const process::GroundTruth> truth, SceneAt scene,
+                                   std::function<Eigen::Isometry3d()> pose)
+    : o_(o), truth_(std::move(truth)), scene_(std::move(scene)), pose_(std::move(pose)), rng_(o.seed) {
+  o_.validate();
+}
+
+ThermalFrame EmulatedIrCamera::capture(double t) {
+  const sensing::PinholeCamera& c = o_.intrinsics;
+  ThermalFrame f;
+  f.width = c.width, f.height = c.height, f.time = t, f.X_WC = pose_();
+  const std::shared_ptr<const sensing::RaycastScene> scene = scene_(t);
+  const long n = static_cast<long>(c.width) * c.height;
+  std::vector<Eigen::Vector3d> dirs(static_cast<size_t>(n));
+  for (int v = 0; v < c.height; ++v)
+    for (int u = 0; u < c.width; ++u) dirs[static_cast<size_t>(v) * c.width + u] = f.X_WC.linear() * c.ray(u + 0.5, v + 0.5);
+  const Eigen::Vector3d eye = f.X_WC.translation();
+  const std::vector<double> hit = scene->first_hits(eye, dirs, c.near, c.far);
+  // Temperatures at the hits, a hair inside the surface.
+  std::vector<long> hit_pixels;
+  for (long i = 0; i < n; ++i)
+    if (std::isfinite(hit[static_cast<size_t>(i)])) hit_pixels.push_back(i);
+  Eigen::Matrix<double, Eigen::Dynamic, 3> P(static_cast<Eigen::Index>(hit_pixels.size()), 3);
+  for (size_t k = 0; k < hit_pixels.size(); ++k) {
+    const auto i = static_cast<size_t>(hit_pixels[k]);
+    P.row(static_cast<Eigen::Index>(k)) = (eye + (hit[i] + 1e-5) * dirs[i]).transpose();
+  }
+  const Eigen::VectorXd T = hit_pixels.empty() ? Eigen::VectorXd() : truth_->temperatures(P, t);
+  std::uniform_real_distribution<double> offset(-o_.offset_band, o_.offset_band);
+  std::normal_distribution<double> netd(0.0, 1.0);
+  f.offset = o_.offset_band > 0 ? offset(rng_) : 0.0;
+  f.kelvin.assign(static_cast<size_t>(n), std::numeric_limits<float>::quiet_NaN());
+  for (size_t k = 0; k < hit_pixels.size(); ++k) {
+    double temp = T[static_cast<Eigen::Index>(k)];
+    if (!std::isfinite(temp)) continue;
+    if (o_.emissivity < 1 || o_.view_angle_effects) {
+      // Grey body seen by a camera set to ε = 1: T_app⁴ = ε T⁴ + (1 − ε) T_amb⁴ (reflected ambient, 300 K).
+      double eps = o_.emissivity;
+      if (o_.view_angle_effects) eps *= std::abs(dirs[static_cast<size_t>(hit_pixels[k])].dot(f.X_WC.linear().col(2)));
+      temp = std::pow(eps * std::pow(temp, 4) + (1 - eps) * std::pow(300.0, 4), 0.25);
+    }
+    temp += f.offset + o_.netd * netd(rng_);
+    if (temp < o_.range_min || temp > o_.range_max) {
+      ++f.saturated;
+      temp = std::clamp(temp, o_.range_min, o_.range_max);
+    }
+    f.kelvin[static_cast<size_t>(hit_pixels[k])] = static_cast<float>(temp);
+  }
+  return f;
+}
+
+Measurement assemble_measurement(const ThermalFrame& frame, const sensing::PinholeCamera& camera, const geometry::Vertices& p_WP,
+                                 const sensing::Observation& observed, const IrCameraOptions& noise, int radius) {
+  Measurement m;
+  const Eigen::Isometry3d X_CW = frame.X_WC.inverse();
+  const double extra = noise.netd * noise.netd + noise.offset_band * noise.offset_band / 3.0;
+  std::vector<double> z, var;
+  for (size_t k = 0; k < observed.indices.size(); ++k) {
+    const int i = observed.indices[k];
+    const auto px = camera.project(X_CW * p_WP.row(i).transpose());
+    if (!px) continue;
+    const int u0 = static_cast<int>(std::floor(px->x())), v0 = static_cast<int>(std::floor(px->y()));
+    double sum = 0;
+    int count = 0;
+    for (int dv = -radius; dv <= radius; ++dv)
+      for (int du = -radius; du <= radius; ++du) {
+        const int u = u0 + du, v = v0 + dv;
+        if (u < 0 || v < 0 || u >= frame.width || v >= frame.height || du * du + dv * dv > radius * radius) continue;
+        const float val = frame.at(u, v);
+        if (std::isfinite(val)) sum += val, ++count;
+      }
+    if (count == 0) continue;
+    m.indices.push_back(i);
+    z.push_back(sum / count);
+    var.push_back(observed.variance[static_cast<Eigen::Index>(k)] + extra / count);
+  }
+  m.z = Eigen::Map<Eigen::VectorXd>(z.data(), static_cast<Eigen::Index>(z.size()));
+  m.variance = Eigen::Map<Eigen::VectorXd>(var.data(), static_cast<Eigen::Index>(var.size()));
+  return m;
+}
+
+}  // namespace fieldsense::runner::camera
