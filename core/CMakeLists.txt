@@ -16,6 +16,7 @@ endif()
 
 add_library(fieldsense_core ${_fs_core_type}
   src/blas.cpp
+  src/estimator.cpp
   src/version.cpp
   src/filter/cholmod_cholesky.cpp
   src/filter/dense_kalman_filter.cpp

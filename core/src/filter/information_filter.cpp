@@ -431,6 +431,13 @@ void InformationFilter::update(const SpMat& C, const Eigen::VectorXd& V, const E
 }
 
 Eigen::VectorXd InformationFilter::marginal_variances() const {
+  if (maxdet_ && maxdet_->g_valid && !maxdet_->G.empty()) {
+    // Y = G Gᵀ from the last prediction: selected inversion on G directly.
+    const detail::SelectedInverse Z = detail::takahashi(maxdet_->F.colptr, maxdet_->F.rowind, maxdet_->G.data(), maxdet_->F.perm);
+    Eigen::VectorXd d(size());
+    for (int j = 0; j < size(); ++j) d[Z.perm[static_cast<size_t>(j)]] = Z.values[static_cast<size_t>(Z.colptr[static_cast<size_t>(j)])];
+    return d;
+  }
   const detail::SelectedInverse Z = factor().chol.selected_inverse();
   Eigen::VectorXd d(size());
   for (int i = 0; i < size(); ++i) d[i] = Z.at(i, i);

@@ -310,6 +310,13 @@ TEST(InformationFilter, MaxDetPredictionTracksTheExactFilter) {
   EXPECT_LE(worst_mean_err, 0.05);
   EXPECT_GE(in_band_sparse, 0.9 * cycles);
   EXPECT_GE(in_band_dense, 0.9 * cycles);
+  // After a prediction the variances come from the completion's own factor
+  // (no CHOLMOD factorization): they equal diag of the dense inverse of Y.
+  sparse.predict(g.M, W, lu.solve(sparse.mean()));
+  const Eigen::VectorXd from_factor = sparse.marginal_variances();
+  const Eigen::VectorXd exact = Eigen::MatrixXd(sparse.information()).inverse().diagonal();
+  EXPECT_LT(((from_factor - exact).array().abs() / exact.array()).maxCoeff(), 1e-10);
+  dense.predict(g.M, W, lu.solve(dense.mean()));
   // Retire the bottom layer.
   std::vector<int> bottom(static_cast<size_t>(g.nx * g.ny));
   for (size_t i = 0; i < bottom.size(); ++i) bottom[i] = static_cast<int>(i);

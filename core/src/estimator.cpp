@@ -1,0 +1,11 @@
+#include "fieldsense/estimator.h"
+
+namespace fieldsense {
+
+void apply_step(filter::Filter& belief, const model::ModelStep& s) {
+  belief.remove_variables(s.leaving);
+  if (!s.entering.empty()) belief.add_variables(s.entering_mean, s.entering_var);
+  if (belief.size() > 0) belief.predict(s.M, s.W, s.mean);
+}
+
+}  // namespace fieldsense
