@@ -79,3 +79,36 @@ process:                       # the ground truth: fieldsense simulate (docs/gro
   cool_down: 0.0               # s
   relative_tolerance: 0.0001
   absolute_tolerance: 0.01     # K
+run:
+  policy: max_information      # fixed | random | max_value | max_uncertainty | max_information | information_rate
+  seed: 1
+  end_time: 0.0                # s, 0 = when the tool path ends
+robot:                         # Robot B, the UR5 carrying the IR camera
+  model: ur5                   # ur5 | ur5e | ur10
+  base: [0.45, 0.0, 0.0]       # m, in the world (the part is centred on the origin)
+  base_yaw_deg: 180.0
+  camera_offset: 0.05          # m along the flange z axis
+  settle_time: 0.5             # s
+  joint_speed: 1.05            # rad/s
+  joint_accel: 1.4             # rad/s²
+  keep_out_margin: 0.03        # m
+  torch_height: 0.12           # m, Robot A's torch (an occluder)
+  torch_radius: 0.015          # m
+camera:                        # emulated Optris-like IR camera, 382 × 288 px, 53° × 38°
+  netd: 0.08                   # K
+  offset_band: 2.0             # K
+  range_min: 423.0             # K
+  range_max: 2173.0            # K
+sensing:
+  visibility: raycast          # raycast | paper
+  max_incidence_deg: 75.0
+  surface_tolerance: 0.0015    # m
+  gbar: 0.1
+  sigma: 2.0                   # K
+planning:
+  standoff: 0.3                # m
+  targets: 24
+  sphere_views: 24
+ground_truth:
+  file: ""                     # empty: simulate and cache
+  cache_dir: runs/cache

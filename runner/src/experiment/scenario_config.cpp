@@ -13,24 +13,54 @@ namespace {
 // The one list of the config's keys, with their ranges (docs/config.md).
 // Works on const (writer, lister) and mutable (reader) configs alike.
 template <typename V, typename C>
-void visit(V& v, C& c) {
-  v.field("name", c.name);
-  v.begin_section("part");
-  auto& p = c.part;
-  v.field("outer_length", p.outer_length, 0.0, kInf, true);
-  v.field("outer_width", p.outer_width, 0.0, kInf, true);
-  v.field("bead_width", p.bead_width, 0.0, kInf, true);
-  v.field("beads_per_layer", p.beads_per_layer, 1, 100);
-  v.field("layer_height", p.layer_height, 0.0, kInf, true);
-  v.field("layers", p.layers, 1, 10000);
-  v.field("torch_speed", p.torch_speed, 0.0, kInf, true);
-  v.field("dwell_between_layers", p.dwell_between_layers, 0.0, kInf);
-  v.field("power", p.power, 0.0, kInf, true);
-  v.field("substrate_length", p.substrate_length, 0.0, kInf, true);
-  v.field("substrate_width", p.substrate_width, 0.0, kInf, true);
-  v.field("substrate_thickness", p.substrate_thickness, 0.0, kInf, true);
-  v.field("control_point_spacing", p.control_point_spacing, 0.0, kInf, true);
+void visit_experiment(V& v, C& c) {
+  v.begin_section("run");
+  static const std::set<std::string> kPolicies = {"fixed", "random", "max_value", "max_uncertainty", "max_information",
+                                                  "information_rate"};
+  v.field("policy", c.run.policy, kPolicies);
+  v.field("seed", c.run.seed, 0, 2147483647);
+  v.field("end_time", c.run.end_time, 0.0, 1e7);
   v.end_section();
+  v.begin_section("robot");
+  static const std::set<std::string> kModels = {"ur5", "ur5e", "ur10"};
+  v.field("model", c.robot.model, kModels);
+  v.field("base", c.robot.base, -10.0, 10.0);
+  v.field("base_yaw_deg", c.robot.base_yaw_deg, -360.0, 360.0);
+  v.field("camera_offset", c.robot.camera_offset, 0.0, 1.0);
+  v.field("settle_time", c.robot.settle_time, 0.0, 60.0);
+  v.field("joint_speed", c.robot.joint_speed, 0.0, 3.14159265358979, true);
+  v.field("joint_accel", c.robot.joint_accel, 0.0, 100.0, true);
+  v.field("keep_out_margin", c.robot.keep_out_margin, 0.0, 1.0);
+  v.field("torch_height", c.robot.torch_height, 0.0, 2.0);
+  v.field("torch_radius", c.robot.torch_radius, 0.0, 1.0);
+  v.end_section();
+  v.begin_section("camera");
+  v.field("netd", c.camera.netd, 0.0, 100.0);
+  v.field("offset_band", c.camera.offset_band, 0.0, 100.0);
+  v.field("range_min", c.camera.range_min, 1.0, 1e4);
+  v.field("range_max", c.camera.range_max, 1.0, 1e4);
+  v.end_section();
+  v.begin_section("sensing");
+  static const std::set<std::string> kVisibility = {"raycast", "paper"};
+  v.field("visibility", c.sensing.visibility, kVisibility);
+  v.field("max_incidence_deg", c.sensing.max_incidence_deg, 0.0, 90.0, true);
+  v.field("surface_tolerance", c.sensing.surface_tolerance, 0.0, 0.1);
+  v.field("gbar", c.sensing.gbar, 0.0, 0.5, true);
+  v.field("sigma", c.sensing.sigma, 0.0, 100.0, true);
+  v.end_section();
+  v.begin_section("planning");
+  v.field("standoff", c.planning.standoff, 0.0, 2.0, true);
+  v.field("targets", c.planning.targets, 1, 10000);
+  v.field("sphere_views", c.planning.sphere_views, 0, 100000);
+  v.end_section();
+  v.begin_section("ground_truth");
+  v.field("file", c.ground_truth.file);
+  v.field("cache_dir", c.ground_truth.cache_dir);
+  v.end_section();
+}
+
+template <typename V, typename C>
+void visit_estimator(V& v, C& c) {
   v.begin_section("model");
   auto& m = c.model;
   v.begin_section("material");
@@ -67,6 +97,10 @@ void visit(V& v, C& c) {
   static const std::set<std::string> kPredictions = {"maxdet", "truncate"};
   v.field("prediction", c.filter_prediction, kPredictions);
   v.end_section();
+}
+
+template <typename V, typename C>
+void visit_process(V& v, C& c) {
   v.begin_section("process");
   auto& pr = c.process;
   v.field("voxel", pr.voxel, 0.0, 1.0, true);
@@ -109,6 +143,30 @@ void visit(V& v, C& c) {
   v.field("relative_tolerance", pr.relative_tolerance, 0.0, 1.0, true);
   v.field("absolute_tolerance", pr.absolute_tolerance, 0.0, 1e6, true);
   v.end_section();
+}
+
+template <typename V, typename C>
+void visit(V& v, C& c, bool ground_truth_only = false) {
+  if (!ground_truth_only) v.field("name", c.name);
+  v.begin_section("part");
+  auto& p = c.part;
+  v.field("outer_length", p.outer_length, 0.0, kInf, true);
+  v.field("outer_width", p.outer_width, 0.0, kInf, true);
+  v.field("bead_width", p.bead_width, 0.0, kInf, true);
+  v.field("beads_per_layer", p.beads_per_layer, 1, 100);
+  v.field("layer_height", p.layer_height, 0.0, kInf, true);
+  v.field("layers", p.layers, 1, 10000);
+  v.field("torch_speed", p.torch_speed, 0.0, kInf, true);
+  v.field("dwell_between_layers", p.dwell_between_layers, 0.0, kInf);
+  v.field("power", p.power, 0.0, kInf, true);
+  v.field("substrate_length", p.substrate_length, 0.0, kInf, true);
+  v.field("substrate_width", p.substrate_width, 0.0, kInf, true);
+  v.field("substrate_thickness", p.substrate_thickness, 0.0, kInf, true);
+  v.field("control_point_spacing", p.control_point_spacing, 0.0, kInf, true);
+  v.end_section();
+  if (!ground_truth_only) visit_estimator(v, c);
+  visit_process(v, c);
+  if (!ground_truth_only) visit_experiment(v, c);
   v.finish();
 }
 
@@ -178,6 +236,12 @@ ScenarioConfig load_scenario(const std::string& path, const std::vector<std::str
 std::string to_yaml(const ScenarioConfig& c) {
   ConfigWriter w;
   visit(w, c);
+  return w.str();
+}
+
+std::string ground_truth_yaml(const ScenarioConfig& c) {
+  ConfigWriter w;
+  visit(w, c, true);  // part and process: what the table depends on
   return w.str();
 }
 

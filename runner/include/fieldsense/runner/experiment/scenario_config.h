@@ -13,6 +13,44 @@
 
 namespace fieldsense::runner {
 
+/// The experiment around the estimator: robot B, its camera, planning and
+/// the run itself (docs/config.md).
+struct RunConfig {
+  std::string policy = "max_information";  ///< fixed | random | max_value | max_uncertainty | max_information | information_rate
+  int seed = 1;
+  double end_time = 0;                     ///< s; 0: when the tool path ends
+};
+struct RobotConfig {
+  std::string model = "ur5";
+  std::vector<double> base{0.45, 0.0, 0.0};  ///< robot base origin in the world, m
+  double base_yaw_deg = 180;                 ///< base rotation about world z (180: facing the part at the origin)
+  double camera_offset = 0.05;               ///< camera origin along the flange z, m (optical axis = flange z)
+  double settle_time = 0.5;                  ///< s before a capture
+  double joint_speed = 1.05, joint_accel = 1.4;
+  double keep_out_margin = 0.03;             ///< m added around the part, plate and torch
+  double torch_height = 0.12, torch_radius = 0.015;  ///< Robot A's torch: a box above the torch point, m
+};
+struct CameraConfig {
+  double netd = 0.08, offset_band = 2.0;     ///< K
+  double range_min = 423, range_max = 2173;  ///< K
+};
+struct SensingConfig {
+  std::string visibility = "raycast";  ///< raycast | paper
+  double max_incidence_deg = 75;
+  double surface_tolerance = 0.0015;   ///< m: lattice points lie up to this far under the surface
+  double gbar = 0.1;
+  double sigma = 2.0;                  ///< K, noise model at normal incidence
+};
+struct PlanningConfig {
+  double standoff = 0.3;  ///< m, paper-rule distance from the target point
+  int targets = 24;       ///< paper-rule candidates (exterior points, evenly spread) for the information policies
+  int sphere_views = 24;  ///< hemisphere candidates around the part
+};
+struct GroundTruthConfig {
+  std::string file;                     ///< an HDF5 table; empty: simulate the scenario and cache it
+  std::string cache_dir = "runs/cache"; ///< where simulated tables are kept, by a hash of their config
+};
+
 struct ScenarioConfig {
   std::string name = "paper_part";  ///< names the run directory
   geometry::AmPartOptions part;
@@ -21,7 +59,17 @@ struct ScenarioConfig {
   std::string filter_prediction = "maxdet";  ///< maxdet | truncate (sets filter.prediction)
   filter::InformationFilterOptions filter;
   process::ProcessOptions process;  ///< the ground-truth simulation (`fieldsense simulate`)
+  RunConfig run;
+  RobotConfig robot;
+  CameraConfig camera;
+  SensingConfig sensing;
+  PlanningConfig planning;
+  GroundTruthConfig ground_truth;
 };
+
+/// The part and process sections as YAML: what determines a ground-truth
+/// table (its cache key).
+std::string ground_truth_yaml(const ScenarioConfig& config);
 
 /// Parses YAML text (`source` names it in messages), then applies
 /// overrides "key.path=value" (as `--set` gives them). Unknown keys and
