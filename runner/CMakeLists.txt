@@ -5,10 +5,12 @@
 add_library(fieldsense_runner STATIC
   src/app/inspect_command.cpp
   src/app/robot_command.cpp
+  src/app/run_command.cpp
   src/app/simulate_command.cpp
   src/camera/emulated_ir_camera.cpp
   src/cli.cpp
   src/experiment/config_reader.cpp
+  src/experiment/experiment.cpp
   src/experiment/scenario_config.cpp
   src/io/vtk_writer.cpp
   src/process/ground_truth_table.cpp

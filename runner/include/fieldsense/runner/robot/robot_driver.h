@@ -89,6 +89,8 @@ class EmulatedUr final : public RobotDriver {
   bool configuration_clear(const Joints& q) const;
   /// Camera pose in the world for joints q.
   Eigen::Isometry3d camera_pose(const Joints& q) const;
+  /// Replaces the keep-out boxes (the torch moves with time).
+  void set_keep_out(std::vector<Eigen::AlignedBox3d> boxes) { o_.keep_out = std::move(boxes); }
 
  private:
   UrModel model_;

@@ -1,0 +1,41 @@
+// The hardware-in-the-loop loop (paper Algorithm 1) in virtual time: plan a
+// view from the belief, move the emulated UR there while the deposition
+// goes on and the filter predicts every dt, capture an emulated IR frame
+// rendered from the ground truth, update, log; until the part is done.
+// docs/outputs.md describes the run directory it writes.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "fieldsense/runner/experiment/scenario_config.h"
+#include "fieldsense/runner/process/ground_truth.h"
+
+namespace fieldsense::runner {
+
+struct RunSummary {
+  double simulated_seconds = 0, wall_seconds = 0;
+  long steps = 0, captures = 0;
+  double init_end_time = 0;  ///< end of the initialization period (first active_layers layers)
+  /// Time averages after the initialization period (K, K²).
+  double mean_abs_err_ext = 0, mean_abs_err_int = 0, max_abs_err_ext = 0, max_abs_err_int = 0, mean_var = 0;
+  std::string directory;
+};
+
+/// The ground truth of a scenario: `ground_truth.file` if set, else the
+/// cached simulation for the part and process sections (simulated on first
+/// use, resumed if a previous simulation was interrupted).
+std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const ScenarioConfig& config, std::ostream& log,
+                                                                  bool quiet);
+
+/// Runs the experiment into `directory` (created). `progress(t, t_end,
+/// line)` is called every few simulated seconds.
+RunSummary run_experiment(const ScenarioConfig& config, const std::string& directory,
+                          std::shared_ptr<const process::GroundTruth> truth,
+                          const std::function<void(double, double, const std::string&)>& progress = {});
+
+/// Re-draws figure.png/.svg (gnuplot) and report.md from a run directory.
+void write_report(const std::string& directory);
+
+}  // namespace fieldsense::runner

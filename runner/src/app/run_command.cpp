@@ -1,0 +1,67 @@
+// `fieldsense run [CONFIG]` (the experiment, docs/outputs.md) and
+// `fieldsense report DIR` (re-draws the figure and report of a run).
+#include <chrono>
+#include <ctime>
+#include <filesystem>
+#include <ostream>
+
+#include "commands.h"
+#include "fieldsense/runner/experiment/experiment.h"
+
+namespace fieldsense::runner {
+
+void add_run_command(CLI::App& app, CommandContext& ctx) {
+  struct Args {
+    std::string config, out;
+    std::vector<std::string> set;
+    bool quiet = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* run = app.add_subcommand("run", "Run the active-perception experiment (default: the paper's §IV scenario)");
+  run->add_option("CONFIG", args->config, "Scenario YAML (default: the embedded default scenario = configs/default.yaml)");
+  run->add_option("--set", args->set, "Override a config key: key.path=value (repeatable), e.g. --set run.policy=max_uncertainty");
+  run->add_option("-o,--output", args->out, "Run directory (default runs/<UTC time>-<name>)");
+  run->add_flag("-q,--quiet", args->quiet, "No progress lines");
+  run->callback([&ctx, args] {
+    ctx.action = [&ctx, args] {
+      const Args& a = *args;
+      const ScenarioConfig config = load_scenario(a.config, a.set);
+      std::string dir = a.out;
+      if (dir.empty()) {
+        const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+        char stamp[32];
+        std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", std::gmtime(&now));
+        dir = "runs/" + std::string(stamp) + "-" + config.name;
+      }
+      const auto truth = scenario_ground_truth(config, ctx.err, a.quiet);
+      ctx.err << "fieldsense: running " << config.name << " (policy " << config.run.policy << ", filter " << config.filter_kind
+              << ") into " << dir << "\n";
+      ctx.err.flush();
+      const RunSummary s = run_experiment(config, dir, truth, [&](double, double, const std::string& line) {
+        if (a.quiet) return;
+        ctx.err << "fieldsense: " << line << "\n";
+        ctx.err.flush();
+      });
+      char buf[400];
+      std::snprintf(buf, sizeof buf,
+                    "%s: %.1f s simulated in %.1f s wall (%.1f× real time), %ld captures; after initialization: mean abs error "
+                    "%.2f K exterior, %.2f K interior, mean variance %.2f K²\n",
+                    s.directory.c_str(), s.simulated_seconds, s.wall_seconds, s.simulated_seconds / std::max(1e-9, s.wall_seconds),
+                    s.captures, s.mean_abs_err_ext, s.mean_abs_err_int, s.mean_var);
+      ctx.out << buf;
+      return 0;
+    };
+  });
+  auto dir = std::make_shared<std::string>();
+  CLI::App* report = app.add_subcommand("report", "Re-draw figure.png/.svg and report.md of a run directory");
+  report->add_option("DIR", *dir, "Run directory")->required();
+  report->callback([&ctx, dir] {
+    ctx.action = [&ctx, dir] {
+      write_report(*dir);
+      ctx.out << *dir << "/figure.png, " << *dir << "/report.md\n";
+      return 0;
+    };
+  });
+}
+
+}  // namespace fieldsense::runner

@@ -1,0 +1,558 @@
+#include "fieldsense/runner/experiment/experiment.h"
+
+#include <hdf5.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <random>
+#include <sstream>
+
+#include "fieldsense/error.h"
+#include "fieldsense/estimator.h"
+#include "fieldsense/geometry/am_part.h"
+#include "fieldsense/model/heat_model.h"
+#include "fieldsense/planning/planner.h"
+#include "fieldsense/runner/camera/thermal_camera.h"
+#include "fieldsense/runner/io/vtk_writer.h"
+#include "fieldsense/runner/process/voxel_simulator.h"
+#include "fieldsense/runner/robot/robot_driver.h"
+#include "fieldsense/sensing/visibility.h"
+#include "fieldsense/version.h"
+
+namespace fieldsense::runner {
+namespace fs = std::filesystem;
+using SpMat = Eigen::SparseMatrix<double>;
+
+namespace process {
+TableGrid table_grid(const VoxelSimulator& sim);  // simulate_command.cpp
+}
+
+namespace {
+
+std::string hex_hash(const std::string& s) {
+  uint64_t h = 1469598103934665603ull;  // FNV-1a
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ull;
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+// belief.h5: the belief at every capture over every control point.
+class BeliefFile {
+ public:
+  BeliefFile(const std::string& path, const geometry::Vertices& points) : n_(points.rows()) {
+    file_ = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    if (file_ < 0) throw InputError(path + ": cannot create");
+    const hsize_t dims[2] = {static_cast<hsize_t>(n_), 3};
+    const hid_t sp = H5Screate_simple(2, dims, nullptr);
+    const hid_t d = H5Dcreate2(file_, "control_points", H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, points.data());  // row-major N × 3
+    H5Dclose(d), H5Sclose(sp);
+    extendable("times", 1);
+    for (const char* name : {"mean", "std", "truth"}) extendable(name, 2);
+    H5Fflush(file_, H5F_SCOPE_GLOBAL);
+  }
+  ~BeliefFile() {
+    if (file_ >= 0) H5Fclose(file_);
+  }
+  void append(double t, const std::vector<double>& mean, const std::vector<double>& sd, const std::vector<double>& truth) {
+    write_row("times", 1, &t);
+    write_row("mean", 2, mean.data());
+    write_row("std", 2, sd.data());
+    write_row("truth", 2, truth.data());
+    ++rows_;
+    H5Fflush(file_, H5F_SCOPE_GLOBAL);
+  }
+
+ private:
+  hid_t file_ = -1;
+  Eigen::Index n_;
+  hsize_t rows_ = 0;
+  void extendable(const char* name, int rank) {
+    const hsize_t dims[2] = {0, static_cast<hsize_t>(n_)}, maxd[2] = {H5S_UNLIMITED, static_cast<hsize_t>(n_)};
+    const hsize_t chunk[2] = {rank == 1 ? 256u : 1u, static_cast<hsize_t>(std::max<Eigen::Index>(1, n_))};
+    const hid_t sp = H5Screate_simple(rank, dims, maxd);
+    const hid_t pl = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_chunk(pl, rank, chunk);
+    if (rank == 2) H5Pset_deflate(pl, 4);
+    const hid_t d = H5Dcreate2(file_, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, pl, H5P_DEFAULT);
+    H5Dclose(d), H5Pclose(pl), H5Sclose(sp);
+  }
+  void write_row(const char* name, int rank, const double* v) {
+    const hid_t d = H5Dopen2(file_, name, H5P_DEFAULT);
+    const hsize_t n[2] = {rows_ + 1, static_cast<hsize_t>(n_)};
+    H5Dset_extent(d, n);
+    const hid_t fs = H5Dget_space(d);
+    const hsize_t start[2] = {rows_, 0}, count[2] = {1, static_cast<hsize_t>(n_)};
+    H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
+    const hid_t ms = H5Screate_simple(rank, count, nullptr);
+    if (H5Dwrite(d, H5T_NATIVE_DOUBLE, ms, fs, H5P_DEFAULT, v) < 0) throw InputError(std::string("belief.h5: writing ") + name);
+    H5Sclose(ms), H5Sclose(fs), H5Dclose(d);
+  }
+};
+
+geometry::TriangleMesh box_mesh(const Eigen::AlignedBox3d& b) { return geometry::union_of_boxes_mesh({b}); }
+
+// Robot A's torch at time t: a box standing on the torch point.
+Eigen::AlignedBox3d torch_box(const geometry::AmPart& part, const RobotConfig& r, double t) {
+  const Eigen::Vector3d p = part.path.position(t);
+  const Eigen::Vector3d h(r.torch_radius, r.torch_radius, 0);
+  return Eigen::AlignedBox3d(p - h + Eigen::Vector3d(0, 0, 0.002), p + h + Eigen::Vector3d(0, 0, r.torch_height));
+}
+
+}  // namespace
+
+std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const ScenarioConfig& config, std::ostream& log, bool quiet) {
+  if (!config.ground_truth.file.empty()) {
+    if (!fs::exists(config.ground_truth.file))
+      throw InputError("ground_truth.file = " + config.ground_truth.file + ": no such file");
+    return std::make_shared<process::TableGroundTruth>(config.ground_truth.file);
+  }
+  const std::string key = hex_hash(ground_truth_yaml(config));
+  fs::create_directories(config.ground_truth.cache_dir);
+  const std::string file = (fs::path(config.ground_truth.cache_dir) / ("truth-" + key + ".h5")).string();
+  bool complete = false;
+  if (fs::exists(file)) {
+    try {
+      complete = process::TableGroundTruth(file).complete();
+    } catch (const InputError&) {
+      complete = false;
+    }
+  }
+  if (!complete) {
+    const geometry::AmPart part = geometry::make_am_part(config.part);
+    process::VoxelSimulator sim(process::am_part_scenario(part, config.process), config.process);
+    std::unique_ptr<process::TableWriter> writer;
+    process::ProcessFrame checkpoint;
+    bool resume = false;
+    if (fs::exists(file)) {
+      try {
+        std::string yaml;
+        writer = process::TableWriter::reopen(file, checkpoint, yaml);
+        resume = true;
+      } catch (const InputError&) {
+        writer.reset();
+      }
+    }
+    if (!writer) {
+      const process::TableGrid grid = process::table_grid(sim);
+      writer = std::make_unique<process::TableWriter>(file, sim.node_positions(), sim.node_activation(), &grid,
+                                                      process::table_parameters(config.process), to_yaml(config));
+    }
+    log << "fieldsense: ground truth " << (resume ? "resuming" : "simulating") << " into " << file << " ("
+        << sim.node_cells().size() << " nodes, " << sim.scenario().end_time << " s)\n";
+    log.flush();
+    const auto t0 = std::chrono::steady_clock::now();
+    double last = 0;
+    const process::ProcessSummary s = sim.run([&](const process::ProcessFrame& f) { writer->append(f); }, resume ? &checkpoint : nullptr, 0,
+                                              [&](double t, double te) {
+                                                const double w = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+                                                if (quiet || w - last < 10) return;
+                                                last = w;
+                                                char buf[120];
+                                                std::snprintf(buf, sizeof buf, "fieldsense: ground truth %.0f / %.0f s simulated, wall %.0f s\n", t, te, w);
+                                                log << buf;
+                                                log.flush();
+                                              });
+    writer->finish(s);
+    writer.reset();
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "fieldsense: ground truth done: peak %.0f K, energy balance %.1e, %ld CVODE steps\n",
+                  s.peak_temperature, s.balance_error(), s.steps);
+    log << buf;
+  }
+  return std::make_shared<process::TableGroundTruth>(file);
+}
+
+RunSummary run_experiment(const ScenarioConfig& config, const std::string& directory,
+                          std::shared_ptr<const process::GroundTruth> truth,
+                          const std::function<void(double, double, const std::string&)>& progress) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  fs::create_directories(directory);
+  const fs::path dir(directory);
+  {
+    std::ofstream c(dir / "config.yaml");
+    c << "# fieldsense " << version() << " (" << git_commit() << "): the fully resolved config of this run\n" << to_yaml(config);
+  }
+  auto part = std::make_shared<const geometry::AmPart>(geometry::make_am_part(config.part));
+  model::DepositionHeatModel model(part, config.model);
+  std::unique_ptr<filter::Filter> belief;
+  if (config.filter_kind == "dense") belief = std::make_unique<filter::DenseKalmanFilter>();
+  else belief = std::make_unique<filter::InformationFilter>(config.filter);
+  const bool dense = config.filter_kind == "dense";
+  const double dt = config.model.dt;
+  const double t_end = config.run.end_time > 0 ? std::min(config.run.end_time, part->path.end_time()) : part->path.end_time();
+  const int L = config.model.active_layers;
+  // The initialization period: until the first `active_layers` layers are laid.
+  double init_end = 0;
+  for (int i = 0; i < part->points.size(); ++i)
+    if (part->layer[static_cast<size_t>(i)] < L) init_end = std::max(init_end, part->deposition_time[static_cast<size_t>(i)]);
+  const planning::Policy policy_info =
+      config.run.policy == "information_rate" ? planning::Policy::kInformationRate : planning::Policy::kMaxInformation;
+
+  // Robot B and its camera.
+  robot::EmulatedUrOptions ro;
+  ro.model = config.robot.model;
+  ro.X_WBase = Eigen::Isometry3d::Identity();
+  ro.X_WBase.translation() << config.robot.base[0], config.robot.base[1], config.robot.base[2];
+  ro.X_WBase.linear() = Eigen::AngleAxisd(config.robot.base_yaw_deg * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  ro.X_FlangeCamera = Eigen::Isometry3d::Identity();
+  ro.X_FlangeCamera.translation() << 0, 0, config.robot.camera_offset;
+  ro.limits.joint_speed = config.robot.joint_speed;
+  ro.limits.joint_accel = config.robot.joint_accel;
+  const geometry::AmPartOptions& po = config.part;
+  const Eigen::AlignedBox3d cell_box(
+      Eigen::Vector3d(-0.5 * po.substrate_length, -0.5 * po.substrate_width, -po.substrate_thickness) - Eigen::Vector3d::Constant(config.robot.keep_out_margin),
+      Eigen::Vector3d(0.5 * po.substrate_length, 0.5 * po.substrate_width, po.layers * po.layer_height) +
+          Eigen::Vector3d::Constant(config.robot.keep_out_margin));
+  ro.keep_out = {cell_box};
+  robot::EmulatedUr ur(ro);
+  camera::IrCameraOptions co;
+  co.netd = config.camera.netd;
+  co.offset_band = config.camera.offset_band;
+  co.range_min = config.camera.range_min;
+  co.range_max = config.camera.range_max;
+  co.seed = static_cast<unsigned>(config.run.seed);
+  double scene_time = -1;
+  std::shared_ptr<const sensing::RaycastScene> scene;
+  const auto scene_at = [&](double t) {
+    if (t != scene_time) {
+      scene = std::make_shared<const sensing::RaycastScene>(part->deposited_mesh(t, true),
+                                                            std::vector<geometry::TriangleMesh>{box_mesh(torch_box(*part, config.robot, t))});
+      scene_time = t;
+    }
+    return scene;
+  };
+  camera::EmulatedIrCamera cam(co, truth, scene_at, [&] { return ur.camera_pose(ur.joints()); });
+  sensing::RaycastOptions vis;
+  vis.max_incidence_deg = config.sensing.max_incidence_deg;
+  vis.surface_tolerance = config.sensing.surface_tolerance;
+  vis.noise.sigma = config.sensing.sigma;
+  std::mt19937_64 rng(static_cast<uint64_t>(config.run.seed) * 7919u + 1);
+
+  // Outputs.
+  std::ofstream metrics(dir / "metrics.csv"), views(dir / "views.csv");
+  metrics << "time_s,n_active,max_abs_err_ext_K,mean_abs_err_ext_K,max_abs_err_int_K,mean_abs_err_int_K,mean_var_K2,nees,nees_dof,measured\n";
+  views << "capture,time_s,policy,x_m,y_m,z_m,rx,ry,rz,q1,q2,q3,q4,q5,q6,travel_time_s,predicted_ig,points_observed,points_measured\n";
+  BeliefFile bfile((dir / "belief.h5").string(), part->points.p_WP);
+  std::vector<std::pair<double, std::string>> pvd;
+
+  // Metrics of the current belief against the truth.
+  struct Err {
+    double max_ext = NAN, mean_ext = NAN, max_int = NAN, mean_int = NAN, mean_var = NAN;
+  };
+  double sums[5] = {0, 0, 0, 0, 0};
+  long sum_rows = 0;
+  const auto active_positions = [&] {
+    const auto& ids = model.active();
+    Eigen::Matrix<double, Eigen::Dynamic, 3> P(static_cast<Eigen::Index>(ids.size()), 3);
+    for (size_t k = 0; k < ids.size(); ++k) P.row(static_cast<Eigen::Index>(k)) = part->points.p_WP.row(ids[k]);
+    return P;
+  };
+  const auto log_row = [&](double t, bool measured, bool with_nees) {
+    const auto& ids = model.active();
+    const int n = static_cast<int>(ids.size());
+    Err e;
+    double nees = NAN;
+    if (n > 0) {
+      const Eigen::VectorXd T = truth->temperatures(active_positions(), t);
+      const Eigen::VectorXd var = belief->marginal_variances();
+      const Eigen::VectorXd& x = belief->mean();
+      double se = 0, si = 0, me = 0, mi = 0;
+      int ne = 0, ni = 0;
+      for (int k = 0; k < n; ++k) {
+        if (!std::isfinite(T[k])) continue;
+        const double err = std::abs(x[k] - T[k]);
+        if (part->exterior(ids[static_cast<size_t>(k)], t)) se += err, me = std::max(me, err), ++ne;
+        else si += err, mi = std::max(mi, err), ++ni;
+      }
+      if (ne) e.max_ext = me, e.mean_ext = se / ne;
+      if (ni) e.max_int = mi, e.mean_int = si / ni;
+      e.mean_var = var.mean();
+      if (with_nees && T.allFinite()) nees = belief->nees(T);
+      if (t > init_end && ne && ni) {
+        sums[0] += e.mean_ext, sums[1] += e.mean_int, sums[2] += e.max_ext, sums[3] += e.max_int, sums[4] += e.mean_var;
+        ++sum_rows;
+      }
+    }
+    char buf[300];
+    std::snprintf(buf, sizeof buf, "%.4f,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%d\n", t, n, e.max_ext, e.mean_ext, e.max_int, e.mean_int,
+                  e.mean_var, nees, n, measured ? 1 : 0);
+    metrics << buf;
+    metrics.flush();
+  };
+
+  double t = 0;
+  long steps = 0, captures = 0;
+  double last_progress = -1e9;
+  const auto step_to = [&](double target) {
+    while (t + dt <= target + 1e-9 && t + dt <= t_end + 1e-9) {
+      const model::ModelStep s = model.step(t, t + dt, belief->mean());
+      apply_step(*belief, s);
+      t += dt;
+      ++steps;
+      log_row(t, false, !dense);
+      if (progress && t - last_progress >= 5) {
+        last_progress = t;
+        char buf[160];
+        std::snprintf(buf, sizeof buf, "t = %.1f / %.1f s, %d points, %ld captures", t, t_end, static_cast<int>(model.active().size()),
+                      captures);
+        progress(t, t_end, buf);
+      }
+    }
+  };
+
+  std::optional<Eigen::Isometry3d> fixed_pose;
+  while (t + dt <= t_end + 1e-9) {
+    const auto& ids = model.active();
+    const int n = static_cast<int>(ids.size());
+    if (n == 0) {
+      step_to(t + dt);
+      continue;
+    }
+    // The state's geometry at t: positions, and normals of the exposed points.
+    const Eigen::Matrix<double, Eigen::Dynamic, 3> P = active_positions();
+    geometry::Vertices Pv = P, N = geometry::Vertices::Zero(n, 3);
+    std::vector<int> eligible;
+    for (int k = 0; k < n; ++k) {
+      const int id = ids[static_cast<size_t>(k)];
+      if (!part->exterior(id, t)) continue;
+      eligible.push_back(k);
+      const bool top = part->above[static_cast<size_t>(id)] < 0 || !part->deposited(part->above[static_cast<size_t>(id)], t);
+      N.row(k) = top && !part->wall[static_cast<size_t>(id)] ? Eigen::RowVector3d(0, 0, 1) : part->points.normal.row(id);
+    }
+    const Eigen::Vector3d center = P.colwise().mean().transpose();
+    ur.set_keep_out({cell_box, torch_box(*part, config.robot, t)});
+    const auto observe = [&](const Eigen::Isometry3d& X_WC) {
+      if (config.sensing.visibility == "paper") {
+        const std::vector<int> sub = sensing::paper_visibility(Pv, sensing::paper_from_optical(X_WC), config.sensing.gbar);
+        std::vector<int> ext;
+        for (int k : sub)
+          if (N.row(k).norm() > 0) ext.push_back(k);
+        return sensing::with_variances(ext, Pv, N, X_WC.translation(), vis.noise);
+      }
+      return sensing::raycast_visibility(*scene_at(t), Pv, N, X_WC, cam.intrinsics(), vis);
+    };
+    // Candidates and the choice.
+    std::vector<planning::CandidateView> cands;
+    const auto add_paper = [&](int k) {
+      try {
+        planning::CandidateView v = planning::paper_view(P.row(k).transpose(), center, config.planning.standoff);
+        v.target = k;
+        cands.push_back(v);
+      } catch (const InputError&) {
+      }
+    };
+    const std::string& pol = config.run.policy;
+    if (pol == "max_value" || pol == "max_uncertainty") {
+      const Eigen::VectorXd score = pol == "max_value" ? belief->mean() : belief->marginal_variances();
+      std::vector<int> order = eligible;
+      std::sort(order.begin(), order.end(), [&](int a, int b) { return score[a] > score[b]; });
+      for (size_t r = 0; r < order.size() && r < 20; ++r) add_paper(order[r]);
+    } else if (pol == "fixed") {
+      if (!fixed_pose) {
+        for (const auto& v : planning::sphere_views(center, config.planning.standoff, 24, true))
+          if (ur.plan_camera(v.X_WC).ok) {
+            fixed_pose = v.X_WC;
+            break;
+          }
+      }
+      if (fixed_pose) cands.push_back({*fixed_pose, -1, 0});
+    } else {
+      const int stride = std::max<int>(1, static_cast<int>(eligible.size()) / std::max(1, config.planning.targets));
+      for (size_t r = 0; r < eligible.size(); r += static_cast<size_t>(stride)) add_paper(eligible[r]);
+      for (const auto& v : planning::sphere_views(center, config.planning.standoff, config.planning.sphere_views, true)) cands.push_back(v);
+    }
+    std::vector<planning::CandidateView> reachable;
+    for (auto& v : cands) {
+      const robot::MoveResult m = ur.plan_camera(v.X_WC);
+      if (!m.ok) continue;
+      v.travel_time = m.duration;
+      reachable.push_back(v);
+      if ((pol == "max_value" || pol == "max_uncertainty" || pol == "fixed") && !reachable.empty()) break;
+    }
+    if (reachable.empty()) {
+      step_to(t + 1.0);  // nothing reachable now: wait and look again
+      continue;
+    }
+    int chosen = 0;
+    double predicted_ig = NAN;
+    if (pol == "random") {
+      chosen = std::uniform_int_distribution<int>(0, static_cast<int>(reachable.size()) - 1)(rng);
+    } else if (pol == "max_information" || pol == "information_rate") {
+      std::vector<sensing::Observation> obs;
+      for (const auto& v : reachable) obs.push_back(observe(v.X_WC));
+      const std::vector<double> ig = planning::information_gains(*belief, obs);
+      chosen = planning::best_view(ig, reachable, policy_info, config.robot.settle_time);
+      predicted_ig = ig[static_cast<size_t>(chosen)];
+    }
+    const planning::CandidateView view = reachable[static_cast<size_t>(chosen)];
+    const robot::MoveResult move = ur.move_camera(view.X_WC);
+    if (!move.ok) {
+      step_to(t + 1.0);
+      continue;
+    }
+    // Travel and settle while the deposition and the filter go on.
+    step_to(t + move.duration + config.robot.settle_time);
+    if (t + 1e-9 >= t_end) break;
+    // Capture, measure, update.
+    const camera::ThermalFrame frame = cam.capture(t);
+    const auto& ids2 = model.active();
+    const int n2 = static_cast<int>(ids2.size());
+    Pv = active_positions();
+    N = geometry::Vertices::Zero(n2, 3);
+    for (int k = 0; k < n2; ++k) {
+      const int id = ids2[static_cast<size_t>(k)];
+      if (!part->exterior(id, t)) continue;
+      const bool top = part->above[static_cast<size_t>(id)] < 0 || !part->deposited(part->above[static_cast<size_t>(id)], t);
+      N.row(k) = top && !part->wall[static_cast<size_t>(id)] ? Eigen::RowVector3d(0, 0, 1) : part->points.normal.row(id);
+    }
+    const sensing::Observation seen = observe(frame.X_WC);
+    const camera::Measurement meas = camera::assemble_measurement(frame, cam.intrinsics(), Pv, seen, co);
+    if (std::isnan(predicted_ig) && !seen.indices.empty()) predicted_ig = planning::information_gains(*belief, {seen})[0];
+    std::vector<Eigen::Triplet<double>> trip;
+    for (size_t r = 0; r < meas.indices.size(); ++r) trip.emplace_back(static_cast<int>(r), meas.indices[r], 1.0);
+    SpMat C(static_cast<Eigen::Index>(meas.indices.size()), n2);
+    C.setFromTriplets(trip.begin(), trip.end());
+    belief->update(C, meas.variance, meas.z);
+    ++captures;
+    log_row(t, true, true);
+    // views.csv
+    const Eigen::Vector3d rv = robot::rotation_vector(frame.X_WC.linear());
+    const robot::Joints q = ur.joints();
+    char buf[512];
+    std::snprintf(buf, sizeof buf, "%ld,%.4f,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f,%.6g,%zu,%zu\n", captures, t,
+                  pol.c_str(), frame.X_WC.translation().x(), frame.X_WC.translation().y(), frame.X_WC.translation().z(), rv.x(), rv.y(),
+                  rv.z(), q[0], q[1], q[2], q[3], q[4], q[5], move.duration, predicted_ig, seen.indices.size(), meas.indices.size());
+    views << buf;
+    views.flush();
+    // belief.h5 and the VTK series, over every control point.
+    const int Np = part->points.size();
+    std::vector<double> mean(static_cast<size_t>(Np), NAN), sd(static_cast<size_t>(Np), NAN), tr(static_cast<size_t>(Np), NAN);
+    const Eigen::VectorXd var = belief->marginal_variances();
+    const Eigen::VectorXd T = truth->temperatures(Pv, t);
+    for (int k = 0; k < n2; ++k) {
+      const auto id = static_cast<size_t>(ids2[static_cast<size_t>(k)]);
+      mean[id] = belief->mean()[k], sd[id] = std::sqrt(var[k]), tr[id] = T[k];
+    }
+    bfile.append(t, mean, sd, tr);
+    VtkPolyData d;
+    d.add_mesh(part->deposited_mesh(t, true));
+    const int mesh_points = static_cast<int>(d.points.rows());
+    d.add_points(part->points.p_WP);
+    // The camera frustum (apex and the four far corners at the stand-off).
+    const sensing::PinholeCamera& ci = cam.intrinsics();
+    geometry::Vertices fr(5, 3);
+    fr.row(0) = frame.X_WC.translation().transpose();
+    const double far = config.planning.standoff * 1.2;
+    const double uv[4][2] = {{0, 0}, {static_cast<double>(ci.width), 0}, {static_cast<double>(ci.width), static_cast<double>(ci.height)},
+                             {0, static_cast<double>(ci.height)}};
+    for (int c = 0; c < 4; ++c) fr.row(c + 1) = (frame.X_WC * (far * ci.ray(uv[c][0], uv[c][1]))).transpose();
+    const int f0 = static_cast<int>(d.points.rows());
+    d.points.conservativeResize(f0 + 5, 3);
+    d.points.bottomRows(5) = fr;
+    for (int c = 0; c < 4; ++c) {
+      d.lines.push_back({f0, f0 + 1 + c});
+      d.lines.push_back({f0 + 1 + c, f0 + 1 + (c + 1) % 4});
+    }
+    const size_t total = static_cast<size_t>(d.points.rows());
+    VtkArray est{"estimate_K", 1, false, std::vector<double>(total, NAN)}, stdv{"std_K", 1, false, std::vector<double>(total, NAN)},
+        trv{"truth_K", 1, false, std::vector<double>(total, NAN)}, err{"error_K", 1, false, std::vector<double>(total, NAN)};
+    for (int i = 0; i < Np; ++i) {
+      const size_t j = static_cast<size_t>(mesh_points + i);
+      est.values[j] = mean[static_cast<size_t>(i)], stdv.values[j] = sd[static_cast<size_t>(i)], trv.values[j] = tr[static_cast<size_t>(i)];
+      err.values[j] = mean[static_cast<size_t>(i)] - tr[static_cast<size_t>(i)];
+    }
+    d.point_data = {est, stdv, trv, err};
+    char name[64];
+    std::snprintf(name, sizeof name, "belief_%05ld.vtp", captures);
+    write_vtp((dir / name).string(), d);
+    pvd.emplace_back(t, name);
+    write_pvd((dir / "belief.pvd").string(), pvd);
+  }
+  RunSummary s;
+  s.simulated_seconds = t;
+  s.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  s.steps = steps;
+  s.captures = captures;
+  s.init_end_time = init_end;
+  if (sum_rows > 0) {
+    s.mean_abs_err_ext = sums[0] / sum_rows, s.mean_abs_err_int = sums[1] / sum_rows, s.max_abs_err_ext = sums[2] / sum_rows;
+    s.max_abs_err_int = sums[3] / sum_rows, s.mean_var = sums[4] / sum_rows;
+  } else {
+    s.mean_abs_err_ext = s.mean_abs_err_int = s.max_abs_err_ext = s.max_abs_err_int = s.mean_var = NAN;
+  }
+  s.directory = directory;
+  nlohmann::json j;
+  j["fieldsense_version"] = version();
+  j["git_commit"] = git_commit();
+  j["policy"] = config.run.policy;
+  j["filter"] = config.filter_kind;
+  j["simulated_s"] = s.simulated_seconds;
+  j["wall_s"] = s.wall_seconds;
+  j["real_time_factor"] = s.simulated_seconds / std::max(1e-9, s.wall_seconds);
+  j["steps"] = s.steps;
+  j["captures"] = s.captures;
+  j["initialization_end_s"] = init_end;
+  const auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  j["after_initialization"] = {{"mean_abs_err_ext_K", num(s.mean_abs_err_ext)}, {"mean_abs_err_int_K", num(s.mean_abs_err_int)},
+                               {"max_abs_err_ext_K", num(s.max_abs_err_ext)},   {"max_abs_err_int_K", num(s.max_abs_err_int)},
+                               {"mean_var_K2", num(s.mean_var)},               {"rows", sum_rows}};
+  std::ofstream(dir / "summary.json") << j.dump(2) << "\n";
+  metrics.close();
+  write_report(directory);
+  return s;
+}
+
+void write_report(const std::string& directory) {
+  const fs::path dir(directory);
+  if (!fs::exists(dir / "metrics.csv")) throw InputError(directory + ": no metrics.csv (not a run directory)");
+  double init_end = 0;
+  nlohmann::json summary;
+  if (fs::exists(dir / "summary.json")) {
+    std::ifstream in(dir / "summary.json");
+    summary = nlohmann::json::parse(in, nullptr, false);
+    if (summary.is_object() && summary.contains("initialization_end_s")) init_end = summary["initialization_end_s"].get<double>();
+  }
+  // The paper's figure: errors at exterior and interior active points (top),
+  // mean variance (bottom), the initialization period shaded.
+  const std::string script = (dir / "figure.gp").string();
+  {
+    std::ofstream g(script);
+    g << "set datafile separator ','\nset datafile missing 'nan'\nset key top right\nset grid\n"
+      << "init = " << init_end << "\n"
+      << "do for [fmt in 'png svg'] {\n"
+      << "  if (fmt eq 'png') { set terminal pngcairo size 1000,800 } else { set terminal svg size 1000,800 }\n"
+      << "  set output 'figure.'.fmt\n"
+      << "  set multiplot layout 2,1\n"
+      << "  set ylabel 'absolute error [K]'\n  unset xlabel\n"
+      << "  set object 1 rect from graph 0, graph 0 to first init, graph 1 fc rgb '#dddddd' fs solid 0.5 behind\n"
+      << "  plot 'metrics.csv' every ::1 using 1:3 with lines lw 1 title 'max, exterior', "
+         "'' every ::1 using 1:4 with lines lw 2 title 'mean, exterior', "
+         "'' every ::1 using 1:5 with lines lw 1 title 'max, interior', "
+         "'' every ::1 using 1:6 with lines lw 2 title 'mean, interior'\n"
+      << "  set ylabel 'mean variance [K^2]'\n  set xlabel 'time [s]'\n  set logscale y\n"
+      << "  plot 'metrics.csv' every ::1 using 1:7 with lines lw 2 title 'mean variance over active points'\n"
+      << "  unset logscale y\n  unset object 1\n  unset multiplot\n}\n";
+  }
+  const std::string cmd = "cd '" + dir.string() + "' && gnuplot figure.gp 2> figure.log";
+  if (std::system(cmd.c_str()) != 0)
+    throw InputError(directory + ": gnuplot failed (see figure.log; scripts/setup.sh installs gnuplot-nox)");
+  std::ofstream md(dir / "report.md");
+  md << "# Run report\n\n![errors and variance](figure.png)\n\n";
+  if (summary.is_object()) {
+    md << "| quantity | value |\n|---|---|\n";
+    for (const char* k : {"policy", "filter", "simulated_s", "wall_s", "real_time_factor", "steps", "captures", "initialization_end_s"})
+      if (summary.contains(k)) md << "| " << k << " | " << summary[k].dump() << " |\n";
+    if (summary.contains("after_initialization"))
+      for (auto& [k, v] : summary["after_initialization"].items()) md << "| " << k << " (time average after initialization) | " << v.dump() << " |\n";
+  }
+}
+
+}  // namespace fieldsense::runner
