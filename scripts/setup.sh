@@ -9,7 +9,7 @@ packages=(
   # toolchain
   g++ make cmake git pkg-config ccache
   # core numerics
-  libeigen3-dev libsuitesparse-dev libsundials-dev libblas-dev liblapack-dev libembree-dev libhdf5-dev
+  libeigen3-dev libsuitesparse-dev libsundials-dev libblas-dev liblapack-dev libembree-dev libhdf5-dev gnuplot-nox
   # geometry
   libnanoflann-dev libtinyobjloader-dev
   # BLAS under CHOLMOD: the OpenMP build (the pthreads build hangs under OpenMP)
