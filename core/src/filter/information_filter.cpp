@@ -6,6 +6,7 @@
 
 #include "cholmod_cholesky.h"
 #include "dense_blas.h"
+#include "thread_scope.h"
 #include "fieldsense/error.h"
 #include "fieldsense/filter/filter.h"
 
@@ -152,6 +153,7 @@ void InformationFilter::remove_variables(const std::vector<int>& indices) {
 void InformationFilter::predict(const SpMat& M, const Eigen::VectorXd& W, const Eigen::VectorXd& mean) {
   const auto t0 = std::chrono::steady_clock::now();
   const int n = size();
+  const fieldsense::detail::ThreadScope threads(n < fieldsense::detail::kSerialBelow);
   if (M.rows() != n || M.cols() != n || W.size() != n || mean.size() != n)
     throw InputError("predict: M, W and the mean must match the state size " + std::to_string(n));
   if (!(W.array() > 0).all()) throw InputError("predict: process noise W must be > 0 for the information prediction");
@@ -420,6 +422,7 @@ void InformationFilter::update(const SpMat& C, const Eigen::VectorXd& V, const E
   const auto t0 = std::chrono::steady_clock::now();
   check_measurement(C, V, z, size());
   if (C.rows() == 0) return;
+  const fieldsense::detail::ThreadScope threads(size() < fieldsense::detail::kSerialBelow);
   const SpMat CtVinv = SpMat(C.transpose()) * SpMat(V.cwiseInverse().asDiagonal());
   Y_ = Y_ + CtVinv * C;
   Y_.makeCompressed();
@@ -431,6 +434,7 @@ void InformationFilter::update(const SpMat& C, const Eigen::VectorXd& V, const E
 }
 
 Eigen::VectorXd InformationFilter::marginal_variances() const {
+  const fieldsense::detail::ThreadScope threads(size() < fieldsense::detail::kSerialBelow);
   if (maxdet_ && maxdet_->g_valid && !maxdet_->G.empty()) {
     // Y = G Gᵀ from the last prediction: selected inversion on G directly.
     const detail::SelectedInverse Z = detail::takahashi(maxdet_->F.colptr, maxdet_->F.rowind, maxdet_->G.data(), maxdet_->F.perm);
@@ -448,7 +452,10 @@ Eigen::MatrixXd InformationFilter::covariance_block(const std::vector<int>& idx)
   const int n = size();
   for (int i : idx)
     if (i < 0 || i >= n) throw InputError("covariance_block: index " + std::to_string(i) + " outside the state of " + std::to_string(n));
-  const Factor& F = factor();  // before the parallel region: the factor is built once
+  const Factor& F = [&]() -> const Factor& {
+    const fieldsense::detail::ThreadScope threads(n < fieldsense::detail::kSerialBelow);
+    return factor();  // before the parallel region: the factor is built once
+  }();
   const Eigen::Index m = static_cast<Eigen::Index>(idx.size());
   Eigen::MatrixXd B(m, m);
   // Columns in chunks (memory n × chunk), the chunks shared among threads,
@@ -456,7 +463,7 @@ Eigen::MatrixXd InformationFilter::covariance_block(const std::vector<int>& idx)
   const Eigen::Index chunk = 256;
   const long chunks = static_cast<long>((m + chunk - 1) / chunk);
   std::exception_ptr error;  // an exception may not leave a parallel region
-#pragma omp parallel
+#pragma omp parallel if (chunks > 1)
   {
     detail::CholmodCommon common;
 #pragma omp for schedule(dynamic, 1)

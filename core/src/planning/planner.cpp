@@ -127,8 +127,11 @@ std::vector<double> information_gains(const filter::Filter& belief, const std::v
   if (u.indices.empty()) return gains;
   const Eigen::MatrixXd B = belief.covariance_block(u.indices);
   const long nv = static_cast<long>(views.size());
+  // One team only when the views' factorizations are worth it (~m³/3 flops each).
+  double flops = 0;
+  for (const auto& w : u.where) flops += std::pow(static_cast<double>(w.size()), 3) / 3;
   std::exception_ptr error;  // an exception may not leave a parallel region
-#pragma omp parallel for schedule(dynamic, 1)
+#pragma omp parallel for schedule(dynamic, 1) if (flops > 2e7)
   for (long v = 0; v < nv; ++v) {
     try {
       gains[static_cast<size_t>(v)] = gain_from_block(B, u.where[static_cast<size_t>(v)], views[static_cast<size_t>(v)].variance);

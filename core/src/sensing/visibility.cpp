@@ -114,7 +114,7 @@ std::vector<double> RaycastScene::first_hits(const Eigen::Vector3d& origin, cons
                                              double t_near, double t_far) const {
   std::vector<double> t(dirs.size());
   const long n = static_cast<long>(dirs.size());
-#pragma omp parallel for schedule(dynamic, 256)
+#pragma omp parallel for schedule(dynamic, 256) if (n > 4096)  // a team costs more than a few thousand rays
   for (long i = 0; i < n; ++i) t[static_cast<size_t>(i)] = first_hit(origin, dirs[static_cast<size_t>(i)], t_near, t_far);
   return t;
 }
@@ -150,7 +150,7 @@ Observation raycast_visibility(const RaycastScene& scene, const geometry::Vertic
   const double cos_max = std::cos(options.max_incidence_deg * std::numbers::pi / 180);
   std::vector<char> seen(static_cast<size_t>(n), 0);
   std::vector<double> cosines(static_cast<size_t>(n), 0.0);
-#pragma omp parallel for schedule(dynamic, 256)
+#pragma omp parallel for schedule(dynamic, 256) if (n > 4096)
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector3d p = p_WP.row(i).transpose();
     const Eigen::Vector3d nrm = normal_W.row(i).transpose();

@@ -52,6 +52,28 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
       return 0;
     };
   });
+  auto cal = std::make_shared<Args>();
+  CLI::App* calibrate = app.add_subcommand("calibrate", "Measure the estimator model's process noise and deposition prior against the ground truth");
+  calibrate->add_option("CONFIG", cal->config, "Scenario YAML (default: the embedded default scenario)");
+  calibrate->add_option("--set", cal->set, "Override a config key: key.path=value (repeatable)");
+  calibrate->add_flag("-q,--quiet", cal->quiet, "No progress lines");
+  calibrate->callback([&ctx, cal] {
+    ctx.action = [&ctx, cal] {
+      const ScenarioConfig config = load_scenario(cal->config, cal->set);
+      const auto truth = scenario_ground_truth(config, ctx.err, cal->quiet);
+      const NoiseCalibration c = calibrate_noise(config, *truth);
+      char buf[800];
+      std::snprintf(buf, sizeof buf,
+                    "{\"steps\": %ld, \"residuals\": %ld, \"process_noise_K2_per_s\": %.6g, \"process_noise_exterior_K2_per_s\": %.6g, "
+                    "\"process_noise_interior_K2_per_s\": %.6g, \"fit_process_noise_K2_per_s\": %.6g, \"fit_torch_noise_K2_per_s\": %.6g, "
+                    "\"residual_mean_K\": %.6g, \"entering\": %ld, "
+                    "\"deposition_mean_K\": %.6g, \"deposition_std_K\": %.6g}\n",
+                    c.steps, c.residuals, c.process_noise, c.process_noise_exterior, c.process_noise_interior, c.torch_fit_noise, c.torch_fit_extra, c.residual_mean, c.entering,
+                    c.deposition_mean, c.deposition_std);
+      ctx.out << buf;
+      return 0;
+    };
+  });
   auto dir = std::make_shared<std::string>();
   CLI::App* report = app.add_subcommand("report", "Re-draw figure.png/.svg and report.md of a run directory");
   report->add_option("DIR", *dir, "Run directory")->required();

@@ -239,7 +239,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   // Outputs.
   std::ofstream metrics(dir / "metrics.csv"), views(dir / "views.csv");
   metrics << "time_s,n_active,max_abs_err_ext_K,mean_abs_err_ext_K,max_abs_err_int_K,mean_abs_err_int_K,mean_var_K2,nees,nees_dof,measured\n";
-  views << "capture,time_s,policy,x_m,y_m,z_m,rx,ry,rz,q1,q2,q3,q4,q5,q6,travel_time_s,predicted_ig,points_observed,points_measured\n";
+  views << "capture,time_s,policy,x_m,y_m,z_m,rx,ry,rz,q1,q2,q3,q4,q5,q6,travel_time_s,waited_s,predicted_ig,points_observed,points_measured\n";
   BeliefFile bfile((dir / "belief.h5").string(), part->points.p_WP);
   std::vector<std::pair<double, std::string>> pvd;
 
@@ -309,11 +309,17 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   };
 
   std::optional<Eigen::Isometry3d> fixed_pose;
+  double waited = 0;  // virtual time since the last capture spent without a reachable view
+  const auto wait = [&](double seconds) {
+    const double t_before = t;
+    step_to(t + seconds);
+    waited += t - t_before;
+  };
   while (t + dt <= t_end + 1e-9) {
     const auto& ids = model.active();
     const int n = static_cast<int>(ids.size());
     if (n == 0) {
-      step_to(t + dt);
+      wait(dt);
       continue;
     }
     // The state's geometry at t: positions, and normals of the exposed points.
@@ -378,7 +384,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       if ((pol == "max_value" || pol == "max_uncertainty" || pol == "fixed") && !reachable.empty()) break;
     }
     if (reachable.empty()) {
-      step_to(t + 1.0);  // nothing reachable now: wait and look again
+      wait(1.0);  // nothing reachable now: wait and look again
       continue;
     }
     int chosen = 0;
@@ -395,11 +401,12 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     const planning::CandidateView view = reachable[static_cast<size_t>(chosen)];
     const robot::MoveResult move = ur.move_camera(view.X_WC);
     if (!move.ok) {
-      step_to(t + 1.0);
+      wait(1.0);
       continue;
     }
-    // Travel and settle while the deposition and the filter go on.
-    step_to(t + move.duration + config.robot.settle_time);
+    // Travel and settle while the deposition and the filter go on; the
+    // capture is at the first filter step after arrival + settle.
+    step_to(t + std::ceil((move.duration + config.robot.settle_time) / dt - 1e-9) * dt);
     if (t + 1e-9 >= t_end) break;
     // Capture, measure, update.
     const camera::ThermalFrame frame = cam.capture(t);
@@ -427,11 +434,12 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     const Eigen::Vector3d rv = robot::rotation_vector(frame.X_WC.linear());
     const robot::Joints q = ur.joints();
     char buf[512];
-    std::snprintf(buf, sizeof buf, "%ld,%.4f,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f,%.6g,%zu,%zu\n", captures, t,
+    std::snprintf(buf, sizeof buf, "%ld,%.4f,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f,%.6g,%zu,%zu\n", captures, t,
                   pol.c_str(), frame.X_WC.translation().x(), frame.X_WC.translation().y(), frame.X_WC.translation().z(), rv.x(), rv.y(),
-                  rv.z(), q[0], q[1], q[2], q[3], q[4], q[5], move.duration, predicted_ig, seen.indices.size(), meas.indices.size());
+                  rv.z(), q[0], q[1], q[2], q[3], q[4], q[5], move.duration, waited, predicted_ig, seen.indices.size(), meas.indices.size());
     views << buf;
     views.flush();
+    waited = 0;
     // belief.h5 and the VTK series, over every control point.
     const int Np = part->points.size();
     std::vector<double> mean(static_cast<size_t>(Np), NAN), sd(static_cast<size_t>(Np), NAN), tr(static_cast<size_t>(Np), NAN);
@@ -508,6 +516,76 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   metrics.close();
   write_report(directory);
   return s;
+}
+
+NoiseCalibration calibrate_noise(const ScenarioConfig& config, const process::GroundTruth& truth) {
+  auto part = std::make_shared<const geometry::AmPart>(geometry::make_am_part(config.part));
+  model::DepositionHeatModel model(part, config.model);
+  const double dt = config.model.dt;
+  const double t_end = config.run.end_time > 0 ? std::min(config.run.end_time, part->path.end_time()) : part->path.end_time();
+  NoiseCalibration c;
+  double sum2 = 0, sum = 0, sum2e = 0, sum2i = 0, dsum = 0, dsum2 = 0;
+  long ne = 0, ni = 0;
+  // Least squares of r² on [dt, dt·g] with g = exp(−d²/r_t²) (the model's
+  // torch-noise shape): the normal equations' sums.
+  double Sg = 0, Sgg = 0, Sr = 0, Srg = 0;
+  const double rt2 = config.model.torch_noise_radius * config.model.torch_noise_radius;
+  const auto truth_of = [&](const std::vector<int>& ids, double t) {
+    Eigen::Matrix<double, Eigen::Dynamic, 3> P(static_cast<Eigen::Index>(ids.size()), 3);
+    for (size_t k = 0; k < ids.size(); ++k) P.row(static_cast<Eigen::Index>(k)) = part->points.p_WP.row(ids[k]);
+    return truth.temperatures(P, t);
+  };
+  Eigen::VectorXd x(0);
+  for (double t = 0; t + dt <= t_end + 1e-9; t += dt) {
+    // The state at t is the truth (where the table has material; the model's value elsewhere).
+    const std::vector<int> ids = model.active();
+    const Eigen::VectorXd T = truth_of(ids, t);
+    for (Eigen::Index k = 0; k < x.size(); ++k)
+      if (std::isfinite(T[k])) x[k] = T[k];
+    const model::ModelStep s = model.step(t, t + dt, x);
+    const std::vector<int>& after = model.active();
+    const Eigen::VectorXd T1 = truth_of(after, t + dt);
+    // Residuals at the points that were in the state before the step (not entering).
+    std::vector<char> entering(static_cast<size_t>(part->points.size()), 0);
+    for (int g : s.entering) entering[static_cast<size_t>(g)] = 1;
+    const Eigen::Vector3d torch = part->path.position(t);
+    for (size_t k = 0; k < after.size(); ++k) {
+      const int g = after[k];
+      const double r = T1[static_cast<Eigen::Index>(k)] - s.mean[static_cast<Eigen::Index>(k)];
+      if (!std::isfinite(r)) continue;
+      if (entering[static_cast<size_t>(g)]) {
+        dsum += T1[static_cast<Eigen::Index>(k)], dsum2 += T1[static_cast<Eigen::Index>(k)] * T1[static_cast<Eigen::Index>(k)];
+        ++c.entering;
+        continue;
+      }
+      sum += r, sum2 += r * r, ++c.residuals;
+      const double gk = std::exp(-(part->points.p_WP.row(g).transpose() - torch).squaredNorm() / rt2);
+      Sg += gk, Sgg += gk * gk, Sr += r * r, Srg += r * r * gk;
+      if (part->exterior(g, t + dt)) sum2e += r * r, ++ne;
+      else sum2i += r * r, ++ni;
+    }
+    x = s.mean;
+    ++c.steps;
+  }
+  if (c.residuals > 0) {
+    c.process_noise = sum2 / c.residuals / dt;
+    c.residual_mean = sum / c.residuals;
+  }
+  if (c.residuals > 0) {
+    const double N = static_cast<double>(c.residuals), det = N * Sgg - Sg * Sg;
+    c.torch_fit_noise = c.process_noise, c.torch_fit_extra = 0;
+    if (det > 1e-12 * N * Sgg) {
+      const double q = (Sgg * Sr - Sg * Srg) / det / dt, qt = (N * Srg - Sg * Sr) / det / dt;
+      if (q > 0 && qt > 0) c.torch_fit_noise = q, c.torch_fit_extra = qt;
+    }
+  }
+  if (ne > 0) c.process_noise_exterior = sum2e / ne / dt;
+  if (ni > 0) c.process_noise_interior = sum2i / ni / dt;
+  if (c.entering > 1) {
+    c.deposition_mean = dsum / c.entering;
+    c.deposition_std = std::sqrt(std::max(0.0, dsum2 / c.entering - c.deposition_mean * c.deposition_mean));
+  }
+  return c;
 }
 
 void write_report(const std::string& directory) {

@@ -165,4 +165,48 @@ MoveResult EmulatedUr::move_camera(const Eigen::Isometry3d& X_WC) {
   return r;
 }
 
+MoveResult EmulatedUr::move_l(const Eigen::Isometry3d& X_WF) {
+  MoveResult r;
+  const Eigen::Isometry3d from = flange_pose();
+  const Eigen::Quaterniond qa(from.linear()), qb(X_WF.linear());
+  const double length = (X_WF.translation() - from.translation()).norm();
+  const double angle = qa.angularDistance(qb);
+  // Samples by length and by rotation (0.05 rad ~ the camera's sway at 0.3 m).
+  const int n = std::max({1, static_cast<int>(std::ceil(length / o_.line_step)), static_cast<int>(std::ceil(angle / 0.05))});
+  Joints q = q_;
+  for (int k = 1; k <= n; ++k) {
+    const double s = static_cast<double>(k) / n;
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.linear() = qa.slerp(s, qb).toRotationMatrix();
+    X.translation() = from.translation() + s * (X_WF.translation() - from.translation());
+    const std::vector<Joints> sols = inverse_kinematics(model_, o_.X_WBase.inverse() * X, q[5]);
+    if (sols.empty()) {
+      r.reason = Unreachable::kOutOfReach;
+      return r;
+    }
+    const Joints next = sorted_by_distance(sols, q).front();
+    double jump = 0;
+    for (int i = 0; i < 6; ++i) jump = std::max(jump, std::abs(next[static_cast<size_t>(i)] - q[static_cast<size_t>(i)]));
+    if (jump > 0.5 || std::abs(std::sin(next[4])) < 1e-3) {
+      r.reason = Unreachable::kSingular;
+      return r;
+    }
+    for (double v : next)
+      if (std::abs(v) > o_.limits.joint_limit) {
+        r.reason = Unreachable::kJointLimit;
+        return r;
+      }
+    if (!configuration_clear(next)) {
+      r.reason = Unreachable::kPathBlocked;
+      return r;
+    }
+    q = next;
+  }
+  r.ok = true;
+  r.duration = move_l_time(from, X_WF);
+  r.waypoints = {q};
+  q_ = q;
+  return r;
+}
+
 }  // namespace fieldsense::runner::robot

@@ -113,6 +113,39 @@ TEST(EmulatedUr, MoveJFollowsTheLeadingJointTrapezoid) {
   EXPECT_NEAR(trapezoid_time(0.5, 0.25, 1.2), 0.5 / 0.25 + 0.25 / 1.2, 1e-12);  // moveL defaults
 }
 
+TEST(EmulatedUr, MoveLIsAStraightLineWithTheLinearTrapezoid) {
+  EmulatedUrOptions o;
+  EmulatedUr ur(o);
+  const Joints q = {0.4, -1.3, 1.2, -1.4, -1.5, 0.2};
+  ASSERT_TRUE(ur.move_j(q).ok);
+  const Eigen::Isometry3d a = ur.flange_pose();
+  Eigen::Isometry3d b = a;
+  b.translation() += Eigen::Vector3d(0.10, -0.05, 0.08);
+  const MoveResult r = ur.move_l(b);
+  ASSERT_TRUE(r.ok) << to_string(r.reason);
+  const double d = std::sqrt(0.10 * 0.10 + 0.05 * 0.05 + 0.08 * 0.08);
+  const double v = o.limits.linear_speed, acc = o.limits.linear_accel;
+  EXPECT_NEAR(r.duration, d >= v * v / acc ? d / v + v / acc : 2 * std::sqrt(d / acc), 1e-12);
+  EXPECT_LT(pose_error(ur.flange_pose(), b), 1e-9);
+  // The joints moved continuously (the nearest branch), not to another solution.
+  double jump = 0;
+  for (int i = 0; i < 6; ++i) jump = std::max(jump, std::abs(ur.joints()[static_cast<size_t>(i)] - q[static_cast<size_t>(i)]));
+  EXPECT_LT(jump, 1.0);
+  // A keep-out box on the line blocks it, and the robot stays where it was.
+  const Eigen::Vector3d mid = o.X_WBase * (0.5 * (a.translation() + b.translation()));
+  EmulatedUr boxed(o);
+  ASSERT_TRUE(boxed.move_j(q).ok);
+  boxed.set_keep_out({Eigen::AlignedBox3d(mid - Eigen::Vector3d::Constant(0.01), mid + Eigen::Vector3d::Constant(0.01))});
+  const MoveResult blocked = boxed.move_l(b);
+  EXPECT_FALSE(blocked.ok);
+  EXPECT_EQ(blocked.reason, Unreachable::kPathBlocked);
+  EXPECT_EQ(boxed.joints(), q);
+  // Beyond the reach.
+  Eigen::Isometry3d far = a;
+  far.translation() << 2.5, 0, 0.3;
+  EXPECT_EQ(ur.move_l(far).reason, Unreachable::kOutOfReach);
+}
+
 TEST(EmulatedUr, CameraTargetsReasonsAndKeepOut) {
   EmulatedUrOptions o;
   EmulatedUr free_ur(o);

@@ -35,6 +35,26 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
                           std::shared_ptr<const process::GroundTruth> truth,
                           const std::function<void(double, double, const std::string&)>& progress = {});
 
+/// The estimator model's noise against a ground truth (issue 4's
+/// calibration): the model stepped from the true state at every dt; the
+/// one-step residuals truth(t + dt) − f(truth(t)) give the process-noise
+/// intensity q = E[r²]/dt, and the truth of points entering the state gives
+/// the deposition prior.
+struct NoiseCalibration {
+  long steps = 0, residuals = 0;
+  double process_noise = 0;           ///< K²/s, over all points
+  double process_noise_exterior = 0;  ///< K²/s
+  double process_noise_interior = 0;  ///< K²/s
+  double residual_mean = 0;           ///< K, bias of the one-step prediction
+  /// E[r²]/dt fitted as q + q_t·exp(−d²/r_t²), d the distance to the torch
+  /// and r_t = model.torch_noise_radius: the values for model.process_noise
+  /// and model.torch_noise.
+  double torch_fit_noise = 0, torch_fit_extra = 0;
+  double deposition_mean = 0, deposition_std = 0;  ///< K, truth of entering points
+  long entering = 0;
+};
+NoiseCalibration calibrate_noise(const ScenarioConfig& config, const process::GroundTruth& truth);
+
 /// Re-draws figure.png/.svg (gnuplot) and report.md from a run directory.
 void write_report(const std::string& directory);
 

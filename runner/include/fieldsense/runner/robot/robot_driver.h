@@ -38,6 +38,9 @@ class RobotDriver {
   virtual MoveResult move_j(const Joints& q) = 0;
   /// Moves so the camera reaches X_WC (IK, nearest solution, via points).
   virtual MoveResult move_camera(const Eigen::Isometry3d& X_WC) = 0;
+  /// moveL: the flange along a straight line (orientation slerped) to X_WF
+  /// (flange pose in the world); returns the duration.
+  virtual MoveResult move_l(const Eigen::Isometry3d& X_WF) = 0;
   virtual bool is_steady() const = 0;
   virtual void stop() = 0;
 };
@@ -63,6 +66,7 @@ struct EmulatedUrOptions {
   double link_radius = 0.05;   ///< m: links as capsules of this radius
   double camera_radius = 0.06; ///< m: camera as a sphere at its origin
   double path_step = 0.02;     ///< rad between collision samples along a motion
+  double line_step = 0.005;    ///< m between samples of a moveL
 };
 
 /// A UR in virtual time: moves complete instantly in wall time and report
@@ -75,6 +79,10 @@ class EmulatedUr final : public RobotDriver {
   MoveResult plan_camera(const Eigen::Isometry3d& X_WC) const override;
   MoveResult move_j(const Joints& q) override;
   MoveResult move_camera(const Eigen::Isometry3d& X_WC) override;
+  /// Samples the line every `line_step` m: at each sample the IK solution
+  /// nearest the previous joints (a jump above 0.5 rad on any joint means a
+  /// singularity or a branch change: kSingular), joint limits and keep-out.
+  MoveResult move_l(const Eigen::Isometry3d& X_WF) override;
   bool is_steady() const override { return true; }
   void stop() override {}
 

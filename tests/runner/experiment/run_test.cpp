@@ -1,0 +1,212 @@
+// `fieldsense run` end to end on configs/small.yaml (issues 8 and 9):
+// the run directory's files and columns, the loop's timing against the
+// robot's travel times (the captures' count and times follow from them),
+// virtual time monotone, the filter's dimension equal to the active-layer
+// window counted independently from the part, finite errors, a bounded
+// error after initialization, NEES logged.
+#include <gtest/gtest.h>
+
+#include <hdf5.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+#include "fieldsense/geometry/am_part.h"
+#include "fieldsense/runner/experiment/experiment.h"
+#include "fieldsense/runner/experiment/scenario_config.h"
+
+namespace fs = std::filesystem;
+
+namespace fieldsense::runner {
+namespace {
+
+struct Csv {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  int column(const std::string& name) const {
+    for (size_t i = 0; i < header.size(); ++i)
+      if (header[i] == name) return static_cast<int>(i);
+    return -1;
+  }
+  double at(size_t r, const std::string& name) const { return std::stod(rows[r][static_cast<size_t>(column(name))]); }
+};
+
+Csv read_csv(const fs::path& p) {
+  Csv c;
+  std::ifstream in(p);
+  std::string line;
+  const auto split = [](const std::string& l) {
+    std::vector<std::string> out;
+    std::stringstream ss(l);
+    std::string f;
+    while (std::getline(ss, f, ',')) out.push_back(f);
+    return out;
+  };
+  if (std::getline(in, line)) c.header = split(line);
+  while (std::getline(in, line))
+    if (!line.empty()) c.rows.push_back(split(line));
+  return c;
+}
+
+// One run shared by the checks below (ctest runs each TEST in its own
+// process, so the run and its checks are one TEST).
+struct SmallRun {
+  fs::path dir_;
+  ScenarioConfig* config_ = nullptr;
+  RunSummary* summary_ = nullptr;
+  void writes_the_run_directory();
+  void metrics_columns_time_dimension_and_errors();
+  void captures_follow_the_travel_times();
+  void belief_file_layout();
+};
+
+void SmallRun::writes_the_run_directory() {
+  const fs::path run = dir_ / "run";
+  for (const char* f : {"config.yaml", "metrics.csv", "views.csv", "belief.h5", "belief.pvd", "belief_00001.vtp", "summary.json",
+                        "report.md", "figure.png", "figure.svg"})
+    EXPECT_TRUE(fs::exists(run / f)) << f;
+  // The resolved config reloads to the same config.
+  const ScenarioConfig again = load_scenario((run / "config.yaml").string());
+  EXPECT_EQ(to_yaml(again), to_yaml(*config_));
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(run / "summary.json"));
+  EXPECT_EQ(j["captures"].get<long>(), summary_->captures);
+  EXPECT_GT(j["real_time_factor"].get<double>(), 0);
+  EXPECT_TRUE(j["after_initialization"]["mean_abs_err_ext_K"].is_number());
+}
+
+void SmallRun::metrics_columns_time_dimension_and_errors() {
+  const Csv m = read_csv(dir_ / "run" / "metrics.csv");
+  for (const char* c : {"time_s", "n_active", "max_abs_err_ext_K", "mean_abs_err_ext_K", "max_abs_err_int_K", "mean_abs_err_int_K",
+                        "mean_var_K2", "nees", "measured"})
+    EXPECT_GE(m.column(c), 0) << c;
+  ASSERT_GT(m.rows.size(), 100u);
+  EXPECT_EQ(static_cast<long>(m.rows.size()), summary_->steps + summary_->captures);
+  // The window counted from the part: deposited points of the newest
+  // active_layers layers.
+  const geometry::AmPart part = geometry::make_am_part(config_->part);
+  const int L = config_->model.active_layers;
+  double prev = -1;
+  long measured = 0;
+  for (size_t r = 0; r < m.rows.size(); ++r) {
+    const double t = m.at(r, "time_s");
+    const bool meas = m.at(r, "measured") == 1;
+    measured += meas;
+    // Virtual time never runs backwards; a capture row repeats its step's time.
+    if (meas) EXPECT_NEAR(t, prev, 1e-9) << "row " << r;
+    else EXPECT_NEAR(t - prev, r == 0 ? t + 1 : config_->model.dt, 1e-3) << "row " << r;
+    prev = t;
+    int top = -1;
+    for (int p = 0; p < part.points.size(); ++p)
+      if (part.deposition_time[static_cast<size_t>(p)] <= t + 1e-9) top = std::max(top, part.layer[static_cast<size_t>(p)]);
+    int expect = 0;
+    for (int p = 0; p < part.points.size(); ++p)
+      expect += part.deposition_time[static_cast<size_t>(p)] <= t + 1e-9 && part.layer[static_cast<size_t>(p)] >= top - L + 1;
+    ASSERT_EQ(static_cast<int>(m.at(r, "n_active")), expect) << "t = " << t;
+    if (expect > 0) {
+      for (const char* c : {"max_abs_err_ext_K", "mean_abs_err_ext_K", "mean_var_K2", "nees"}) EXPECT_TRUE(std::isfinite(m.at(r, c))) << c;
+    }
+  }
+  EXPECT_EQ(measured, summary_->captures);
+  // Bounded error after initialization: the last third of the time after it
+  // at most 1.5 × the middle third (mean absolute exterior error).
+  const double t0 = summary_->init_end_time, t1 = summary_->simulated_seconds;
+  double s2 = 0, s3 = 0;
+  long n2 = 0, n3 = 0;
+  for (size_t r = 0; r < m.rows.size(); ++r) {
+    const double t = m.at(r, "time_s");
+    if (t < t0) continue;
+    const double f = (t - t0) / (t1 - t0), e = m.at(r, "mean_abs_err_ext_K");
+    if (f >= 1.0 / 3 && f < 2.0 / 3) s2 += e, ++n2;
+    if (f >= 2.0 / 3) s3 += e, ++n3;
+  }
+  ASSERT_GT(n2, 10);
+  ASSERT_GT(n3, 10);
+  EXPECT_LE(s3 / n3, 1.5 * s2 / n2) << "middle third " << s2 / n2 << " K, last third " << s3 / n3 << " K";
+}
+
+void SmallRun::captures_follow_the_travel_times() {
+  const Csv v = read_csv(dir_ / "run" / "views.csv");
+  ASSERT_GE(v.rows.size(), 5u);
+  EXPECT_EQ(static_cast<long>(v.rows.size()), summary_->captures);
+  const double dt = config_->model.dt, settle = config_->robot.settle_time;
+  // Every capture is at the first filter step at or after the previous one
+  // plus its travel and settle, plus any waiting for a reachable view
+  // (planning takes no virtual time).
+  double sum = v.at(0, "time_s");
+  for (size_t r = 1; r < v.rows.size(); ++r) {
+    const double gap = v.at(r, "time_s") - v.at(r - 1, "time_s");
+    const double expect = v.at(r, "waited_s") + std::ceil((v.at(r, "travel_time_s") + settle) / dt - 1e-9) * dt;
+    EXPECT_NEAR(gap, expect, 1e-3) << "capture " << r;
+    sum += expect;
+  }
+  // Hence the count: the gaps add up to the last capture's time, and the
+  // captures go on until the part is done (the last one within one move of
+  // the end).
+  EXPECT_NEAR(sum, v.at(v.rows.size() - 1, "time_s"), 1e-2);
+  EXPECT_LE(summary_->simulated_seconds - v.at(v.rows.size() - 1, "time_s"), 10.0);
+  EXPECT_GE(v.column("predicted_ig"), 0);
+  EXPECT_GE(v.column("points_observed"), 0);
+}
+
+void SmallRun::belief_file_layout() {
+  const hid_t f = H5Fopen((dir_ / "run" / "belief.h5").string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  const auto dims = [&](const char* name) {
+    std::vector<hsize_t> d(2, 0);
+    const hid_t ds = H5Dopen2(f, name, H5P_DEFAULT);
+    if (ds < 0) return std::vector<hsize_t>{};
+    const hid_t sp = H5Dget_space(ds);
+    d.resize(static_cast<size_t>(H5Sget_simple_extent_ndims(sp)));
+    H5Sget_simple_extent_dims(sp, d.data(), nullptr);
+    H5Sclose(sp);
+    H5Dclose(ds);
+    return d;
+  };
+  const geometry::AmPart part = geometry::make_am_part(config_->part);
+  const auto N = static_cast<hsize_t>(part.points.size()), T = static_cast<hsize_t>(summary_->captures);
+  EXPECT_EQ(dims("/control_points"), (std::vector<hsize_t>{N, 3}));
+  EXPECT_EQ(dims("/times"), (std::vector<hsize_t>{T}));
+  for (const char* name : {"/mean", "/std", "/truth"}) EXPECT_EQ(dims(name), (std::vector<hsize_t>{T, N})) << name;
+  H5Fclose(f);
+}
+
+TEST(Run, SmallConfigEndToEnd) {
+  SmallRun r;
+  r.dir_ = fs::temp_directory_path() / ("fieldsense_run_test_" + std::to_string(::getpid()));
+  fs::remove_all(r.dir_);
+  fs::create_directories(r.dir_);
+  ScenarioConfig config = load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml",
+                                        {"ground_truth.cache_dir=" + (r.dir_ / "cache").string()});
+  std::ostringstream log;
+  const auto truth = scenario_ground_truth(config, log, true);
+  RunSummary summary = run_experiment(config, (r.dir_ / "run").string(), truth);
+  r.config_ = &config;
+  r.summary_ = &summary;
+  {
+    SCOPED_TRACE("run directory");
+    r.writes_the_run_directory();
+  }
+  {
+    SCOPED_TRACE("metrics.csv");
+    r.metrics_columns_time_dimension_and_errors();
+  }
+  {
+    SCOPED_TRACE("views.csv");
+    r.captures_follow_the_travel_times();
+  }
+  {
+    SCOPED_TRACE("belief.h5");
+    r.belief_file_layout();
+  }
+  if (!::testing::Test::HasFailure()) fs::remove_all(r.dir_);
+}
+
+}  // namespace
+}  // namespace fieldsense::runner
