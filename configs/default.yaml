@@ -32,6 +32,8 @@ model:
   process_noise: 50.0          # K²/s (provisional: docs/model.md)
   torch_noise: 0.0             # K²/s
   torch_noise_radius: 0.004    # m
+  heat_input_efficiency: 0.0   # torch power into the model (0: none)
+  heat_input_radius: 0.003     # m
   radiation: true
   cvode:
     relative_tolerance: 0.0001

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <numbers>
 #include <numeric>
 
 #include "fieldsense/error.h"
@@ -38,6 +39,8 @@ void HeatModelOptions::validate() const {
   in_range("model.process_noise", process_noise, 0, 1e8, "K²/s");
   in_range("model.torch_noise", torch_noise, 0, 1e8, "K²/s");
   in_range("model.torch_noise_radius", torch_noise_radius, 1e-6, 10, "m");
+  in_range("model.heat_input_efficiency", heat_input_efficiency, 0, 1, "");
+  in_range("model.heat_input_radius", heat_input_radius, 1e-5, 1, "m");
   cvode.validate();
 }
 
@@ -113,6 +116,32 @@ ThermalNetwork DepositionHeatModel::network(const std::vector<int>& ids, double 
       }
   }
   return net;
+}
+
+void DepositionHeatModel::add_heat_input(ThermalNetwork& net, const std::vector<int>& ids, double ta, double tb) const {
+  // The torch at the interval's midpoint; its power from the tool path.
+  const geometry::AmPart& p = *part_;
+  const double tm = 0.5 * (ta + tb);
+  const int seg = p.path.segment_at(tm);
+  if (seg < 0) return;
+  const double power = options_.heat_input_efficiency * p.path.segments[static_cast<size_t>(seg)].power;
+  if (!(power > 0)) return;
+  const Eigen::Vector3d torch = p.path.position(tm);
+  const double r2 = options_.heat_input_radius * options_.heat_input_radius;
+  double total = 0;
+  for (size_t k = 0; k < ids.size(); ++k) {
+    const int g = ids[k];
+    if (!p.deposited(g, ta)) continue;
+    const double w = std::exp(-(p.points.p_WP.row(g).transpose() - torch).squaredNorm() / r2);
+    net.source[static_cast<Eigen::Index>(k)] = w;
+    total += w;
+  }
+  // Normalized so that a torch over a half-space of deposited points puts
+  // all its power in (Σ w = π^{3/2} r³ / (2 V) there); where less material
+  // is under the torch, only its share — the rest heats material outside
+  // the state.
+  const double half_space = std::pow(std::numbers::pi, 1.5) * r2 * options_.heat_input_radius / (2 * p.lattice_spacing.prod());
+  net.source *= power / std::max(total, half_space);
 }
 
 ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd& mean) {
@@ -217,6 +246,7 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
     if (!(tb > ta)) continue;
     integ_net_ = network(integ_ids_, ta, false);
     FIELDSENSE_DEMAND(integ_net_.links.size() == integ_links_);
+    if (options_.heat_input_efficiency > 0) add_heat_input(integ_net_, integ_ids_, ta, tb);
     integrator_->integrate(y, ta, tb);
     ta = tb;
   }

@@ -21,10 +21,12 @@ void ThermalNetwork::resize(int n) {
   exposed_area = Eigen::VectorXd::Zero(n);
   fixed_G = Eigen::VectorXd::Zero(n);
   fixed_T = Eigen::VectorXd::Constant(n, ambient);
+  source = Eigen::VectorXd::Zero(n);
 }
 
 Eigen::VectorXd ThermalNetwork::rhs(const Eigen::VectorXd& T) const {
   Eigen::VectorXd q = fixed_G.cwiseProduct(fixed_T - T) - convection * exposed_area.cwiseProduct((T.array() - ambient).matrix());
+  if (source.size() == q.size()) q += source;
   if (emissivity > 0) {
     const double ta4 = std::pow(ambient, 4);
     q -= (emissivity * kStefanBoltzmann) * exposed_area.cwiseProduct((T.array().pow(4) - ta4).matrix());

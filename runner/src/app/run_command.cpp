@@ -70,7 +70,22 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
                     "\"deposition_mean_K\": %.6g, \"deposition_std_K\": %.6g}\n",
                     c.steps, c.residuals, c.process_noise, c.process_noise_exterior, c.process_noise_interior, c.torch_fit_noise, c.torch_fit_extra, c.residual_mean, c.entering,
                     c.deposition_mean, c.deposition_std);
-      ctx.out << buf;
+      std::string out = buf;
+      out.pop_back();  // "}\n"
+      out.pop_back();
+      out += ", \"by_torch_distance\": [";
+      for (size_t b = 0; b < c.by_distance.size(); ++b) {
+        std::snprintf(buf, sizeof buf, "%s{\"up_to_m\": %.6g, \"count\": %ld, \"q_K2_per_s\": %.6g, \"mean_K\": %.6g}", b ? ", " : "",
+                      c.by_distance[b].edge, c.by_distance[b].count, c.by_distance[b].q, c.by_distance[b].mean);
+        out += buf;
+      }
+      out += "], \"by_age\": [";
+      for (size_t b = 0; b < c.by_age.size(); ++b) {
+        std::snprintf(buf, sizeof buf, "%s{\"up_to_s\": %.6g, \"count\": %ld, \"q_K2_per_s\": %.6g, \"mean_K\": %.6g}", b ? ", " : "",
+                      c.by_age[b].edge, c.by_age[b].count, c.by_age[b].q, c.by_age[b].mean);
+        out += buf;
+      }
+      ctx.out << out << "]}\n";
       return 0;
     };
   });

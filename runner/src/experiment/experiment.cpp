@@ -530,6 +530,8 @@ NoiseCalibration calibrate_noise(const ScenarioConfig& config, const process::Gr
   // torch-noise shape): the normal equations' sums.
   double Sg = 0, Sgg = 0, Sr = 0, Srg = 0;
   const double rt2 = config.model.torch_noise_radius * config.model.torch_noise_radius;
+  for (double e : {0.002, 0.004, 0.008, 0.016, 0.032, 1e9}) c.by_distance.push_back({e, 0, 0, 0});
+  for (double e : {0.5, 1.0, 3.0, 10.0, 30.0, 1e9}) c.by_age.push_back({e, 0, 0, 0});
   const auto truth_of = [&](const std::vector<int>& ids, double t) {
     Eigen::Matrix<double, Eigen::Dynamic, 3> P(static_cast<Eigen::Index>(ids.size()), 3);
     for (size_t k = 0; k < ids.size(); ++k) P.row(static_cast<Eigen::Index>(k)) = part->points.p_WP.row(ids[k]);
@@ -559,7 +561,19 @@ NoiseCalibration calibrate_noise(const ScenarioConfig& config, const process::Gr
         continue;
       }
       sum += r, sum2 += r * r, ++c.residuals;
-      const double gk = std::exp(-(part->points.p_WP.row(g).transpose() - torch).squaredNorm() / rt2);
+      const double d2 = (part->points.p_WP.row(g).transpose() - torch).squaredNorm();
+      const double gk = std::exp(-d2 / rt2);
+      for (auto& b : c.by_distance)
+        if (d2 <= b.edge * b.edge) {
+          ++b.count, b.q += r * r, b.mean += r;
+          break;
+        }
+      const double age = t + dt - part->deposition_time[static_cast<size_t>(g)];
+      for (auto& b : c.by_age)
+        if (age <= b.edge) {
+          ++b.count, b.q += r * r, b.mean += r;
+          break;
+        }
       Sg += gk, Sgg += gk * gk, Sr += r * r, Srg += r * r * gk;
       if (part->exterior(g, t + dt)) sum2e += r * r, ++ne;
       else sum2i += r * r, ++ni;
@@ -579,6 +593,9 @@ NoiseCalibration calibrate_noise(const ScenarioConfig& config, const process::Gr
       if (q > 0 && qt > 0) c.torch_fit_noise = q, c.torch_fit_extra = qt;
     }
   }
+  for (auto* bins : {&c.by_distance, &c.by_age})
+    for (auto& b : *bins)
+      if (b.count > 0) b.q /= b.count * dt, b.mean /= b.count;
   if (ne > 0) c.process_noise_exterior = sum2e / ne / dt;
   if (ni > 0) c.process_noise_interior = sum2i / ni / dt;
   if (c.entering > 1) {

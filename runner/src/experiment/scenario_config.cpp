@@ -80,6 +80,8 @@ void visit_estimator(V& v, C& c) {
   v.field("process_noise", m.process_noise, 0.0, 1e8);
   v.field("torch_noise", m.torch_noise, 0.0, 1e8);
   v.field("torch_noise_radius", m.torch_noise_radius, 1e-6, 10.0);
+  v.field("heat_input_efficiency", m.heat_input_efficiency, 0.0, 1.0);
+  v.field("heat_input_radius", m.heat_input_radius, 1e-5, 1.0);
   v.field("radiation", m.radiation);
   v.begin_section("cvode");
   v.field("relative_tolerance", m.cvode.relative_tolerance, 0.0, 1.0, true);

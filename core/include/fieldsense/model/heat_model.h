@@ -61,13 +61,17 @@ struct HeatModelOptions {
   int active_layers = 4;          ///< newest layers in the state
   double dt = 0.15;               ///< s, filter step
   double deposition_std = 50;     ///< prior standard deviation of a new point, K
-  /// Process-noise intensity q (K²/s): W_k = q·dt per point. Provisional
-  /// (docs/model.md): the calibration against the ground truth waits for the
-  /// ground-truth simulator.
+  /// Process-noise intensity q (K²/s): W_k = q·dt per point (calibrated
+  /// against the ground truth: docs/model.md "Calibration").
   double process_noise = 50;
   double torch_noise = 0;         ///< extra intensity at the torch, K²/s
   double torch_noise_radius = 0.004;  ///< m, Gaussian radius of the extra noise
   bool radiation = true;          ///< include ε σ (T⁴ − T_amb⁴)
+  /// The torch's known heat input: efficiency × the tool path's power,
+  /// spread over the deposited state points with a Gaussian of this radius
+  /// around the torch (0 = no heat input, the paper's model).
+  double heat_input_efficiency = 0;
+  double heat_input_radius = 0.003;  ///< m
   CvodeOptions cvode;
   void validate() const;
 };
@@ -96,6 +100,8 @@ class DepositionHeatModel final : public HeatModel {
   /// depend on t); with `as_deposited`, every id takes part (the
   /// linearization of a step).
   ThermalNetwork network(const std::vector<int>& ids, double t, bool as_deposited) const;
+  /// The torch's heat input over [ta, tb] into `net` (points `ids`).
+  void add_heat_input(ThermalNetwork& net, const std::vector<int>& ids, double ta, double tb) const;
 
  private:
   std::shared_ptr<const geometry::AmPart> part_;

@@ -1,10 +1,10 @@
 // A lumped thermal network over control points: the estimator's heat model
 // (paper Eq. 1 in continuous time, docs/model.md):
 //   C_i dT_i/dt = Σ_j G_ij (T_j − T_i) − h A_i (T_i − T_amb)
-//                 − ε σ A_i (T_i⁴ − T_amb⁴) + Gf_i (Tf_i − T_i)
+//                 − ε σ A_i (T_i⁴ − T_amb⁴) + Gf_i (Tf_i − T_i) + Q_i
 // with capacities C_i = ρ c_p V_i, conductances G_ij = k · factor_ij, exposed
 // areas A_i and couplings Gf_i to fixed temperatures Tf_i (a retired layer,
-// the substrate).
+// the substrate), and a known heat input Q_i (the torch).
 #pragma once
 
 #include <Eigen/Core>
@@ -25,6 +25,7 @@ struct ThermalNetwork {
   Eigen::VectorXd exposed_area;  ///< m² exchanging heat with the surroundings
   Eigen::VectorXd fixed_G;       ///< W/K to a fixed temperature
   Eigen::VectorXd fixed_T;       ///< K
+  Eigen::VectorXd source;        ///< W, a known heat input (the torch), constant over an integrate() call
   double convection = 0;         ///< h, W/(m²·K)
   double emissivity = 0;         ///< ε (0 switches radiation off)
   double ambient = 300;          ///< T_amb, K

@@ -8,6 +8,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "fieldsense/runner/experiment/scenario_config.h"
 #include "fieldsense/runner/process/ground_truth.h"
@@ -50,6 +51,14 @@ struct NoiseCalibration {
   /// and r_t = model.torch_noise_radius: the values for model.process_noise
   /// and model.torch_noise.
   double torch_fit_noise = 0, torch_fit_extra = 0;
+  /// E[r²]/dt by distance to the torch: bins up to `edge` m.
+  struct Bin {
+    double edge = 0;
+    long count = 0;
+    double q = 0, mean = 0;  ///< K²/s, K
+  };
+  std::vector<Bin> by_distance;
+  std::vector<Bin> by_age;  ///< by time since deposition: bins up to `edge` s
   double deposition_mean = 0, deposition_std = 0;  ///< K, truth of entering points
   long entering = 0;
 };
