@@ -15,6 +15,7 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
     std::string config, out;
     std::vector<std::string> set;
     bool quiet = false;
+    double realtime = 0;
   };
   auto args = std::make_shared<Args>();
   CLI::App* run = app.add_subcommand("run", "Run the active-perception experiment (default: the paper's §IV scenario)");
@@ -22,6 +23,11 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
   run->add_option("--set", args->set, "Override a config key: key.path=value (repeatable), e.g. --set run.policy=max_uncertainty");
   run->add_option("-o,--output", args->out, "Run directory (default runs/<UTC time>-<name>)");
   run->add_flag("-q,--quiet", args->quiet, "No progress lines");
+  run->add_option("--realtime", args->realtime,
+                  "Pace virtual time to the wall clock at this rate (1 = real time, for hardware in the loop; default: as fast as possible)")
+      ->check(CLI::PositiveNumber)
+      ->expected(0, 1)
+      ->default_str("1");
   run->callback([&ctx, args] {
     ctx.action = [&ctx, args] {
       const Args& a = *args;
@@ -41,7 +47,7 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
         if (a.quiet) return;
         ctx.err << "fieldsense: " << line << "\n";
         ctx.err.flush();
-      });
+      }, RunPacing{a.realtime});
       char buf[400];
       std::snprintf(buf, sizeof buf,
                     "%s: %.1f s simulated in %.1f s wall (%.1f× real time), %ld captures; after initialization: mean abs error "

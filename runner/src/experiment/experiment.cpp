@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <thread>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -172,7 +173,7 @@ std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const Scenario
 
 RunSummary run_experiment(const ScenarioConfig& config, const std::string& directory,
                           std::shared_ptr<const process::GroundTruth> truth,
-                          const std::function<void(double, double, const std::string&)>& progress) {
+                          const std::function<void(double, double, const std::string&)>& progress, const RunPacing& pacing) {
   const auto wall0 = std::chrono::steady_clock::now();
   fs::create_directories(directory);
   const fs::path dir(directory);
@@ -290,6 +291,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
 
   double t = 0;
   long steps = 0, captures = 0;
+  double max_lateness = 0;
   double last_progress = -1e9;
   const auto step_to = [&](double target) {
     while (t + dt <= target + 1e-9 && t + dt <= t_end + 1e-9) {
@@ -297,6 +299,14 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       apply_step(*belief, s);
       t += dt;
       ++steps;
+      if (pacing.realtime_rate > 0) {
+        // Hardware in the loop: virtual time t must not run ahead of the wall clock.
+        const auto due = wall0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                     std::chrono::duration<double>(t / pacing.realtime_rate));
+        const auto now = std::chrono::steady_clock::now();
+        if (now < due) std::this_thread::sleep_until(due);
+        else max_lateness = std::max(max_lateness, std::chrono::duration<double>(now - due).count());
+      }
       log_row(t, false, !dense);
       if (progress && t - last_progress >= 5) {
         last_progress = t;
@@ -497,6 +507,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     s.mean_abs_err_ext = s.mean_abs_err_int = s.max_abs_err_ext = s.max_abs_err_int = s.mean_var = NAN;
   }
   s.directory = directory;
+  s.max_lateness = max_lateness;
   nlohmann::json j;
   j["fieldsense_version"] = version();
   j["git_commit"] = git_commit();
@@ -505,6 +516,8 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   j["simulated_s"] = s.simulated_seconds;
   j["wall_s"] = s.wall_seconds;
   j["real_time_factor"] = s.simulated_seconds / std::max(1e-9, s.wall_seconds);
+  j["paced_rate"] = pacing.realtime_rate;
+  if (pacing.realtime_rate > 0) j["max_lateness_s"] = max_lateness;
   j["steps"] = s.steps;
   j["captures"] = s.captures;
   j["initialization_end_s"] = init_end;

@@ -22,6 +22,7 @@ struct RunSummary {
   /// Time averages after the initialization period (K, K²).
   double mean_abs_err_ext = 0, mean_abs_err_int = 0, max_abs_err_ext = 0, max_abs_err_int = 0, mean_var = 0;
   std::string directory;
+  double max_lateness = 0;  ///< s, with pacing: the largest wall-clock lag behind the paced schedule
 };
 
 /// The ground truth of a scenario: `ground_truth.file` if set, else the
@@ -30,11 +31,21 @@ struct RunSummary {
 std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const ScenarioConfig& config, std::ostream& log,
                                                                   bool quiet);
 
+/// How the loop's virtual time relates to the wall clock.
+struct RunPacing {
+  /// 0: virtual time, as fast as the machine allows (the default); r > 0:
+  /// each filter step waits until the wall clock has advanced by dt / r since
+  /// the start (1 = real time, for hardware in the loop). A step that is
+  /// late does not wait; lateness is reported in the summary.
+  double realtime_rate = 0;
+};
+
 /// Runs the experiment into `directory` (created). `progress(t, t_end,
 /// line)` is called every few simulated seconds.
 RunSummary run_experiment(const ScenarioConfig& config, const std::string& directory,
                           std::shared_ptr<const process::GroundTruth> truth,
-                          const std::function<void(double, double, const std::string&)>& progress = {});
+                          const std::function<void(double, double, const std::string&)>& progress = {},
+                          const RunPacing& pacing = {});
 
 /// The estimator model's noise against a ground truth (issue 4's
 /// calibration): the model stepped from the true state at every dt; the
