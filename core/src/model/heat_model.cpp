@@ -106,7 +106,15 @@ ThermalNetwork DepositionHeatModel::network(const std::vector<int>& ids, double 
             net.fixed_G[k] += mat.conductivity * face[2] / h[2];
             net.fixed_T[k] = boundary_T_[q];
           } else if (q < 0) {
-            net.fixed_G[k] += mat.conductivity * face[2] / (0.5 * h[2]);
+            // The substrate as a semi-infinite solid at its initial
+            // temperature under a surface held at T since the deposition:
+            // flux k (T − T_s) / √(π α τ), τ the time since the point was
+            // laid (the classic conduction solution), capped at the
+            // half-cell conductance for small τ.
+            const double alpha = mat.conductivity / (mat.density * mat.specific_heat);
+            const double tau = std::max(0.0, t - p.deposition_time[static_cast<size_t>(g)]);
+            const double depth = std::max(0.5 * h[2], std::sqrt(std::numbers::pi * alpha * tau));
+            net.fixed_G[k] += mat.conductivity * face[2] / depth;
             net.fixed_T[k] = mat.substrate_temperature;
           }
         } else if (q < 0 || !p.deposited(q, t)) {
@@ -123,7 +131,7 @@ void DepositionHeatModel::add_heat_input(ThermalNetwork& net, const std::vector<
   const geometry::AmPart& p = *part_;
   const double tm = 0.5 * (ta + tb);
   const int seg = p.path.segment_at(tm);
-  if (seg < 0) return;
+  if (seg < 0 || tm < p.path.segments[static_cast<size_t>(seg)].t_start || tm > p.path.segments[static_cast<size_t>(seg)].t_end) return;
   const double power = options_.heat_input_efficiency * p.path.segments[static_cast<size_t>(seg)].power;
   if (!(power > 0)) return;
   const Eigen::Vector3d torch = p.path.position(tm);
@@ -132,16 +140,16 @@ void DepositionHeatModel::add_heat_input(ThermalNetwork& net, const std::vector<
   for (size_t k = 0; k < ids.size(); ++k) {
     const int g = ids[k];
     if (!p.deposited(g, ta)) continue;
-    const double w = std::exp(-(p.points.p_WP.row(g).transpose() - torch).squaredNorm() / r2);
+    const double d2 = (p.points.p_WP.row(g).transpose() - torch).squaredNorm();
+    if (d2 > 6.25 * r2) continue;
+    const double w = std::exp(-d2 / r2);
     net.source[static_cast<Eigen::Index>(k)] = w;
     total += w;
   }
-  // Normalized so that a torch over a half-space of deposited points puts
-  // all its power in (Σ w = π^{3/2} r³ / (2 V) there); where less material
-  // is under the torch, only its share — the rest heats material outside
-  // the state.
-  const double half_space = std::pow(std::numbers::pi, 1.5) * r2 * options_.heat_input_radius / (2 * p.lattice_spacing.prod());
-  net.source *= power / std::max(total, half_space);
+  // All of it into the deposited points within 2.5 radii of the torch (the
+  // metal under the arc takes the heat); none there (nothing laid yet under
+  // the torch): no input.
+  if (total > 0) net.source *= power / total;
 }
 
 ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd& mean) {

@@ -61,6 +61,45 @@ TEST(ThermalNetwork, AdiabaticImplicitStepsConserveEnergy) {
   EXPECT_NEAR(net.energy(Tc) / e0, 1.0, 1e-7);
 }
 
+// The torch's heat input: the power the tool path gives, times the
+// efficiency, all of it into the deposited points near the torch; CVODE's
+// energy gain equals Σ Q · Δt.
+TEST(DepositionHeatModel, HeatInputEntersTheEnergyBalance) {
+  auto part = small_part(2);
+  HeatModelOptions o;
+  o.radiation = false;
+  o.heat_input_efficiency = 0.8;
+  DepositionHeatModel model(part, o);
+  std::vector<int> ids(static_cast<size_t>(part->points.size()));
+  for (size_t i = 0; i < ids.size(); ++i) ids[i] = static_cast<int>(i);
+  // A time in the middle of a depositing segment of the second layer.
+  double tm = -1, power = 0;
+  for (const auto& seg : part->path.segments)
+    if (seg.depositing() && seg.p_start.z() > part->path.segments.front().p_start.z() + 1e-6) {
+      tm = 0.5 * (seg.t_start + seg.t_end), power = seg.power;
+      break;
+    }
+  ASSERT_GT(tm, 0);
+  ThermalNetwork net = model.network(ids, part->path.end_time(), false);
+  net.convection = 0;
+  net.fixed_G.setZero();
+  model.add_heat_input(net, ids, tm - 0.05, tm + 0.05);
+  const double Q = net.source.sum();
+  EXPECT_NEAR(Q, 0.8 * power, 1e-9 * power);
+  Eigen::VectorXd T = random_temperatures(net.size(), 3);
+  const double e0 = net.energy(T);
+  CvodeOptions tight;
+  tight.relative_tolerance = 1e-10;
+  tight.absolute_tolerance = 1e-8;
+  NetworkIntegrator integ(net, tight);
+  integ.integrate(T, 0, 2.0);
+  EXPECT_NEAR((net.energy(T) - e0) / (Q * 2.0), 1.0, 1e-6);
+  // No power on a travel segment or before the path: no input.
+  ThermalNetwork off = model.network(ids, part->path.end_time(), false);
+  model.add_heat_input(off, ids, part->path.end_time() + 1, part->path.end_time() + 2);
+  EXPECT_EQ(off.source.sum(), 0.0);
+}
+
 TEST(ThermalNetwork, JacobianMatchesFiniteDifferences) {
   const ThermalNetwork net = two_layer_network(true);
   const Eigen::VectorXd T = random_temperatures(net.size(), 2);

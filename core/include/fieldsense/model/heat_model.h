@@ -68,8 +68,8 @@ struct HeatModelOptions {
   double torch_noise_radius = 0.004;  ///< m, Gaussian radius of the extra noise
   bool radiation = true;          ///< include ε σ (T⁴ − T_amb⁴)
   /// The torch's known heat input: efficiency × the tool path's power,
-  /// spread over the deposited state points with a Gaussian of this radius
-  /// around the torch (0 = no heat input, the paper's model).
+  /// spread over the deposited points within 2.5 radii of the torch with a
+  /// Gaussian of this radius (0 = no heat input, the paper's model).
   double heat_input_efficiency = 0;
   double heat_input_radius = 0.003;  ///< m
   CvodeOptions cvode;
