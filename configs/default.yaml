@@ -29,9 +29,9 @@ model:
   active_layers: 4
   dt: 0.15                     # s
   deposition_std: 50.0         # K
-  process_noise: 50.0          # K²/s (provisional: docs/model.md)
-  torch_noise: 0.0             # K²/s
-  torch_noise_radius: 0.004    # m
+  process_noise: 210.0         # K²/s (calibrated: docs/model.md)
+  torch_noise: 820000.0        # K²/s, extra at the torch (calibrated)
+  torch_noise_radius: 0.0015   # m (calibrated)
   heat_input_efficiency: 0.0   # torch power into the model (0: none)
   heat_input_radius: 0.003     # m
   radiation: true
@@ -42,7 +42,7 @@ model:
     max_steps: 100000
 filter:
   kind: sparse                 # sparse | dense
-  pattern_rings: 2
+  pattern_rings: 3
   padding_rings: 2
   compensate: false
   prediction: maxdet           # maxdet | truncate

@@ -68,10 +68,14 @@ if(FIELDSENSE_BUILD_RUNNER)
     SOURCES runner/robot/ur_kinematics_test.cpp runner/camera/camera_test.cpp
     LIBS fieldsense::runner)
 
-  # configs/small.yaml end to end (simulates its ground truth first).
-  fieldsense_add_test(runner_run_test
-    SOURCES runner/experiment/run_test.cpp
-    LIBS fieldsense::runner HDF5::HDF5 nlohmann_json::nlohmann_json)
+  # configs/small.yaml end to end (simulates its ground truth first, about a
+  # minute in the dev build; not under the sanitizers, where it would take
+  # most of CI's budget — the units it runs are all tested there).
+  if(NOT FIELDSENSE_SANITIZE)
+    fieldsense_add_test(runner_run_test
+      SOURCES runner/experiment/run_test.cpp
+      LIBS fieldsense::runner HDF5::HDF5 nlohmann_json::nlohmann_json)
+  endif()
 
   # The executable itself, as a user runs it.
   add_test(NAME fieldsense_version COMMAND fieldsense --version)

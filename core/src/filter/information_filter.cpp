@@ -117,9 +117,12 @@ void InformationFilter::remove_variables(const std::vector<int>& indices) {
   Ykk.setFromTriplets(tk.begin(), tk.end());
   Yll.setFromTriplets(tl.begin(), tl.end());
   Ylk.setFromTriplets(tlk.begin(), tlk.end());
-  // Exact marginal precision Ykk − Ykl Yll⁻¹ Ylk; its fill couples the kept
-  // points bordering the removed set densely, so it is kept on Ykk's
-  // pattern only (docs/filter.md).
+  // Exact marginal precision Ykk − Ykl Yll⁻¹ Ylk, fill included: the fill
+  // couples the kept points bordering the removed set (a dense block over
+  // the border, once per retired layer). Cutting it back to Ykk's pattern
+  // here lost positive definiteness on the AM runs; the next prediction's
+  // max-det projection brings the pattern back to the k-ring, positive
+  // definite by construction (docs/filter.md).
   std::vector<int> border;
   for (int c = 0; c < nk; ++c)
     if (Ylk.col(c).nonZeros() > 0) border.push_back(c);
@@ -130,15 +133,15 @@ void InformationFilter::remove_variables(const std::vector<int>& indices) {
     for (size_t b = 0; b < border.size(); ++b) B.col(static_cast<Eigen::Index>(b)) = Eigen::VectorXd(Ylk.col(border[b]));
     const Eigen::MatrixXd X = chol.solve(B);
     const Eigen::MatrixXd D = B.transpose() * X;  // Ykl Yll⁻¹ Ylk on the border
-    std::vector<int> pos(static_cast<size_t>(nk), -1);
-    for (size_t b = 0; b < border.size(); ++b) pos[static_cast<size_t>(border[b])] = static_cast<int>(b);
-    for (int c = 0; c < nk; ++c) {
-      if (pos[static_cast<size_t>(c)] < 0) continue;
-      for (SpMat::InnerIterator it(Ykk, c); it; ++it) {
-        const int r = pos[static_cast<size_t>(it.row())];
-        if (r >= 0) it.valueRef() -= D(r, pos[static_cast<size_t>(c)]);
-      }
-    }
+    std::vector<Eigen::Triplet<double>> td;
+    td.reserve(border.size() * border.size());
+    for (size_t b = 0; b < border.size(); ++b)
+      for (size_t a = 0; a < border.size(); ++a)
+        td.emplace_back(border[a], border[b], -0.5 * (D(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b)) +
+                                                      D(static_cast<Eigen::Index>(b), static_cast<Eigen::Index>(a))));
+    SpMat Dk(nk, nk);
+    Dk.setFromTriplets(td.begin(), td.end());
+    Ykk += Dk;
   }
   Eigen::VectorXd x(nk);
   for (int i = 0; i < n; ++i)

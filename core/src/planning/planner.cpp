@@ -1,5 +1,7 @@
 #include "fieldsense/planning/planner.h"
 
+#include "thread_scope.h"
+
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
@@ -130,6 +132,9 @@ std::vector<double> information_gains(const filter::Filter& belief, const std::v
   // One team only when the views' factorizations are worth it (~m³/3 flops each).
   double flops = 0;
   for (const auto& w : u.where) flops += std::pow(static_cast<double>(w.size()), 3) / 3;
+  // Serial: BLAS on one thread too (OpenBLAS' OpenMP build follows the
+  // calling thread's team size), so the result does not depend on it.
+  const fieldsense::detail::ThreadScope serial(!(flops > 2e7));
   std::exception_ptr error;  // an exception may not leave a parallel region
 #pragma omp parallel for schedule(dynamic, 1) if (flops > 2e7)
   for (long v = 0; v < nv; ++v) {

@@ -71,10 +71,10 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
       char buf[800];
       std::snprintf(buf, sizeof buf,
                     "{\"steps\": %ld, \"residuals\": %ld, \"process_noise_K2_per_s\": %.6g, \"process_noise_exterior_K2_per_s\": %.6g, "
-                    "\"process_noise_interior_K2_per_s\": %.6g, \"fit_process_noise_K2_per_s\": %.6g, \"fit_torch_noise_K2_per_s\": %.6g, "
+                    "\"process_noise_interior_K2_per_s\": %.6g, \"fit_process_noise_K2_per_s\": %.6g, \"fit_torch_noise_K2_per_s\": %.6g, \"fit_torch_noise_radius_m\": %.6g, "
                     "\"residual_mean_K\": %.6g, \"entering\": %ld, "
                     "\"deposition_mean_K\": %.6g, \"deposition_std_K\": %.6g}\n",
-                    c.steps, c.residuals, c.process_noise, c.process_noise_exterior, c.process_noise_interior, c.torch_fit_noise, c.torch_fit_extra, c.residual_mean, c.entering,
+                    c.steps, c.residuals, c.process_noise, c.process_noise_exterior, c.process_noise_interior, c.torch_fit_noise, c.torch_fit_extra, c.torch_fit_radius, c.residual_mean, c.entering,
                     c.deposition_mean, c.deposition_std);
       std::string out = buf;
       out.pop_back();  // "}\n"

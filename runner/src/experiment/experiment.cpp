@@ -542,8 +542,13 @@ NoiseCalibration calibrate_noise(const ScenarioConfig& config, const process::Gr
   long ne = 0, ni = 0;
   // Least squares of r² on [dt, dt·g] with g = exp(−d²/r_t²) (the model's
   // torch-noise shape): the normal equations' sums.
-  double Sg = 0, Sgg = 0, Sr = 0, Srg = 0;
-  const double rt2 = config.model.torch_noise_radius * config.model.torch_noise_radius;
+  // One set of sums per candidate radius r_t; the best fit is reported.
+  const std::vector<double> radii = {0.001, 0.0015, 0.002, 0.003, 0.004, 0.006, 0.008};
+  struct Sums {
+    double Sg = 0, Sgg = 0, Srg = 0;
+  };
+  std::vector<Sums> fit(radii.size());
+  double Sr = 0, Srr = 0;
   for (double e : {0.002, 0.004, 0.008, 0.016, 0.032, 1e9}) c.by_distance.push_back({e, 0, 0, 0});
   for (double e : {0.5, 1.0, 3.0, 10.0, 30.0, 1e9}) c.by_age.push_back({e, 0, 0, 0});
   const auto truth_of = [&](const std::vector<int>& ids, double t) {
@@ -576,7 +581,6 @@ NoiseCalibration calibrate_noise(const ScenarioConfig& config, const process::Gr
       }
       sum += r, sum2 += r * r, ++c.residuals;
       const double d2 = (part->points.p_WP.row(g).transpose() - torch).squaredNorm();
-      const double gk = std::exp(-d2 / rt2);
       for (auto& b : c.by_distance)
         if (d2 <= b.edge * b.edge) {
           ++b.count, b.q += r * r, b.mean += r;
@@ -588,7 +592,11 @@ NoiseCalibration calibrate_noise(const ScenarioConfig& config, const process::Gr
           ++b.count, b.q += r * r, b.mean += r;
           break;
         }
-      Sg += gk, Sgg += gk * gk, Sr += r * r, Srg += r * r * gk;
+      Sr += r * r, Srr += r * r * r * r;
+      for (size_t a = 0; a < radii.size(); ++a) {
+        const double gk = std::exp(-d2 / (radii[a] * radii[a]));
+        fit[a].Sg += gk, fit[a].Sgg += gk * gk, fit[a].Srg += r * r * gk;
+      }
       if (part->exterior(g, t + dt)) sum2e += r * r, ++ne;
       else sum2i += r * r, ++ni;
     }
@@ -600,11 +608,20 @@ NoiseCalibration calibrate_noise(const ScenarioConfig& config, const process::Gr
     c.residual_mean = sum / c.residuals;
   }
   if (c.residuals > 0) {
-    const double N = static_cast<double>(c.residuals), det = N * Sgg - Sg * Sg;
-    c.torch_fit_noise = c.process_noise, c.torch_fit_extra = 0;
-    if (det > 1e-12 * N * Sgg) {
-      const double q = (Sgg * Sr - Sg * Srg) / det / dt, qt = (N * Srg - Sg * Sr) / det / dt;
-      if (q > 0 && qt > 0) c.torch_fit_noise = q, c.torch_fit_extra = qt;
+    // Least squares of r² ≈ dt·(q + q_t·g) (q, q_t ≥ 0) for each radius;
+    // the smallest sum of squared misfits wins.
+    const double N = static_cast<double>(c.residuals);
+    c.torch_fit_noise = c.process_noise, c.torch_fit_extra = 0, c.torch_fit_radius = config.model.torch_noise_radius;
+    double best = Srr - Sr * Sr / N;  // q alone
+    for (size_t a = 0; a < radii.size(); ++a) {
+      const Sums& f = fit[a];
+      const double det = N * f.Sgg - f.Sg * f.Sg;
+      if (!(det > 1e-12 * N * f.Sgg)) continue;
+      const double A = (f.Sgg * Sr - f.Sg * f.Srg) / det, B = (N * f.Srg - f.Sg * Sr) / det;  // dt·q, dt·q_t
+      if (!(A > 0 && B > 0)) continue;
+      // Σ (r² − A − B g)² = Srr − 2(A Sr + B Srg) + A² N + 2AB Sg + B² Sgg
+      const double misfit = Srr - 2 * (A * Sr + B * f.Srg) + A * A * N + 2 * A * B * f.Sg + B * B * f.Sgg;
+      if (misfit < best) best = misfit, c.torch_fit_noise = A / dt, c.torch_fit_extra = B / dt, c.torch_fit_radius = radii[a];
     }
   }
   for (auto* bins : {&c.by_distance, &c.by_age})

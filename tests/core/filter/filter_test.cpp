@@ -216,7 +216,8 @@ TEST(InformationFilter, UntruncatedPredictionEqualsTheDenseFilter) {
   EXPECT_LT((sparse.mean() - dense.mean()).cwiseAbs().maxCoeff(), 1e-7);
 }
 
-// The first prediction from independent priors is exact on the 2-ring:
+// The first prediction from independent priors is exact on the 2-ring (and
+// so on the default pattern, which contains it):
 // Y⁻ = Mᵀ (P₀ + W)⁻¹ M has the pattern of MᵀM.
 TEST(InformationFilter, FirstPredictionIsExactOnTheTwoRing) {
   GridProblem g;
@@ -228,7 +229,7 @@ TEST(InformationFilter, FirstPredictionIsExactOnTheTwoRing) {
   sparse.predict(g.M, W, sparse.mean());
   dense.predict(g.M, W, dense.mean());
   EXPECT_LT(compare(sparse, dense).max_rel, 1e-10);
-  EXPECT_EQ(sparse.summary().pattern_rings_used, 2);
+  EXPECT_EQ(sparse.summary().pattern_rings_used, InformationFilterOptions{}.pattern_rings);
   EXPECT_GT(sparse.summary().factor_flops, 0);
 }
 

@@ -102,13 +102,21 @@ void SmallRun::metrics_columns_time_dimension_and_errors() {
     if (meas) EXPECT_NEAR(t, prev, 1e-9) << "row " << r;
     else EXPECT_NEAR(t - prev, r == 0 ? t + 1 : config_->model.dt, 1e-3) << "row " << r;
     prev = t;
-    int top = -1;
-    for (int p = 0; p < part.points.size(); ++p)
-      if (part.deposition_time[static_cast<size_t>(p)] <= t + 1e-9) top = std::max(top, part.layer[static_cast<size_t>(p)]);
-    int expect = 0;
-    for (int p = 0; p < part.points.size(); ++p)
-      expect += part.deposition_time[static_cast<size_t>(p)] <= t + 1e-9 && part.layer[static_cast<size_t>(p)] >= top - L + 1;
-    ASSERT_EQ(static_cast<int>(m.at(r, "n_active")), expect) << "t = " << t;
+    // The window at t (points deposited exactly at a step time may fall on
+    // either side of it in floating point: a ±1 µs band).
+    const auto window = [&](double tt) {
+      int top = -1;
+      for (int p = 0; p < part.points.size(); ++p)
+        if (part.deposition_time[static_cast<size_t>(p)] <= tt) top = std::max(top, part.layer[static_cast<size_t>(p)]);
+      int count = 0;
+      for (int p = 0; p < part.points.size(); ++p)
+        count += part.deposition_time[static_cast<size_t>(p)] <= tt && part.layer[static_cast<size_t>(p)] >= top - L + 1;
+      return count;
+    };
+    const int lo = std::min(window(t - 1e-6), window(t + 1e-6)), hi = std::max(window(t - 1e-6), window(t + 1e-6));
+    const int n = static_cast<int>(m.at(r, "n_active"));
+    ASSERT_TRUE(n >= lo && n <= hi) << "t = " << t << ": " << n << " active, the window holds " << lo << "–" << hi;
+    const int expect = n;
     if (expect > 0) {
       for (const char* c : {"max_abs_err_ext_K", "mean_abs_err_ext_K", "mean_var_K2", "nees"}) EXPECT_TRUE(std::isfinite(m.at(r, c))) << c;
     }

@@ -84,7 +84,7 @@ struct InformationFilterOptions {
   /// The information matrix is kept on the k-ring of the model's graph
   /// (the pattern of M): k = pattern_rings. Larger k: more accurate,
   /// costlier (docs/filter.md has the measurements).
-  int pattern_rings = 2;
+  int pattern_rings = 3;
   /// Extra rings on which the intermediate S = (P + W)⁻¹ is computed before
   /// the one truncation; 2 makes Mᵀ S M exact on the k-ring.
   int padding_rings = 2;

@@ -58,10 +58,10 @@ struct NoiseCalibration {
   double process_noise_exterior = 0;  ///< K²/s
   double process_noise_interior = 0;  ///< K²/s
   double residual_mean = 0;           ///< K, bias of the one-step prediction
-  /// E[r²]/dt fitted as q + q_t·exp(−d²/r_t²), d the distance to the torch
-  /// and r_t = model.torch_noise_radius: the values for model.process_noise
-  /// and model.torch_noise.
-  double torch_fit_noise = 0, torch_fit_extra = 0;
+  /// E[r²]/dt fitted as q + q_t·exp(−d²/r_t²), d the distance to the torch,
+  /// r_t the best of a few radii: the values for model.process_noise,
+  /// model.torch_noise and model.torch_noise_radius.
+  double torch_fit_noise = 0, torch_fit_extra = 0, torch_fit_radius = 0;
   /// E[r²]/dt by distance to the torch: bins up to `edge` m.
   struct Bin {
     double edge = 0;
