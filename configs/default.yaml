@@ -29,7 +29,7 @@ model:
   active_layers: 4
   dt: 0.15                     # s
   deposition_std: 50.0         # K
-  process_noise: 210.0         # K²/s (calibrated: docs/model.md)
+  process_noise: 1300.0        # K²/s (calibrated: docs/model.md)
   torch_noise: 820000.0        # K²/s, extra at the torch (calibrated)
   torch_noise_radius: 0.0015   # m (calibrated)
   heat_input_efficiency: 0.0   # torch power into the model (0: none)

@@ -63,7 +63,7 @@ struct HeatModelOptions {
   double deposition_std = 50;     ///< prior standard deviation of a new point, K
   /// Process-noise intensity q (K²/s): W_k = q·dt per point (calibrated
   /// against the ground truth: docs/model.md "Calibration").
-  double process_noise = 210;
+  double process_noise = 1300;
   double torch_noise = 820000;    ///< extra intensity at the torch, K²/s (calibrated)
   double torch_noise_radius = 0.0015;  ///< m, Gaussian radius of the extra noise (calibrated)
   bool radiation = true;          ///< include ε σ (T⁴ − T_amb⁴)
