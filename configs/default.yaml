@@ -111,6 +111,7 @@ planning:
   standoff: 0.3                # m
   targets: 24
   sphere_views: 24
+  predict_to_arrival: true     # score views on the belief predicted to the arrival time
 ground_truth:
   file: ""                     # empty: simulate and cache
   cache_dir: runs/cache

@@ -488,6 +488,14 @@ Eigen::MatrixXd InformationFilter::covariance_block(const std::vector<int>& idx)
   return 0.5 * (B + B.transpose());
 }
 
+std::unique_ptr<Filter> InformationFilter::clone() const {
+  auto c = std::make_unique<InformationFilter>(options_);
+  c->x_ = x_;
+  c->Y_ = Y_;
+  c->summary_ = summary_;
+  return c;
+}
+
 double InformationFilter::log_det_information() const { return factor().chol.log_det(); }
 
 double InformationFilter::nees(const Eigen::VectorXd& x_true) const {

@@ -293,11 +293,15 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   double t = 0;
   long steps = 0, captures = 0;
   double max_lateness = 0;
+  SpMat last_M;            // the last step's linearization, for the prediction to the arrival time
+  Eigen::VectorXd last_W;
+  double horizon = config.robot.settle_time;  // expected travel + settle of the next move
   double last_progress = -1e9;
   const auto step_to = [&](double target) {
     while (t + dt <= target + 1e-9 && t + dt <= t_end + 1e-9) {
       const model::ModelStep s = model.step(t, t + dt, belief->mean());
       apply_step(*belief, s);
+      last_M = s.M, last_W = s.W;
       t += dt;
       ++steps;
       if (pacing.realtime_rate > 0) {
@@ -356,6 +360,21 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       }
       return sensing::raycast_visibility(*scene_at(t), Pv, N, X_WC, cam.intrinsics(), vis);
     };
+    // The belief the views are scored on: predicted to the expected arrival
+    // time with one lumped implicit step of the last linearization,
+    // M_τ = I + (τ/dt)(M − I), W_τ = (τ/dt) W (points entering or leaving
+    // meanwhile are not anticipated).
+    std::unique_ptr<filter::Filter> predicted;
+    const filter::Filter* planned = belief.get();
+    if (config.planning.predict_to_arrival && horizon > 0 && last_M.rows() == n && last_W.size() == n) {
+      predicted = belief->clone();
+      SpMat I(n, n);
+      I.setIdentity();
+      const double ratio = horizon / dt;
+      const SpMat Mt = I + ratio * (last_M - I);
+      predicted->predict(Mt, ratio * last_W, predicted->mean());
+      planned = predicted.get();
+    }
     // Candidates and the choice.
     std::vector<planning::CandidateView> cands;
     const auto add_paper = [&](int k) {
@@ -368,7 +387,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     };
     const std::string& pol = config.run.policy;
     if (pol == "max_value" || pol == "max_uncertainty") {
-      const Eigen::VectorXd score = pol == "max_value" ? belief->mean() : belief->marginal_variances();
+      const Eigen::VectorXd score = pol == "max_value" ? planned->mean() : planned->marginal_variances();
       std::vector<int> order = eligible;
       std::sort(order.begin(), order.end(), [&](int a, int b) { return score[a] > score[b]; });
       for (size_t r = 0; r < order.size() && r < 20; ++r) add_paper(order[r]);
@@ -405,7 +424,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     } else if (pol == "max_information" || pol == "information_rate") {
       std::vector<sensing::Observation> obs;
       for (const auto& v : reachable) obs.push_back(observe(v.X_WC));
-      const std::vector<double> ig = planning::information_gains(*belief, obs);
+      const std::vector<double> ig = planning::information_gains(*planned, obs);
       chosen = planning::best_view(ig, reachable, policy_info, config.robot.settle_time);
       predicted_ig = ig[static_cast<size_t>(chosen)];
     }
@@ -415,6 +434,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       wait(1.0);
       continue;
     }
+    horizon = move.duration + config.robot.settle_time;
     // Travel and settle while the deposition and the filter go on; the
     // capture is at the first filter step after arrival + settle.
     step_to(t + std::ceil((move.duration + config.robot.settle_time) / dt - 1e-9) * dt);

@@ -52,6 +52,7 @@ void visit_experiment(V& v, C& c) {
   v.field("standoff", c.planning.standoff, 0.0, 2.0, true);
   v.field("targets", c.planning.targets, 1, 10000);
   v.field("sphere_views", c.planning.sphere_views, 0, 100000);
+  v.field("predict_to_arrival", c.planning.predict_to_arrival);
   v.end_section();
   v.begin_section("ground_truth");
   v.field("file", c.ground_truth.file);

@@ -216,6 +216,28 @@ TEST(InformationFilter, UntruncatedPredictionEqualsTheDenseFilter) {
   EXPECT_LT((sparse.mean() - dense.mean()).cwiseAbs().maxCoeff(), 1e-7);
 }
 
+// clone(): an independent copy — predicting it leaves the original as it
+// was, and the sparse copy predicts as the dense copy does.
+TEST(InformationFilter, CloneIsIndependent) {
+  GridProblem g;
+  const Eigen::VectorXd W = Eigen::VectorXd::Constant(g.n(), 67 * g.dt);
+  InformationFilter sparse;
+  DenseKalmanFilter dense;
+  sparse.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
+  dense.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
+  sparse.predict(g.M, W, sparse.mean());
+  dense.predict(g.M, W, dense.mean());
+  const Eigen::VectorXd before = sparse.marginal_variances();
+  std::unique_ptr<Filter> sc = sparse.clone(), dc = dense.clone();
+  sc->predict(g.M, W, sc->mean());
+  dc->predict(g.M, W, dc->mean());
+  EXPECT_EQ(sparse.marginal_variances(), before);
+  EXPECT_LT((dense.marginal_variances() - before).cwiseQuotient(before).cwiseAbs().maxCoeff(), 1e-10);
+  const Eigen::VectorXd after = sc->marginal_variances();
+  EXPECT_GT((after - before).cwiseAbs().maxCoeff(), 1.0);  // the copy moved
+  EXPECT_LT((after - dc->marginal_variances()).cwiseQuotient(dc->marginal_variances()).cwiseAbs().maxCoeff(), 1e-3);
+}
+
 // The first prediction from independent priors is exact on the 2-ring (and
 // so on the default pattern, which contains it):
 // Y⁻ = Mᵀ (P₀ + W)⁻¹ M has the pattern of MᵀM.

@@ -44,6 +44,10 @@ class Filter {
 
   /// (x − x̂)ᵀ P⁻¹ (x − x̂) against a true state.
   virtual double nees(const Eigen::VectorXd& x_true) const = 0;
+
+  /// An independent copy of the belief (e.g. to predict it to the time a
+  /// camera will arrive and score views on it, leaving this one as it is).
+  virtual std::unique_ptr<Filter> clone() const = 0;
 };
 
 /// Checks z and V of an update (finite, V > 0, sizes), naming the index.
@@ -63,6 +67,7 @@ class DenseKalmanFilter final : public Filter {
   Eigen::MatrixXd covariance_block(const std::vector<int>& indices) const override;
   double log_det_information() const override;
   double nees(const Eigen::VectorXd& x_true) const override;
+  std::unique_ptr<Filter> clone() const override { return std::make_unique<DenseKalmanFilter>(*this); }
   const Eigen::MatrixXd& covariance() const { return P_; }
 
  private:
@@ -127,6 +132,9 @@ class InformationFilter final : public Filter {
   Eigen::MatrixXd covariance_block(const std::vector<int>& indices) const override;
   double log_det_information() const override;
   double nees(const Eigen::VectorXd& x_true) const override;
+  /// The mean and Y (and the options); factorizations and the prediction's
+  /// analyses are redone on the copy's first use.
+  std::unique_ptr<Filter> clone() const override;
 
   /// Y (both triangles stored).
   const Eigen::SparseMatrix<double>& information() const { return Y_; }

@@ -45,6 +45,9 @@ struct PlanningConfig {
   double standoff = 0.3;  ///< m, paper-rule distance from the target point
   int targets = 24;       ///< paper-rule candidates (exterior points, evenly spread) for the information policies
   int sphere_views = 24;  ///< hemisphere candidates around the part
+  /// Score views on the belief predicted to the expected arrival time (the
+  /// previous move's travel + settle), not on the current one.
+  bool predict_to_arrival = true;
 };
 struct GroundTruthConfig {
   std::string file;                     ///< an HDF5 table; empty: simulate the scenario and cache it
