@@ -1,8 +1,12 @@
 // `fieldsense run [CONFIG]` (the experiment, docs/outputs.md) and
 // `fieldsense report DIR` (re-draws the figure and report of a run).
+#include <unistd.h>
+
+#include <algorithm>
 #include <chrono>
 #include <ctime>
 #include <filesystem>
+#include <iostream>
 #include <ostream>
 
 #include "commands.h"
@@ -43,11 +47,23 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
       ctx.err << "fieldsense: running " << config.name << " (policy " << config.run.policy << ", filter " << config.filter_kind
               << ") into " << dir << "\n";
       ctx.err.flush();
-      const RunSummary s = run_experiment(config, dir, truth, [&](double, double, const std::string& line) {
+      // On a terminal: one line redrawn in place with a bar; otherwise (a log
+      // file, CI) plain lines every 5 simulated seconds.
+      const bool tty = &ctx.err == &std::cerr && ::isatty(2);
+      bool drew = false;
+      const RunSummary s = run_experiment(config, dir, truth, [&](double t, double t_end, const std::string& line) {
         if (a.quiet) return;
-        ctx.err << "fieldsense: " << line << "\n";
+        if (tty) {
+          const int width = 24, done = static_cast<int>(width * std::clamp(t / std::max(1e-9, t_end), 0.0, 1.0));
+          ctx.err << "\r\033[K[" << std::string(static_cast<size_t>(done), '#') << std::string(static_cast<size_t>(width - done), '.')
+                  << "] " << line;
+          drew = true;
+        } else {
+          ctx.err << "fieldsense: " << line << "\n";
+        }
         ctx.err.flush();
       }, RunPacing{a.realtime});
+      if (drew) ctx.err << "\n";
       char buf[400];
       std::snprintf(buf, sizeof buf,
                     "%s: %.1f s simulated in %.1f s wall (%.1f× real time), %ld captures; after initialization: mean abs error "

@@ -257,10 +257,12 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     for (size_t k = 0; k < ids.size(); ++k) P.row(static_cast<Eigen::Index>(k)) = part->points.p_WP.row(ids[k]);
     return P;
   };
+  Err last_err;  // the last logged row's errors, for the progress line
   const auto log_row = [&](double t, bool measured, bool with_nees) {
     const auto& ids = model.active();
     const int n = static_cast<int>(ids.size());
-    Err e;
+    Err& e = last_err;
+    e = Err{};
     double nees = NAN;
     if (n > 0) {
       const Eigen::VectorXd T = truth->temperatures(active_positions(), t);
@@ -315,9 +317,13 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       log_row(t, false, !dense);
       if (progress && t - last_progress >= 5) {
         last_progress = t;
-        char buf[160];
-        std::snprintf(buf, sizeof buf, "t = %.1f / %.1f s, %d points, %ld captures", t, t_end, static_cast<int>(model.active().size()),
-                      captures);
+        // Simulated vs wall time, the ETA at the rate so far, the current errors.
+        const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+        const double rate = t / std::max(1e-9, wall);
+        char buf[240];
+        std::snprintf(buf, sizeof buf, "t = %.1f / %.1f s (wall %.0f s, %.2f× real time, ETA %.0f s), %d points, %ld captures, mean error %.1f K ext / %.1f K int",
+                      t, t_end, wall, rate, (t_end - t) / std::max(1e-9, rate), static_cast<int>(model.active().size()), captures,
+                      last_err.mean_ext, last_err.mean_int);
         progress(t, t_end, buf);
       }
     }
