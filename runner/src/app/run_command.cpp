@@ -9,6 +9,8 @@
 #include <iostream>
 #include <ostream>
 
+#include <nlohmann/json.hpp>
+
 #include "commands.h"
 #include "fieldsense/runner/experiment/experiment.h"
 
@@ -84,30 +86,23 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
       const ScenarioConfig config = load_scenario(cal->config, cal->set);
       const auto truth = scenario_ground_truth(config, ctx.err, cal->quiet);
       const NoiseCalibration c = calibrate_noise(config, *truth);
-      char buf[800];
-      std::snprintf(buf, sizeof buf,
-                    "{\"steps\": %ld, \"residuals\": %ld, \"process_noise_K2_per_s\": %.6g, \"process_noise_exterior_K2_per_s\": %.6g, "
-                    "\"process_noise_interior_K2_per_s\": %.6g, \"fit_process_noise_K2_per_s\": %.6g, \"fit_torch_noise_K2_per_s\": %.6g, \"fit_torch_noise_radius_m\": %.6g, "
-                    "\"residual_mean_K\": %.6g, \"entering\": %ld, "
-                    "\"deposition_mean_K\": %.6g, \"deposition_std_K\": %.6g}\n",
-                    c.steps, c.residuals, c.process_noise, c.process_noise_exterior, c.process_noise_interior, c.torch_fit_noise, c.torch_fit_extra, c.torch_fit_radius, c.residual_mean, c.entering,
-                    c.deposition_mean, c.deposition_std);
-      std::string out = buf;
-      out.pop_back();  // "}\n"
-      out.pop_back();
-      out += ", \"by_torch_distance\": [";
-      for (size_t b = 0; b < c.by_distance.size(); ++b) {
-        std::snprintf(buf, sizeof buf, "%s{\"up_to_m\": %.6g, \"count\": %ld, \"q_K2_per_s\": %.6g, \"mean_K\": %.6g}", b ? ", " : "",
-                      c.by_distance[b].edge, c.by_distance[b].count, c.by_distance[b].q, c.by_distance[b].mean);
-        out += buf;
-      }
-      out += "], \"by_age\": [";
-      for (size_t b = 0; b < c.by_age.size(); ++b) {
-        std::snprintf(buf, sizeof buf, "%s{\"up_to_s\": %.6g, \"count\": %ld, \"q_K2_per_s\": %.6g, \"mean_K\": %.6g}", b ? ", " : "",
-                      c.by_age[b].edge, c.by_age[b].count, c.by_age[b].q, c.by_age[b].mean);
-        out += buf;
-      }
-      ctx.out << out << "]}\n";
+      nlohmann::json j = {{"steps", c.steps},
+                          {"residuals", c.residuals},
+                          {"process_noise_K2_per_s", c.process_noise},
+                          {"process_noise_exterior_K2_per_s", c.process_noise_exterior},
+                          {"process_noise_interior_K2_per_s", c.process_noise_interior},
+                          {"fit_process_noise_K2_per_s", c.torch_fit_noise},
+                          {"fit_torch_noise_K2_per_s", c.torch_fit_extra},
+                          {"fit_torch_noise_radius_m", c.torch_fit_radius},
+                          {"residual_mean_K", c.residual_mean},
+                          {"entering", c.entering},
+                          {"deposition_mean_K", c.deposition_mean},
+                          {"deposition_std_K", c.deposition_std}};
+      for (const auto& b : c.by_distance)
+        j["by_torch_distance"].push_back({{"up_to_m", b.edge}, {"count", b.count}, {"q_K2_per_s", b.q}, {"mean_K", b.mean}});
+      for (const auto& b : c.by_age)
+        j["by_age"].push_back({{"up_to_s", b.edge}, {"count", b.count}, {"q_K2_per_s", b.q}, {"mean_K", b.mean}});
+      ctx.out << j.dump() << "\n";
       return 0;
     };
   });

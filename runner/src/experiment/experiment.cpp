@@ -607,17 +607,15 @@ NoiseCalibration calibrate_noise(const ScenarioConfig& config, const process::Gr
       }
       sum += r, sum2 += r * r, ++c.residuals;
       const double d2 = (part->points.p_WP.row(g).transpose() - torch).squaredNorm();
-      for (auto& b : c.by_distance)
-        if (d2 <= b.edge * b.edge) {
-          ++b.count, b.q += r * r, b.mean += r;
-          break;
-        }
-      const double age = t + dt - part->deposition_time[static_cast<size_t>(g)];
-      for (auto& b : c.by_age)
-        if (age <= b.edge) {
-          ++b.count, b.q += r * r, b.mean += r;
-          break;
-        }
+      const auto add = [r](std::vector<NoiseCalibration::Bin>& bins, double value) {
+        for (auto& b : bins)
+          if (value <= b.edge) {
+            ++b.count, b.q += r * r, b.mean += r;
+            return;
+          }
+      };
+      add(c.by_distance, std::sqrt(d2));
+      add(c.by_age, t + dt - part->deposition_time[static_cast<size_t>(g)]);
       Sr += r * r, Srr += r * r * r * r;
       for (size_t a = 0; a < radii.size(); ++a) {
         const double gk = std::exp(-d2 / (radii[a] * radii[a]));

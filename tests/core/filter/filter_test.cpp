@@ -216,17 +216,25 @@ TEST(InformationFilter, UntruncatedPredictionEqualsTheDenseFilter) {
   EXPECT_LT((sparse.mean() - dense.mean()).cwiseAbs().maxCoeff(), 1e-7);
 }
 
+// Both filters after one prediction from independent 1000 ± 50 K priors.
+struct FirstPrediction {
+  GridProblem g;
+  Eigen::VectorXd W = Eigen::VectorXd::Constant(g.n(), 67 * g.dt);
+  InformationFilter sparse;
+  DenseKalmanFilter dense;
+  FirstPrediction() {
+    sparse.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
+    dense.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
+    sparse.predict(g.M, W, sparse.mean());
+    dense.predict(g.M, W, dense.mean());
+  }
+};
+
 // clone(): an independent copy — predicting it leaves the original as it
 // was, and the sparse copy predicts as the dense copy does.
 TEST(InformationFilter, CloneIsIndependent) {
-  GridProblem g;
-  const Eigen::VectorXd W = Eigen::VectorXd::Constant(g.n(), 67 * g.dt);
-  InformationFilter sparse;
-  DenseKalmanFilter dense;
-  sparse.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
-  dense.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
-  sparse.predict(g.M, W, sparse.mean());
-  dense.predict(g.M, W, dense.mean());
+  FirstPrediction f;
+  auto& [g, W, sparse, dense] = f;
   const Eigen::VectorXd before = sparse.marginal_variances();
   std::unique_ptr<Filter> sc = sparse.clone(), dc = dense.clone();
   sc->predict(g.M, W, sc->mean());
@@ -242,14 +250,8 @@ TEST(InformationFilter, CloneIsIndependent) {
 // so on the default pattern, which contains it):
 // Y⁻ = Mᵀ (P₀ + W)⁻¹ M has the pattern of MᵀM.
 TEST(InformationFilter, FirstPredictionIsExactOnTheTwoRing) {
-  GridProblem g;
-  const Eigen::VectorXd W = Eigen::VectorXd::Constant(g.n(), 67 * g.dt);
-  InformationFilter sparse;
-  DenseKalmanFilter dense;
-  sparse.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
-  dense.add_variables(Eigen::VectorXd::Constant(g.n(), 1000), Eigen::VectorXd::Constant(g.n(), 2500));
-  sparse.predict(g.M, W, sparse.mean());
-  dense.predict(g.M, W, dense.mean());
+  FirstPrediction f;
+  auto& [g, W, sparse, dense] = f;
   EXPECT_LT(compare(sparse, dense).max_rel, 1e-10);
   EXPECT_EQ(sparse.summary().pattern_rings_used, InformationFilterOptions{}.pattern_rings);
   EXPECT_GT(sparse.summary().factor_flops, 0);

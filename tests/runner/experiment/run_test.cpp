@@ -213,6 +213,26 @@ TEST(Run, SmallConfigEndToEnd) {
     SCOPED_TRACE("belief.h5");
     r.belief_file_layout();
   }
+  {
+    // calibrate on the same truth: every residual lands in exactly one bin
+    // of each split, and the bins' count-weighted intensities add up to
+    // the overall one; every point of the part enters the state once.
+    SCOPED_TRACE("calibrate");
+    const NoiseCalibration c = calibrate_noise(config, *truth);
+    ASSERT_GT(c.residuals, 1000);
+    for (const auto* bins : {&c.by_distance, &c.by_age}) {
+      long count = 0;
+      double q = 0;
+      for (const auto& b : *bins) count += b.count, q += b.q * static_cast<double>(b.count);
+      EXPECT_EQ(count, c.residuals);
+      EXPECT_NEAR(q / static_cast<double>(count), c.process_noise, 1e-9 * c.process_noise);
+    }
+    const geometry::AmPart part = geometry::make_am_part(config.part);
+    EXPECT_GT(c.entering, part.points.size() / 2);
+    EXPECT_LE(c.entering, part.points.size());
+    EXPECT_GT(c.torch_fit_noise, 0);
+    EXPECT_TRUE(std::isfinite(c.residual_mean));
+  }
   if (!::testing::Test::HasFailure()) fs::remove_all(r.dir_);
 }
 
