@@ -7,6 +7,7 @@ function(fieldsense_add_bench name)
   add_executable(${name} ${ARG_SOURCES})
   fieldsense_target_flags(${name})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # support/
   target_compile_definitions(${name} PRIVATE FIELDSENSE_SHARED_DATA_DIR="${FIELDSENSE_SHARED_DIR}/data")
 endfunction()
 
@@ -29,3 +30,16 @@ add_executable(filter_acceptance filter_acceptance.cpp)
 fieldsense_target_flags(filter_acceptance)
 target_link_libraries(filter_acceptance PRIVATE fieldsense_am_replay)
 fieldsense_add_bench(planning_bench SOURCES planning_bench.cpp LIBS fieldsense::core)
+
+# Runner-side suites: the ground-truth process, camera rendering, the
+# end-to-end loop (issue 10).
+if(FIELDSENSE_BUILD_RUNNER)
+  fieldsense_add_bench(process_bench SOURCES process_bench.cpp LIBS fieldsense::runner)
+  fieldsense_add_bench(camera_bench SOURCES camera_bench.cpp LIBS fieldsense::runner)
+  fieldsense_add_bench(loop_bench SOURCES loop_bench.cpp LIBS fieldsense::runner)
+  target_compile_definitions(loop_bench PRIVATE FIELDSENSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                FIELDSENSE_BENCH_CACHE="${PROJECT_BINARY_DIR}/bench_cache")
+endif()
+
+# The machine's ceilings (compute- and memory-bound, 1 and 2 threads).
+fieldsense_add_bench(machine_bench SOURCES machine_bench.cpp LIBS OpenMP::OpenMP_CXX)

@@ -3,6 +3,8 @@
 // symbolic analysis done once outside the timed loop, at 1 and 2 BLAS
 // threads. Reports CHOLMOD's flop count as GFLOP/s.
 #include <benchmark/benchmark.h>
+
+#include "support/rss.h"
 #include <cholmod.h>
 
 #include <stdexcept>
@@ -67,6 +69,7 @@ void BM_CholmodNumericFactor(benchmark::State& state) {
   cholmod_free_sparse(&a, &c);
   cholmod_finish(&c);
   fieldsense::set_blas_threads(1);
+  fieldsense::bench::report_peak_rss(state);
 }
 
 BENCHMARK(BM_CholmodNumericFactor)

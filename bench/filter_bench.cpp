@@ -9,9 +9,16 @@
 // The sparse prediction (max-det, the default) is timed in steady state:
 // repeated predictions of one filter, the pattern and the symbolic analyses
 // reused (the first prediction, which builds them, is not timed).
+//
+// Threads: the `threads` argument is the OpenMP team size (omp_set_num_threads,
+// as OMP_NUM_THREADS sets it for a user); 1 is the serial baseline of the
+// same run. Peak RSS per benchmark (bench/run runs each in its own process).
 #include <benchmark/benchmark.h>
+#include <omp.h>
 
 #include <cmath>
+
+#include "support/rss.h"
 
 #include "fieldsense/blas.h"
 #include "fieldsense/filter/filter.h"
@@ -54,6 +61,7 @@ SpMat selector(int n, int stride) {
 
 void BM_SparsePredict(benchmark::State& state) {
   set_blas_threads(1);
+  omp_set_num_threads(static_cast<int>(state.range(2)));
   const SpMat M = lattice_step(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
   const int n = static_cast<int>(M.rows());
   const Eigen::VectorXd W = Eigen::VectorXd::Constant(n, 10.0), x = Eigen::VectorXd::Constant(n, 1000);
@@ -64,10 +72,13 @@ void BM_SparsePredict(benchmark::State& state) {
   state.counters["n"] = n;
   state.counters["factor_nnz"] = static_cast<double>(f.summary().factor_nonzeros);
   state.counters["GFLOPs"] = benchmark::Counter(f.summary().factor_flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["threads"] = static_cast<double>(state.range(2));
+  bench::report_peak_rss(state);
 }
 
 void BM_SparseUpdateAndQueries(benchmark::State& state) {
   set_blas_threads(1);
+  omp_set_num_threads(static_cast<int>(state.range(3)));
   const SpMat M = lattice_step(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
   const int n = static_cast<int>(M.rows());
   const Eigen::VectorXd W = Eigen::VectorXd::Constant(n, 10.0), x = Eigen::VectorXd::Constant(n, 1000);
@@ -85,10 +96,12 @@ void BM_SparseUpdateAndQueries(benchmark::State& state) {
     if (what == 2) benchmark::DoNotOptimize(f.covariance_block(block));
   }
   state.counters["n"] = n;
+  state.counters["threads"] = static_cast<double>(state.range(3));
+  bench::report_peak_rss(state);
 }
 
 void BM_DensePredict(benchmark::State& state) {
-  set_blas_threads(1);
+  set_blas_threads(static_cast<int>(state.range(1)));
   const SpMat M = lattice_step(static_cast<int>(state.range(0)), 4);
   const int n = static_cast<int>(M.rows());
   const Eigen::VectorXd W = Eigen::VectorXd::Constant(n, 10.0), x = Eigen::VectorXd::Constant(n, 1000);
@@ -96,10 +109,12 @@ void BM_DensePredict(benchmark::State& state) {
   f.add_variables(x, Eigen::VectorXd::Constant(n, 2500));
   for (auto _ : state) f.predict(M, W, x);
   state.counters["n"] = n;
+  state.counters["threads"] = static_cast<double>(state.range(1));
+  bench::report_peak_rss(state);
 }
 
 void BM_DenseUpdate(benchmark::State& state) {
-  set_blas_threads(1);
+  set_blas_threads(static_cast<int>(state.range(1)));
   const int n = static_cast<int>(lattice_step(static_cast<int>(state.range(0)), 4).rows());
   filter::DenseKalmanFilter f;
   f.add_variables(Eigen::VectorXd::Constant(n, 1000), Eigen::VectorXd::Constant(n, 2500));
@@ -107,17 +122,31 @@ void BM_DenseUpdate(benchmark::State& state) {
   const Eigen::VectorXd V = Eigen::VectorXd::Constant(C.rows(), 9.0), z = Eigen::VectorXd::Constant(C.rows(), 990);
   for (auto _ : state) f.update(C, V, z);
   state.counters["n"] = n;
+  state.counters["threads"] = static_cast<double>(state.range(1));
+  bench::report_peak_rss(state);
 }
 
-// n, layers (4 volumetric, 1 surface-like)
-// Sizes stop at 4k while the max-det prediction is slower than the dense
-// filter there (docs/filter.md); the goals want 1k…256k.
-BENCHMARK(BM_SparsePredict)->ArgNames({"n", "layers"})->ArgsProduct({{1024, 4096}, {4, 1}})
+// Sizes: the sparse filter at 1k, 4k, 16k (the prediction's setup at 64k
+// takes tens of minutes today: docs/filter.md), threads 1 and 2 up to 4k;
+// the dense reference at 1k and 4k (its memory and n³ stop it there).
+void sparse_sizes(benchmark::internal::Benchmark* b, bool with_op) {
+  for (int n : {1024, 4096, 16384})
+    for (int layers : {4, 1})
+      for (int threads : {1, 2}) {
+        if ((n > 4096 || layers == 1) && threads == 2) continue;
+        if (n > 4096 && layers == 1) continue;
+        if (with_op)
+          for (int op : {0, 1, 2}) b->Args({n, layers, op, threads});
+        else
+          b->Args({n, layers, threads});
+      }
+}
+BENCHMARK(BM_SparsePredict)->ArgNames({"n", "layers", "threads"})->Apply([](auto* b) { sparse_sizes(b, false); })
     ->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_SparseUpdateAndQueries)->ArgNames({"n", "layers", "op"})->ArgsProduct({{1024, 4096, 16384}, {4}, {0, 1, 2}})
+BENCHMARK(BM_SparseUpdateAndQueries)->ArgNames({"n", "layers", "op", "threads"})->Apply([](auto* b) { sparse_sizes(b, true); })
     ->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_DensePredict)->ArgName("n")->Arg(1024)->Arg(4096)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
-BENCHMARK(BM_DenseUpdate)->ArgName("n")->Arg(1024)->Arg(4096)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+BENCHMARK(BM_DensePredict)->ArgNames({"n", "threads"})->ArgsProduct({{1024, 4096}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+BENCHMARK(BM_DenseUpdate)->ArgNames({"n", "threads"})->ArgsProduct({{1024, 4096}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 
 }  // namespace
 

@@ -2,6 +2,8 @@
 // points on the 3× refined bunny (~118k vertices; target < 1 s on one core),
 // the interior lattice, and the neighbourhood graphs.
 #include <benchmark/benchmark.h>
+
+#include "support/rss.h"
 #include <omp.h>
 
 #include <string>
@@ -34,6 +36,7 @@ void BM_ControlPointsRefinedBunny(benchmark::State& state) {
   state.counters["points"] = s.count;
   state.counters["grid_samples"] = s.grid_samples;
   state.counters["iterations"] = s.iterations;
+  fieldsense::bench::report_peak_rss(state);
 }
 BENCHMARK(BM_ControlPointsRefinedBunny)->ArgNames({"n", "threads"})->ArgsProduct({{1000, 10000}, {1, 2}})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
@@ -45,6 +48,7 @@ void BM_InteriorLattice(benchmark::State& state) {
   int count = 0;
   for (auto _ : state) count = interior_lattice(m, spacing).size();
   state.counters["points"] = count;
+  fieldsense::bench::report_peak_rss(state);
 }
 BENCHMARK(BM_InteriorLattice)->ArgNames({"per_unit", "threads"})->ArgsProduct({{2, 4}, {1, 2}})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
@@ -58,6 +62,7 @@ void BM_SurfaceGraphRefinedBunny(benchmark::State& state) {
   for (auto _ : state) edges = surface_graph(m, cp).edges.size();
   state.counters["points"] = cp.size();
   state.counters["edges"] = static_cast<double>(edges);
+  fieldsense::bench::report_peak_rss(state);
 }
 BENCHMARK(BM_SurfaceGraphRefinedBunny)->ArgName("n")->Arg(1000)->Arg(10000)->Unit(benchmark::kMillisecond);
 
@@ -71,6 +76,7 @@ void BM_LatticeGraph(benchmark::State& state) {
       for (int i = 0; i < side; ++i) ijk.push_back({i, j, k});
   for (auto _ : state) benchmark::DoNotOptimize(lattice_graph(ijk, Eigen::Vector3d(0.002, 0.002, 0.0015)));
   state.counters["points"] = static_cast<double>(ijk.size());
+  fieldsense::bench::report_peak_rss(state);
 }
 BENCHMARK(BM_LatticeGraph)->ArgName("n")->RangeMultiplier(4)->Range(1 << 10, 1 << 18)->Unit(benchmark::kMillisecond);
 

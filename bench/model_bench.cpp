@@ -5,6 +5,8 @@
 // and one step of the deposition model on the paper's part.
 #include <benchmark/benchmark.h>
 
+#include "support/rss.h"
+
 #include <cmath>
 #include <random>
 
@@ -57,8 +59,9 @@ void BM_ModelStep(benchmark::State& state) {
   state.counters["n"] = net.size();
   state.counters["cvode_steps_per_step"] = static_cast<double>(integ.stats().steps) / static_cast<double>(state.iterations());
   state.counters["restarts"] = static_cast<double>(integ.stats().restarts);
+  fieldsense::bench::report_peak_rss(state);
 }
-BENCHMARK(BM_ModelStep)->ArgName("n")->Arg(1024)->Arg(10240)->Arg(102400)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ModelStep)->ArgName("n")->RangeMultiplier(4)->Range(1 << 10, 1 << 18)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The deposition model over the first 60 s of the default part: events,
 // exposure changes and the window, as `fieldsense run` sees them.
@@ -73,6 +76,7 @@ void BM_DepositionModelStep(benchmark::State& state) {
     for (double t = 0; t < 60.0; t += 0.15, ++steps) mean = m.step(t, t + 0.15, mean).mean;
   }
   state.counters["steps"] = benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  fieldsense::bench::report_peak_rss(state);
 }
 BENCHMARK(BM_DepositionModelStep)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 

@@ -5,6 +5,8 @@
 // scoring; and raycast visibility of one view of the 3× refined bunny
 // (≈ 118k vertices, every vertex a control point), BVH build apart.
 #include <benchmark/benchmark.h>
+
+#include "support/rss.h"
 #include <omp.h>
 
 #include <random>
@@ -75,14 +77,15 @@ void BM_ScoreViews(benchmark::State& state) {
   set_blas_threads(1);
   omp_set_num_threads(static_cast<int>(state.range(0)));
   const auto& f = belief();
-  const auto& v = views();
+  const std::vector<sensing::Observation> v(views().begin(), views().begin() + state.range(1));
   for (auto _ : state) benchmark::DoNotOptimize(planning::information_gains(f, v));
   state.counters["n"] = f.size();
   state.counters["views"] = static_cast<double>(v.size());
   state.counters["points_per_view"] = static_cast<double>(v[0].indices.size());
+  fieldsense::bench::report_peak_rss(state);
 }
-BENCHMARK(BM_ScoreViews)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1)->Repetitions(3)
-    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_ScoreViews)->ArgNames({"threads", "views"})->ArgsProduct({{1, 2}, {100, 1000}})->Unit(benchmark::kMillisecond)
+    ->UseRealTime()->Iterations(1);
 
 // The covariance block of the union alone (the views cover every point).
 void BM_UnionCovarianceBlock(benchmark::State& state) {
@@ -93,9 +96,9 @@ void BM_UnionCovarianceBlock(benchmark::State& state) {
   for (int i = 0; i < f.size(); ++i) all[static_cast<size_t>(i)] = i;
   for (auto _ : state) benchmark::DoNotOptimize(f.covariance_block(all));
   state.counters["n"] = f.size();
+  fieldsense::bench::report_peak_rss(state);
 }
-BENCHMARK(BM_UnionCovarianceBlock)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1)
-    ->Repetitions(3)->ReportAggregatesOnly(true);
+BENCHMARK(BM_UnionCovarianceBlock)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
 const geometry::TriangleMesh& refined_bunny() {
   static const geometry::TriangleMesh m = [] {
@@ -117,6 +120,7 @@ void BM_RaycastVisibilityRefinedBunny(benchmark::State& state) {
   for (auto _ : state) seen = sensing::raycast_visibility(scene, m.V, N, X_WC, cam).indices.size();
   state.counters["vertices"] = m.num_vertices();
   state.counters["visible"] = static_cast<double>(seen);
+  fieldsense::bench::report_peak_rss(state);
 }
 BENCHMARK(BM_RaycastVisibilityRefinedBunny)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
@@ -124,6 +128,7 @@ void BM_RaycastSceneBuildRefinedBunny(benchmark::State& state) {
   const auto& m = refined_bunny();
   for (auto _ : state) benchmark::DoNotOptimize(sensing::RaycastScene(m));
   state.counters["faces"] = m.num_faces();
+  fieldsense::bench::report_peak_rss(state);
 }
 BENCHMARK(BM_RaycastSceneBuildRefinedBunny)->Unit(benchmark::kMillisecond)->UseRealTime();
 

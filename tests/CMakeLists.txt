@@ -101,3 +101,16 @@ if(NOT FIELDSENSE_SANITIZE)
       -P ${CMAKE_CURRENT_SOURCE_DIR}/installed_package.cmake)
   set_tests_properties(installed_package_minimal_runner PROPERTIES TIMEOUT 600)
 endif()
+
+# The benchmark report's quick mode as a smoke test (issue 10): every suite
+# at its smallest size, once, and the report rendered — so the benchmarks
+# and bench/report.py never rot. Not under sanitizers (no bench tree there).
+if(FIELDSENSE_BUILD_BENCH AND FIELDSENSE_BUILD_RUNNER AND NOT FIELDSENSE_SANITIZE)
+  add_test(NAME bench_quick_report
+    COMMAND bash ${PROJECT_SOURCE_DIR}/bench/run --quick --no-build --build-dir ${PROJECT_BINARY_DIR}
+            --out ${PROJECT_BINARY_DIR}/bench_quick)
+  set_tests_properties(bench_quick_report PROPERTIES
+    PASS_REGULAR_EXPRESSION "bench/run: wrote .*REPORT.md"
+    FAIL_REGULAR_EXPRESSION "FAILED|Traceback"
+    TIMEOUT 900)
+endif()

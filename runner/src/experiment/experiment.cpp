@@ -110,15 +110,18 @@ Eigen::AlignedBox3d torch_box(const geometry::AmPart& part, const RobotConfig& r
 
 }  // namespace
 
+std::string ground_truth_cache_file(const ScenarioConfig& config) {
+  return (fs::path(config.ground_truth.cache_dir) / ("truth-" + hex_hash(ground_truth_yaml(config)) + ".h5")).string();
+}
+
 std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const ScenarioConfig& config, std::ostream& log, bool quiet) {
   if (!config.ground_truth.file.empty()) {
     if (!fs::exists(config.ground_truth.file))
       throw InputError("ground_truth.file = " + config.ground_truth.file + ": no such file");
     return std::make_shared<process::TableGroundTruth>(config.ground_truth.file);
   }
-  const std::string key = hex_hash(ground_truth_yaml(config));
   fs::create_directories(config.ground_truth.cache_dir);
-  const std::string file = (fs::path(config.ground_truth.cache_dir) / ("truth-" + key + ".h5")).string();
+  const std::string file = ground_truth_cache_file(config);
   bool complete = false;
   if (fs::exists(file)) {
     try {

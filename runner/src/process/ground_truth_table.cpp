@@ -340,7 +340,6 @@ struct TableGroundTruth::Impl {
   Eigen::Matrix<double, Eigen::Dynamic, 3> nodes;
   std::vector<double> activation, times;
   bool has_grid = false;
-  std::vector<double> gx, gy, gz;
   std::vector<int> node_of_cell;
   std::unique_ptr<geometry::PointIndex> index;  // for tables without a grid
   bool complete = false;
@@ -374,40 +373,86 @@ struct TableGroundTruth::Impl {
     return data[s];
   }
 
-  // Value of node i at time weights (a, wa), (b, wb).
-  static double value(const std::vector<float>& A, const std::vector<float>& B, double wb, int i) {
-    const double x = A[static_cast<size_t>(i)], y = B[static_cast<size_t>(i)];
+  // The two frames bracketing the current query time, interleaved per node
+  // (A₀ B₀ A₁ B₁ …) so that a corner costs one memory access, not two.
+  mutable long pair_a = -1, pair_b = -1;
+  mutable std::vector<float> pair;
+  const float* pair_locked(long fa, long fb) const {
+    if (pair_a != fa || pair_b != fb) {
+      const std::vector<float>& A = frame_locked(fa);
+      const std::vector<float>& B = frame_locked(fb);
+      pair.resize(2 * A.size());
+      for (size_t i = 0; i < A.size(); ++i) pair[2 * i] = A[i], pair[2 * i + 1] = B[i];
+      pair_a = fa, pair_b = fb;
+    }
+    return pair.data();
+  }
+
+  // Value of node i at the weight wb of the later frame.
+  static double value(const float* AB, double wb, int i) {
+    const double x = AB[2 * static_cast<size_t>(i)], y = AB[2 * static_cast<size_t>(i) + 1];
     if (std::isnan(x)) return y;
     if (std::isnan(y)) return x;
     return (1 - wb) * x + wb * y;
   }
 
-  static void bracket(const std::vector<double>& c, double v, int& i, double& w) {
-    const int n = static_cast<int>(c.size());
-    if (n == 1) {
-      i = 0, w = 0;
-      return;
+  // The cell-centre interval holding v along one axis in O(1): buckets no
+  // wider than the smallest spacing, each knowing its first interval, so a
+  // query moves at most one interval from its bucket's start (the growing
+  // cells of a substrate keep the axis non-uniform).
+  struct Axis {
+    std::vector<double> c;
+    double lo = 0, inv_width = 0;
+    std::vector<int> first;  // per bucket; empty: binary search
+    void build(std::vector<double> centres) {
+      c = std::move(centres);
+      first.clear();
+      if (c.size() < 2) return;
+      double h = std::numeric_limits<double>::infinity();
+      for (size_t i = 1; i < c.size(); ++i) h = std::min(h, c[i] - c[i - 1]);
+      const double buckets = (c.back() - c.front()) / h + 1;
+      if (!(h > 0) || buckets > 4e6) return;
+      lo = c.front(), inv_width = 1 / h;
+      first.resize(static_cast<size_t>(buckets) + 1);
+      for (size_t b = 0; b < first.size(); ++b) {
+        const double x = lo + static_cast<double>(b) * h;
+        first[b] = std::clamp(static_cast<int>(std::upper_bound(c.begin(), c.end(), x) - c.begin()) - 1, 0,
+                              static_cast<int>(c.size()) - 2);
+      }
     }
-    i = static_cast<int>(std::upper_bound(c.begin(), c.end(), v) - c.begin()) - 1;
-    i = std::clamp(i, 0, n - 2);
-    w = std::clamp((v - c[static_cast<size_t>(i)]) / (c[static_cast<size_t>(i) + 1] - c[static_cast<size_t>(i)]), 0.0, 1.0);
-  }
+    void locate(double v, int& i, double& w) const {
+      const int n = static_cast<int>(c.size());
+      if (n == 1) {
+        i = 0, w = 0;
+        return;
+      }
+      if (!first.empty()) {
+        const double b = std::clamp((v - lo) * inv_width, 0.0, static_cast<double>(first.size() - 1));
+        i = first[static_cast<size_t>(b)];
+        while (i < n - 2 && c[static_cast<size_t>(i) + 1] <= v) ++i;
+      } else {
+        i = std::clamp(static_cast<int>(std::upper_bound(c.begin(), c.end(), v) - c.begin()) - 1, 0, n - 2);
+      }
+      w = std::clamp((v - c[static_cast<size_t>(i)]) / (c[static_cast<size_t>(i) + 1] - c[static_cast<size_t>(i)]), 0.0, 1.0);
+    }
+  };
+  Axis ax, ay, az;
 
-  double at(const Eigen::Vector3d& p, const std::vector<float>& A, const std::vector<float>& B, double wb) const {
+  double at(const Eigen::Vector3d& p, const float* AB, double wb) const {
     if (has_grid) {
       int i, j, k;
       double wx, wy, wz;
-      bracket(gx, p.x(), i, wx);
-      bracket(gy, p.y(), j, wy);
-      bracket(gz, p.z(), k, wz);
-      const long nx = static_cast<long>(gx.size()), ny = static_cast<long>(gy.size()), nz = static_cast<long>(gz.size());
+      ax.locate(p.x(), i, wx);
+      ay.locate(p.y(), j, wy);
+      az.locate(p.z(), k, wz);
+      const long nx = static_cast<long>(ax.c.size()), ny = static_cast<long>(ay.c.size()), nz = static_cast<long>(az.c.size());
       double sum = 0, wsum = 0;
       for (int c = 0; c < 8; ++c) {
         const int a = c & 1, b = (c >> 1) & 1, e = (c >> 2) & 1;
         if ((i + a >= nx) || (j + b >= ny) || (k + e >= nz)) continue;
         const int node = node_of_cell[static_cast<size_t>(((k + e) * ny + (j + b)) * nx + (i + a))];
         if (node < 0) continue;
-        const double v = value(A, B, wb, node);
+        const double v = value(AB, wb, node);
         if (std::isnan(v)) continue;
         const double w = (a ? wx : 1 - wx) * (b ? wy : 1 - wy) * (e ? wz : 1 - wz) + 1e-12;
         sum += w * v, wsum += w;
@@ -418,7 +463,7 @@ struct TableGroundTruth::Impl {
     const std::vector<int> nn = index->knn(p, 8, &d2);
     double sum = 0, wsum = 0;
     for (size_t a = 0; a < nn.size(); ++a) {
-      const double v = value(A, B, wb, nn[a]);
+      const double v = value(AB, wb, nn[a]);
       if (std::isnan(v)) continue;
       if (d2[a] < 1e-24) return v;
       sum += v / d2[a], wsum += 1 / d2[a];
@@ -469,10 +514,14 @@ TableGroundTruth::TableGroundTruth(const std::string& file) : impl_(std::make_un
     if (!(m.times[f] > m.times[f - 1])) throw InputError(file + ": /times must increase (frame " + std::to_string(f) + ")");
   if (H5Lexists(m.file, "grid", H5P_DEFAULT) > 0) {
     m.has_grid = true;
-    m.gx = read_all<double>(m.file, "grid/x", H5T_NATIVE_DOUBLE, extent(m.file, file, "grid/x", 1)[0]);
-    m.gy = read_all<double>(m.file, "grid/y", H5T_NATIVE_DOUBLE, extent(m.file, file, "grid/y", 1)[0]);
-    m.gz = read_all<double>(m.file, "grid/z", H5T_NATIVE_DOUBLE, extent(m.file, file, "grid/z", 1)[0]);
-    const size_t cells = m.gx.size() * m.gy.size() * m.gz.size();
+    for (const char* a : {"x", "y", "z"}) {
+      const std::string key = std::string("grid/") + a;
+      std::vector<double> c = read_all<double>(m.file, key.c_str(), H5T_NATIVE_DOUBLE, extent(m.file, file, key.c_str(), 1)[0]);
+      for (size_t i = 1; i < c.size(); ++i)
+        if (!(c[i] > c[i - 1])) throw InputError(file + ": /" + key + " must increase (entry " + std::to_string(i) + ")");
+      (*a == 'x' ? m.ax : *a == 'y' ? m.ay : m.az).build(std::move(c));
+    }
+    const size_t cells = m.ax.c.size() * m.ay.c.size() * m.az.c.size();
     if (extent(m.file, file, "grid/node_of_cell", 1)[0] != cells)
       throw InputError(file + ": /grid/node_of_cell must have one entry per cell (" + std::to_string(cells) + ")");
     m.node_of_cell = read_all<int>(m.file, "grid/node_of_cell", H5T_NATIVE_INT, cells);
@@ -500,11 +549,10 @@ Eigen::VectorXd TableGroundTruth::temperatures(const Eigen::Matrix<double, Eigen
   double wb;
   m.frames_at(t, fa, fb, wb);
   std::lock_guard<std::mutex> lock(m.mutex);  // holds the two frames in place during the queries
-  const std::vector<float>& A = m.frame_locked(fa);
-  const std::vector<float>& B = m.frame_locked(fb);
+  const float* AB = m.pair_locked(fa, fb);
   Eigen::VectorXd out(P.rows());
-#pragma omp parallel for schedule(static)
-  for (Eigen::Index i = 0; i < P.rows(); ++i) out[i] = m.at(P.row(i).transpose(), A, B, wb);
+#pragma omp parallel for schedule(static) if (P.rows() > 2048)
+  for (Eigen::Index i = 0; i < P.rows(); ++i) out[i] = m.at(P.row(i).transpose(), AB, wb);
   return out;
 }
 

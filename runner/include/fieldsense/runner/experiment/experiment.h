@@ -25,6 +25,9 @@ struct RunSummary {
   double max_lateness = 0;  ///< s, with pacing: the largest wall-clock lag behind the paced schedule
 };
 
+/// Where the simulated ground truth of a scenario is cached:
+/// `ground_truth.cache_dir`/truth-<hash of the part and process sections>.h5.
+std::string ground_truth_cache_file(const ScenarioConfig& config);
 /// The ground truth of a scenario: `ground_truth.file` if set, else the
 /// cached simulation for the part and process sections (simulated on first
 /// use, resumed if a previous simulation was interrupted).
