@@ -76,6 +76,60 @@ TEST(GroundTruthTable, InterpolatesALinearFieldExactly) {
   std::filesystem::remove(file);
 }
 
+// Cells growing away from a fine core, as the substrate's do: the O(1)
+// axis location must find the bracketing centres everywhere (a wrong one
+// breaks the exactness on a linear field, weights being clamped to [0, 1]).
+TEST(GroundTruthTable, InterpolatesExactlyOnAGrowingGrid) {
+  TableGrid grid;
+  const auto axis = [](std::vector<double>& c) {
+    double x = 0, h = 0.004;
+    for (int i = 0; i < 6; ++i, h /= 1.5) c.push_back(x += h);  // coarse, shrinking
+    for (int i = 0; i < 12; ++i) c.push_back(x += 0.0005);       // fine core
+    for (int i = 0; i < 6; ++i, h *= 1.5) c.push_back(x += h);   // growing again
+  };
+  axis(grid.x);
+  axis(grid.y);
+  for (int k = 0; k < 5; ++k) grid.z.push_back(0.001 * k + 0.0003 * k * k);
+  const long n = static_cast<long>(grid.x.size() * grid.y.size() * grid.z.size());
+  Eigen::Matrix<double, Eigen::Dynamic, 3> nodes(n, 3);
+  long c = 0;
+  for (double z : grid.z)
+    for (double y : grid.y)
+      for (double x : grid.x) {
+        grid.node_of_cell.push_back(static_cast<int>(c));
+        nodes.row(c++) << x, y, z;
+      }
+  const std::string file = temp("fs_growing.h5");
+  {
+    TableWriter w(file, nodes, std::vector<double>(static_cast<size_t>(n), 0.0), &grid, {}, "");
+    for (int f = 0; f < 2; ++f) {
+      ProcessFrame fr;
+      fr.time = f;
+      fr.index = f;
+      fr.enthalpy.assign(static_cast<size_t>(n), 0.0);
+      for (long i = 0; i < n; ++i) fr.temperature.push_back(static_cast<float>(linear_field(nodes.row(i).transpose(), fr.time)));
+      w.append(fr);
+    }
+    w.finish(ProcessSummary{});
+  }
+  const TableGroundTruth gt(file);
+  // 10,000 points (the parallel path) spread over the whole grid interior,
+  // many of them exactly on cell centres.
+  Eigen::Matrix<double, Eigen::Dynamic, 3> P(10000, 3);
+  for (int i = 0; i < P.rows(); ++i) {
+    const double a = (i * 0.6180339887) - std::floor(i * 0.6180339887), b = (i * 0.7548776662) - std::floor(i * 0.7548776662);
+    const double e = (i * 0.5698402910) - std::floor(i * 0.5698402910);
+    P.row(i) << grid.x.front() + a * (grid.x.back() - grid.x.front()), grid.y.front() + b * (grid.y.back() - grid.y.front()),
+        grid.z.front() + e * (grid.z.back() - grid.z.front());
+    if (i % 7 == 0) P.row(i) << grid.x[static_cast<size_t>(i % grid.x.size())], grid.y[static_cast<size_t>((i / 7) % grid.y.size())], grid.z[2];
+  }
+  const Eigen::VectorXd T = gt.temperatures(P, 0.4);
+  double worst = 0;
+  for (int i = 0; i < P.rows(); ++i) worst = std::max(worst, std::abs(T[i] - linear_field(P.row(i).transpose(), 0.4)));
+  EXPECT_LT(worst, 2e-4);
+  std::filesystem::remove(file);
+}
+
 TEST(GroundTruthTable, MissingDatasetIsNamed) {
   const std::string file = temp("fs_bad.h5");
   const hid_t f = H5Fcreate(file.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
