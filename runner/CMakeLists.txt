@@ -3,6 +3,7 @@
 # it depends on core, never the other way round.
 
 add_library(fieldsense_runner STATIC
+  src/app/compare_command.cpp
   src/app/inspect_command.cpp
   src/app/robot_command.cpp
   src/app/run_command.cpp

@@ -77,6 +77,19 @@ if(FIELDSENSE_BUILD_RUNNER)
       LIBS fieldsense::runner HDF5::HDF5 nlohmann_json::nlohmann_json)
   endif()
 
+  # `fieldsense compare` through the executable (child runs); its ground
+  # truth shares a cache with the benchmark smoke test, one at a time.
+  if(NOT FIELDSENSE_SANITIZE)
+    add_executable(runner_compare_test runner/app/compare_test.cpp)
+    fieldsense_target_flags(runner_compare_test)
+    target_link_libraries(runner_compare_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+    target_compile_definitions(runner_compare_test PRIVATE FIELDSENSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      FIELDSENSE_EXE="$<TARGET_FILE:fieldsense>" FIELDSENSE_TRUTH_CACHE="${PROJECT_BINARY_DIR}/bench_cache")
+    add_dependencies(runner_compare_test fieldsense)
+    gtest_discover_tests(runner_compare_test DISCOVERY_TIMEOUT 60
+      PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" RESOURCE_LOCK small_truth_cache)
+  endif()
+
   # The executable itself, as a user runs it.
   add_test(NAME fieldsense_version COMMAND fieldsense --version)
   set_tests_properties(fieldsense_version PROPERTIES
@@ -112,5 +125,6 @@ if(FIELDSENSE_BUILD_BENCH AND FIELDSENSE_BUILD_RUNNER AND NOT FIELDSENSE_SANITIZ
   set_tests_properties(bench_quick_report PROPERTIES
     PASS_REGULAR_EXPRESSION "bench/run: wrote .*REPORT.md"
     FAIL_REGULAR_EXPRESSION "FAILED|Traceback"
+    RESOURCE_LOCK small_truth_cache
     TIMEOUT 900)
 endif()

@@ -38,6 +38,7 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   add_simulate_command(app, ctx);
   add_robot_command(app, ctx);
   add_run_command(app, ctx);
+  add_compare_command(app, ctx);
 
   std::vector<const char*> argv;
   argv.reserve(args.size());

@@ -18,5 +18,6 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx);
 void add_simulate_command(CLI::App& app, CommandContext& ctx);
 void add_robot_command(CLI::App& app, CommandContext& ctx);
 void add_run_command(CLI::App& app, CommandContext& ctx);
+void add_compare_command(CLI::App& app, CommandContext& ctx);
 
 }  // namespace fieldsense::runner

@@ -1,0 +1,360 @@
+// `fieldsense compare [CONFIG] --policies ... --seeds N` (issue 9): every
+// policy × seed as its own `fieldsense run` on the same ground truth — child
+// processes, as many at once as there are cores (--jobs), each with its share
+// of the OpenMP threads — then compare.csv, compare.md and compare.png/.svg.
+// Runs already complete in the output directory are reused, so an
+// interrupted comparison continues where it stopped.
+#include <fcntl.h>
+#include <omp.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <algorithm>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "commands.h"
+#include "fieldsense/error.h"
+#include "fieldsense/runner/cli.h"
+#include "fieldsense/runner/experiment/experiment.h"
+
+extern char** environ;
+
+namespace fieldsense::runner {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::vector<std::string> kPolicies = {"fixed", "random", "max_value", "max_uncertainty", "max_information", "information_rate"};
+
+struct Job {
+  std::string config_yaml;  ///< the run's resolved config
+  std::string policy;
+  int seed = 0;
+  fs::path dir, log;
+  bool reused = false;
+  int status = -1;  ///< exit status, -1 not run
+  nlohmann::json summary;
+};
+
+std::string self_executable() {
+  std::error_code ec;
+  const fs::path p = fs::read_symlink("/proc/self/exe", ec);
+  if (ec) throw Error("compare: cannot find the fieldsense executable (/proc/self/exe): " + ec.message());
+  return p.string();
+}
+
+// A finished run of exactly this config (its resolved config.yaml equal to
+// `config_yaml`): reused; anything else is run again.
+bool complete_run(const fs::path& dir, const std::string& config_yaml, nlohmann::json& summary) {
+  const fs::path f = dir / "summary.json";
+  if (!fs::exists(f) || !fs::exists(dir / "config.yaml")) return false;
+  try {
+    if (to_yaml(load_scenario((dir / "config.yaml").string())) != config_yaml) return false;
+  } catch (const Error&) {
+    return false;
+  }
+  try {
+    summary = nlohmann::json::parse(std::ifstream(f));
+    return summary.contains("after_initialization");
+  } catch (const nlohmann::json::exception&) {
+    return false;
+  }
+}
+
+pid_t spawn_run(const std::string& exe, const std::vector<std::string>& argv, const fs::path& log, int threads) {
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  std::vector<std::string> env_s;
+  for (char** e = environ; *e; ++e)
+    if (std::string(*e).rfind("OMP_NUM_THREADS=", 0) != 0) env_s.emplace_back(*e);
+  env_s.push_back("OMP_NUM_THREADS=" + std::to_string(threads));
+  std::vector<char*> env, args;
+  for (auto& s : env_s) env.push_back(s.data());
+  env.push_back(nullptr);
+  std::vector<std::string> argv_copy = argv;
+  for (auto& s : argv_copy) args.push_back(s.data());
+  args.push_back(nullptr);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, exe.c_str(), &fa, nullptr, args.data(), env.data());
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) throw Error("compare: cannot start " + exe + ": " + std::strerror(rc));
+  return pid;
+}
+
+struct Stat {
+  double mean = NAN, std = NAN;
+  int n = 0;
+};
+
+Stat stat(const std::vector<double>& v) {
+  Stat s;
+  std::vector<double> f;
+  for (double x : v)
+    if (std::isfinite(x)) f.push_back(x);
+  s.n = static_cast<int>(f.size());
+  if (f.empty()) return s;
+  double sum = 0;
+  for (double x : f) sum += x;
+  s.mean = sum / static_cast<double>(f.size());
+  double ss = 0;
+  for (double x : f) ss += (x - s.mean) * (x - s.mean);
+  s.std = f.size() > 1 ? std::sqrt(ss / static_cast<double>(f.size() - 1)) : 0.0;
+  return s;
+}
+
+double field(const nlohmann::json& summary, const char* key) {
+  if (!summary.contains("after_initialization")) return NAN;
+  const auto& a = summary["after_initialization"];
+  return a.contains(key) && a[key].is_number() ? a[key].get<double>() : NAN;
+}
+
+std::string pm(const Stat& s, int digits = 2) {
+  if (s.n == 0) return "–";
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f ± %.*f", digits, s.mean, digits, s.std);
+  return b;
+}
+
+}  // namespace
+
+void add_compare_command(CLI::App& app, CommandContext& ctx) {
+  struct Args {
+    std::string config, out, policies = "fixed,random,max_value,max_uncertainty,max_information,information_rate";
+    std::vector<std::string> set;
+    int seeds = 3, jobs = 0;
+    bool quiet = false;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* cmd = app.add_subcommand("compare", "Run several policies × seeds on the same ground truth and compare their errors");
+  cmd->add_option("CONFIG", a->config, "Scenario YAML (default: the embedded default scenario)");
+  cmd->add_option("--policies", a->policies, "Comma-separated policies")->capture_default_str();
+  cmd->add_option("--seeds", a->seeds, "Seeds per policy (1..N)")->check(CLI::Range(1, 1000))->capture_default_str();
+  cmd->add_option("--set", a->set, "Override a config key for every run: key.path=value (repeatable)");
+  cmd->add_option("-o,--output", a->out, "Comparison directory (default runs/<UTC time>-compare-<name>)");
+  cmd->add_option("-j,--jobs", a->jobs, "Runs at once (default: one per core, at most the number of runs)")->check(CLI::Range(1, 64));
+  cmd->add_flag("-q,--quiet", a->quiet, "No progress lines");
+  cmd->callback([&ctx, a] {
+    ctx.action = [&ctx, a] {
+      std::vector<std::string> policies;
+      {
+        std::stringstream ss(a->policies);
+        std::string p;
+        while (std::getline(ss, p, ','))
+          if (!p.empty()) policies.push_back(p);
+      }
+      if (policies.empty()) throw InputError("compare --policies: empty (expected some of fixed,random,...)");
+      for (const auto& p : policies)
+        if (std::find(kPolicies.begin(), kPolicies.end(), p) == kPolicies.end())
+          throw InputError("compare --policies: '" + p + "' is not a policy (expected fixed, random, max_value, max_uncertainty, "
+                           "max_information or information_rate)");
+      // Validates the config and the overrides once, before any run starts,
+      // and makes sure the ground truth exists (the runs then share its cache).
+      const ScenarioConfig config = load_scenario(a->config, a->set);
+      scenario_ground_truth(config, ctx.err, a->quiet);
+      fs::path dir = a->out;
+      if (dir.empty()) {
+        const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+        char stamp[32];
+        std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", std::gmtime(&now));
+        dir = fs::path("runs") / (std::string(stamp) + "-compare-" + config.name);
+      }
+      fs::create_directories(dir / "logs");
+
+      std::vector<Job> jobs;
+      for (const auto& p : policies)
+        for (int s = 1; s <= a->seeds; ++s) {
+          Job j;
+          j.policy = p, j.seed = s;
+          j.dir = dir / (p + "-seed" + std::to_string(s));
+          j.log = dir / "logs" / (p + "-seed" + std::to_string(s) + ".log");
+          std::vector<std::string> sets = a->set;
+          sets.insert(sets.end(), {"run.policy=" + p, "run.seed=" + std::to_string(s)});
+          j.config_yaml = to_yaml(load_scenario(a->config, sets));
+          j.reused = complete_run(j.dir, j.config_yaml, j.summary);
+          if (j.reused) j.status = 0;
+          jobs.push_back(std::move(j));
+        }
+      const int procs = std::max(1, omp_get_num_procs());
+      int todo = 0;
+      for (const auto& j : jobs) todo += j.reused ? 0 : 1;
+      const int parallel = std::max(1, std::min(a->jobs > 0 ? a->jobs : procs, std::max(1, todo)));
+      const int threads = std::max(1, procs / parallel);
+      ctx.err << "fieldsense: compare " << policies.size() << " policies × " << a->seeds << " seeds into " << dir.string() << " ("
+              << todo << " to run, " << jobs.size() - static_cast<size_t>(todo) << " reused; " << parallel << " at once, "
+              << threads << " thread" << (threads > 1 ? "s" : "") << " each)\n";
+      ctx.err.flush();
+
+      const std::string exe = self_executable();
+      std::map<pid_t, size_t> running;
+      size_t next = 0;
+      int done = 0;
+      const auto t0 = std::chrono::steady_clock::now();
+      const auto launch = [&](size_t i) {
+        Job& j = jobs[i];
+        fs::remove_all(j.dir);  // an interrupted run: start it again
+        std::vector<std::string> argv = {exe, "run"};
+        if (!a->config.empty()) argv.push_back(a->config);
+        for (const auto& s : a->set) argv.insert(argv.end(), {"--set", s});
+        argv.insert(argv.end(), {"--set", "run.policy=" + j.policy, "--set", "run.seed=" + std::to_string(j.seed), "-o", j.dir.string(),
+                                 "-q"});
+        running[spawn_run(exe, argv, j.log, threads)] = i;
+      };
+      while (true) {
+        while (static_cast<int>(running.size()) < parallel && next < jobs.size()) {
+          if (!jobs[next].reused) launch(next);
+          ++next;
+        }
+        if (running.empty()) break;
+        int wstatus = 0;
+        const pid_t pid = ::waitpid(-1, &wstatus, 0);
+        if (pid < 0) throw Error(std::string("compare: waitpid: ") + std::strerror(errno));
+        const auto it = running.find(pid);
+        if (it == running.end()) continue;
+        Job& j = jobs[it->second];
+        running.erase(it);
+        j.status = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : 128 + (WIFSIGNALED(wstatus) ? WTERMSIG(wstatus) : 0);
+        if (j.status == 0 && !complete_run(j.dir, j.config_yaml, j.summary)) j.status = 1;
+        ++done;
+        if (!a->quiet) {
+          const double w = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          char b[300];
+          std::snprintf(b, sizeof b, "fieldsense: compare [%d/%d] %s seed %d %s after %.0f s wall", done, todo, j.policy.c_str(), j.seed,
+                        j.status == 0 ? "done" : "FAILED", w);
+          ctx.err << b;
+          if (j.status == 0)
+            ctx.err << " (mean abs error " << field(j.summary, "mean_abs_err_ext_K") << " K ext, " << field(j.summary, "mean_abs_err_int_K")
+                    << " K int)";
+          else
+            ctx.err << " (exit " << j.status << ", log " << j.log.string() << ")";
+          ctx.err << "\n";
+          ctx.err.flush();
+        }
+      }
+
+      // compare.csv: one row per run.
+      {
+        std::ofstream csv(dir / "compare.csv");
+        csv << "policy,seed,status,mean_abs_err_ext_K,mean_abs_err_int_K,max_abs_err_ext_K,max_abs_err_int_K,mean_var_K2,captures,wall_s,"
+               "real_time_factor,run_dir\n";
+        for (const auto& j : jobs) {
+          const auto num = [&](const char* k) {
+            return j.summary.contains(k) && j.summary[k].is_number() ? j.summary[k].get<double>() : NAN;
+          };
+          csv << j.policy << "," << j.seed << "," << (j.status == 0 ? "ok" : "failed") << "," << field(j.summary, "mean_abs_err_ext_K")
+              << "," << field(j.summary, "mean_abs_err_int_K") << "," << field(j.summary, "max_abs_err_ext_K") << ","
+              << field(j.summary, "max_abs_err_int_K") << "," << field(j.summary, "mean_var_K2") << "," << num("captures") << ","
+              << num("wall_s") << "," << num("real_time_factor") << "," << j.dir.filename().string() << "\n";
+        }
+      }
+      // compare.md and the plot's data: mean ± std over seeds per policy.
+      struct PolicyStats {
+        Stat ext, in, var, captures;
+      };
+      std::map<std::string, PolicyStats> st;
+      for (const auto& p : policies) {
+        std::vector<double> e, i, v, c;
+        for (const auto& j : jobs)
+          if (j.policy == p && j.status == 0) {
+            e.push_back(field(j.summary, "mean_abs_err_ext_K"));
+            i.push_back(field(j.summary, "mean_abs_err_int_K"));
+            v.push_back(field(j.summary, "mean_var_K2"));
+            c.push_back(j.summary.value("captures", NAN));
+          }
+        st[p] = {stat(e), stat(i), stat(v), stat(c)};
+      }
+      std::ostringstream md;
+      md << "# Policy comparison: " << config.name << "\n\n"
+         << "`fieldsense compare" << (a->config.empty() ? "" : " " + a->config) << " --policies " << a->policies << " --seeds "
+         << a->seeds;
+      for (const auto& s : a->set) md << " --set " << s;
+      md << "`: every run on the same ground truth; seeds 1.." << a->seeds
+         << " seed the camera noise and the random policy. Time averages after the initialization period (the first "
+         << config.model.active_layers << " layers), mean ± standard deviation over the seeds.\n\n"
+         << "| policy | runs | mean abs error, exterior (K) | mean abs error, interior (K) | mean variance (K²) | captures |\n"
+         << "|---|---|---|---|---|---|\n";
+      for (const auto& p : policies) {
+        const PolicyStats& s = st[p];
+        md << "| " << p << " | " << s.ext.n << " | " << pm(s.ext) << " | " << pm(s.in) << " | " << pm(s.var, 1) << " | " << pm(s.captures, 1)
+           << " |\n";
+      }
+      // The goal of issue 9: the information policies against the paper's
+      // max_uncertainty (≥ 20%) and against fixed (≥ 50%).
+      const auto reduction = [&](const std::string& p, const std::string& base, bool ext) -> double {
+        if (!st.count(p) || !st.count(base)) return NAN;
+        const double x = ext ? st[p].ext.mean : st[p].in.mean, b = ext ? st[base].ext.mean : st[base].in.mean;
+        return 100.0 * (b - x) / b;
+      };
+      bool any = false;
+      std::ostringstream red;
+      for (const std::string p : {"max_information", "information_rate"}) {
+        if (!st.count(p)) continue;
+        for (const auto& [base, goal] : std::vector<std::pair<std::string, double>>{{"max_uncertainty", 20}, {"fixed", 50}}) {
+          if (!st.count(base)) continue;
+          any = true;
+          const double re = reduction(p, base, true), ri = reduction(p, base, false);
+          char b[300];
+          std::snprintf(b, sizeof b, "| %s | %s | %.1f%% | %.1f%% | ≥ %.0f%% | %s |\n", p.c_str(), base.c_str(), re, ri, goal,
+                        (re >= goal && ri >= goal) ? "**met**" : "not met");
+          red << b;
+        }
+      }
+      if (any)
+        md << "\n## Reduction of the mean error (issue 9's goal)\n\n| policy | against | exterior | interior | goal | |\n|---|---|---|---|---|---|\n"
+           << red.str();
+      int failed = 0;
+      for (const auto& j : jobs) failed += j.status == 0 ? 0 : 1;
+      if (failed) {
+        md << "\n## Failed runs\n\n";
+        for (const auto& j : jobs)
+          if (j.status != 0) md << "- " << j.policy << " seed " << j.seed << ": exit " << j.status << ", log `logs/" << j.log.filename().string() << "`\n";
+      }
+      md << "\n![errors by policy](compare.png)\n";
+      std::ofstream(dir / "compare.md") << md.str();
+
+      // compare.png/.svg: grouped bars with error bars (gnuplot).
+      {
+        std::ofstream dat(dir / "compare.dat");
+        dat << "# policy ext ext_std int int_std\n";
+        for (const auto& p : policies) {
+          const PolicyStats& s = st[p];
+          if (s.ext.n == 0) continue;
+          dat << p << " " << s.ext.mean << " " << s.ext.std << " " << s.in.mean << " " << s.in.std << "\n";
+        }
+      }
+      for (const char* fmt : {"png", "svg"}) {
+        std::ostringstream gp;
+        gp << (std::string(fmt) == "png" ? "set terminal pngcairo size 900,500\n" : "set terminal svg size 900,500\n")
+           << "set output '" << (dir / (std::string("compare.") + fmt)).string() << "'\n"
+           << "set style data histograms\nset style histogram errorbars gap 2 lw 1\nset style fill solid 0.6 border -1\n"
+           << "set boxwidth 0.9\nset yrange [0:*]\nset grid ytics\nset ylabel 'mean abs error after initialization, K'\n"
+           << "set title '" << config.name << ": " << a->seeds << " seed(s) per policy, mean ± std'\nset xtics noenhanced\n"
+           << "plot '" << (dir / "compare.dat").string() << "' using 2:3:xtic(1) title 'exterior', '' using 4:5 title 'interior'\n";
+        FILE* g = ::popen("gnuplot", "w");
+        if (!g) throw Error("compare: cannot start gnuplot");
+        std::fputs(gp.str().c_str(), g);
+        if (::pclose(g) != 0) ctx.err << "fieldsense: compare: gnuplot failed drawing compare." << fmt << "\n";
+      }
+      ctx.out << (dir / "compare.md").string() << ", " << (dir / "compare.csv").string() << ", " << (dir / "compare.png").string() << "\n";
+      if (failed) {
+        ctx.err << "fieldsense: compare: " << failed << " run(s) failed (logs in " << (dir / "logs").string() << ")\n";
+        return kExitError;
+      }
+      return kExitOk;
+    };
+  });
+}
+
+}  // namespace fieldsense::runner

@@ -1,0 +1,108 @@
+// `fieldsense compare` end to end, as a user runs it (the executable itself,
+// child runs and all) on configs/small.yaml cut to 40 s: compare.csv holds
+// one row per policy × seed whose numbers are the runs' own summary.json;
+// compare.md's mean ± std are recomputed here from those rows; a second
+// call reuses every complete run of the same config (and reruns them for
+// another); a bad policy is named.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int code = 0;
+  std::string output;
+};
+
+Result sh(const std::string& cmd) {
+  Result r;
+  FILE* p = ::popen((cmd + " 2>&1").c_str(), "r");
+  char buf[4096];
+  while (p && std::fgets(buf, sizeof buf, p)) r.output += buf;
+  const int st = p ? ::pclose(p) : -1;
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+std::vector<std::vector<std::string>> csv(const fs::path& p) {
+  std::vector<std::vector<std::string>> rows;
+  std::ifstream in(p);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string x;
+    while (std::getline(ss, x, ',')) f.push_back(x);
+    rows.push_back(f);
+  }
+  return rows;
+}
+
+TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
+  const fs::path dir = fs::temp_directory_path() / ("fs_compare_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string base = std::string(FIELDSENSE_EXE) + " compare " + FIELDSENSE_SOURCE_DIR +
+                           "/configs/small.yaml --policies fixed,max_information --seeds 2 --set run.end_time=40"
+                           " --set ground_truth.cache_dir=" + FIELDSENSE_TRUTH_CACHE + " -o " + dir.string();
+  const Result first = sh(base);
+  ASSERT_EQ(first.code, 0) << first.output;
+  EXPECT_NE(first.output.find("4 to run, 0 reused"), std::string::npos) << first.output;
+  for (const char* f : {"compare.csv", "compare.md", "compare.png", "compare.svg"}) EXPECT_TRUE(fs::exists(dir / f)) << f;
+
+  const auto rows = csv(dir / "compare.csv");
+  ASSERT_EQ(rows.size(), 5u);  // header + 2 policies × 2 seeds
+  const auto& h = rows[0];
+  const auto col = [&](const std::string& name) { return static_cast<size_t>(std::find(h.begin(), h.end(), name) - h.begin()); };
+  std::map<std::string, std::vector<double>> ext;
+  for (size_t r = 1; r < rows.size(); ++r) {
+    EXPECT_EQ(rows[r][col("status")], "ok");
+    // The row is the run's own summary.
+    const nlohmann::json s = nlohmann::json::parse(std::ifstream(dir / rows[r][col("run_dir")] / "summary.json"));
+    EXPECT_EQ(s["policy"].get<std::string>(), rows[r][col("policy")]);
+    const double e = std::stod(rows[r][col("mean_abs_err_ext_K")]);
+    EXPECT_NEAR(e, s["after_initialization"]["mean_abs_err_ext_K"].get<double>(), 1e-3 * std::abs(e));
+    EXPECT_GT(e, 0);
+    ext[rows[r][col("policy")]].push_back(e);
+  }
+  // compare.md's mean ± std, recomputed.
+  std::ifstream md_in(dir / "compare.md");
+  const std::string md((std::istreambuf_iterator<char>(md_in)), std::istreambuf_iterator<char>());
+  for (const auto& [policy, v] : ext) {
+    ASSERT_EQ(v.size(), 2u);
+    const double mean = (v[0] + v[1]) / 2, sd = std::abs(v[0] - v[1]) / std::sqrt(2.0);
+    char cell[64];
+    std::snprintf(cell, sizeof cell, "%.2f ± %.2f", mean, sd);
+    EXPECT_NE(md.find("| " + policy + " | 2 | " + cell), std::string::npos) << policy << " " << cell << "\n" << md;
+  }
+  EXPECT_NE(md.find("| max_information | fixed |"), std::string::npos) << md;
+
+  // A second call finds every run complete and reuses it.
+  const Result again = sh(base);
+  ASSERT_EQ(again.code, 0) << again.output;
+  EXPECT_NE(again.output.find("0 to run, 4 reused"), std::string::npos) << again.output;
+  EXPECT_EQ(csv(dir / "compare.csv"), rows);
+
+  // Another config in the same directory: nothing reused.
+  const Result changed = sh(base + " --set run.end_time=35");
+  ASSERT_EQ(changed.code, 0) << changed.output;
+  EXPECT_NE(changed.output.find("4 to run, 0 reused"), std::string::npos) << changed.output;
+
+  // A policy that does not exist is named, and nothing runs.
+  const Result bad = sh(std::string(FIELDSENSE_EXE) + " compare --policies fixed,greedy -o " + (dir / "bad").string());
+  EXPECT_EQ(bad.code, 1) << bad.output;
+  EXPECT_NE(bad.output.find("'greedy' is not a policy"), std::string::npos) << bad.output;
+  EXPECT_FALSE(fs::exists(dir / "bad"));
+  fs::remove_all(dir);
+}
+
+}  // namespace
