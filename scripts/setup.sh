@@ -17,7 +17,9 @@ packages=(
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # runner
-  libcli11-dev libyaml-cpp-dev nlohmann-json3-dev
+  libcli11-dev libyaml-cpp-dev nlohmann-json3-dev libpugixml-dev zlib1g-dev
+  # the benchmark report (bench/report.py, standard library only)
+  python3
 )
 
 SUDO=""

@@ -66,7 +66,7 @@ InformationFilter& InformationFilter::operator=(InformationFilter&&) noexcept = 
 const InformationFilter::Factor& InformationFilter::factor() const {
   if (!factor_) factor_ = std::make_unique<Factor>();
   if (!factor_valid_) {
-    factor_->chol.factorize(Y_, "information filter: factorization of Y");
+    factor_->chol.factorize(Y(), "information filter: factorization of Y");
     factor_valid_ = true;
   }
   return *factor_;
@@ -81,10 +81,11 @@ void InformationFilter::add_variables(const Eigen::VectorXd& mean, const Eigen::
                        " and variance " + std::to_string(variance[i]) + "; expected finite values, variance > 0");
   x_.conservativeResize(n + m);
   x_.tail(m) = mean;
+  const SpMat& Y0 = Y();
   std::vector<Eigen::Triplet<double>> t;
-  t.reserve(static_cast<size_t>(Y_.nonZeros() + m));
-  for (int k = 0; k < Y_.outerSize(); ++k)
-    for (SpMat::InnerIterator it(Y_, k); it; ++it) t.emplace_back(static_cast<int>(it.row()), static_cast<int>(it.col()), it.value());
+  t.reserve(static_cast<size_t>(Y0.nonZeros() + m));
+  for (int k = 0; k < Y0.outerSize(); ++k)
+    for (SpMat::InnerIterator it(Y0, k); it; ++it) t.emplace_back(static_cast<int>(it.row()), static_cast<int>(it.col()), it.value());
   for (Eigen::Index i = 0; i < m; ++i) t.emplace_back(static_cast<int>(n + i), static_cast<int>(n + i), 1.0 / variance[i]);
   SpMat Y(n + m, n + m);
   Y.setFromTriplets(t.begin(), t.end());
@@ -105,8 +106,9 @@ void InformationFilter::remove_variables(const std::vector<int>& indices) {
   int nk = 0, nl = 0;
   for (int i = 0; i < n; ++i) where[static_cast<size_t>(i)] = drop[static_cast<size_t>(i)] ? -(++nl) : nk++;
   std::vector<Eigen::Triplet<double>> tk, tl, tlk;
+  const SpMat& Y0 = Y();
   for (int c = 0; c < n; ++c)
-    for (SpMat::InnerIterator it(Y_, c); it; ++it) {
+    for (SpMat::InnerIterator it(Y0, c); it; ++it) {
       const int r = static_cast<int>(it.row());
       const int wr = where[static_cast<size_t>(r)], wc = where[static_cast<size_t>(c)];
       if (wr >= 0 && wc >= 0) tk.emplace_back(wr, wc, it.value());
@@ -162,13 +164,15 @@ void InformationFilter::predict(const SpMat& M, const Eigen::VectorXd& W, const 
   if (!(W.array() > 0).all()) throw InputError("predict: process noise W must be > 0 for the information prediction");
   if (options_.prediction == SparsePrediction::kMaxDet) predict_maxdet(M, W);
   else {
+    Y();
     maxdet_.reset();
     predict_truncate(M, W);
   }
   factor_valid_ = false;
   x_ = mean;
   summary_.size = n;
-  summary_.information_nonzeros = static_cast<long>(Y_.nonZeros());
+  // Y's stored entries: when Y is held as G Gᵀ, the chordal pattern's (both triangles).
+  if (!y_pending_) summary_.information_nonzeros = static_cast<long>(Y_.nonZeros());
   summary_.predict_seconds = seconds_since(t0);
 }
 
@@ -268,7 +272,8 @@ std::vector<double> maxdet_factor(const detail::SelectedInverse& F, const std::v
 }
 
 // Y = G Gᵀ in the original ordering.
-SpMat factor_product(const detail::SelectedInverse& F, const std::vector<double>& G) {
+// The lower-triangular factor G on F's pattern, in the original ordering.
+SpMat factor_matrix(const detail::SelectedInverse& F, const std::vector<double>& G) {
   const int n = static_cast<int>(F.perm.size());
   std::vector<Eigen::Triplet<double>> t;
   t.reserve(G.size());
@@ -278,6 +283,12 @@ SpMat factor_product(const detail::SelectedInverse& F, const std::vector<double>
                      G[static_cast<size_t>(p)]);
   SpMat L(n, n);
   L.setFromTriplets(t.begin(), t.end());
+  return L;
+}
+
+// G Gᵀ.
+SpMat factor_product(const detail::SelectedInverse& F, const std::vector<double>& G) {
+  const SpMat L = factor_matrix(F, G);
   SpMat Y = L * SpMat(L.transpose());
   Y.makeCompressed();
   return Y;
@@ -311,6 +322,14 @@ struct InformationFilter::MaxDetCache {
            std::equal(key_inner.begin(), key_inner.end(), M.innerIndexPtr());
   }
 };
+
+const SpMat& InformationFilter::Y() const {
+  if (y_pending_) {
+    Y_ = factor_product(maxdet_->F, maxdet_->G);
+    y_pending_ = false;
+  }
+  return Y_;
+}
 
 void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W) {
   const int n = size();
@@ -361,7 +380,7 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
   if (c.g_valid) {
     gather(detail::takahashi(F.colptr, F.rowind, c.G.data(), F.perm), QF);
   } else {
-    c.chol_y.factorize(padded(Y_, c.Fpattern), "information filter predict: factorization of Y");
+    c.chol_y.factorize(padded(Y(), c.Fpattern), "information filter predict: factorization of Y");
     gather(c.chol_y.selected_inverse(), QF);
   }
   for (int j = 0; j < n; ++j) QF[static_cast<size_t>(F.colptr[static_cast<size_t>(j)])] += W[F.perm[static_cast<size_t>(j)]];
@@ -376,7 +395,8 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
   // 4. Back to F: the max-det completion of the predicted covariance on F.
   gather(Pb, QF);
   c.G = maxdet_factor(F, c.super, QF, "information filter predict (P⁻)");
-  Y_ = factor_product(F, c.G);
+  y_pending_ = true;  // Y = G Gᵀ, formed when asked for (Y())
+  summary_.information_nonzeros = 2 * static_cast<long>(nnzF) - n;
   c.g_valid = true;
 }
 
@@ -387,7 +407,7 @@ void InformationFilter::predict_truncate(const SpMat& M, const Eigen::VectorXd& 
   const SpMat Ppad = pad > 0 ? ring_pattern(M, k + pad) : Pk;
   const Eigen::VectorXd Winv = W.cwiseInverse();
   // A = Y + W⁻¹ on the padded pattern (explicit zeros kept for the analysis).
-  SpMat A = Y_ + SpMat(Winv.asDiagonal()) + 0.0 * Ppad;
+  SpMat A = Y() + SpMat(Winv.asDiagonal()) + 0.0 * Ppad;
   A.makeCompressed();
   if (!factor_) factor_ = std::make_unique<Factor>();
   factor_->chol.factorize(A, "information filter predict: factorization of Y + W⁻¹");
@@ -427,7 +447,7 @@ void InformationFilter::update(const SpMat& C, const Eigen::VectorXd& V, const E
   if (C.rows() == 0) return;
   const fieldsense::detail::ThreadScope threads(size() < fieldsense::detail::kSerialBelow);
   const SpMat CtVinv = SpMat(C.transpose()) * SpMat(V.cwiseInverse().asDiagonal());
-  Y_ = Y_ + CtVinv * C;
+  Y_ = Y() + CtVinv * C;
   Y_.makeCompressed();
   factor_valid_ = false;
   if (maxdet_) maxdet_->g_valid = false;
@@ -491,7 +511,7 @@ Eigen::MatrixXd InformationFilter::covariance_block(const std::vector<int>& idx)
 std::unique_ptr<Filter> InformationFilter::clone() const {
   auto c = std::make_unique<InformationFilter>(options_);
   c->x_ = x_;
-  c->Y_ = Y_;
+  c->Y_ = Y();
   c->summary_ = summary_;
   return c;
 }
@@ -500,7 +520,7 @@ double InformationFilter::log_det_information() const { return factor().chol.log
 
 double InformationFilter::nees(const Eigen::VectorXd& x_true) const {
   const Eigen::VectorXd e = x_true - x_;
-  return e.dot(Y_ * e);
+  return e.dot(Y() * e);
 }
 
 }  // namespace fieldsense::filter

@@ -137,7 +137,7 @@ class InformationFilter final : public Filter {
   std::unique_ptr<Filter> clone() const override;
 
   /// Y (both triangles stored).
-  const Eigen::SparseMatrix<double>& information() const { return Y_; }
+  const Eigen::SparseMatrix<double>& information() const { return Y(); }
   const InformationFilterSummary& summary() const { return summary_; }
 
  private:
@@ -147,7 +147,12 @@ class InformationFilter final : public Filter {
   void predict_maxdet(const Eigen::SparseMatrix<double>& M, const Eigen::VectorXd& W);
   InformationFilterOptions options_;
   Eigen::VectorXd x_;
-  Eigen::SparseMatrix<double> Y_;
+  // Y, formed on demand: after a max-det prediction it is held as its factor
+  // G (Y = G Gᵀ on the chordal pattern) until something needs the matrix —
+  // the next prediction needs only G, so steps between captures skip it.
+  mutable Eigen::SparseMatrix<double> Y_;
+  mutable bool y_pending_ = false;
+  const Eigen::SparseMatrix<double>& Y() const;
   mutable std::unique_ptr<Factor> factor_;  // Cholesky of Y, computed on demand
   mutable bool factor_valid_ = false;
   std::unique_ptr<MaxDetCache> maxdet_;
