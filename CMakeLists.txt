@@ -50,6 +50,8 @@ if(FIELDSENSE_BUILD_RUNNER)
   find_package(yaml-cpp REQUIRED CONFIG)
   find_package(nlohmann_json 3.10 REQUIRED CONFIG)
   find_package(HDF5 REQUIRED COMPONENTS C)
+  find_package(pugixml REQUIRED CONFIG)
+  find_package(ZLIB REQUIRED)
 endif()
 
 add_subdirectory(core)

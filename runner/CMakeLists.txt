@@ -16,6 +16,7 @@ add_library(fieldsense_runner STATIC
   src/io/vtk_writer.cpp
   src/process/ground_truth_table.cpp
   src/process/voxel_simulator.cpp
+  src/process/vtk_import.cpp
   src/robot/emulated_ur.cpp
   src/robot/ur_kinematics.cpp)
 add_library(fieldsense::runner ALIAS fieldsense_runner)
@@ -24,7 +25,7 @@ target_include_directories(fieldsense_runner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(fieldsense_runner PUBLIC fieldsense::core yaml-cpp
   PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
-    SUNDIALS::sunlinsolspgmr_shared HDF5::HDF5)
+    SUNDIALS::sunlinsolspgmr_shared HDF5::HDF5 pugixml::pugixml ZLIB::ZLIB)
 
 add_executable(fieldsense app/main.cpp)
 fieldsense_target_flags(fieldsense)

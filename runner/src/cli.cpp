@@ -36,6 +36,7 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   CommandContext ctx{out, err, {}};
   add_inspect_command(app, ctx);
   add_simulate_command(app, ctx);
+  add_import_command(app, ctx);
   add_robot_command(app, ctx);
   add_run_command(app, ctx);
   add_compare_command(app, ctx);

@@ -16,6 +16,7 @@ struct CommandContext {
 
 void add_inspect_command(CLI::App& app, CommandContext& ctx);
 void add_simulate_command(CLI::App& app, CommandContext& ctx);
+void add_import_command(CLI::App& app, CommandContext& ctx);
 void add_robot_command(CLI::App& app, CommandContext& ctx);
 void add_run_command(CLI::App& app, CommandContext& ctx);
 void add_compare_command(CLI::App& app, CommandContext& ctx);

@@ -10,6 +10,7 @@
 #include "fieldsense/runner/experiment/scenario_config.h"
 #include "fieldsense/runner/process/ground_truth.h"
 #include "fieldsense/runner/process/voxel_simulator.h"
+#include "fieldsense/runner/process/vtk_import.h"
 
 namespace fieldsense::runner {
 
@@ -65,6 +66,8 @@ void add_simulate_command(CLI::App& app, CommandContext& ctx) {
       if (a.resume) {
         std::string yaml;
         writer = process::TableWriter::reopen(a.out, checkpoint, yaml);
+        if (yaml.empty())
+          throw InputError(a.out + ": holds no fieldsense config (an imported table?): --resume continues only tables written by simulate");
         config = parse_scenario(yaml, a.out + ":/config");
         if (!a.config.empty() || !a.set.empty())
           ctx.err << "fieldsense: warning: --resume uses the config stored in " << a.out << "; CONFIG and --set are ignored\n";
@@ -111,6 +114,31 @@ void add_simulate_command(CLI::App& app, CommandContext& ctx) {
                     done ? "complete" : "stopped (resumable)", s.time, format_duration(wall).c_str(), writer->frames(),
                     s.peak_temperature, s.energy_in, s.energy_lost, s.energy_stored, s.balance_error(), s.steps, s.newton_iters,
                     s.linear_setups, s.linear_iters, s.restarts);
+      ctx.out << buf;
+      return 0;
+    };
+  });
+}
+
+void add_import_command(CLI::App& app, CommandContext& ctx) {
+  struct Args {
+    std::string pvd, out = "truth.h5";
+    process::VtkImportOptions o;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* cmd = app.add_subcommand("import-vtk", "Convert a VTK XML time series (.pvd + .vtu/.pvtu) into a ground-truth table");
+  cmd->add_option("SERIES", a->pvd, "The .pvd collection")->required();
+  cmd->add_option("-o,--output", a->out, "The HDF5 table to write (default truth.h5)");
+  cmd->add_option("--array", a->o.array, "Point-data array holding the temperature")->capture_default_str();
+  cmd->add_option("--length-scale", a->o.length_scale, "Metres per input length unit (0.001 for mm)")->capture_default_str();
+  cmd->add_option("--temperature-offset", a->o.temperature_offset, "Added to every value to give K (273.15 for °C)")->capture_default_str();
+  cmd->add_option("--merge-tolerance", a->o.merge_tolerance, "Points closer than this (m) are one node")->capture_default_str();
+  cmd->callback([&ctx, a] {
+    ctx.action = [&ctx, a] {
+      const process::VtkImportSummary s = process::import_vtk_series(a->pvd, a->out, a->o);
+      char buf[300];
+      std::snprintf(buf, sizeof buf, "import-vtk: %s → %s: %ld frames (%.6g … %.6g s), %ld nodes, peak %.1f K\n", a->pvd.c_str(),
+                    a->out.c_str(), s.frames, s.start_time, s.end_time, s.nodes, s.peak_temperature);
       ctx.out << buf;
       return 0;
     };
