@@ -7,6 +7,7 @@
 
 #include "commands.h"
 #include "fieldsense/error.h"
+#include "fieldsense/geometry/mesh_io.h"
 #include "fieldsense/runner/experiment/scenario_config.h"
 #include "fieldsense/runner/process/ground_truth.h"
 #include "fieldsense/runner/process/voxel_simulator.h"
@@ -48,18 +49,44 @@ void add_simulate_command(CLI::App& app, CommandContext& ctx) {
     std::vector<std::string> set;
     double until = 0;
     bool resume = false, quiet = false;
+    // Domains besides the AM part (the process section still gives the
+    // material, the source's shape and the numerics).
+    std::string domain = "am_part", mesh;
+    std::vector<double> box_min, box_max, from, to;
+    double mesh_scale = 1.0, cell = 0, duration = 0, power = 0, speed = 0;
   };
   auto args = std::make_shared<Args>();
-  CLI::App* cmd = app.add_subcommand("simulate", "Simulate the ground-truth process of the scenario's AM part into an HDF5 table");
+  CLI::App* cmd = app.add_subcommand("simulate", "Simulate the ground-truth process (the scenario's AM part, a box or a closed mesh) into an HDF5 table");
   cmd->add_option("CONFIG", args->config, "Scenario YAML (default: the embedded default scenario)");
   cmd->add_option("--set", args->set, "Override a config key: key.path=value (repeatable)");
   cmd->add_option("-o,--output", args->out, "The HDF5 table to write (default truth.h5)");
   cmd->add_option("--until", args->until, "Stop at this simulated time (s); the table stays resumable");
   cmd->add_flag("--resume", args->resume, "Continue an interrupted table from its last frame (its stored config is used)");
   cmd->add_flag("-q,--quiet", args->quiet, "No progress lines");
+  cmd->add_option("--domain", args->domain, "am_part (the scenario's part), box (a block) or mesh (a closed mesh, voxelized)")
+      ->check(CLI::IsMember({"am_part", "box", "mesh"}))
+      ->capture_default_str();
+  cmd->add_option("--box-min", args->box_min, "box: lower corner x,y,z (m)")->delimiter(',')->expected(3);
+  cmd->add_option("--box-max", args->box_max, "box: upper corner x,y,z (m)")->delimiter(',')->expected(3);
+  cmd->add_option("--mesh", args->mesh, "mesh: a closed OBJ/PLY/STL mesh");
+  cmd->add_option("--mesh-scale", args->mesh_scale, "mesh: metres per file unit")->capture_default_str();
+  cmd->add_option("--cell", args->cell, "box/mesh: cell edge (m; default process.voxel)");
+  cmd->add_option("--duration", args->duration, "box/mesh: simulated time (s)");
+  cmd->add_option("--power", args->power, "box/mesh: source power (W; 0: no source, pure cooling)")->capture_default_str();
+  cmd->add_option("--speed", args->speed, "box/mesh: source speed (m/s)")->capture_default_str();
+  cmd->add_option("--from", args->from, "box: source path start x,y,z (m, on the top face)")->delimiter(',')->expected(3);
+  cmd->add_option("--to", args->to, "box: source path end x,y,z (m)")->delimiter(',')->expected(3);
   cmd->callback([&ctx, args] {
     ctx.action = [&ctx, args] {
       const Args& a = *args;
+      if (a.domain != "am_part") {
+        if (a.resume) throw InputError("simulate --resume: supported for the AM part only (--domain am_part)");
+        if (!(a.duration > 0)) throw InputError("simulate --domain " + a.domain + ": --duration must be > 0 s");
+        if (a.power < 0 || a.speed < 0) throw InputError("simulate: --power and --speed must be ≥ 0");
+      }
+      if (a.domain == "box" && (a.box_min.size() != 3 || a.box_max.size() != 3))
+        throw InputError("simulate --domain box: needs --box-min x,y,z and --box-max x,y,z");
+      if (a.domain == "mesh" && a.mesh.empty()) throw InputError("simulate --domain mesh: needs --mesh FILE");
       std::unique_ptr<process::TableWriter> writer;
       process::ProcessFrame checkpoint;
       ScenarioConfig config;
@@ -68,21 +95,46 @@ void add_simulate_command(CLI::App& app, CommandContext& ctx) {
         writer = process::TableWriter::reopen(a.out, checkpoint, yaml);
         if (yaml.empty())
           throw InputError(a.out + ": holds no fieldsense config (an imported table?): --resume continues only tables written by simulate");
+        if (yaml.rfind("# domain:", 0) == 0)
+          throw InputError(a.out + ": a " + yaml.substr(10, yaml.find('\n') - 10) + " table: --resume continues AM-part tables only");
         config = parse_scenario(yaml, a.out + ":/config");
         if (!a.config.empty() || !a.set.empty())
           ctx.err << "fieldsense: warning: --resume uses the config stored in " << a.out << "; CONFIG and --set are ignored\n";
       } else {
         config = load_scenario(a.config, a.set);
       }
-      const geometry::AmPart part = geometry::make_am_part(config.part);
-      process::VoxelSimulator sim(process::am_part_scenario(part, config.process), config.process);
+      const double h = a.cell > 0 ? a.cell : config.process.voxel;
+      process::ProcessScenario scenario;
+      std::string domain_note;
+      if (a.domain == "box") {
+        const Eigen::Vector3d lo(a.box_min[0], a.box_min[1], a.box_min[2]), hi(a.box_max[0], a.box_max[1], a.box_max[2]);
+        const Eigen::Vector3d from = a.from.size() == 3 ? Eigen::Vector3d(a.from[0], a.from[1], a.from[2]) : Eigen::Vector3d::Zero();
+        const Eigen::Vector3d to = a.to.size() == 3 ? Eigen::Vector3d(a.to[0], a.to[1], a.to[2]) : Eigen::Vector3d::Zero();
+        if (a.power > 0 && (a.from.size() != 3 || a.to.size() != 3 || !(a.speed > 0)))
+          throw InputError("simulate --domain box --power > 0: needs --from, --to and --speed > 0");
+        scenario = process::box_scenario(lo, hi, h, a.duration, a.power, from, to, a.speed);
+        domain_note = "box";
+      } else if (a.domain == "mesh") {
+        geometry::MeshReadOptions mo;
+        mo.scale = a.mesh_scale;
+        const geometry::TriangleMesh mesh = geometry::read_mesh(a.mesh, mo).mesh;
+        if (a.power > 0 && !(a.speed > 0)) throw InputError("simulate --domain mesh --power > 0: needs --speed > 0");
+        scenario = process::mesh_scenario(mesh, h, a.duration, a.power, a.speed);
+        domain_note = "mesh " + a.mesh;
+      } else {
+        scenario = process::am_part_scenario(geometry::make_am_part(config.part), config.process);
+      }
+      process::VoxelSimulator sim(std::move(scenario), config.process);
       if (!writer) {
         const process::TableGrid grid = process::table_grid(sim);
-        writer = std::make_unique<process::TableWriter>(a.out, sim.node_positions(), sim.node_activation(), &grid,
-                                                        process::table_parameters(config.process), to_yaml(config));
+        // A box or mesh table keeps its domain in a comment of the stored
+        // config; --resume refuses it (the config alone cannot rebuild it).
+        writer = std::make_unique<process::TableWriter>(
+            a.out, sim.node_positions(), sim.node_activation(), &grid, process::table_parameters(config.process),
+            domain_note.empty() ? to_yaml(config) : "# domain: " + domain_note + " (not resumable)\n" + to_yaml(config));
       }
       const auto& g = sim.scenario().grid;
-      ctx.out << "simulate: " << config.name << ", " << g.nx() << " × " << g.ny() << " × " << g.nz() << " cells, "
+      ctx.out << "simulate: " << (domain_note.empty() ? config.name : domain_note) << ", " << g.nx() << " × " << g.ny() << " × " << g.nz() << " cells, "
               << sim.node_cells().size() << " nodes, until " << (a.until > 0 ? std::min(a.until, sim.scenario().end_time) : sim.scenario().end_time)
               << " s, frames every " << config.process.output_interval << " s → " << a.out << "\n";
       ctx.out.flush();

@@ -10,6 +10,7 @@
 
 #include "../app/cli_runner.h"
 #include "fieldsense/error.h"
+#include "fieldsense/geometry/mesh_io.h"
 #include "fieldsense/runner/process/ground_truth.h"
 
 namespace fieldsense::runner::process {
@@ -191,6 +192,59 @@ TEST(SimulateCommand, ResumeEqualsAnUninterruptedRun) {
   EXPECT_NE(r5.err.find("process.voxel"), std::string::npos) << r5.err;
   std::filesystem::remove(full);
   std::filesystem::remove(part);
+}
+
+}  // namespace
+}  // namespace fieldsense::runner::process
+
+namespace fieldsense::runner::process {
+namespace {
+
+// `simulate --domain box`: the table holds what the library's box scenario
+// computes for the same inputs (the CLI wires the domain, the source and
+// the process section through); `--domain mesh` voxelizes the bunny and
+// heats it; missing arguments are named.
+TEST(SimulateCommand, BoxAndMeshDomains) {
+  const std::string file = temp("fs_box.h5");
+  const auto r = testing::run({"simulate", "--domain", "box", "--box-min", "0,0,0", "--box-max", "0.02,0.01,0.006", "--cell", "0.002",
+                               "--duration", "1.2", "--power", "400", "--from", "0.004,0.005,0.006", "--to", "0.016,0.005,0.006",
+                               "--speed", "0.01", "-q", "-o", file});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const TableGroundTruth gt(file);
+  EXPECT_TRUE(gt.complete());
+  ProcessOptions o;  // the defaults: the embedded scenario's process section
+  VoxelSimulator sim(box_scenario({0, 0, 0}, {0.02, 0.01, 0.006}, 0.002, 1.2, 400, {0.004, 0.005, 0.006}, {0.016, 0.005, 0.006}, 0.01), o);
+  ProcessFrame last;
+  sim.run([&](const ProcessFrame& f) { last = f; });
+  ASSERT_EQ(gt.nodes().rows(), static_cast<Eigen::Index>(last.temperature.size()));
+  EXPECT_EQ(gt.frame(static_cast<long>(gt.times().size()) - 1), last.temperature);
+  EXPECT_GT(*std::max_element(last.temperature.begin(), last.temperature.end()), 400.0f);  // the source heated it
+
+  const std::string mfile = temp("fs_bunny.h5");
+  const auto m = testing::run({"simulate", "--domain", "mesh", "--mesh", std::string(FIELDSENSE_SHARED_DATA_DIR) + "/bunny.obj",
+                               "--mesh-scale", "0.002", "--cell", "0.001", "--duration", "0.6", "--power", "300", "--speed", "0.01",
+                               "-q", "-o", mfile});
+  ASSERT_EQ(m.code, 0) << m.err;
+  const TableGroundTruth bunny(mfile);
+  // Cells whose centre is inside: their volume is the mesh's (divergence
+  // theorem) to within the surface layer's half cells.
+  geometry::MeshReadOptions mo;
+  mo.scale = 0.002;
+  const geometry::TriangleMesh mesh = geometry::read_mesh(std::string(FIELDSENSE_SHARED_DATA_DIR) + "/bunny.obj", mo).mesh;
+  double volume = 0;
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)), c = mesh.V.row(mesh.F(f, 2));
+    volume += a.dot(b.cross(c)) / 6;
+  }
+  EXPECT_NEAR(static_cast<double>(bunny.nodes().rows()) * 1e-9, volume, 0.08 * volume);
+  const std::vector<float> end = bunny.frame(static_cast<long>(bunny.times().size()) - 1);
+  EXPECT_GT(*std::max_element(end.begin(), end.end()), 320.0f);
+  EXPECT_EQ(testing::run({"simulate", "--resume", "-o", file}).code, 1);  // box tables do not resume
+  const auto bad = testing::run({"simulate", "--domain", "box", "--duration", "1", "-o", temp("fs_bad_box.h5")});
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.err.find("needs --box-min x,y,z and --box-max x,y,z"), std::string::npos) << bad.err;
+  std::filesystem::remove(file);
+  std::filesystem::remove(mfile);
 }
 
 }  // namespace
