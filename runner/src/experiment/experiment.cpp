@@ -333,6 +333,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   };
 
   std::optional<Eigen::Isometry3d> fixed_pose;
+  std::optional<Eigen::Isometry3d> current_view;  // where the camera looked last: "stay and look again" is a candidate
   double waited = 0;  // virtual time since the last capture spent without a reachable view
   const auto wait = [&](double seconds) {
     const double t_before = t;
@@ -413,6 +414,10 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       const int stride = std::max<int>(1, static_cast<int>(eligible.size()) / std::max(1, config.planning.targets));
       for (size_t r = 0; r < eligible.size(); r += static_cast<size_t>(stride)) add_paper(eligible[r]);
       for (const auto& v : planning::sphere_views(center, config.planning.standoff, config.planning.sphere_views, true)) cands.push_back(v);
+      // Staying costs no travel: the information policies weigh it like any
+      // other view (information_rate favours it when the scene changes
+      // under the current view, as at the torch).
+      if (current_view) cands.push_back({*current_view, -1, 0});
     }
     std::vector<planning::CandidateView> reachable;
     for (auto& v : cands) {
@@ -444,6 +449,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       continue;
     }
     horizon = move.duration + config.robot.settle_time;
+    current_view = view.X_WC;
     // Travel and settle while the deposition and the filter go on; the
     // capture is at the first filter step after arrival + settle.
     step_to(t + std::ceil((move.duration + config.robot.settle_time) / dt - 1e-9) * dt);
