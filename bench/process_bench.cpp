@@ -11,6 +11,7 @@
 #include <random>
 
 #include "fieldsense/geometry/am_part.h"
+#include "fieldsense/geometry/mesh_io.h"
 #include "fieldsense/runner/experiment/scenario_config.h"
 #include "fieldsense/runner/process/voxel_simulator.h"
 #include "support/linear_table.h"
@@ -84,6 +85,29 @@ void BM_SimulateDefaultPart(benchmark::State& state) {
   bench::report_peak_rss(state);
 }
 BENCHMARK(BM_SimulateDefaultPart)->ArgName("sim_s")->Arg(2)->Arg(30)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
+
+// The bunny experiment's ground truth (`simulate --domain mesh`): the
+// Stanford bunny scaled to ≈ 7.5 cm, voxelized on `cell_um` cells, a 300 W
+// spot moving over its top at 5 mm/s for 5 s.
+void BM_SimulateBunny(benchmark::State& state) {
+  geometry::MeshReadOptions mo;
+  mo.scale = 0.01;
+  const geometry::TriangleMesh mesh = geometry::read_mesh(std::string(FIELDSENSE_SHARED_DATA_DIR) + "/bunny.obj", mo).mesh;
+  const double h = static_cast<double>(state.range(0)) * 1e-6;
+  const runner::process::ProcessOptions o;
+  runner::process::ProcessSummary s;
+  long nodes = 0;
+  for (auto _ : state) {
+    runner::process::VoxelSimulator sim(runner::process::mesh_scenario(mesh, h, 5.0, 300, 0.005), o);
+    nodes = static_cast<long>(sim.node_cells().size());
+    s = sim.run([](const runner::process::ProcessFrame&) {});
+  }
+  state.counters["voxels"] = static_cast<double>(nodes);
+  state.counters["sim_s_per_wall_s"] = benchmark::Counter(5.0, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["cvode_steps"] = static_cast<double>(s.steps);
+  bench::report_peak_rss(state);
+}
+BENCHMARK(BM_SimulateBunny)->ArgName("cell_um")->Arg(3000)->Arg(2000)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
 }  // namespace
 

@@ -270,7 +270,7 @@ def main():
     targets = []
 
     def target(what, goal, measured, met, how):
-        targets.append((what, goal, measured, "**met**" if met is True else ("not met" if met is False else "not measured"), how))
+        targets.append((what, goal, measured, "**met**" if met is True else ("not met" if met is False else ("–" if goal.startswith("wall") else "not measured")), how))
 
     sp = cad.get("sparse", {})
     dn = cad.get("dense", {})
@@ -321,6 +321,9 @@ def main():
         target("ground truth of the default part", "≤ 10 min", f"≈ {full / 60:.0f} min (projected)", full <= 600,
                f"first {sim.params['sim_s']} s simulated at {rate:.3f} sim s / wall s, projected to the scenario's "
                f"{sim.counter('scenario_s'):.0f} s (a lower bound: later layers hold more voxels)")
+    for r in sorted((r for r in rows if r.family == "SimulateBunny" and r.times), key=lambda r: -r.params["cell_um"]):
+        target(f"bunny ground truth ({r.counter('voxels'):,.0f} voxels of {r.params['cell_um'] / 1000:g} mm), 5 s simulated",
+               "wall time (no goal)", fmt_time(r.median), None, "process_bench SimulateBunny; the bunny estimation run does not exist yet")
     rd = find(rows, "RunDefault")
     rd_any = next((r for r in rows if r.family == "RunDefault"), None)
     if rd:
