@@ -63,6 +63,7 @@ if(FIELDSENSE_BUILD_RUNNER)
   fieldsense_add_test(runner_process_test
     SOURCES runner/process/voxel_simulator_test.cpp runner/process/ground_truth_test.cpp runner/process/vtk_import_test.cpp
     LIBS fieldsense::runner HDF5::HDF5 ZLIB::ZLIB)
+  target_include_directories(runner_process_test PRIVATE ${PROJECT_SOURCE_DIR}/bench)  # support/linear_table.h
 
   fieldsense_add_test(runner_robot_test
     SOURCES runner/robot/ur_kinematics_test.cpp runner/camera/camera_test.cpp

@@ -75,6 +75,23 @@ std::string b64_decode(const std::string& s, size_t pos, size_t chars, const std
 
 size_t b64_chars(size_t bytes) { return (bytes + 2) / 3 * 4; }
 
+// The next n bytes of a separately base64-encoded unit starting at pos.
+std::string take_base64(const std::string& text, size_t& pos, size_t n, const std::string& where) {
+  const size_t chars = b64_chars(n);
+  std::string out = b64_decode(text, pos, chars, where);
+  pos += chars;
+  out.resize(std::min(out.size(), n));
+  return out;
+}
+
+// The next n bytes of plain bytes starting at pos.
+std::string take_bytes(const std::string& bytes, size_t& pos, size_t n, const std::string& where) {
+  if (pos + n > bytes.size()) throw InputError(where + ": binary data ends early");
+  std::string out = bytes.substr(pos, n);
+  pos += n;
+  return out;
+}
+
 // The encoding facts of one .vtu file.
 struct Format {
   bool big_endian = false, compressed = false;
@@ -153,40 +170,11 @@ std::vector<double> read_array(const pugi::xml_node& a, const Format& f, const s
     const bool joint = w % 3 != 0 && text.size() >= b64_chars(w) && text[b64_chars(w) - 1] != '=';
     std::string whole;
     if (joint) whole = b64_decode(text, 0, text.size() / 4 * 4, where);
-    const auto take = [&](size_t n, bool) {
-      if (joint) {
-        if (pos + n > whole.size()) throw InputError(where + ": binary data ends early");
-        std::string out = whole.substr(pos, n);
-        pos += n;
-        return out;
-      }
-      const size_t chars = b64_chars(n);
-      std::string out = b64_decode(text, pos, chars, where);
-      pos += chars;
-      out.resize(std::min(out.size(), n));
-      return out;
-    };
-    bytes = read_blob(f, take, where);
+    bytes = read_blob(f, [&](size_t n, bool) { return joint ? take_bytes(whole, pos, n, where) : take_base64(text, pos, n, where); }, where);
   } else if (format == "appended") {
     size_t pos = static_cast<size_t>(a.attribute("offset").as_ullong());
-    if (appended_base64) {
-      const auto take = [&](size_t n, bool) {
-        const size_t chars = b64_chars(n);
-        std::string out = b64_decode(appended, pos, chars, where);
-        pos += chars;
-        out.resize(std::min(out.size(), n));
-        return out;
-      };
-      bytes = read_blob(f, take, where);
-    } else {
-      const auto take = [&](size_t n, bool) {
-        if (pos + n > appended.size()) throw InputError(where + ": appended data ends early");
-        std::string out = appended.substr(pos, n);
-        pos += n;
-        return out;
-      };
-      bytes = read_blob(f, take, where);
-    }
+    bytes = read_blob(f, [&](size_t n, bool) { return appended_base64 ? take_base64(appended, pos, n, where) : take_bytes(appended, pos, n, where); },
+                      where);
   } else {
     throw InputError(where + ": DataArray format '" + format + "' (expected ascii, binary or appended)");
   }

@@ -12,6 +12,7 @@
 #include "fieldsense/error.h"
 #include "fieldsense/geometry/mesh_io.h"
 #include "fieldsense/runner/process/ground_truth.h"
+#include "support/linear_table.h"
 
 namespace fieldsense::runner::process {
 namespace {
@@ -91,28 +92,8 @@ TEST(GroundTruthTable, InterpolatesExactlyOnAGrowingGrid) {
   axis(grid.x);
   axis(grid.y);
   for (int k = 0; k < 5; ++k) grid.z.push_back(0.001 * k + 0.0003 * k * k);
-  const long n = static_cast<long>(grid.x.size() * grid.y.size() * grid.z.size());
-  Eigen::Matrix<double, Eigen::Dynamic, 3> nodes(n, 3);
-  long c = 0;
-  for (double z : grid.z)
-    for (double y : grid.y)
-      for (double x : grid.x) {
-        grid.node_of_cell.push_back(static_cast<int>(c));
-        nodes.row(c++) << x, y, z;
-      }
   const std::string file = temp("fs_growing.h5");
-  {
-    TableWriter w(file, nodes, std::vector<double>(static_cast<size_t>(n), 0.0), &grid, {}, "");
-    for (int f = 0; f < 2; ++f) {
-      ProcessFrame fr;
-      fr.time = f;
-      fr.index = f;
-      fr.enthalpy.assign(static_cast<size_t>(n), 0.0);
-      for (long i = 0; i < n; ++i) fr.temperature.push_back(static_cast<float>(linear_field(nodes.row(i).transpose(), fr.time)));
-      w.append(fr);
-    }
-    w.finish(ProcessSummary{});
-  }
+  bench::write_linear_table(file, grid);
   const TableGroundTruth gt(file);
   // 10,000 points (the parallel path) spread over the whole grid interior,
   // many of them exactly on cell centres.
@@ -126,7 +107,7 @@ TEST(GroundTruthTable, InterpolatesExactlyOnAGrowingGrid) {
   }
   const Eigen::VectorXd T = gt.temperatures(P, 0.4);
   double worst = 0;
-  for (int i = 0; i < P.rows(); ++i) worst = std::max(worst, std::abs(T[i] - linear_field(P.row(i).transpose(), 0.4)));
+  for (int i = 0; i < P.rows(); ++i) worst = std::max(worst, std::abs(T[i] - bench::linear_field(P.row(i).transpose(), 0.4)));
   EXPECT_LT(worst, 2e-4);
   std::filesystem::remove(file);
 }
