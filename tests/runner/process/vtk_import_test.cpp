@@ -197,6 +197,33 @@ TEST(VtkImport, EveryEncodingReadsBackExactly) {
   }
 }
 
+// Writers other than VTK's encode a binary blob's header and data as one
+// base64 stream: read the same.
+TEST(VtkImport, HeaderAndDataInOneBase64Stream) {
+  const fs::path dir = fs::temp_directory_path() / ("fs_vtk_joint_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::vector<int> ids = {0, 1, 2, 3, 4, 5, 6, 7};
+  const std::string p = bytes_of(xyz(ids)), T = bytes_of(temps<float>(ids, 2.0));
+  write(dir / "j.vtu", vtu_head("byte_order=\"LittleEndian\"", ids.size()) +
+                           "<Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"binary\">" +
+                           b64(header<uint32_t>(static_cast<uint32_t>(p.size())) + p) + "</DataArray></Points>\n" +
+                           "<PointData><DataArray type=\"Float32\" Name=\"temperature\" format=\"binary\">" +
+                           b64(header<uint32_t>(static_cast<uint32_t>(T.size())) + T) +
+                           "</DataArray></PointData>\n</Piece></UnstructuredGrid></VTKFile>\n");
+  write(dir / "j.pvd", "<VTKFile type=\"Collection\"><Collection><DataSet timestep=\"2\" file=\"j.vtu\"/></Collection></VTKFile>");
+  VtkImportOptions o;
+  o.length_scale = 0.001;
+  import_vtk_series((dir / "j.pvd").string(), (dir / "j.h5").string(), o);
+  const TableGroundTruth gt((dir / "j.h5").string());
+  ASSERT_EQ(gt.nodes().rows(), 8);
+  for (long n = 0; n < 8; ++n) {
+    const Eigen::Vector3d mm = gt.nodes().row(n).transpose() * 1e3;
+    const double c[3] = {mm.x(), mm.y(), mm.z()};
+    EXPECT_NEAR(gt.frame(0)[static_cast<size_t>(n)], static_cast<float>(field(c, 2.0)), 1e-3) << n;
+  }
+  fs::remove_all(dir);
+}
+
 TEST(VtkImport, ErrorsNameTheFileAndWhatIsThere) {
   const Series s;
   try {
