@@ -14,13 +14,13 @@ namespace {
 
 void BM_ComputeBound(benchmark::State& state) {
   const int threads = static_cast<int>(state.range(0));
-  constexpr long kPerThread = 200'000'000;  // FMAs per thread and iteration
+  constexpr long kTotal = 400'000'000;  // FMAs per iteration, split between the threads (strong scaling)
   double sink = 0;
   for (auto _ : state) {
 #pragma omp parallel num_threads(threads) reduction(+ : sink)
     {
       double a0 = 1.0 + omp_get_thread_num(), a1 = a0 + 0.5, a2 = a0 + 0.25, a3 = a0 + 0.125;
-      for (long i = 0; i < kPerThread / 4; ++i) {
+      for (long i = 0; i < kTotal / 4 / threads; ++i) {
         a0 = a0 * 0.999999 + 1e-7;
         a1 = a1 * 0.999999 + 1e-7;
         a2 = a2 * 0.999999 + 1e-7;
@@ -30,7 +30,7 @@ void BM_ComputeBound(benchmark::State& state) {
     }
   }
   benchmark::DoNotOptimize(sink);
-  state.counters["GFLOPs"] = benchmark::Counter(2.0 * kPerThread * threads * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["GFLOPs"] = benchmark::Counter(2.0 * kTotal * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["threads"] = threads;
   fieldsense::bench::report_peak_rss(state);
 }

@@ -1,14 +1,14 @@
 // The heat model's speed (issue 4): one filter step of the mean through
 // CVODE (BDF + KLU, warm-continued as in a run between captures) plus the
 // Jacobian and implicit-step matrix the filter needs, on a 4-layer
-// volumetric lattice of n control points with convection and radiation;
+// volumetric lattice of n control points with convection and radiation
+// (a hot spot on the top layer, as under the torch);
 // and one step of the deposition model on the paper's part.
 #include <benchmark/benchmark.h>
 
 #include "support/rss.h"
 
 #include <cmath>
-#include <random>
 
 #include "fieldsense/geometry/neighbour_graph.h"
 #include "fieldsense/model/heat_model.h"
@@ -44,12 +44,19 @@ model::ThermalNetwork lattice_network(int n) {
 
 void BM_ModelStep(benchmark::State& state) {
   const model::ThermalNetwork net = lattice_network(static_cast<int>(state.range(0)));
-  std::mt19937 rng(1);
-  std::uniform_real_distribution<double> u(600, 1600);
+  // A field like a run's: 600 K with a 1,600 K hot spot (σ = 5 points) at
+  // the centre of the top layer, as under the torch. (A white-noise start
+  // is far rougher than any run and makes CVODE take tens of steps.)
+  const int side = static_cast<int>(std::lround(std::sqrt(net.size() / 4.0)));
   Eigen::VectorXd T(net.size());
-  for (int i = 0; i < net.size(); ++i) T[i] = u(rng);
+  for (int p = 0; p < net.size(); ++p) {
+    const double x = p % side - side / 2.0, y = (p / side) % side - side / 2.0, z = 3 - p / (side * side);
+    T[p] = 600 + 1000 * std::exp(-(x * x + y * y + 4 * z * z) / 50.0);
+  }
   model::NetworkIntegrator integ(net);
   double t = 0;
+  for (; t < 0.3 - 1e-9; t += 0.15) integ.integrate(T, t, t + 0.15);  // CVODE's start-up (order and step ramp)
+  const long steps0 = integ.stats().steps;
   for (auto _ : state) {
     const Eigen::SparseMatrix<double> M = model::implicit_step_matrix(net.jacobian(T), 0.15);
     benchmark::DoNotOptimize(M.nonZeros());
@@ -57,7 +64,7 @@ void BM_ModelStep(benchmark::State& state) {
     t += 0.15;
   }
   state.counters["n"] = net.size();
-  state.counters["cvode_steps_per_step"] = static_cast<double>(integ.stats().steps) / static_cast<double>(state.iterations());
+  state.counters["cvode_steps_per_step"] = static_cast<double>(integ.stats().steps - steps0) / static_cast<double>(state.iterations());
   state.counters["restarts"] = static_cast<double>(integ.stats().restarts);
   fieldsense::bench::report_peak_rss(state);
 }

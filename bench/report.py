@@ -257,7 +257,13 @@ def main():
     md.append(f"Written by `bench/run{' --quick' if machine.get('mode') == 'quick' else ''}` ({machine.get('mode', '?')} mode) "
               f"on {machine.get('date', '?')}, commit {machine.get('commit', '?')}, {machine.get('build', '?')} build; "
               f"{machine.get('cpu', '?')}, {machine.get('cores', '?')} cores, {machine.get('memory', '?')}; "
-              f"BLAS {machine.get('blas', '?')}. Benchmark time: {machine.get('total', '?')}.")
+              f"BLAS {machine.get('blas', '?')}. Benchmark time: {machine.get('total', '?')}; load average at start "
+              f"{machine.get('load at start', '?')}.")
+    refreshed = [line.strip() for line in open(mpath)] if os.path.exists(mpath) else []
+    refreshed = [line for line in refreshed if line.startswith("refreshed ")]
+    if refreshed:
+        md.append("")
+        md.append("Suites measured again later, in a second run (their rows are from it): " + "; ".join(r[len("refreshed "):] for r in refreshed) + ".")
     md.append("")
     md.append("Times are medians over the repetitions (wall clock; each benchmark in its own process, so *peak RSS* is that "
               "benchmark's, setup included). Ratios and speed-ups compare rows of this same run. The machine is shared: "
