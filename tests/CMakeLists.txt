@@ -3,9 +3,9 @@
 find_package(GTest REQUIRED CONFIG)
 include(GoogleTest)
 
-# fieldsense_add_test(<name> SOURCES ... LIBS ...)
+# fieldsense_add_test(<name> SOURCES ... LIBS ... [LOCK resource])
 function(fieldsense_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "" "LOCK" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   fieldsense_target_flags(${name})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
@@ -13,8 +13,14 @@ function(fieldsense_add_test name)
     FIELDSENSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     FIELDSENSE_SHARED_DATA_DIR="${FIELDSENSE_SHARED_DIR}/data"
     FIELDSENSE_EXPECTED_VERSION="${PROJECT_VERSION}")
+  # Tests that share a cached ground truth hold a lock on it (one at a time).
+  set(lock)
+  if(ARG_LOCK)
+    set(lock RESOURCE_LOCK ${ARG_LOCK})
+    target_compile_definitions(${name} PRIVATE FIELDSENSE_TRUTH_CACHE="${PROJECT_BINARY_DIR}/bench_cache")
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
+    PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" ${lock})
 endfunction()
 
 fieldsense_add_test(core_foundation_test
@@ -69,13 +75,15 @@ if(FIELDSENSE_BUILD_RUNNER)
     SOURCES runner/robot/ur_kinematics_test.cpp runner/camera/camera_test.cpp
     LIBS fieldsense::runner)
 
-  # configs/small.yaml end to end (simulates its ground truth first, about a
-  # minute in the dev build; not under the sanitizers, where it would take
-  # most of CI's budget — the units it runs are all tested there).
+  # configs/small.yaml end to end (simulates its ground truth first, or
+  # finds it in the cache it shares with the compare test and the benchmark
+  # smoke test; not under the sanitizers, where it would take most of CI's
+  # budget — the units it runs are all tested there).
   if(NOT FIELDSENSE_SANITIZE)
     fieldsense_add_test(runner_run_test
       SOURCES runner/experiment/run_test.cpp
-      LIBS fieldsense::runner HDF5::HDF5 nlohmann_json::nlohmann_json)
+      LIBS fieldsense::runner HDF5::HDF5 nlohmann_json::nlohmann_json
+      LOCK small_truth_cache)
   endif()
 
   # `fieldsense compare` through the executable (child runs); its ground

@@ -92,10 +92,12 @@ TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
   EXPECT_NE(again.output.find("0 to run, 4 reused"), std::string::npos) << again.output;
   EXPECT_EQ(csv(dir / "compare.csv"), rows);
 
-  // Another config in the same directory: nothing reused.
-  const Result changed = sh(base + " --set run.end_time=35");
+  // Another config in the same directory: not reused.
+  const Result changed = sh(std::string(FIELDSENSE_EXE) + " compare " + FIELDSENSE_SOURCE_DIR +
+                            "/configs/small.yaml --policies fixed --seeds 1 --set run.end_time=35 --set ground_truth.cache_dir=" +
+                            FIELDSENSE_TRUTH_CACHE + " -o " + dir.string());
   ASSERT_EQ(changed.code, 0) << changed.output;
-  EXPECT_NE(changed.output.find("4 to run, 0 reused"), std::string::npos) << changed.output;
+  EXPECT_NE(changed.output.find("1 to run, 0 reused"), std::string::npos) << changed.output;
 
   // A policy that does not exist is named, and nothing runs.
   const Result bad = sh(std::string(FIELDSENSE_EXE) + " compare --policies fixed,greedy -o " + (dir / "bad").string());

@@ -191,7 +191,7 @@ TEST(Run, SmallConfigEndToEnd) {
   fs::remove_all(r.dir_);
   fs::create_directories(r.dir_);
   ScenarioConfig config = load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml",
-                                        {"ground_truth.cache_dir=" + (r.dir_ / "cache").string()});
+                                        {std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE});
   std::ostringstream log;
   const auto truth = scenario_ground_truth(config, log, true);
   RunSummary summary = run_experiment(config, (r.dir_ / "run").string(), truth);
