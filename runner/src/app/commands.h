@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <iosfwd>
+#include <string>
 
 namespace fieldsense::runner {
 
@@ -13,6 +14,9 @@ struct CommandContext {
   std::ostream& err;
   std::function<int()> action;  ///< set by the chosen subcommand's callback
 };
+
+/// "20261215T061923Z": the UTC time that names a run or comparison directory.
+std::string utc_stamp();
 
 void add_inspect_command(CLI::App& app, CommandContext& ctx);
 void add_simulate_command(CLI::App& app, CommandContext& ctx);

@@ -165,12 +165,7 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       const ScenarioConfig config = load_scenario(a->config, a->set);
       scenario_ground_truth(config, ctx.err, a->quiet);
       fs::path dir = a->out;
-      if (dir.empty()) {
-        const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
-        char stamp[32];
-        std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", std::gmtime(&now));
-        dir = fs::path("runs") / (std::string(stamp) + "-compare-" + config.name);
-      }
+      if (dir.empty()) dir = fs::path("runs") / (utc_stamp() + "-compare-" + config.name);
       fs::create_directories(dir / "logs");
 
       std::vector<Job> jobs;

@@ -16,6 +16,13 @@
 
 namespace fieldsense::runner {
 
+std::string utc_stamp() {
+  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  char stamp[32];
+  std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", std::gmtime(&now));
+  return stamp;
+}
+
 void add_run_command(CLI::App& app, CommandContext& ctx) {
   struct Args {
     std::string config, out;
@@ -39,12 +46,7 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
       const Args& a = *args;
       const ScenarioConfig config = load_scenario(a.config, a.set);
       std::string dir = a.out;
-      if (dir.empty()) {
-        const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
-        char stamp[32];
-        std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", std::gmtime(&now));
-        dir = "runs/" + std::string(stamp) + "-" + config.name;
-      }
+      if (dir.empty()) dir = "runs/" + utc_stamp() + "-" + config.name;
       const auto truth = scenario_ground_truth(config, ctx.err, a.quiet);
       ctx.err << "fieldsense: running " << config.name << " (policy " << config.run.policy << ", filter " << config.filter_kind
               << ") into " << dir << "\n";

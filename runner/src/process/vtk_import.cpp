@@ -114,18 +114,18 @@ template <class Take>
 std::string read_blob(const Format& f, Take take, const std::string& where) {
   const int w = f.header_bytes;
   if (!f.compressed) {
-    const std::string h = take(static_cast<size_t>(w), true);
-    return take(static_cast<size_t>(read_uint(h.data(), w, f.big_endian)), false);
+    const std::string h = take(static_cast<size_t>(w));
+    return take(static_cast<size_t>(read_uint(h.data(), w, f.big_endian)));
   }
-  const std::string h0 = take(static_cast<size_t>(3 * w), true);  // #blocks, block size, last block size
+  const std::string h0 = take(static_cast<size_t>(3 * w));  // #blocks, block size, last block size
   const uint64_t nb = read_uint(h0.data(), w, f.big_endian), bs = read_uint(h0.data() + w, w, f.big_endian),
                  last = read_uint(h0.data() + 2 * w, w, f.big_endian);
-  const std::string hc = take(static_cast<size_t>(nb) * static_cast<size_t>(w), true);
+  const std::string hc = take(static_cast<size_t>(nb) * static_cast<size_t>(w));
   std::string out;
   std::vector<uint64_t> cs(nb);
   uint64_t total = 0;
   for (uint64_t b = 0; b < nb; ++b) total += cs[b] = read_uint(hc.data() + b * static_cast<uint64_t>(w), w, f.big_endian);
-  const std::string data = take(static_cast<size_t>(total), false);
+  const std::string data = take(static_cast<size_t>(total));
   size_t at = 0;
   for (uint64_t b = 0; b < nb; ++b) {
     const uLongf usize = static_cast<uLongf>((b + 1 == nb && last != 0) ? last : bs);
@@ -170,10 +170,10 @@ std::vector<double> read_array(const pugi::xml_node& a, const Format& f, const s
     const bool joint = w % 3 != 0 && text.size() >= b64_chars(w) && text[b64_chars(w) - 1] != '=';
     std::string whole;
     if (joint) whole = b64_decode(text, 0, text.size() / 4 * 4, where);
-    bytes = read_blob(f, [&](size_t n, bool) { return joint ? take_bytes(whole, pos, n, where) : take_base64(text, pos, n, where); }, where);
+    bytes = read_blob(f, [&](size_t n) { return joint ? take_bytes(whole, pos, n, where) : take_base64(text, pos, n, where); }, where);
   } else if (format == "appended") {
     size_t pos = static_cast<size_t>(a.attribute("offset").as_ullong());
-    bytes = read_blob(f, [&](size_t n, bool) { return appended_base64 ? take_base64(appended, pos, n, where) : take_bytes(appended, pos, n, where); },
+    bytes = read_blob(f, [&](size_t n) { return appended_base64 ? take_base64(appended, pos, n, where) : take_bytes(appended, pos, n, where); },
                       where);
   } else {
     throw InputError(where + ": DataArray format '" + format + "' (expected ascii, binary or appended)");
