@@ -85,6 +85,7 @@ run:
   policy: max_information      # fixed | random | max_value | max_uncertainty | max_information | information_rate
   seed: 1
   end_time: 0.0                # s, 0 = when the tool path ends
+  checkpoint_every: 10         # captures between checkpoints (fieldsense run --resume); 0 = none
 robot:                         # Robot B, the UR5 carrying the IR camera
   model: ur5                   # ur5 | ur5e | ur10
   base: [0.45, 0.0, 0.0]       # m, in the world (the part is centred on the origin)

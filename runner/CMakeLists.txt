@@ -12,6 +12,7 @@ add_library(fieldsense_runner STATIC
   src/cli.cpp
   src/experiment/config_reader.cpp
   src/experiment/experiment.cpp
+  src/experiment/run_checkpoint.cpp
   src/experiment/scenario_config.cpp
   src/io/vtk_writer.cpp
   src/process/ground_truth_table.cpp

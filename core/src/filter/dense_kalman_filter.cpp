@@ -57,6 +57,15 @@ void check_measurement(const Eigen::SparseMatrix<double>& C, const Eigen::Vector
   }
 }
 
+void DenseKalmanFilter::restore(const Eigen::VectorXd& mean, const Eigen::MatrixXd& P) {
+  if (P.rows() != mean.size() || P.cols() != mean.size())
+    throw InputError("DenseKalmanFilter::restore: P is " + std::to_string(P.rows()) + " × " + std::to_string(P.cols()) +
+                     ", the mean has " + std::to_string(mean.size()) + " entries");
+  if (!mean.allFinite() || !P.allFinite()) throw InputError("DenseKalmanFilter::restore: the mean or P is not finite");
+  x_ = mean;
+  P_ = P;
+}
+
 void DenseKalmanFilter::add_variables(const Eigen::VectorXd& mean, const Eigen::VectorXd& variance) {
   const Eigen::Index n = x_.size(), m = mean.size();
   if (variance.size() != m || !(variance.array() > 0).all())

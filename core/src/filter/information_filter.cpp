@@ -94,6 +94,21 @@ void InformationFilter::add_variables(const Eigen::VectorXd& mean, const Eigen::
   maxdet_.reset();
 }
 
+void InformationFilter::restore(const Eigen::VectorXd& mean, const SpMat& Y) {
+  if (Y.rows() != mean.size() || Y.cols() != mean.size())
+    throw InputError("InformationFilter::restore: Y is " + std::to_string(Y.rows()) + " × " + std::to_string(Y.cols()) +
+                     ", the mean has " + std::to_string(mean.size()) + " entries");
+  if (!mean.allFinite()) throw InputError("InformationFilter::restore: the mean is not finite");
+  for (Eigen::Index k = 0; k < Y.nonZeros(); ++k)
+    if (!std::isfinite(Y.valuePtr()[k])) throw InputError("InformationFilter::restore: Y has a non-finite entry");
+  x_ = mean;
+  Y_ = Y;
+  Y_.makeCompressed();
+  y_pending_ = false;
+  factor_valid_ = false;
+  maxdet_.reset();
+}
+
 void InformationFilter::remove_variables(const std::vector<int>& indices) {
   if (indices.empty()) return;
   const int n = size();

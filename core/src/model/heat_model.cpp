@@ -265,4 +265,24 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
   return st;
 }
 
+DepositionHeatModel::Checkpoint DepositionHeatModel::checkpoint() const {
+  return {active_, static_cast<long>(next_), top_layer_, boundary_T_};
+}
+
+void DepositionHeatModel::restore(const Checkpoint& c) {
+  const int n = part_->points.size();
+  if (c.boundary_T.size() != n || c.next < 0 || c.next > n || c.top_layer < -1 || c.top_layer >= part_->options.layers)
+    throw InputError("DepositionHeatModel::restore: the checkpoint (" + std::to_string(c.boundary_T.size()) + " points, next " +
+                     std::to_string(c.next) + ", top layer " + std::to_string(c.top_layer) + ") does not fit this part (" +
+                     std::to_string(n) + " points, " + std::to_string(part_->options.layers) + " layers)");
+  for (int g : c.active)
+    if (g < 0 || g >= n) throw InputError("DepositionHeatModel::restore: point " + std::to_string(g) + " outside the part");
+  active_ = c.active;
+  next_ = static_cast<size_t>(c.next);
+  top_layer_ = c.top_layer;
+  boundary_T_ = c.boundary_T;
+  integrator_.reset();
+  integ_lo_ = 0, integ_hi_ = -1;
+}
+
 }  // namespace fieldsense::model

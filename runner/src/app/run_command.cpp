@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "fieldsense/error.h"
 #include "fieldsense/runner/experiment/experiment.h"
 
 namespace fieldsense::runner {
@@ -29,6 +30,8 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
     std::vector<std::string> set;
     bool quiet = false;
     double realtime = 0;
+    std::string resume;
+    double until = 0;
   };
   auto args = std::make_shared<Args>();
   CLI::App* run = app.add_subcommand("run", "Run the active-perception experiment (default: the paper's §IV scenario)");
@@ -41,14 +44,22 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
       ->check(CLI::PositiveNumber)
       ->expected(0, 1)
       ->default_str("1");
+  run->add_option("--resume", args->resume,
+                  "Continue the interrupted run in DIR from its last checkpoint, with its config.yaml (no CONFIG, --set or -o)");
+  run->add_option("--until", args->until, "Stop at this virtual time (s) as if interrupted; the run directory stays resumable")
+      ->check(CLI::PositiveNumber);
   run->callback([&ctx, args] {
     ctx.action = [&ctx, args] {
       const Args& a = *args;
-      const ScenarioConfig config = load_scenario(a.config, a.set);
-      std::string dir = a.out;
+      if (!a.resume.empty() && (!a.config.empty() || !a.set.empty() || !a.out.empty()))
+        throw InputError("run --resume " + a.resume + ": the run's own config.yaml is used; CONFIG, --set and -o are not allowed with it");
+      if (!a.resume.empty() && !std::filesystem::exists(std::filesystem::path(a.resume) / "config.yaml"))
+        throw InputError("run --resume " + a.resume + ": no config.yaml there (not a run directory)");
+      const ScenarioConfig config = load_scenario(a.resume.empty() ? a.config : (std::filesystem::path(a.resume) / "config.yaml").string(), a.set);
+      std::string dir = a.resume.empty() ? a.out : a.resume;
       if (dir.empty()) dir = "runs/" + utc_stamp() + "-" + config.name;
       const auto truth = scenario_ground_truth(config, ctx.err, a.quiet);
-      ctx.err << "fieldsense: running " << config.name << " (policy " << config.run.policy << ", filter " << config.filter_kind
+      ctx.err << "fieldsense: " << (a.resume.empty() ? "running " : "resuming ") << config.name << " (policy " << config.run.policy << ", filter " << config.filter_kind
               << ") into " << dir << "\n";
       ctx.err.flush();
       // On a terminal: one line redrawn in place with a bar; otherwise (a log
@@ -66,8 +77,15 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
           ctx.err << "fieldsense: " << line << "\n";
         }
         ctx.err.flush();
-      }, RunPacing{a.realtime});
+      }, RunPacing{a.realtime}, RunControl{!a.resume.empty(), a.until});
       if (drew) ctx.err << "\n";
+      if (!s.complete) {
+        char buf[300];
+        std::snprintf(buf, sizeof buf, "%s: stopped at %.2f s simulated (%ld captures); continue with: fieldsense run --resume %s\n",
+                      s.directory.c_str(), s.simulated_seconds, s.captures, s.directory.c_str());
+        ctx.out << buf;
+        return 0;
+      }
       char buf[400];
       std::snprintf(buf, sizeof buf,
                     "%s: %.1f s simulated in %.1f s wall (%.1f× real time), %ld captures; after initialization: mean abs error "

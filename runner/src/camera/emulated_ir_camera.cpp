@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 
 #include "fieldsense/error.h"
 #include "fieldsense/runner/camera/thermal_camera.h"
@@ -96,6 +97,20 @@ Measurement assemble_measurement(const ThermalFrame& frame, const sensing::Pinho
   m.z = Eigen::Map<Eigen::VectorXd>(z.data(), static_cast<Eigen::Index>(z.size()));
   m.variance = Eigen::Map<Eigen::VectorXd>(var.data(), static_cast<Eigen::Index>(var.size()));
   return m;
+}
+
+std::string EmulatedIrCamera::noise_state() const {
+  std::ostringstream o;
+  o << rng_;
+  return o.str();
+}
+
+void EmulatedIrCamera::set_noise_state(const std::string& state) {
+  std::istringstream in(state);
+  std::mt19937_64 r;
+  in >> r;
+  if (in.fail()) throw InputError("camera noise state: not a std::mt19937_64 state");
+  rng_ = r;
 }
 
 }  // namespace fieldsense::runner::camera

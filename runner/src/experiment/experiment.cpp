@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <map>
+#include <optional>
 #include <thread>
 #include <cmath>
 #include <cstdio>
@@ -26,6 +27,7 @@
 #include "fieldsense/runner/robot/robot_driver.h"
 #include "fieldsense/sensing/visibility.h"
 #include "fieldsense/version.h"
+#include "experiment/run_checkpoint.h"
 
 namespace fieldsense::runner {
 namespace fs = std::filesystem;
@@ -58,6 +60,29 @@ class BeliefFile {
     H5Dclose(d), H5Sclose(sp);
     extendable("times", 1);
     for (const char* name : {"mean", "std", "truth"}) extendable(name, 2);
+    H5Fflush(file_, H5F_SCOPE_GLOBAL);
+  }
+  // Reopens a run's belief.h5 and cuts it back to its first `rows` captures
+  // (a resumed run: captures after its checkpoint are recomputed).
+  BeliefFile(const std::string& path, Eigen::Index points, hsize_t rows) : n_(points), rows_(rows) {
+    file_ = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    if (file_ < 0) throw InputError(path + ": cannot open for resuming");
+    for (const char* name : {"times", "mean", "std", "truth"}) {
+      const hid_t d = H5Dopen2(file_, name, H5P_DEFAULT);
+      if (d < 0) throw InputError(path + ": dataset /" + std::string(name) + " is missing");
+      const hid_t sp = H5Dget_space(d);
+      hsize_t dims[2] = {0, 0};
+      const int rank = H5Sget_simple_extent_dims(sp, dims, nullptr);
+      H5Sclose(sp);
+      if (dims[0] < rows || (rank == 2 && dims[1] != static_cast<hsize_t>(n_))) {
+        H5Dclose(d);
+        throw InputError(path + ": /" + std::string(name) + " has " + std::to_string(dims[0]) + " rows, the checkpoint needs " +
+                         std::to_string(rows) + " of " + std::to_string(n_) + " points");
+      }
+      dims[0] = rows;
+      H5Dset_extent(d, dims);
+      H5Dclose(d);
+    }
     H5Fflush(file_, H5F_SCOPE_GLOBAL);
   }
   ~BeliefFile() {
@@ -98,6 +123,24 @@ class BeliefFile {
     H5Sclose(ms), H5Sclose(fs), H5Dclose(d);
   }
 };
+
+std::string vtp_name(long capture) {
+  char name[64];
+  std::snprintf(name, sizeof name, "belief_%05ld.vtp", capture);
+  return name;
+}
+
+// Keeps the first `lines` lines of a text file (a resumed run's CSVs).
+void keep_lines(const std::string& path, long lines) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot read for resuming");
+  std::string text, line;
+  long n = 0;
+  while (n < lines && std::getline(in, line)) text += line + "\n", ++n;
+  if (n < lines) throw InputError(path + ": " + std::to_string(n) + " lines, the checkpoint needs " + std::to_string(lines));
+  in.close();
+  std::ofstream(path, std::ios::trunc) << text;
+}
 
 geometry::TriangleMesh box_mesh(const Eigen::AlignedBox3d& b) { return geometry::union_of_boxes_mesh({b}); }
 
@@ -177,11 +220,18 @@ std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const Scenario
 
 RunSummary run_experiment(const ScenarioConfig& config, const std::string& directory,
                           std::shared_ptr<const process::GroundTruth> truth,
-                          const std::function<void(double, double, const std::string&)>& progress, const RunPacing& pacing) {
+                          const std::function<void(double, double, const std::string&)>& progress, const RunPacing& pacing,
+                          const RunControl& control) {
   const auto wall0 = std::chrono::steady_clock::now();
-  fs::create_directories(directory);
   const fs::path dir(directory);
-  {
+  std::optional<RunCheckpoint> resume_from;
+  if (control.resume) {
+    if (!fs::is_directory(dir)) throw InputError(directory + ": no such run directory to resume");
+    if (fs::exists(dir / "summary.json")) throw InputError(directory + ": the run is complete (summary.json exists); nothing to resume");
+    if (fs::exists(dir / "checkpoint.h5")) resume_from = read_run_checkpoint((dir / "checkpoint.h5").string());
+  }
+  fs::create_directories(directory);
+  if (!resume_from) {
     std::ofstream c(dir / "config.yaml");
     c << "# fieldsense " << version() << " (" << git_commit() << "): the fully resolved config of this run\n" << to_yaml(config);
   }
@@ -241,12 +291,24 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   vis.noise.sigma = config.sensing.sigma;
   std::mt19937_64 rng(static_cast<uint64_t>(config.run.seed) * 7919u + 1);
 
-  // Outputs.
-  std::ofstream metrics(dir / "metrics.csv"), views(dir / "views.csv");
-  metrics << "time_s,n_active,max_abs_err_ext_K,mean_abs_err_ext_K,max_abs_err_int_K,mean_abs_err_int_K,mean_var_K2,nees,nees_dof,measured\n";
-  views << "capture,time_s,policy,x_m,y_m,z_m,rx,ry,rz,q1,q2,q3,q4,q5,q6,travel_time_s,waited_s,predicted_ig,points_observed,points_measured\n";
-  BeliefFile bfile((dir / "belief.h5").string(), part->points.p_WP);
+  // Outputs (resuming: cut back to the checkpoint, then appended to).
+  std::ofstream metrics, views;
+  std::unique_ptr<BeliefFile> bfile;
+  if (resume_from) {
+    keep_lines((dir / "metrics.csv").string(), 1 + resume_from->metrics_rows);
+    keep_lines((dir / "views.csv").string(), 1 + resume_from->captures);
+    metrics.open(dir / "metrics.csv", std::ios::app);
+    views.open(dir / "views.csv", std::ios::app);
+    bfile = std::make_unique<BeliefFile>((dir / "belief.h5").string(), part->points.size(), static_cast<hsize_t>(resume_from->captures));
+  } else {
+    metrics.open(dir / "metrics.csv");
+    views.open(dir / "views.csv");
+    metrics << "time_s,n_active,max_abs_err_ext_K,mean_abs_err_ext_K,max_abs_err_int_K,mean_abs_err_int_K,mean_var_K2,nees,nees_dof,measured\n";
+    views << "capture,time_s,policy,x_m,y_m,z_m,rx,ry,rz,q1,q2,q3,q4,q5,q6,travel_time_s,waited_s,predicted_ig,points_observed,points_measured\n";
+    bfile = std::make_unique<BeliefFile>((dir / "belief.h5").string(), part->points.p_WP);
+  }
   std::vector<std::pair<double, std::string>> pvd;
+  long metrics_rows = 0;
 
   // Metrics of the current belief against the truth.
   struct Err {
@@ -293,10 +355,13 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
                   e.mean_var, nees, n, measured ? 1 : 0);
     metrics << buf;
     metrics.flush();
+    ++metrics_rows;
   };
 
   double t = 0;
   long steps = 0, captures = 0;
+  double t_start = 0, wall_before = 0;  // resumed: where this session started, wall time spent before
+  struct StopRequested {};              // control.until reached
   double max_lateness = 0;
   SpMat last_M;            // the last step's linearization, for the prediction to the arrival time
   Eigen::VectorXd last_W;
@@ -312,7 +377,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       if (pacing.realtime_rate > 0) {
         // Hardware in the loop: virtual time t must not run ahead of the wall clock.
         const auto due = wall0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                     std::chrono::duration<double>(t / pacing.realtime_rate));
+                                     std::chrono::duration<double>((t - t_start) / pacing.realtime_rate));
         const auto now = std::chrono::steady_clock::now();
         if (now < due) std::this_thread::sleep_until(due);
         else max_lateness = std::max(max_lateness, std::chrono::duration<double>(now - due).count());
@@ -321,7 +386,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       if (progress && t - last_progress >= 5) {
         last_progress = t;
         // Simulated vs wall time, the ETA at the rate so far, the current errors.
-        const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+        const double wall = wall_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
         const double rate = t / std::max(1e-9, wall);
         char buf[240];
         std::snprintf(buf, sizeof buf, "t = %.1f / %.1f s (wall %.0f s, %.2f× real time, ETA %.0f s), %d points, %ld captures, mean error %.1f K ext / %.1f K int",
@@ -329,6 +394,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
                       last_err.mean_ext, last_err.mean_int);
         progress(t, t_end, buf);
       }
+      if (control.until > 0 && t + 1e-9 >= control.until) throw StopRequested{};
     }
   };
 
@@ -340,6 +406,54 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     step_to(t + seconds);
     waited += t - t_before;
   };
+  if (resume_from) {
+    const RunCheckpoint& c = *resume_from;
+    if (c.filter_kind != config.filter_kind)
+      throw InputError(directory + "/checkpoint.h5: filter " + c.filter_kind + ", the config says " + config.filter_kind);
+    t = t_start = c.t;
+    steps = c.steps, captures = c.captures, metrics_rows = c.metrics_rows;
+    std::copy(c.sums.begin(), c.sums.end(), sums);
+    sum_rows = c.sum_rows, max_lateness = c.max_lateness, horizon = c.horizon, wall_before = c.wall_seconds;
+    last_M = c.last_M, last_W = c.last_W;
+    model.restore(c.model);
+    if (dense) static_cast<filter::DenseKalmanFilter&>(*belief).restore(c.mean, c.covariance);
+    else static_cast<filter::InformationFilter&>(*belief).restore(c.mean, c.information);
+    cam.set_noise_state(c.camera_noise);
+    std::istringstream(c.policy_rng) >> rng;
+    ur.set_joints(c.joints);
+    if (c.fixed_pose) fixed_pose = Eigen::Isometry3d(*c.fixed_pose);
+    if (c.current_view) current_view = Eigen::Isometry3d(*c.current_view);
+    for (size_t k = 0; k < c.capture_times.size(); ++k) pvd.emplace_back(c.capture_times[k], vtp_name(static_cast<long>(k) + 1));
+    write_pvd((dir / "belief.pvd").string(), pvd);
+    last_progress = t;
+  }
+  // A checkpoint after every `run.checkpoint_every` captures with measurements
+  // (after one, CVODE restarts from the updated mean, so the resumed run
+  // computes what the uninterrupted one does).
+  long since_checkpoint = 0;
+  const auto checkpoint = [&] {
+    RunCheckpoint c;
+    c.t = t, c.steps = steps, c.captures = captures, c.metrics_rows = metrics_rows;
+    std::copy(sums, sums + 5, c.sums.begin());
+    c.sum_rows = sum_rows, c.max_lateness = max_lateness, c.horizon = horizon;
+    c.wall_seconds = wall_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    c.last_M = last_M, c.last_W = last_W;
+    for (const auto& e : pvd) c.capture_times.push_back(e.first);
+    c.model = model.checkpoint();
+    c.filter_kind = config.filter_kind;
+    c.mean = belief->mean();
+    if (dense) c.covariance = static_cast<const filter::DenseKalmanFilter&>(*belief).covariance();
+    else c.information = static_cast<const filter::InformationFilter&>(*belief).information();
+    c.camera_noise = cam.noise_state();
+    std::ostringstream r;
+    r << rng;
+    c.policy_rng = r.str();
+    c.joints = ur.joints();
+    if (fixed_pose) c.fixed_pose = fixed_pose->matrix();
+    if (current_view) c.current_view = current_view->matrix();
+    write_run_checkpoint((dir / "checkpoint.h5").string(), c);
+  };
+  try {
   while (t + dt <= t_end + 1e-9) {
     const auto& ids = model.active();
     const int n = static_cast<int>(ids.size());
@@ -495,7 +609,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       const auto id = static_cast<size_t>(ids2[static_cast<size_t>(k)]);
       mean[id] = belief->mean()[k], sd[id] = std::sqrt(var[k]), tr[id] = T[k];
     }
-    bfile.append(t, mean, sd, tr);
+    bfile->append(t, mean, sd, tr);
     VtkPolyData d;
     d.add_mesh(part->deposited_mesh(t, true));
     const int mesh_points = static_cast<int>(d.points.rows());
@@ -524,15 +638,27 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       err.values[j] = mean[static_cast<size_t>(i)] - tr[static_cast<size_t>(i)];
     }
     d.point_data = {est, stdv, trv, err};
-    char name[64];
-    std::snprintf(name, sizeof name, "belief_%05ld.vtp", captures);
+    const std::string name = vtp_name(captures);
     write_vtp((dir / name).string(), d);
     pvd.emplace_back(t, name);
     write_pvd((dir / "belief.pvd").string(), pvd);
+    if (!meas.indices.empty() && config.run.checkpoint_every > 0 && ++since_checkpoint >= config.run.checkpoint_every) {
+      checkpoint();
+      since_checkpoint = 0;
+    }
+  }
+  } catch (const StopRequested&) {
+    RunSummary s;
+    s.simulated_seconds = t;
+    s.wall_seconds = wall_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    s.steps = steps, s.captures = captures, s.init_end_time = init_end;
+    s.directory = directory;
+    s.complete = false;
+    return s;
   }
   RunSummary s;
   s.simulated_seconds = t;
-  s.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  s.wall_seconds = wall_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   s.steps = steps;
   s.captures = captures;
   s.init_end_time = init_end;
@@ -563,6 +689,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
                                {"mean_var_K2", num(s.mean_var)},               {"rows", sum_rows}};
   std::ofstream(dir / "summary.json") << j.dump(2) << "\n";
   metrics.close();
+  fs::remove(dir / "checkpoint.h5");  // complete: nothing to resume
   write_report(directory);
   return s;
 }

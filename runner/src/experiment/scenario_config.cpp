@@ -20,6 +20,7 @@ void visit_experiment(V& v, C& c) {
   v.field("policy", c.run.policy, kPolicies);
   v.field("seed", c.run.seed, 0, 2147483647);
   v.field("end_time", c.run.end_time, 0.0, 1e7);
+  v.field("checkpoint_every", c.run.checkpoint_every, 0, 1000000);
   v.end_section();
   v.begin_section("robot");
   static const std::set<std::string> kModels = {"ur5", "ur5e", "ur10"};

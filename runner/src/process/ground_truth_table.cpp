@@ -8,9 +8,11 @@
 #include "fieldsense/error.h"
 #include "fieldsense/geometry/point_index.h"
 #include "fieldsense/runner/process/ground_truth.h"
+#include "io/hdf5_util.h"
 
 namespace fieldsense::runner::process {
 namespace {
+using namespace h5;
 
 constexpr const char* kFormat = "fieldsense-ground-truth";
 constexpr int kFormatVersion = 1;
@@ -19,95 +21,6 @@ const char* kSummaryFields[] = {"time_s",        "energy_in_J", "energy_lost_J",
                                 "restarts",      "nodes"};
 constexpr int kSummarySize = 12;
 
-void h5check(herr_t r, const std::string& what) {
-  if (r < 0) throw InputError("HDF5: " + what + " failed");
-}
-hid_t h5id(hid_t id, const std::string& what) {
-  if (id < 0) throw InputError("HDF5: " + what + " failed");
-  return id;
-}
-
-void attr_string(hid_t obj, const char* name, const std::string& value) {
-  const hid_t t = H5Tcopy(H5T_C_S1);
-  H5Tset_size(t, std::max<size_t>(1, value.size()));
-  H5Tset_cset(t, H5T_CSET_UTF8);
-  const hid_t sp = H5Screate(H5S_SCALAR);
-  const hid_t a = h5id(H5Acreate2(obj, name, t, sp, H5P_DEFAULT, H5P_DEFAULT), std::string("attribute ") + name);
-  h5check(H5Awrite(a, t, value.empty() ? " " : value.c_str()), std::string("writing attribute ") + name);
-  H5Aclose(a), H5Sclose(sp), H5Tclose(t);
-}
-
-std::string read_attr_string(hid_t obj, const char* name) {
-  if (H5Aexists(obj, name) <= 0) return "";
-  const hid_t a = H5Aopen(obj, name, H5P_DEFAULT);
-  const hid_t t = H5Aget_type(a);
-  const size_t n = H5Tget_size(t);
-  std::string s(n, '\0');
-  if (H5Tget_class(t) == H5T_STRING && !H5Tis_variable_str(t)) H5Aread(a, t, s.data());
-  H5Tclose(t), H5Aclose(a);
-  while (!s.empty() && (s.back() == '\0' || s.back() == ' ')) s.pop_back();
-  return s;
-}
-
-void attr_double(hid_t obj, const char* name, double v) {
-  const hid_t sp = H5Screate(H5S_SCALAR);
-  const hid_t a = h5id(H5Acreate2(obj, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT), std::string("attribute ") + name);
-  H5Awrite(a, H5T_NATIVE_DOUBLE, &v);
-  H5Aclose(a), H5Sclose(sp);
-}
-
-template <typename T>
-void write_1d(hid_t loc, const char* name, hid_t file_type, hid_t mem_type, const std::vector<T>& v, const char* units) {
-  const hsize_t dims[1] = {v.size()};
-  const hid_t sp = H5Screate_simple(1, dims, nullptr);
-  const hid_t d = h5id(H5Dcreate2(loc, name, file_type, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), std::string("dataset ") + name);
-  if (!v.empty()) h5check(H5Dwrite(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), std::string("writing ") + name);
-  if (units) attr_string(d, "units", units);
-  H5Dclose(d), H5Sclose(sp);
-}
-
-void write_scalar(hid_t loc, const char* name, double v) {
-  const hid_t sp = H5Screate(H5S_SCALAR);
-  hid_t d = H5Lexists(loc, name, H5P_DEFAULT) > 0 ? H5Dopen2(loc, name, H5P_DEFAULT)
-                                                  : H5Dcreate2(loc, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-  h5id(d, std::string("dataset ") + name);
-  h5check(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, &v), std::string("writing ") + name);
-  H5Dclose(d), H5Sclose(sp);
-}
-
-double read_scalar(hid_t loc, const char* name) {
-  const hid_t d = h5id(H5Dopen2(loc, name, H5P_DEFAULT), std::string("opening ") + name);
-  double v = 0;
-  h5check(H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, &v), std::string("reading ") + name);
-  H5Dclose(d);
-  return v;
-}
-
-// Dataset extent along each dimension; throws naming the file and dataset.
-std::vector<hsize_t> extent(hid_t file, const std::string& file_name, const char* name, int rank) {
-  if (H5Lexists(file, name, H5P_DEFAULT) <= 0)
-    throw InputError(file_name + ": dataset /" + std::string(name) + " is missing (docs/ground_truth.md)");
-  const hid_t d = H5Dopen2(file, name, H5P_DEFAULT);
-  const hid_t sp = H5Dget_space(d);
-  const int r = H5Sget_simple_extent_ndims(sp);
-  if (r != rank) {
-    H5Sclose(sp), H5Dclose(d);
-    throw InputError(file_name + ": dataset /" + std::string(name) + " has rank " + std::to_string(r) + ", expected " + std::to_string(rank));
-  }
-  std::vector<hsize_t> dims(static_cast<size_t>(rank));
-  H5Sget_simple_extent_dims(sp, dims.data(), nullptr);
-  H5Sclose(sp), H5Dclose(d);
-  return dims;
-}
-
-template <typename T>
-std::vector<T> read_all(hid_t file, const char* name, hid_t mem_type, size_t count) {
-  std::vector<T> v(count);
-  const hid_t d = H5Dopen2(file, name, H5P_DEFAULT);
-  if (count) h5check(H5Dread(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), std::string("reading ") + name);
-  H5Dclose(d);
-  return v;
-}
 
 // Silences HDF5's own error stack printing (errors come back as exceptions).
 struct QuietHdf5 {

@@ -39,5 +39,17 @@ TEST(Cli, UnknownOptionIsUsageError) {
   EXPECT_NE(r.err.find("--frobnicate"), std::string::npos) << r.err;
 }
 
+TEST(Cli, RunResumeNamesWhatIsWrong) {
+  // Not a run directory.
+  Result r = run({"run", "--resume", "/nonexistent/fieldsense-run"});
+  EXPECT_EQ(r.code, kExitError);
+  EXPECT_NE(r.err.find("/nonexistent/fieldsense-run"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("config.yaml"), std::string::npos) << r.err;
+  // The run's own config is used: a CONFIG or --set beside --resume is refused.
+  r = run({"run", "--resume", "/tmp", "--set", "run.seed=2"});
+  EXPECT_EQ(r.code, kExitError);
+  EXPECT_NE(r.err.find("not allowed"), std::string::npos) << r.err;
+}
+
 }  // namespace
 }  // namespace fieldsense::runner

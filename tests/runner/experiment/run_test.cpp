@@ -9,6 +9,7 @@
 #include <hdf5.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -18,6 +19,7 @@
 #include <unistd.h>
 #include <vector>
 
+#include "fieldsense/error.h"
 #include "fieldsense/geometry/am_part.h"
 #include "fieldsense/runner/experiment/experiment.h"
 #include "fieldsense/runner/experiment/scenario_config.h"
@@ -234,6 +236,76 @@ TEST(Run, SmallConfigEndToEnd) {
     EXPECT_TRUE(std::isfinite(c.residual_mean));
   }
   if (!::testing::Test::HasFailure()) fs::remove_all(r.dir_);
+}
+
+// Issue 9's resume criterion: a run stopped mid-way (here at a virtual time
+// between two checkpoints, with a torn last line as a kill would leave) and
+// resumed writes exactly what the uninterrupted run with the same seed
+// writes — metrics, views and belief.h5 bit for bit, the same summary.
+std::string file_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+std::vector<double> h5_doubles(const fs::path& file, const char* name) {
+  const hid_t f = H5Fopen(file.string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (f < 0) return {};
+  const hid_t d = H5Dopen2(f, name, H5P_DEFAULT);
+  const hid_t sp = H5Dget_space(d);
+  std::vector<double> v(static_cast<size_t>(H5Sget_simple_extent_npoints(sp)));
+  if (!v.empty()) H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+  H5Sclose(sp), H5Dclose(d), H5Fclose(f);
+  return v;
+}
+
+bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+
+TEST(Run, ResumeEqualsAnUninterruptedRun) {
+  const fs::path dir = fs::temp_directory_path() / ("fieldsense_resume_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  for (const auto& [kind, policy] : {std::pair{"sparse", "max_information"}, std::pair{"dense", "random"}}) {
+    SCOPED_TRACE(std::string(kind) + " filter, policy " + policy);
+    const ScenarioConfig config = load_scenario(
+        std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml",
+        {std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, std::string("filter.kind=") + kind,
+         std::string("run.policy=") + policy, "run.checkpoint_every=4"});
+    std::ostringstream log;
+    const auto truth = scenario_ground_truth(config, log, true);
+    const fs::path full = dir / (std::string(kind) + "_full"), part = dir / (std::string(kind) + "_part");
+    const RunSummary a = run_experiment(config, full.string(), truth);
+    ASSERT_TRUE(a.complete);
+    EXPECT_FALSE(fs::exists(full / "checkpoint.h5"));  // removed when complete
+    const RunSummary stopped = run_experiment(config, part.string(), truth, {}, {}, RunControl{false, 33.0});
+    ASSERT_FALSE(stopped.complete);
+    EXPECT_NEAR(stopped.simulated_seconds, 33.0, config.model.dt);
+    EXPECT_FALSE(fs::exists(part / "summary.json"));
+    ASSERT_TRUE(fs::exists(part / "checkpoint.h5"));
+    // Captures after the last checkpoint exist, so resuming must cut them.
+    ASSERT_GT(stopped.captures, 4);
+    EXPECT_NE(stopped.captures % 4, 0) << "the stop falls on a checkpoint: pick another --until";
+    std::ofstream(part / "metrics.csv", std::ios::app) << "33.15,12";  // a torn row
+    // Resumed with the config reloaded from the run directory, as `run --resume` does.
+    const ScenarioConfig again = load_scenario((part / "config.yaml").string());
+    const RunSummary b = run_experiment(again, part.string(), truth, {}, {}, RunControl{true, 0});
+    ASSERT_TRUE(b.complete);
+    EXPECT_EQ(b.captures, a.captures);
+    EXPECT_EQ(b.steps, a.steps);
+    EXPECT_EQ(b.simulated_seconds, a.simulated_seconds);
+    EXPECT_EQ(b.mean_abs_err_ext, a.mean_abs_err_ext);
+    EXPECT_EQ(b.mean_abs_err_int, a.mean_abs_err_int);
+    EXPECT_EQ(b.mean_var, a.mean_var);
+    EXPECT_EQ(file_text(part / "metrics.csv"), file_text(full / "metrics.csv"));
+    EXPECT_EQ(file_text(part / "views.csv"), file_text(full / "views.csv"));
+    EXPECT_EQ(file_text(part / "belief.pvd"), file_text(full / "belief.pvd"));
+    for (const char* name : {"/times", "/mean", "/std", "/truth"})
+      EXPECT_TRUE(same_bits(h5_doubles(part / "belief.h5", name), h5_doubles(full / "belief.h5", name))) << name;
+    EXPECT_FALSE(fs::exists(part / "checkpoint.h5"));
+    // A complete run is not resumed.
+    EXPECT_THROW(run_experiment(again, part.string(), truth, {}, {}, RunControl{true, 0}), InputError);
+  }
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
 }  // namespace

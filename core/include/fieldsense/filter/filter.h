@@ -69,6 +69,9 @@ class DenseKalmanFilter final : public Filter {
   double nees(const Eigen::VectorXd& x_true) const override;
   std::unique_ptr<Filter> clone() const override { return std::make_unique<DenseKalmanFilter>(*this); }
   const Eigen::MatrixXd& covariance() const { return P_; }
+  /// Sets the belief to N(mean, P) (e.g. from a checkpoint); P symmetric
+  /// n × n, finite. Throws InputError naming what does not fit.
+  void restore(const Eigen::VectorXd& mean, const Eigen::MatrixXd& P);
 
  private:
   Eigen::VectorXd x_;
@@ -138,6 +141,11 @@ class InformationFilter final : public Filter {
 
   /// Y (both triangles stored).
   const Eigen::SparseMatrix<double>& information() const { return Y(); }
+  /// Sets the belief to mean x̂ and information Y (e.g. from a checkpoint:
+  /// Y exactly as information() returned it, stored entries included, so
+  /// that what follows is computed bit for bit as it was). Y square n × n,
+  /// finite; positive definiteness is checked at its first factorization.
+  void restore(const Eigen::VectorXd& mean, const Eigen::SparseMatrix<double>& Y);
   const InformationFilterSummary& summary() const { return summary_; }
 
  private:

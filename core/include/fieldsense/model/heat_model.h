@@ -100,6 +100,22 @@ class DepositionHeatModel final : public HeatModel {
   /// depend on t); with `as_deposited`, every id takes part (the
   /// linearization of a step).
   ThermalNetwork network(const std::vector<int>& ids, double t, bool as_deposited) const;
+
+  /// What the model carries from step to step besides CVODE's history: the
+  /// state's points, how far the deposition order has been consumed, the top
+  /// layer and the boundary temperatures of retired points. restore() puts
+  /// it back (for resuming a run) and starts CVODE afresh at the next step,
+  /// which is what a step after a measurement update does anyway (the mean
+  /// it is given differs from CVODE's last output).
+  struct Checkpoint {
+    std::vector<int> active;
+    long next = 0;
+    int top_layer = -1;
+    Eigen::VectorXd boundary_T;
+  };
+  Checkpoint checkpoint() const;
+  /// Throws InputError when the checkpoint does not fit this part.
+  void restore(const Checkpoint& c);
   /// The torch's heat input over [ta, tb] into `net` (points `ids`).
   void add_heat_input(ThermalNetwork& net, const std::vector<int>& ids, double ta, double tb) const;
 

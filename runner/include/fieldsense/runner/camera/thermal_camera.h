@@ -57,6 +57,10 @@ class EmulatedIrCamera final : public ThermalCamera {
                    std::function<Eigen::Isometry3d()> pose);
   const sensing::PinholeCamera& intrinsics() const override { return o_.intrinsics; }
   ThermalFrame capture(double t) override;
+  /// The noise generator's state (std::mt19937_64's text form), so that a
+  /// resumed run draws the same noise as an uninterrupted one.
+  std::string noise_state() const;
+  void set_noise_state(const std::string& state);  ///< InputError if it is not one
 
  private:
   IrCameraOptions o_;

@@ -23,6 +23,7 @@ struct RunSummary {
   double mean_abs_err_ext = 0, mean_abs_err_int = 0, max_abs_err_ext = 0, max_abs_err_int = 0, mean_var = 0;
   std::string directory;
   double max_lateness = 0;  ///< s, with pacing: the largest wall-clock lag behind the paced schedule
+  bool complete = true;     ///< false: stopped at RunControl::until (resumable)
 };
 
 /// Where the simulated ground truth of a scenario is cached:
@@ -43,12 +44,25 @@ struct RunPacing {
   double realtime_rate = 0;
 };
 
+/// Interruption and resumption.
+struct RunControl {
+  /// Continue `directory` from its checkpoint.h5 (written every
+  /// run.checkpoint_every captures): the outputs are cut back to the
+  /// checkpoint and the run goes on exactly as an uninterrupted one; with
+  /// no checkpoint yet, the run starts over. A complete run (summary.json)
+  /// is refused.
+  bool resume = false;
+  /// > 0: stop at this virtual time (s) as if killed there: no summary.json,
+  /// the directory resumable from its last checkpoint.
+  double until = 0;
+};
+
 /// Runs the experiment into `directory` (created). `progress(t, t_end,
 /// line)` is called every few simulated seconds.
 RunSummary run_experiment(const ScenarioConfig& config, const std::string& directory,
                           std::shared_ptr<const process::GroundTruth> truth,
                           const std::function<void(double, double, const std::string&)>& progress = {},
-                          const RunPacing& pacing = {});
+                          const RunPacing& pacing = {}, const RunControl& control = {});
 
 /// The estimator model's noise against a ground truth (issue 4's
 /// calibration): the model stepped from the true state at every dt; the

@@ -19,6 +19,7 @@ struct RunConfig {
   std::string policy = "max_information";  ///< fixed | random | max_value | max_uncertainty | max_information | information_rate
   int seed = 1;
   double end_time = 0;                     ///< s; 0: when the tool path ends
+  int checkpoint_every = 10;               ///< captures between checkpoints (run --resume); 0: none
 };
 struct RobotConfig {
   std::string model = "ur5";

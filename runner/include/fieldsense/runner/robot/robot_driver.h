@@ -99,6 +99,8 @@ class EmulatedUr final : public RobotDriver {
   Eigen::Isometry3d camera_pose(const Joints& q) const;
   /// Replaces the keep-out boxes (the torch moves with time).
   void set_keep_out(std::vector<Eigen::AlignedBox3d> boxes) { o_.keep_out = std::move(boxes); }
+  /// Puts the emulated arm at q without a motion (resuming a run).
+  void set_joints(const Joints& q) { q_ = q; }
 
  private:
   UrModel model_;

@@ -1,0 +1,195 @@
+#include "experiment/run_checkpoint.h"
+
+#include <filesystem>
+
+#include "fieldsense/error.h"
+#include "io/hdf5_util.h"
+
+namespace fieldsense::runner {
+namespace {
+using namespace h5;
+using SpMat = Eigen::SparseMatrix<double>;
+
+constexpr const char* kFormat = "fieldsense-run-checkpoint";
+constexpr int kFormatVersion = 1;
+
+std::vector<double> as_vector(const double* p, Eigen::Index n) { return std::vector<double>(p, p + n); }
+
+void write_doubles(hid_t f, const char* name, const std::vector<double>& v) { write_1d(f, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, v, nullptr); }
+void write_ints(hid_t f, const char* name, const std::vector<int>& v) { write_1d(f, name, H5T_STD_I32LE, H5T_NATIVE_INT, v, nullptr); }
+void write_string(hid_t f, const char* name, const std::string& s) {
+  write_1d(f, name, H5T_STD_U8LE, H5T_NATIVE_UCHAR, std::vector<unsigned char>(s.begin(), s.end()), nullptr);
+}
+
+// name/{colptr,rowind,values} and the shape as attributes.
+void write_sparse(hid_t f, const char* name, SpMat A) {
+  A.makeCompressed();
+  const hid_t g = h5id(H5Gcreate2(f, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), std::string("group ") + name);
+  attr_double(g, "rows", static_cast<double>(A.rows()));
+  attr_double(g, "cols", static_cast<double>(A.cols()));
+  write_ints(g, "colptr", std::vector<int>(A.outerIndexPtr(), A.outerIndexPtr() + A.outerSize() + 1));
+  write_ints(g, "rowind", std::vector<int>(A.innerIndexPtr(), A.innerIndexPtr() + A.nonZeros()));
+  write_doubles(g, "values", as_vector(A.valuePtr(), A.nonZeros()));
+  H5Gclose(g);
+}
+
+class Reader {
+ public:
+  explicit Reader(const std::string& path) : path_(path) {
+    if (!std::filesystem::exists(path)) throw InputError(path + ": no such file (a run writes its checkpoint after its first captures)");
+    H5E_auto2_t fn;
+    void* data;
+    H5Eget_auto2(H5E_DEFAULT, &fn, &data);
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    f_ = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    H5Eset_auto2(H5E_DEFAULT, fn, data);
+    if (f_ < 0) throw InputError(path + ": not an HDF5 file");
+    if (read_attr_string(f_, "format") != kFormat) throw InputError(path + ": not a fieldsense run checkpoint (attribute format)");
+  }
+  ~Reader() { H5Fclose(f_); }
+  hid_t file() const { return f_; }
+  template <typename T>
+  std::vector<T> vec(hid_t loc, const char* name, hid_t mem) const {
+    if (H5Lexists(loc, name, H5P_DEFAULT) <= 0) throw InputError(path_ + ": dataset " + name + " is missing");
+    return read_all<T>(loc, name, mem, static_cast<size_t>(extent(loc, path_, name, 1)[0]));
+  }
+  std::vector<double> doubles(const char* name, hid_t loc = -1) const { return vec<double>(loc < 0 ? f_ : loc, name, H5T_NATIVE_DOUBLE); }
+  std::vector<int> ints(const char* name, hid_t loc = -1) const { return vec<int>(loc < 0 ? f_ : loc, name, H5T_NATIVE_INT); }
+  std::string string(const char* name) const {
+    const auto v = vec<unsigned char>(f_, name, H5T_NATIVE_UCHAR);
+    return std::string(v.begin(), v.end());
+  }
+  double scalar(const char* name) const {
+    if (H5Lexists(f_, name, H5P_DEFAULT) <= 0) throw InputError(path_ + ": dataset " + name + " is missing");
+    return read_scalar(f_, name);
+  }
+  bool has(const char* name) const { return H5Lexists(f_, name, H5P_DEFAULT) > 0; }
+  SpMat sparse(const char* name) const {
+    if (!has(name)) throw InputError(path_ + ": group " + name + " is missing");
+    const hid_t g = H5Gopen2(f_, name, H5P_DEFAULT);
+    double rows = 0, cols = 0;
+    for (auto [key, out] : {std::pair{"rows", &rows}, std::pair{"cols", &cols}}) {
+      const hid_t a = H5Aopen(g, key, H5P_DEFAULT);
+      if (a < 0 || H5Aread(a, H5T_NATIVE_DOUBLE, out) < 0) throw InputError(path_ + ": " + name + " has no attribute " + key);
+      H5Aclose(a);
+    }
+    const std::vector<int> p = ints("colptr", g), i = ints("rowind", g);
+    const std::vector<double> v = doubles("values", g);
+    H5Gclose(g);
+    const auto c = static_cast<Eigen::Index>(cols), r = static_cast<Eigen::Index>(rows);
+    if (static_cast<Eigen::Index>(p.size()) != c + 1 || p.front() != 0 || p.back() != static_cast<int>(i.size()) || i.size() != v.size())
+      throw InputError(path_ + ": " + name + " is not a compressed-column matrix of " + std::to_string(r) + " × " + std::to_string(c));
+    for (size_t k = 0; k + 1 < p.size(); ++k)
+      if (p[k + 1] < p[k]) throw InputError(path_ + ": " + name + "/colptr decreases at column " + std::to_string(k));
+    for (int row : i)
+      if (row < 0 || row >= r) throw InputError(path_ + ": " + name + "/rowind has row " + std::to_string(row) + " outside 0…" + std::to_string(r - 1));
+    SpMat A(r, c);
+    A.reserve(static_cast<Eigen::Index>(v.size()));
+    std::copy(p.begin(), p.end(), A.outerIndexPtr());
+    A.resizeNonZeros(static_cast<Eigen::Index>(v.size()));
+    std::copy(i.begin(), i.end(), A.innerIndexPtr());
+    std::copy(v.begin(), v.end(), A.valuePtr());
+    return A;
+  }
+
+ private:
+  std::string path_;
+  hid_t f_ = -1;
+};
+
+Eigen::VectorXd to_eigen(const std::vector<double>& v) { return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size())); }
+
+}  // namespace
+
+void write_run_checkpoint(const std::string& path, const RunCheckpoint& c) {
+  const std::string tmp = path + ".tmp";
+  const hid_t f = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  if (f < 0) throw InputError(tmp + ": cannot create");
+  try {
+    attr_string(f, "format", kFormat);
+    attr_double(f, "format_version", kFormatVersion);
+    write_scalar(f, "t", c.t);
+    write_scalar(f, "steps", static_cast<double>(c.steps));
+    write_scalar(f, "captures", static_cast<double>(c.captures));
+    write_scalar(f, "metrics_rows", static_cast<double>(c.metrics_rows));
+    write_doubles(f, "sums", std::vector<double>(c.sums.begin(), c.sums.end()));
+    write_scalar(f, "sum_rows", static_cast<double>(c.sum_rows));
+    write_scalar(f, "max_lateness", c.max_lateness);
+    write_scalar(f, "horizon", c.horizon);
+    write_scalar(f, "wall_seconds", c.wall_seconds);
+    write_sparse(f, "last_M", c.last_M);
+    write_doubles(f, "last_W", as_vector(c.last_W.data(), c.last_W.size()));
+    write_doubles(f, "capture_times", c.capture_times);
+    write_ints(f, "model_active", c.model.active);
+    write_scalar(f, "model_next", static_cast<double>(c.model.next));
+    write_scalar(f, "model_top_layer", c.model.top_layer);
+    write_doubles(f, "model_boundary_T", as_vector(c.model.boundary_T.data(), c.model.boundary_T.size()));
+    write_string(f, "filter_kind", c.filter_kind);
+    write_doubles(f, "mean", as_vector(c.mean.data(), c.mean.size()));
+    if (c.filter_kind == "dense") write_doubles(f, "covariance", as_vector(c.covariance.data(), c.covariance.size()));
+    else write_sparse(f, "information", c.information);
+    write_string(f, "camera_noise", c.camera_noise);
+    write_string(f, "policy_rng", c.policy_rng);
+    write_doubles(f, "joints", std::vector<double>(c.joints.begin(), c.joints.end()));
+    if (c.fixed_pose) write_doubles(f, "fixed_pose", as_vector(c.fixed_pose->data(), 16));
+    if (c.current_view) write_doubles(f, "current_view", as_vector(c.current_view->data(), 16));
+  } catch (...) {
+    H5Fclose(f);
+    std::filesystem::remove(tmp);
+    throw;
+  }
+  if (H5Fclose(f) < 0) throw InputError(tmp + ": closing failed");
+  std::filesystem::rename(tmp, path);
+}
+
+RunCheckpoint read_run_checkpoint(const std::string& path) {
+  const Reader r(path);
+  RunCheckpoint c;
+  c.t = r.scalar("t");
+  c.steps = static_cast<long>(r.scalar("steps"));
+  c.captures = static_cast<long>(r.scalar("captures"));
+  c.metrics_rows = static_cast<long>(r.scalar("metrics_rows"));
+  const std::vector<double> sums = r.doubles("sums");
+  if (sums.size() != c.sums.size()) throw InputError(path + ": sums has " + std::to_string(sums.size()) + " entries, expected 5");
+  std::copy(sums.begin(), sums.end(), c.sums.begin());
+  c.sum_rows = static_cast<long>(r.scalar("sum_rows"));
+  c.max_lateness = r.scalar("max_lateness");
+  c.horizon = r.scalar("horizon");
+  c.wall_seconds = r.scalar("wall_seconds");
+  c.last_M = r.sparse("last_M");
+  c.last_W = to_eigen(r.doubles("last_W"));
+  c.capture_times = r.doubles("capture_times");
+  c.model.active = r.ints("model_active");
+  c.model.next = static_cast<long>(r.scalar("model_next"));
+  c.model.top_layer = static_cast<int>(r.scalar("model_top_layer"));
+  c.model.boundary_T = to_eigen(r.doubles("model_boundary_T"));
+  c.filter_kind = r.string("filter_kind");
+  c.mean = to_eigen(r.doubles("mean"));
+  const auto n = c.mean.size();
+  if (static_cast<Eigen::Index>(c.model.active.size()) != n)
+    throw InputError(path + ": mean has " + std::to_string(n) + " entries, model_active " + std::to_string(c.model.active.size()));
+  if (c.filter_kind == "dense") {
+    const std::vector<double> P = r.doubles("covariance");
+    if (static_cast<Eigen::Index>(P.size()) != n * n)
+      throw InputError(path + ": covariance has " + std::to_string(P.size()) + " entries, expected " + std::to_string(n * n));
+    c.covariance = Eigen::Map<const Eigen::MatrixXd>(P.data(), n, n);
+  } else if (c.filter_kind == "sparse") {
+    c.information = r.sparse("information");
+  } else {
+    throw InputError(path + ": filter_kind = " + c.filter_kind + ", expected sparse or dense");
+  }
+  c.camera_noise = r.string("camera_noise");
+  c.policy_rng = r.string("policy_rng");
+  const std::vector<double> q = r.doubles("joints");
+  if (q.size() != 6) throw InputError(path + ": joints has " + std::to_string(q.size()) + " entries, expected 6");
+  std::copy(q.begin(), q.end(), c.joints.begin());
+  for (auto [name, out] : {std::pair{"fixed_pose", &c.fixed_pose}, std::pair{"current_view", &c.current_view}}) {
+    if (!r.has(name)) continue;
+    const std::vector<double> m = r.doubles(name);
+    if (m.size() != 16) throw InputError(path + ": " + std::string(name) + " has " + std::to_string(m.size()) + " entries, expected 16");
+    *out = Eigen::Map<const Eigen::Matrix4d>(m.data());
+  }
+  return c;
+}
+
+}  // namespace fieldsense::runner

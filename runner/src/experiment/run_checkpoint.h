@@ -1,0 +1,49 @@
+// The checkpoint of a run (`checkpoint.h5` in the run directory,
+// docs/outputs.md): everything the loop carries from one capture to the
+// next, so that `fieldsense run --resume DIR` continues a run exactly as
+// the uninterrupted run would have gone on.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "fieldsense/model/heat_model.h"
+
+namespace fieldsense::runner {
+
+struct RunCheckpoint {
+  // The loop.
+  double t = 0;            ///< s, virtual time (just after a capture's update)
+  long steps = 0, captures = 0;
+  long metrics_rows = 0;   ///< rows of metrics.csv up to here (views.csv and belief.h5 have `captures`)
+  std::array<double, 5> sums{};  ///< running sums of the after-initialization averages
+  long sum_rows = 0;
+  double max_lateness = 0, horizon = 0;
+  double wall_seconds = 0;  ///< wall time spent up to here (added to the resumed part's)
+  Eigen::SparseMatrix<double> last_M;  ///< the last step's linearization (planning's prediction to arrival)
+  Eigen::VectorXd last_W;
+  std::vector<double> capture_times;   ///< s, one per capture (the VTK series' index)
+  // The estimator.
+  model::DepositionHeatModel::Checkpoint model;
+  std::string filter_kind;             ///< sparse | dense
+  Eigen::VectorXd mean;
+  Eigen::SparseMatrix<double> information;  ///< sparse: Y as stored
+  Eigen::MatrixXd covariance;               ///< dense: P
+  // The emulated world.
+  std::string camera_noise, policy_rng;     ///< generator states (text form)
+  std::array<double, 6> joints{};
+  std::optional<Eigen::Matrix4d> fixed_pose, current_view;
+};
+
+/// Writes `path` atomically (a temporary file renamed over it), so that a
+/// kill while writing leaves the previous checkpoint.
+void write_run_checkpoint(const std::string& path, const RunCheckpoint& c);
+/// Throws InputError naming the file and dataset when it is missing or malformed.
+RunCheckpoint read_run_checkpoint(const std::string& path);
+
+}  // namespace fieldsense::runner
