@@ -2,8 +2,9 @@
 // policy × seed as its own `fieldsense run` on the same ground truth — child
 // processes, as many at once as there are cores (--jobs), each with its share
 // of the OpenMP threads — then compare.csv, compare.md and compare.png/.svg.
-// Runs already complete in the output directory are reused, so an
-// interrupted comparison continues where it stopped.
+// Runs already complete in the output directory are reused and interrupted
+// ones with a checkpoint resumed (`run --resume`), so an interrupted
+// comparison continues where it stopped.
 #include <fcntl.h>
 #include <omp.h>
 #include <spawn.h>
@@ -43,6 +44,7 @@ struct Job {
   int seed = 0;
   fs::path dir, log;
   bool reused = false;
+  bool resume = false;  ///< an interrupted run of this config with a checkpoint
   int status = -1;  ///< exit status, -1 not run
   nlohmann::json summary;
 };
@@ -54,16 +56,27 @@ std::string self_executable() {
   return p.string();
 }
 
-// A finished run of exactly this config (its resolved config.yaml equal to
-// `config_yaml`): reused; anything else is run again.
-bool complete_run(const fs::path& dir, const std::string& config_yaml, nlohmann::json& summary) {
-  const fs::path f = dir / "summary.json";
-  if (!fs::exists(f) || !fs::exists(dir / "config.yaml")) return false;
+// The run in `dir` is of exactly this config (its resolved config.yaml
+// equal to `config_yaml`).
+bool same_config(const fs::path& dir, const std::string& config_yaml) {
+  if (!fs::exists(dir / "config.yaml")) return false;
   try {
-    if (to_yaml(load_scenario((dir / "config.yaml").string())) != config_yaml) return false;
+    return to_yaml(load_scenario((dir / "config.yaml").string())) == config_yaml;
   } catch (const Error&) {
     return false;
   }
+}
+
+// An interrupted run of this config that `run --resume` can continue.
+bool resumable_run(const fs::path& dir, const std::string& config_yaml) {
+  return !fs::exists(dir / "summary.json") && fs::exists(dir / "checkpoint.h5") && same_config(dir, config_yaml);
+}
+
+// A finished run of exactly this config: reused; anything else is run again
+// (or resumed).
+bool complete_run(const fs::path& dir, const std::string& config_yaml, nlohmann::json& summary) {
+  const fs::path f = dir / "summary.json";
+  if (!fs::exists(f) || !same_config(dir, config_yaml)) return false;
   try {
     summary = nlohmann::json::parse(std::ifstream(f));
     return summary.contains("after_initialization");
@@ -180,15 +193,17 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
           j.config_yaml = to_yaml(load_scenario(a->config, sets));
           j.reused = complete_run(j.dir, j.config_yaml, j.summary);
           if (j.reused) j.status = 0;
+          else j.resume = resumable_run(j.dir, j.config_yaml);
           jobs.push_back(std::move(j));
         }
       const int procs = std::max(1, omp_get_num_procs());
       int todo = 0;
-      for (const auto& j : jobs) todo += j.reused ? 0 : 1;
+      int resumed = 0;
+      for (const auto& j : jobs) todo += j.reused ? 0 : 1, resumed += j.resume ? 1 : 0;
       const int parallel = std::max(1, std::min(a->jobs > 0 ? a->jobs : procs, std::max(1, todo)));
       const int threads = std::max(1, procs / parallel);
       ctx.err << "fieldsense: compare " << policies.size() << " policies × " << a->seeds << " seeds into " << dir.string() << " ("
-              << todo << " to run, " << jobs.size() - static_cast<size_t>(todo) << " reused; " << parallel << " at once, "
+              << todo << " to run (" << resumed << " resumed), " << jobs.size() - static_cast<size_t>(todo) << " reused; " << parallel << " at once, "
               << threads << " thread" << (threads > 1 ? "s" : "") << " each)\n";
       ctx.err.flush();
 
@@ -199,7 +214,11 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       const auto t0 = std::chrono::steady_clock::now();
       const auto launch = [&](size_t i) {
         Job& j = jobs[i];
-        fs::remove_all(j.dir);  // an interrupted run: start it again
+        if (j.resume) {
+          running[spawn_run(exe, {exe, "run", "--resume", j.dir.string(), "-q"}, j.log, threads)] = i;
+          return;
+        }
+        fs::remove_all(j.dir);  // an interrupted run without a checkpoint: start it again
         std::vector<std::string> argv = {exe, "run"};
         if (!a->config.empty()) argv.push_back(a->config);
         for (const auto& s : a->set) argv.insert(argv.end(), {"--set", s});

@@ -52,11 +52,11 @@ TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
   const fs::path dir = fs::temp_directory_path() / ("fs_compare_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   const std::string base = std::string(FIELDSENSE_EXE) + " compare " + FIELDSENSE_SOURCE_DIR +
-                           "/configs/small.yaml --policies fixed,max_information --seeds 2 --set run.end_time=40"
+                           "/configs/small.yaml --policies fixed,max_information --seeds 2 --set run.end_time=40 --set run.checkpoint_every=2"
                            " --set ground_truth.cache_dir=" + FIELDSENSE_TRUTH_CACHE + " -o " + dir.string();
   const Result first = sh(base);
   ASSERT_EQ(first.code, 0) << first.output;
-  EXPECT_NE(first.output.find("4 to run, 0 reused"), std::string::npos) << first.output;
+  EXPECT_NE(first.output.find("4 to run (0 resumed), 0 reused"), std::string::npos) << first.output;
   for (const char* f : {"compare.csv", "compare.md", "compare.png", "compare.svg"}) EXPECT_TRUE(fs::exists(dir / f)) << f;
 
   const auto rows = csv(dir / "compare.csv");
@@ -89,15 +89,37 @@ TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
   // A second call finds every run complete and reuses it.
   const Result again = sh(base);
   ASSERT_EQ(again.code, 0) << again.output;
-  EXPECT_NE(again.output.find("0 to run, 4 reused"), std::string::npos) << again.output;
+  EXPECT_NE(again.output.find("0 to run (0 resumed), 4 reused"), std::string::npos) << again.output;
   EXPECT_EQ(csv(dir / "compare.csv"), rows);
+
+  // An interrupted run of the same config (stopped at 25 s, as if killed)
+  // is resumed from its checkpoint and ends as the complete one did.
+  const fs::path one = dir / "max_information-seed1";
+  const std::string metrics_before = [&] {
+    std::ifstream in(one / "metrics.csv");
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  }();
+  fs::remove_all(one);
+  const Result stopped = sh(std::string(FIELDSENSE_EXE) + " run " + FIELDSENSE_SOURCE_DIR +
+                            "/configs/small.yaml --set run.end_time=40 --set run.checkpoint_every=2 --set ground_truth.cache_dir=" +
+                            FIELDSENSE_TRUTH_CACHE + " --set run.policy=max_information --set run.seed=1 -q --until 25 -o " + one.string());
+  ASSERT_EQ(stopped.code, 0) << stopped.output;
+  ASSERT_TRUE(fs::exists(one / "checkpoint.h5"));
+  ASSERT_FALSE(fs::exists(one / "summary.json"));
+  const Result resumed = sh(base);
+  ASSERT_EQ(resumed.code, 0) << resumed.output;
+  EXPECT_NE(resumed.output.find("1 to run (1 resumed), 3 reused"), std::string::npos) << resumed.output;
+  {
+    std::ifstream in(one / "metrics.csv");
+    EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), metrics_before);
+  }
 
   // Another config in the same directory: not reused.
   const Result changed = sh(std::string(FIELDSENSE_EXE) + " compare " + FIELDSENSE_SOURCE_DIR +
                             "/configs/small.yaml --policies fixed --seeds 1 --set run.end_time=35 --set ground_truth.cache_dir=" +
                             FIELDSENSE_TRUTH_CACHE + " -o " + dir.string());
   ASSERT_EQ(changed.code, 0) << changed.output;
-  EXPECT_NE(changed.output.find("1 to run, 0 reused"), std::string::npos) << changed.output;
+  EXPECT_NE(changed.output.find("1 to run (0 resumed), 0 reused"), std::string::npos) << changed.output;
 
   // A policy that does not exist is named, and nothing runs.
   const Result bad = sh(std::string(FIELDSENSE_EXE) + " compare --policies fixed,greedy -o " + (dir / "bad").string());
