@@ -3,7 +3,9 @@
 // against the exact dense filter on the same model steps, views and
 // measurements. Prints the accuracy bars and both filters' wall time per
 // simulated second; exits 1 if an accuracy bar is missed.
-//   filter_acceptance [--cycles N] [--interval S] [--rings K] [--sparse-only] [--layers L]
+//   filter_acceptance [--small] [--cycles N] [--interval S] [--rings K] [--sparse-only] [--layers L]
+// --small: the test AmScenario.SparseFilterMatchesTheExactFilter's part (30 × 20 mm,
+// one bead per layer, 10 layers, a capture every 1.5 s, views of 10 mm radius).
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -24,7 +26,10 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--cycles") o.cycles = std::atoi(value());
+    if (a == "--small") {
+      o.part.outer_length = 0.030, o.part.outer_width = 0.020, o.part.beads_per_layer = 1, o.part.layers = 10;
+      o.capture_interval = 1.5, o.view_radius = 0.01;
+    } else if (a == "--cycles") o.cycles = std::atoi(value());
     else if (a == "--interval") o.capture_interval = std::atof(value());
     else if (a == "--rings") o.sparse.pattern_rings = std::atoi(value());
     else if (a == "--layers") o.part.layers = std::atoi(value());
@@ -46,6 +51,8 @@ int main(int argc, char** argv) {
               o.sparse.pattern_rings);
   std::printf("sparse: %.2f s wall (predict %.2f, update %.2f) = %.4f s per simulated second\n", r.sparse_seconds,
               r.sparse_predict_seconds, r.sparse_update_seconds, r.sparse_seconds / r.simulated_seconds);
+  std::printf("sparse: %ld of %d predictions rebuilt the chordal pattern (the model's pattern changed), %.2f s in that\n",
+              r.sparse_summary.pattern_rebuilds, r.steps, r.sparse_summary.pattern_seconds);
   if (!o.run_dense) return 0;
   std::printf("dense:  %.2f s wall = %.4f s per simulated second; dense/sparse = %.2f\n", r.dense_seconds,
               r.dense_seconds / r.simulated_seconds, r.dense_seconds / r.sparse_seconds);

@@ -25,12 +25,14 @@ add_library(fieldsense_core ${_fs_core_type}
   src/geometry/control_points.cpp
   src/geometry/inside.cpp
   src/geometry/mesh.cpp
+  src/geometry/mesh_part.cpp
   src/geometry/mesh_io.cpp
   src/geometry/neighbour_graph.cpp
   src/geometry/point_index.cpp
   src/geometry/subdivision.cpp
   src/geometry/tool_path.cpp
   src/model/heat_model.cpp
+  src/model/mesh_heat_model.cpp
   src/model/thermal_network.cpp
   src/planning/planner.cpp
   src/sensing/camera.cpp

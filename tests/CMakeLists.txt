@@ -32,6 +32,7 @@ fieldsense_add_test(core_geometry_test
     core/geometry/am_part_test.cpp
     core/geometry/control_points_test.cpp
     core/geometry/mesh_io_test.cpp
+    core/geometry/mesh_part_test.cpp
     core/geometry/neighbour_graph_test.cpp
     core/geometry/subdivision_test.cpp
   LIBS fieldsense::core)
@@ -55,7 +56,7 @@ fieldsense_add_test(core_sensing_test
   LIBS fieldsense::core)
 
 fieldsense_add_test(core_model_test
-  SOURCES core/model/heat_model_test.cpp
+  SOURCES core/model/heat_model_test.cpp core/model/mesh_heat_model_test.cpp
   LIBS fieldsense::core)
 
 if(FIELDSENSE_BUILD_RUNNER)

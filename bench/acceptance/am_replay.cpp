@@ -150,6 +150,7 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
   }
   r.steps = total_steps;
   r.simulated_seconds = t;
+  r.sparse_summary = sparse.summary();
   return r;
 }
 

@@ -45,6 +45,7 @@ struct AmReplayResult {
   /// Worst over cycles, and counts of NEES in the band.
   double worst_mean_rel = 0, worst_max_rel = 0, worst_min_ratio = 1, worst_mean_err = 0;
   int nees_in_band_sparse = 0, nees_in_band_dense = 0;
+  filter::InformationFilterSummary sparse_summary;  ///< at the end
 };
 
 AmReplayResult run_am_replay(const AmReplayOptions& options);

@@ -349,6 +349,7 @@ const SpMat& InformationFilter::Y() const {
 void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W) {
   const int n = size();
   if (!maxdet_ || !maxdet_->matches(M)) {
+    const auto tp = std::chrono::steady_clock::now();
     maxdet_ = std::make_unique<MaxDetCache>();
     auto& c = *maxdet_;
     c.key_outer.assign(M.outerIndexPtr(), M.outerIndexPtr() + M.outerSize() + 1);
@@ -373,6 +374,8 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
       }
     c.Fpattern.resize(n, n);
     c.Fpattern.setFromTriplets(t.begin(), t.end());
+    ++summary_.pattern_rebuilds;
+    summary_.pattern_seconds += seconds_since(tp);
   }
   auto& c = *maxdet_;
   const detail::SelectedInverse& F = c.F;

@@ -112,6 +112,10 @@ struct InformationFilterSummary {
   long factor_nonzeros = 0;       ///< of the last factor used by a prediction
   double factor_flops = 0;        ///< CHOLMOD's count for that factorization
   double predict_seconds = 0, update_seconds = 0;
+  /// Predictions so far that had to rebuild the chordal pattern and the
+  /// symbolic analyses (the model's pattern changed), and their time in it, s.
+  long pattern_rebuilds = 0;
+  double pattern_seconds = 0;
 };
 
 /// The sparse information filter: Y = P⁻¹ on a k-ring pattern (CHOLMOD),
