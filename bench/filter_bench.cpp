@@ -22,7 +22,10 @@
 
 #include "fieldsense/blas.h"
 #include "fieldsense/filter/filter.h"
+#include "fieldsense/geometry/mesh_io.h"
 #include "fieldsense/geometry/neighbour_graph.h"
+#include "fieldsense/geometry/subdivision.h"
+#include "fieldsense/model/mesh_heat_model.h"
 #include "fieldsense/model/thermal_network.h"
 
 namespace {
@@ -73,6 +76,37 @@ void BM_SparsePredict(benchmark::State& state) {
   state.counters["factor_nnz"] = static_cast<double>(f.summary().factor_nonzeros);
   state.counters["GFLOPs"] = benchmark::Counter(f.summary().factor_flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["threads"] = static_cast<double>(state.range(2));
+  bench::report_peak_rss(state);
+}
+
+// The bunny experiment's state (issue 9): the Stanford bunny scaled to
+// 0.15 m (one Loop subdivision), control points at `spacing_um`
+// (geometry/mesh_part.h: surface skin + interior lattice), M from its heat
+// model at 1000 K, the calibrated default noise. A 3-D graph: its chordal
+// fill is what the AM part's thin 4-layer window avoids.
+void BM_SparsePredictBunny(benchmark::State& state) {
+  set_blas_threads(1);
+  omp_set_num_threads(static_cast<int>(state.range(1)));
+  geometry::MeshReadOptions ro;
+  ro.scale = 0.015;
+  const geometry::TriangleMesh mesh =
+      geometry::subdivide(geometry::read_mesh(std::string(FIELDSENSE_SHARED_DATA_DIR) + "/bunny.obj", ro).mesh, 1);
+  geometry::MeshPartOptions po;
+  po.spacing = static_cast<double>(state.range(0)) * 1e-6;
+  auto part = std::make_shared<const geometry::MeshPart>(geometry::make_mesh_part(mesh, po));
+  model::MeshHeatModelOptions mo;
+  mo.initial_temperature = 1000;
+  model::MeshHeatModel model(part, geometry::ToolPath{}, mo);
+  const model::ModelStep s = model.step(0, mo.dt, Eigen::VectorXd(0));
+  const int n = static_cast<int>(s.M.rows());
+  filter::InformationFilter f;
+  f.add_variables(s.entering_mean, s.entering_var);
+  f.predict(s.M, s.W, s.mean);  // builds the pattern and the analyses
+  for (auto _ : state) f.predict(s.M, s.W, s.mean);
+  state.counters["n"] = n;
+  state.counters["factor_nnz"] = static_cast<double>(f.summary().factor_nonzeros);
+  state.counters["GFLOPs"] = benchmark::Counter(f.summary().factor_flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["threads"] = static_cast<double>(state.range(1));
   bench::report_peak_rss(state);
 }
 
@@ -143,6 +177,8 @@ void sparse_sizes(benchmark::internal::Benchmark* b, bool with_op) {
 }
 BENCHMARK(BM_SparsePredict)->ArgNames({"n", "layers", "threads"})->Apply([](auto* b) { sparse_sizes(b, false); })
     ->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_SparsePredictBunny)->ArgNames({"spacing_um", "threads"})->Args({5500, 1})->Args({4200, 1})->Args({4200, 2})
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 BENCHMARK(BM_SparseUpdateAndQueries)->ArgNames({"n", "layers", "op", "threads"})->Apply([](auto* b) { sparse_sizes(b, true); })
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_DensePredict)->ArgNames({"n", "threads"})->ArgsProduct({{1024, 4096}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);

@@ -13,6 +13,7 @@ add_library(fieldsense_runner STATIC
   src/experiment/config_reader.cpp
   src/experiment/experiment.cpp
   src/experiment/run_checkpoint.cpp
+  src/experiment/scenario_part.cpp
   src/experiment/scenario_config.cpp
   src/io/vtk_writer.cpp
   src/process/ground_truth_table.cpp

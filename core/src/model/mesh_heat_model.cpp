@@ -106,4 +106,15 @@ ModelStep MeshHeatModel::step(double t0, double t1, const Eigen::VectorXd& mean)
   return st;
 }
 
+void MeshHeatModel::restore(const Checkpoint& c) {
+  const int n = part_->size();
+  if (!c.active.empty() && static_cast<int>(c.active.size()) != n)
+    throw InputError("MeshHeatModel::restore: the checkpoint has " + std::to_string(c.active.size()) + " points in the state, the part " +
+                     std::to_string(n));
+  for (size_t k = 0; k < c.active.size(); ++k)
+    if (c.active[k] != static_cast<int>(k)) throw InputError("MeshHeatModel::restore: the checkpoint's state is not this part's points in order");
+  active_ = c.active;
+  integrator_.reset();
+}
+
 }  // namespace fieldsense::model

@@ -81,15 +81,21 @@ Measurement assemble_measurement(const ThermalFrame& frame, const sensing::Pinho
     if (!px) continue;
     const int u0 = static_cast<int>(std::floor(px->x())), v0 = static_cast<int>(std::floor(px->y()));
     double sum = 0;
-    int count = 0;
+    int count = 0, saturated = 0;
+    const auto lo = static_cast<float>(noise.range_min), hi = static_cast<float>(noise.range_max);
     for (int dv = -radius; dv <= radius; ++dv)
       for (int du = -radius; du <= radius; ++du) {
         const int u = u0 + du, v = v0 + dv;
         if (u < 0 || v < 0 || u >= frame.width || v >= frame.height || du * du + dv * dv > radius * radius) continue;
         const float val = frame.at(u, v);
-        if (std::isfinite(val)) sum += val, ++count;
+        if (!std::isfinite(val)) continue;
+        if (val <= lo || val >= hi) ++saturated;
+        else sum += val, ++count;
       }
-    if (count == 0) continue;
+    if (count == 0) {
+      if (saturated > 0) ++m.saturated;
+      continue;
+    }
     m.indices.push_back(i);
     z.push_back(sum / count);
     var.push_back(observed.variance[static_cast<Eigen::Index>(k)] + extra / count);

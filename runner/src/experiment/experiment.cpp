@@ -28,6 +28,7 @@
 #include "fieldsense/sensing/visibility.h"
 #include "fieldsense/version.h"
 #include "experiment/run_checkpoint.h"
+#include "experiment/scenario_part.h"
 
 namespace fieldsense::runner {
 namespace fs = std::filesystem;
@@ -144,12 +145,6 @@ void keep_lines(const std::string& path, long lines) {
 
 geometry::TriangleMesh box_mesh(const Eigen::AlignedBox3d& b) { return geometry::union_of_boxes_mesh({b}); }
 
-// Robot A's torch at time t: a box standing on the torch point.
-Eigen::AlignedBox3d torch_box(const geometry::AmPart& part, const RobotConfig& r, double t) {
-  const Eigen::Vector3d p = part.path.position(t);
-  const Eigen::Vector3d h(r.torch_radius, r.torch_radius, 0);
-  return Eigen::AlignedBox3d(p - h + Eigen::Vector3d(0, 0, 0.002), p + h + Eigen::Vector3d(0, 0, r.torch_height));
-}
 
 }  // namespace
 
@@ -174,8 +169,7 @@ std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const Scenario
     }
   }
   if (!complete) {
-    const geometry::AmPart part = geometry::make_am_part(config.part);
-    process::VoxelSimulator sim(process::am_part_scenario(part, config.process), config.process);
+    process::VoxelSimulator sim(make_scenario_part(config)->process_scenario(), config.process);
     std::unique_ptr<process::TableWriter> writer;
     process::ProcessFrame checkpoint;
     bool resume = false;
@@ -235,19 +229,18 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     std::ofstream c(dir / "config.yaml");
     c << "# fieldsense " << version() << " (" << git_commit() << "): the fully resolved config of this run\n" << to_yaml(config);
   }
-  auto part = std::make_shared<const geometry::AmPart>(geometry::make_am_part(config.part));
-  model::DepositionHeatModel model(part, config.model);
+  const std::unique_ptr<const ScenarioPart> part = make_scenario_part(config);
+  const std::unique_ptr<model::HeatModel> model_owner = part->make_model();
+  model::HeatModel& model = *model_owner;
+  const geometry::ControlPointSet& points = part->points();
   std::unique_ptr<filter::Filter> belief;
   if (config.filter_kind == "dense") belief = std::make_unique<filter::DenseKalmanFilter>();
   else belief = std::make_unique<filter::InformationFilter>(config.filter);
   const bool dense = config.filter_kind == "dense";
   const double dt = config.model.dt;
-  const double t_end = config.run.end_time > 0 ? std::min(config.run.end_time, part->path.end_time()) : part->path.end_time();
-  const int L = config.model.active_layers;
-  // The initialization period: until the first `active_layers` layers are laid.
-  double init_end = 0;
-  for (int i = 0; i < part->points.size(); ++i)
-    if (part->layer[static_cast<size_t>(i)] < L) init_end = std::max(init_end, part->deposition_time[static_cast<size_t>(i)]);
+  const double t_end = config.run.end_time > 0 ? std::min(config.run.end_time, part->end_time()) : part->end_time();
+  // The initialization period (AM: until the first `active_layers` layers are laid).
+  const double init_end = part->init_end();
   const planning::Policy policy_info =
       config.run.policy == "information_rate" ? planning::Policy::kInformationRate : planning::Policy::kMaxInformation;
 
@@ -261,11 +254,8 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   ro.X_FlangeCamera.translation() << 0, 0, config.robot.camera_offset;
   ro.limits.joint_speed = config.robot.joint_speed;
   ro.limits.joint_accel = config.robot.joint_accel;
-  const geometry::AmPartOptions& po = config.part;
-  const Eigen::AlignedBox3d cell_box(
-      Eigen::Vector3d(-0.5 * po.substrate_length, -0.5 * po.substrate_width, -po.substrate_thickness) - Eigen::Vector3d::Constant(config.robot.keep_out_margin),
-      Eigen::Vector3d(0.5 * po.substrate_length, 0.5 * po.substrate_width, po.layers * po.layer_height) +
-          Eigen::Vector3d::Constant(config.robot.keep_out_margin));
+  const Eigen::AlignedBox3d cell_box(part->cell().min() - Eigen::Vector3d::Constant(config.robot.keep_out_margin),
+                                     part->cell().max() + Eigen::Vector3d::Constant(config.robot.keep_out_margin));
   ro.keep_out = {cell_box};
   robot::EmulatedUr ur(ro);
   camera::IrCameraOptions co;
@@ -277,10 +267,12 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   double scene_time = -1;
   std::shared_ptr<const sensing::RaycastScene> scene;
   const auto scene_at = [&](double t) {
-    if (t != scene_time) {
-      scene = std::make_shared<const sensing::RaycastScene>(part->deposited_mesh(t, true),
-                                                            std::vector<geometry::TriangleMesh>{box_mesh(torch_box(*part, config.robot, t))});
-      scene_time = t;
+    const double tg = part->geometry_time(t);
+    if (tg != scene_time || !scene) {
+      std::vector<geometry::TriangleMesh> occluders;
+      for (const auto& b : part->occluders(tg)) occluders.push_back(box_mesh(b));
+      scene = std::make_shared<const sensing::RaycastScene>(part->surface(tg), occluders);
+      scene_time = tg;
     }
     return scene;
   };
@@ -299,13 +291,13 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     keep_lines((dir / "views.csv").string(), 1 + resume_from->captures);
     metrics.open(dir / "metrics.csv", std::ios::app);
     views.open(dir / "views.csv", std::ios::app);
-    bfile = std::make_unique<BeliefFile>((dir / "belief.h5").string(), part->points.size(), static_cast<hsize_t>(resume_from->captures));
+    bfile = std::make_unique<BeliefFile>((dir / "belief.h5").string(), points.size(), static_cast<hsize_t>(resume_from->captures));
   } else {
     metrics.open(dir / "metrics.csv");
     views.open(dir / "views.csv");
     metrics << "time_s,n_active,max_abs_err_ext_K,mean_abs_err_ext_K,max_abs_err_int_K,mean_abs_err_int_K,mean_var_K2,nees,nees_dof,measured\n";
     views << "capture,time_s,policy,x_m,y_m,z_m,rx,ry,rz,q1,q2,q3,q4,q5,q6,travel_time_s,waited_s,predicted_ig,points_observed,points_measured\n";
-    bfile = std::make_unique<BeliefFile>((dir / "belief.h5").string(), part->points.p_WP);
+    bfile = std::make_unique<BeliefFile>((dir / "belief.h5").string(), points.p_WP);
   }
   std::vector<std::pair<double, std::string>> pvd;
   long metrics_rows = 0;
@@ -319,7 +311,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   const auto active_positions = [&] {
     const auto& ids = model.active();
     Eigen::Matrix<double, Eigen::Dynamic, 3> P(static_cast<Eigen::Index>(ids.size()), 3);
-    for (size_t k = 0; k < ids.size(); ++k) P.row(static_cast<Eigen::Index>(k)) = part->points.p_WP.row(ids[k]);
+    for (size_t k = 0; k < ids.size(); ++k) P.row(static_cast<Eigen::Index>(k)) = points.p_WP.row(ids[k]);
     return P;
   };
   Err last_err;  // the last logged row's errors, for the progress line
@@ -469,11 +461,12 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       const int id = ids[static_cast<size_t>(k)];
       if (!part->exterior(id, t)) continue;
       eligible.push_back(k);
-      const bool top = part->above[static_cast<size_t>(id)] < 0 || !part->deposited(part->above[static_cast<size_t>(id)], t);
-      N.row(k) = top && !part->wall[static_cast<size_t>(id)] ? Eigen::RowVector3d(0, 0, 1) : part->points.normal.row(id);
+      N.row(k) = part->normal(id, t);
     }
     const Eigen::Vector3d center = P.colwise().mean().transpose();
-    ur.set_keep_out({cell_box, torch_box(*part, config.robot, t)});
+    std::vector<Eigen::AlignedBox3d> keep_out = {cell_box};
+    for (const auto& b : part->occluders(t)) keep_out.push_back(b);
+    ur.set_keep_out(keep_out);
     const auto observe = [&](const Eigen::Isometry3d& X_WC) {
       if (config.sensing.visibility == "paper") {
         const std::vector<int> sub = sensing::paper_visibility(Pv, sensing::paper_from_optical(X_WC), config.sensing.gbar);
@@ -566,8 +559,9 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     current_view = view.X_WC;
     // Travel and settle while the deposition and the filter go on; the
     // capture is at the first filter step after arrival + settle.
-    step_to(t + std::ceil((move.duration + config.robot.settle_time) / dt - 1e-9) * dt);
-    if (t + 1e-9 >= t_end) break;
+    const double capture_time = t + std::ceil((move.duration + config.robot.settle_time) / dt - 1e-9) * dt;
+    step_to(capture_time);
+    if (t + 1e-9 < capture_time || t + 1e-9 >= t_end) break;  // the run ends before the camera is there
     // Capture, measure, update.
     const camera::ThermalFrame frame = cam.capture(t);
     const auto& ids2 = model.active();
@@ -577,8 +571,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     for (int k = 0; k < n2; ++k) {
       const int id = ids2[static_cast<size_t>(k)];
       if (!part->exterior(id, t)) continue;
-      const bool top = part->above[static_cast<size_t>(id)] < 0 || !part->deposited(part->above[static_cast<size_t>(id)], t);
-      N.row(k) = top && !part->wall[static_cast<size_t>(id)] ? Eigen::RowVector3d(0, 0, 1) : part->points.normal.row(id);
+      N.row(k) = part->normal(id, t);
     }
     const sensing::Observation seen = observe(frame.X_WC);
     const camera::Measurement meas = camera::assemble_measurement(frame, cam.intrinsics(), Pv, seen, co);
@@ -601,7 +594,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     views.flush();
     waited = 0;
     // belief.h5 and the VTK series, over every control point.
-    const int Np = part->points.size();
+    const int Np = points.size();
     std::vector<double> mean(static_cast<size_t>(Np), NAN), sd(static_cast<size_t>(Np), NAN), tr(static_cast<size_t>(Np), NAN);
     const Eigen::VectorXd var = belief->marginal_variances();
     const Eigen::VectorXd T = truth->temperatures(Pv, t);
@@ -611,9 +604,9 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     }
     bfile->append(t, mean, sd, tr);
     VtkPolyData d;
-    d.add_mesh(part->deposited_mesh(t, true));
+    d.add_mesh(part->surface(t));
     const int mesh_points = static_cast<int>(d.points.rows());
-    d.add_points(part->points.p_WP);
+    d.add_points(points.p_WP);
     // The camera frustum (apex and the four far corners at the stand-off).
     const sensing::PinholeCamera& ci = cam.intrinsics();
     geometry::Vertices fr(5, 3);
@@ -695,6 +688,8 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
 }
 
 NoiseCalibration calibrate_noise(const ScenarioConfig& config, const process::GroundTruth& truth) {
+  if (config.part_kind != "am")
+    throw InputError("calibrate: part.kind = " + config.part_kind + " is not supported (the calibration follows the AM part's deposition)");
   auto part = std::make_shared<const geometry::AmPart>(geometry::make_am_part(config.part));
   model::DepositionHeatModel model(part, config.model);
   const double dt = config.model.dt;

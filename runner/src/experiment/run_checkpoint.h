@@ -29,7 +29,7 @@ struct RunCheckpoint {
   Eigen::VectorXd last_W;
   std::vector<double> capture_times;   ///< s, one per capture (the VTK series' index)
   // The estimator.
-  model::DepositionHeatModel::Checkpoint model;
+  model::HeatModel::Checkpoint model;
   std::string filter_kind;             ///< sparse | dense
   Eigen::VectorXd mean;
   Eigen::SparseMatrix<double> information;  ///< sparse: Y as stored

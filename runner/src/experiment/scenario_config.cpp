@@ -1,5 +1,6 @@
 #include "fieldsense/runner/experiment/scenario_config.h"
 
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -153,6 +154,18 @@ template <typename V, typename C>
 void visit(V& v, C& c, bool ground_truth_only = false) {
   if (!ground_truth_only) v.field("name", c.name);
   v.begin_section("part");
+  // The mesh keys enter a ground-truth table's key only for mesh parts, so
+  // AM tables cached before they existed keep their names.
+  if (!ground_truth_only || c.part_kind != "am") {
+    static const std::set<std::string> kPartKinds = {"am", "mesh"};
+    v.field("kind", c.part_kind, kPartKinds);
+    v.field("mesh_file", c.mesh.file);
+    v.field("mesh_scale", c.mesh.scale, 0.0, kInf, true);
+    static const std::set<std::string> kUp = {"y", "z"};
+    v.field("mesh_up", c.mesh.up, kUp);
+    v.field("mesh_subdivisions", c.mesh.subdivisions, 0, 4);
+    v.field("duration", c.mesh.duration, 0.0, 1e6, true);
+  }
   auto& p = c.part;
   v.field("outer_length", p.outer_length, 0.0, kInf, true);
   v.field("outer_width", p.outer_width, 0.0, kInf, true);
@@ -221,7 +234,9 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
   visit(reader, c);
   c.filter.prediction =
       c.filter_prediction == "truncate" ? filter::SparsePrediction::kTruncate : filter::SparsePrediction::kMaxDet;
-  c.part.validate();  // cross-field checks
+  if (c.part_kind == "mesh" && c.mesh.file.empty())
+    throw InputError(source + ": part.mesh_file is needed with part.kind = mesh (a closed OBJ/PLY/STL mesh)");
+  if (c.part_kind == "am") c.part.validate();  // cross-field checks of the AM part
   c.model.validate();
   c.filter.validate();
   c.process.validate();
@@ -234,7 +249,12 @@ ScenarioConfig load_scenario(const std::string& path, const std::vector<std::str
   if (!in) throw InputError(path + ": cannot open config file");
   std::stringstream s;
   s << in.rdbuf();
-  return parse_scenario(s.str(), path, overrides);
+  ScenarioConfig c = parse_scenario(s.str(), path, overrides);
+  // A relative mesh path is relative to the config file's folder; the
+  // resolved config (a run's config.yaml) carries it absolute.
+  if (!c.mesh.file.empty() && std::filesystem::path(c.mesh.file).is_relative())
+    c.mesh.file = (std::filesystem::absolute(std::filesystem::path(path).parent_path()) / c.mesh.file).lexically_normal().string();
+  return c;
 }
 
 std::string to_yaml(const ScenarioConfig& c) {

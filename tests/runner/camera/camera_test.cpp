@@ -82,6 +82,17 @@ TEST(EmulatedIrCamera, OccluderHidesThePlateAndMeasurementsUseTheNearestPixel) {
   ASSERT_EQ(m.indices, std::vector<int>{1});
   EXPECT_NEAR(m.z[0], 1000.0, 1e-3);
   EXPECT_GT(m.variance[0], 0);
+  EXPECT_EQ(m.saturated, 0);
+  // A camera whose range ends below the plate's 1000 K saturates there: the
+  // reading is a bound, not a measurement, and is dropped.
+  IrCameraOptions low = o;
+  low.range_max = 900;
+  EmulatedIrCamera cam_low(low, std::make_shared<TwoLevelTruth>(), [&](double) { return rig.scene; }, [&] { return rig.X_WC; });
+  const ThermalFrame fl = cam_low.capture(0.0);
+  EXPECT_FLOAT_EQ(fl.at(5, 5), 900.0f);  // clamped in the frame
+  const Measurement ml = assemble_measurement(fl, low.intrinsics, P, obs, low);
+  EXPECT_TRUE(ml.indices.empty());
+  EXPECT_EQ(ml.saturated, 1);
 }
 
 }  // namespace

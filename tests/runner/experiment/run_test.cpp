@@ -308,5 +308,58 @@ TEST(Run, ResumeEqualsAnUninterruptedRun) {
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
+// Issue 9's large-mesh experiment, coarse: configs/bunny.yaml with 12 mm
+// control points and 6 mm voxels over 8 s — the whole pipeline on a mesh
+// part (mesh ground truth, mesh heat model, surface/interior metrics).
+TEST(Run, BunnyMeshPartEndToEnd) {
+  const fs::path dir = fs::temp_directory_path() / ("fieldsense_bunny_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const ScenarioConfig config =
+      load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/bunny.yaml",
+                    {std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, "part.control_point_spacing=0.012",
+                     "process.voxel=0.006", "part.duration=8"});
+  ASSERT_EQ(config.part_kind, "mesh");
+  ASSERT_TRUE(fs::path(config.mesh.file).is_absolute()) << config.mesh.file;  // resolved against configs/
+  std::ostringstream log;
+  const auto truth = scenario_ground_truth(config, log, true);
+  const RunSummary s = run_experiment(config, dir.string(), truth);
+  ASSERT_TRUE(s.complete);
+  EXPECT_NEAR(s.simulated_seconds, 8.0, config.model.dt);
+  ASSERT_GE(s.captures, 1);
+  for (const char* f : {"config.yaml", "metrics.csv", "views.csv", "belief.h5", "belief.pvd", "summary.json", "figure.png"})
+    EXPECT_TRUE(fs::exists(dir / f)) << f;
+  const Csv m = read_csv(dir / "metrics.csv");
+  ASSERT_GT(m.rows.size(), 40u);
+  // Every control point is in the state from the first step on.
+  const int n = static_cast<int>(m.at(0, "n_active"));
+  EXPECT_GT(n, 200);
+  for (size_t r = 0; r < m.rows.size(); ++r) EXPECT_EQ(static_cast<int>(m.at(r, "n_active")), n) << r;
+  // Errors finite everywhere; each capture's update lowers the exterior
+  // error (the row before is the prediction to the same time).
+  int captures = 0;
+  for (size_t r = 1; r < m.rows.size(); ++r) {
+    EXPECT_TRUE(std::isfinite(m.at(r, "mean_abs_err_ext_K")) && std::isfinite(m.at(r, "mean_abs_err_int_K"))) << r;
+    if (m.at(r, "measured") == 1) {
+      ++captures;
+      EXPECT_LT(m.at(r, "mean_abs_err_ext_K"), m.at(r - 1, "mean_abs_err_ext_K")) << "capture at row " << r;
+    }
+  }
+  EXPECT_EQ(captures, s.captures);
+  // The voxelized truth covers almost every control point (thin features
+  // the 6 mm cells miss have none: their errors and the NEES skip them).
+  const std::vector<double> tr = h5_doubles(dir / "belief.h5", "/truth");
+  ASSERT_EQ(static_cast<long>(tr.size()), s.captures * n);
+  long finite = 0;
+  for (double v : tr) finite += std::isfinite(v) ? 1 : 0;
+  EXPECT_GT(static_cast<double>(finite), 0.95 * static_cast<double>(tr.size()));
+  // The spot heats the bunny: the truth's peak is far above ambient, and the
+  // estimate's error stays below it.
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(dir / "summary.json"));
+  EXPECT_LT(j["after_initialization"]["max_abs_err_ext_K"].get<double>(), 400.0);
+  const Csv v = read_csv(dir / "views.csv");
+  for (size_t r = 0; r < v.rows.size(); ++r) EXPECT_GT(v.at(r, "points_measured"), 10) << r;
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace fieldsense::runner

@@ -41,6 +41,23 @@ class HeatModel {
   virtual const std::vector<int>& active() const = 0;
   /// Advances from t0 to t1 given the current state mean (size active()).
   virtual ModelStep step(double t0, double t1, const Eigen::VectorXd& mean) = 0;
+
+  /// What a model carries from step to step besides CVODE's history: the
+  /// state's points, how far the deposition order has been consumed, the top
+  /// layer and the boundary temperatures of retired points (a model without
+  /// deposition uses only `active`). restore() puts it back (for resuming a
+  /// run) and starts CVODE afresh at the next step, which is what a step
+  /// after a measurement update does anyway (the mean it is given differs
+  /// from CVODE's last output).
+  struct Checkpoint {
+    std::vector<int> active;
+    long next = 0;
+    int top_layer = -1;
+    Eigen::VectorXd boundary_T;
+  };
+  virtual Checkpoint checkpoint() const = 0;
+  /// Throws InputError when the checkpoint does not fit this model's part.
+  virtual void restore(const Checkpoint& c) = 0;
 };
 
 /// Material and boundary data (steel, 316L-like defaults). SI units.
@@ -101,21 +118,8 @@ class DepositionHeatModel final : public HeatModel {
   /// linearization of a step).
   ThermalNetwork network(const std::vector<int>& ids, double t, bool as_deposited) const;
 
-  /// What the model carries from step to step besides CVODE's history: the
-  /// state's points, how far the deposition order has been consumed, the top
-  /// layer and the boundary temperatures of retired points. restore() puts
-  /// it back (for resuming a run) and starts CVODE afresh at the next step,
-  /// which is what a step after a measurement update does anyway (the mean
-  /// it is given differs from CVODE's last output).
-  struct Checkpoint {
-    std::vector<int> active;
-    long next = 0;
-    int top_layer = -1;
-    Eigen::VectorXd boundary_T;
-  };
-  Checkpoint checkpoint() const;
-  /// Throws InputError when the checkpoint does not fit this part.
-  void restore(const Checkpoint& c);
+  Checkpoint checkpoint() const override;
+  void restore(const Checkpoint& c) override;
   /// The torch's heat input over [ta, tb] into `net` (points `ids`).
   void add_heat_input(ThermalNetwork& net, const std::vector<int>& ids, double ta, double tb) const;
 

@@ -38,6 +38,8 @@ class MeshHeatModel final : public HeatModel {
   /// The first step brings every point into the state (entering) with the
   /// initial prior; later steps keep the state.
   ModelStep step(double t0, double t1, const Eigen::VectorXd& mean) override;
+  Checkpoint checkpoint() const override { return {active_, 0, -1, Eigen::VectorXd()}; }
+  void restore(const Checkpoint& c) override;
 
   const geometry::MeshPart& part() const { return *part_; }
   const MeshHeatModelOptions& options() const { return options_; }

@@ -73,11 +73,14 @@ class EmulatedIrCamera final : public ThermalCamera {
 /// Paper Algorithm 3, line 3: the measurement of each observed control point
 /// from the frame — the pixel nearest to its projection (`footprint_radius`
 /// 0) or the mean of the finite pixels within that many pixels of it.
-/// Points whose pixel is NaN are dropped. Variance: the visibility's model
-/// plus NETD² + band²/3 (the offset as if it were independent noise).
+/// Points whose pixel is NaN are dropped, and so are saturated pixels (at
+/// `range_min` or `range_max`: a bound, not a reading of the temperature).
+/// Variance: the visibility's model plus NETD² + band²/3 (the offset as if
+/// it were independent noise).
 struct Measurement {
   std::vector<int> indices;  ///< state indices
   Eigen::VectorXd z, variance;
+  int saturated = 0;         ///< observed points dropped because their pixels saturated
 };
 Measurement assemble_measurement(const ThermalFrame& frame, const sensing::PinholeCamera& camera,
                                  const geometry::Vertices& p_WP, const sensing::Observation& observed,

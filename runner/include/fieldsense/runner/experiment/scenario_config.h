@@ -55,9 +55,21 @@ struct GroundTruthConfig {
   std::string cache_dir = "runs/cache"; ///< where simulated tables are kept, by a hash of their config
 };
 
+/// A part given as a closed mesh (part.kind = mesh), heated by a spot that
+/// moves over its top along x at part.torch_speed with part.power.
+struct MeshPartConfig {
+  std::string file;         ///< closed OBJ/PLY/STL; a relative path is relative to the config file's folder
+  double scale = 1.0;       ///< m per file unit
+  std::string up = "z";     ///< the file's up axis: z, or y (rotated to z)
+  int subdivisions = 0;     ///< Loop subdivision levels before the control points are picked
+  double duration = 60;     ///< s, the scenario's length (the spot's path and then cooling)
+};
+
 struct ScenarioConfig {
   std::string name = "paper_part";  ///< names the run directory
+  std::string part_kind = "am";     ///< am (the paper's deposited part) | mesh
   geometry::AmPartOptions part;
+  MeshPartConfig mesh;
   model::HeatModelOptions model;
   std::string filter_kind = "sparse";  ///< sparse | dense
   std::string filter_prediction = "maxdet";  ///< maxdet | truncate (sets filter.prediction)

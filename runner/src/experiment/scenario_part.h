@@ -1,0 +1,53 @@
+// The part an experiment runs on, as the loop sees it: the paper's deposited
+// AM part (part.kind = am) or a closed mesh heated by a moving spot
+// (part.kind = mesh, e.g. the bunny). It gives the control points, the
+// estimator's heat model, the ground-truth scenario, and the geometry the
+// camera, the visibility and the robot's keep-out need at time t.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <memory>
+#include <vector>
+
+#include "fieldsense/geometry/control_points.h"
+#include "fieldsense/geometry/mesh.h"
+#include "fieldsense/model/heat_model.h"
+#include "fieldsense/runner/experiment/scenario_config.h"
+#include "fieldsense/runner/process/voxel_simulator.h"
+
+namespace fieldsense::runner {
+
+class ScenarioPart {
+ public:
+  virtual ~ScenarioPart() = default;
+  virtual const geometry::ControlPointSet& points() const = 0;
+  virtual std::unique_ptr<model::HeatModel> make_model() const = 0;
+  /// What the ground truth simulates (`fieldsense simulate`).
+  virtual process::ProcessScenario process_scenario() const = 0;
+  /// s: when the scenario ends (the tool path, or the mesh's duration).
+  virtual double end_time() const = 0;
+  /// s: the end of the initialization period (AM: the first active_layers
+  /// layers laid; mesh: 0).
+  virtual double init_end() const = 0;
+  /// Point `id` is on an exposed face at t (and deposited).
+  virtual bool exterior(int id, double t) const = 0;
+  /// The outward normal a measurement of exterior point `id` sees at t.
+  virtual Eigen::RowVector3d normal(int id, double t) const = 0;
+  /// The part's exposed geometry at t (and what it stands on).
+  virtual geometry::TriangleMesh surface(double t) const = 0;
+  /// The time `surface` and `occluders` depend on: t, or 0 when they are static.
+  virtual double geometry_time(double t) const = 0;
+  /// Moving obstacles at t (Robot A's torch) for the camera and the arm.
+  virtual std::vector<Eigen::AlignedBox3d> occluders(double t) const = 0;
+  /// The work cell around the part (keep-out before the margin).
+  virtual Eigen::AlignedBox3d cell() const = 0;
+};
+
+std::unique_ptr<ScenarioPart> make_scenario_part(const ScenarioConfig& config);
+
+/// The mesh of a mesh part as the scenario uses it: read, scaled, its up
+/// axis turned to +z, centred on the origin in x and y, standing on z = 0,
+/// then subdivided.
+geometry::TriangleMesh scenario_mesh(const MeshPartConfig& mesh);
+
+}  // namespace fieldsense::runner
