@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include <fstream>
 #include <sstream>
 
@@ -72,6 +74,20 @@ TEST(ScenarioConfig, EveryKeyIsDocumented) {
   ASSERT_FALSE(doc.empty());
   for (const std::string& k : scenario_keys())
     EXPECT_NE(doc.find("`" + k + "`"), std::string::npos) << k << " is not documented in docs/config.md";
+}
+
+TEST(ScenarioConfig, ShippedBunnyConfigsLoadWithTheirMeshResolved) {
+  for (const char* name : {"bunny", "bunny_large"}) {
+    const ScenarioConfig c = load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/" + name + ".yaml");
+    EXPECT_EQ(c.name, name);
+    EXPECT_EQ(c.part_kind, "mesh");
+    EXPECT_TRUE(std::filesystem::exists(c.mesh.file)) << c.mesh.file;  // the shared bunny, found from configs/
+    EXPECT_TRUE(std::filesystem::path(c.mesh.file).is_absolute()) << c.mesh.file;
+    // The resolved config reloads to itself (a run directory's config.yaml).
+    EXPECT_EQ(to_yaml(parse_scenario(to_yaml(c), "resolved")), to_yaml(c));
+  }
+  // A mesh part needs its mesh.
+  EXPECT_THROW(parse_scenario("part:\n  kind: mesh\n", "x.yaml"), InputError);
 }
 
 TEST(ScenarioConfig, ShippedDefaultConfigEqualsTheDefaults) {
