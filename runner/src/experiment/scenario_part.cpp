@@ -61,7 +61,9 @@ class MeshScenarioPart final : public ScenarioPart {
     o.spacing = c.part.control_point_spacing;
     part_ = std::make_shared<const geometry::MeshPart>(geometry::make_mesh_part(scenario_mesh(c.mesh), o));
     // The spot's path as the ground truth has it (ray-cast onto the top).
-    spot_ = process_scenario().source_path;
+    const process::ProcessScenario ps = process_scenario();
+    spot_ = ps.source_path;
+    end_time_ = ps.end_time;
   }
   const geometry::ControlPointSet& points() const override { return part_->points; }
   std::unique_ptr<model::HeatModel> make_model() const override {
@@ -83,7 +85,7 @@ class MeshScenarioPart final : public ScenarioPart {
   process::ProcessScenario process_scenario() const override {
     return process::mesh_scenario(part_->mesh, config_.process.voxel, config_.mesh.duration, config_.part.power, config_.part.torch_speed);
   }
-  double end_time() const override { return config_.mesh.duration; }
+  double end_time() const override { return end_time_; }
   double init_end() const override { return 0; }
   bool exterior(int id, double) const override { return id < part_->num_surface; }
   Eigen::RowVector3d normal(int id, double) const override { return part_->points.normal.row(id); }
@@ -96,6 +98,7 @@ class MeshScenarioPart final : public ScenarioPart {
   ScenarioConfig config_;
   std::shared_ptr<const geometry::MeshPart> part_;
   geometry::ToolPath spot_;
+  double end_time_ = 0;
 };
 
 }  // namespace

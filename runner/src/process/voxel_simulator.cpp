@@ -244,7 +244,10 @@ ProcessScenario mesh_scenario(const geometry::TriangleMesh& mesh, double h, doub
     rows.push_back(rows.empty() ? geometry::ScanRow{1, p, 0.0, 0.0} : geometry::ScanRow{0, p, power, speed});
   }
   if (rows.size() < 2) throw InputError("process mesh: the spot finds no surface to travel over");
-  rows.push_back({1, rows.back().p, 0.0, duration});
+  // Then the spot rests (off) until `duration`: the scenario lasts
+  // `duration` s, or the path's time if that is longer.
+  const double path_end = geometry::tool_path_from_rows(rows).end_time();
+  rows.push_back({1, rows.back().p, 0.0, std::max(0.0, duration - path_end)});
   s.source_path = geometry::tool_path_from_rows(rows);
   s.end_time = std::max(duration, s.source_path.end_time());
   s.bottom_is_plate = false;

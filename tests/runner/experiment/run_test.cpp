@@ -309,7 +309,7 @@ TEST(Run, ResumeEqualsAnUninterruptedRun) {
 }
 
 // Issue 9's large-mesh experiment, coarse: configs/bunny.yaml with 12 mm
-// control points and 6 mm voxels over 8 s — the whole pipeline on a mesh
+// control points and 6 mm voxels over 14 s — the whole pipeline on a mesh
 // part (mesh ground truth, mesh heat model, surface/interior metrics).
 TEST(Run, BunnyMeshPartEndToEnd) {
   const fs::path dir = fs::temp_directory_path() / ("fieldsense_bunny_test_" + std::to_string(::getpid()));
@@ -317,15 +317,15 @@ TEST(Run, BunnyMeshPartEndToEnd) {
   const ScenarioConfig config =
       load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/bunny.yaml",
                     {std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, "part.control_point_spacing=0.012",
-                     "process.voxel=0.006", "part.duration=8"});
+                     "process.voxel=0.006", "part.duration=14", "run.end_time=14"});
   ASSERT_EQ(config.part_kind, "mesh");
   ASSERT_TRUE(fs::path(config.mesh.file).is_absolute()) << config.mesh.file;  // resolved against configs/
   std::ostringstream log;
   const auto truth = scenario_ground_truth(config, log, true);
   const RunSummary s = run_experiment(config, dir.string(), truth);
   ASSERT_TRUE(s.complete);
-  EXPECT_NEAR(s.simulated_seconds, 8.0, config.model.dt);
-  ASSERT_GE(s.captures, 1);
+  EXPECT_NEAR(s.simulated_seconds, 14.0, config.model.dt);
+  ASSERT_GE(s.captures, 2);
   for (const char* f : {"config.yaml", "metrics.csv", "views.csv", "belief.h5", "belief.pvd", "summary.json", "figure.png"})
     EXPECT_TRUE(fs::exists(dir / f)) << f;
   const Csv m = read_csv(dir / "metrics.csv");
@@ -352,10 +352,11 @@ TEST(Run, BunnyMeshPartEndToEnd) {
   long finite = 0;
   for (double v : tr) finite += std::isfinite(v) ? 1 : 0;
   EXPECT_GT(static_cast<double>(finite), 0.95 * static_cast<double>(tr.size()));
-  // The spot heats the bunny: the truth's peak is far above ambient, and the
-  // estimate's error stays below it.
   const nlohmann::json j = nlohmann::json::parse(std::ifstream(dir / "summary.json"));
-  EXPECT_LT(j["after_initialization"]["max_abs_err_ext_K"].get<double>(), 400.0);
+  std::printf("bunny (coarse): %d points, %ld captures, mean abs error %.2f K ext / %.2f K int, max %.1f / %.1f K\n", n, s.captures,
+              j["after_initialization"]["mean_abs_err_ext_K"].get<double>(), j["after_initialization"]["mean_abs_err_int_K"].get<double>(),
+              j["after_initialization"]["max_abs_err_ext_K"].get<double>(), j["after_initialization"]["max_abs_err_int_K"].get<double>());
+  EXPECT_LT(j["after_initialization"]["mean_abs_err_ext_K"].get<double>(), 30.0);
   const Csv v = read_csv(dir / "views.csv");
   for (size_t r = 0; r < v.rows.size(); ++r) EXPECT_GT(v.at(r, "points_measured"), 10) << r;
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
