@@ -329,7 +329,14 @@ def main():
                f"{sim.counter('scenario_s'):.0f} s (a lower bound: later layers hold more voxels)")
     for r in sorted((r for r in rows if r.family == "SimulateBunny" and r.times), key=lambda r: -r.params["cell_um"]):
         target(f"bunny ground truth ({r.counter('voxels'):,.0f} voxels of {r.params['cell_um'] / 1000:g} mm), 5 s simulated",
-               "wall time (no goal)", fmt_time(r.median), None, "process_bench SimulateBunny; the bunny estimation run does not exist yet")
+               "wall time (no goal)", fmt_time(r.median), None, "process_bench SimulateBunny (a 7.5 cm bunny)")
+    for r in sorted((r for r in rows if r.family == "SparsePredictBunny" and r.times and r.params.get("threads") == 1),
+                    key=lambda r: r.counter("n")):
+        n = r.counter("n")
+        per_s = r.median / 1000 / 0.15
+        target(f"filter on the bunny's 3-D graph (configs/bunny.yaml's part), n = {n:,.0f}, per simulated second",
+               "≤ 0.1 s at 10k", f"≥ {per_s:,.0f} s (predictions alone)", False if n >= 9000 else None,
+               "filter_bench SparsePredictBunny: one prediction × 1/dt; the updates come on top")
     rd = find(rows, "RunDefault")
     rd_any = next((r for r in rows if r.family == "RunDefault"), None)
     if rd:
