@@ -33,7 +33,8 @@ MeshPart make_mesh_part(const TriangleMesh& mesh, const MeshPartOptions& options
   part.num_surface = part.points.size();
   const ControlPointSet interior = interior_lattice(mesh, s);
   if (interior.size() == 0)
-    throw InputError("part.spacing = " + std::to_string(s) + " m: no interior lattice point lies half a cell inside the mesh; use a smaller spacing");
+    throw InputError("part.spacing = " + std::to_string(s) +
+                     " m: no interior lattice point lies half a cell inside the mesh; use a smaller spacing");
   part.points.append(interior);
   const int ns = part.num_surface, n = part.size();
 

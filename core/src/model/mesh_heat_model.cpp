@@ -16,17 +16,21 @@ void require(bool ok, const std::string& key, double v, const std::string& what)
 void MeshHeatModelOptions::validate() const {
   material.validate();
   require(std::isfinite(dt) && dt > 0, "dt", dt, "> 0 (s)");
-  require(std::isfinite(initial_temperature) && initial_temperature > 0, "initial_temperature", initial_temperature, "> 0 (K)");
+  require(std::isfinite(initial_temperature) && initial_temperature > 0, "initial_temperature",
+          initial_temperature, "> 0 (K)");
   require(std::isfinite(initial_std) && initial_std > 0, "initial_std", initial_std, "> 0 (K)");
   require(std::isfinite(process_noise) && process_noise > 0, "process_noise", process_noise, "> 0 (K²/s)");
   require(std::isfinite(spot_noise) && spot_noise >= 0, "spot_noise", spot_noise, "≥ 0 (K²/s)");
-  require(std::isfinite(spot_noise_radius) && spot_noise_radius > 0, "spot_noise_radius", spot_noise_radius, "> 0 (m)");
-  require(absorbed_fraction >= 0 && absorbed_fraction <= 1, "absorbed_fraction", absorbed_fraction, "in [0, 1]");
+  require(std::isfinite(spot_noise_radius) && spot_noise_radius > 0, "spot_noise_radius", spot_noise_radius,
+          "> 0 (m)");
+  require(absorbed_fraction >= 0 && absorbed_fraction <= 1, "absorbed_fraction", absorbed_fraction,
+          "in [0, 1]");
   require(std::isfinite(spot_radius) && spot_radius > 0, "spot_radius", spot_radius, "> 0 (m)");
   cvode.validate();
 }
 
-MeshHeatModel::MeshHeatModel(std::shared_ptr<const geometry::MeshPart> part, geometry::ToolPath spot, const MeshHeatModelOptions& options)
+MeshHeatModel::MeshHeatModel(std::shared_ptr<const geometry::MeshPart> part, geometry::ToolPath spot,
+                             const MeshHeatModelOptions& options)
     : part_(std::move(part)), spot_(std::move(spot)), options_(options) {
   options_.validate();
   if (!part_ || part_->size() == 0) throw InputError("MeshHeatModel: the part has no control points");
@@ -68,13 +72,17 @@ ThermalNetwork MeshHeatModel::network(double ta, double tb) const {
 }
 
 ModelStep MeshHeatModel::step(double t0, double t1, const Eigen::VectorXd& mean) {
-  if (!(t1 > t0)) throw InputError("MeshHeatModel::step: t1 = " + std::to_string(t1) + " must exceed t0 = " + std::to_string(t0));
+  if (!(t1 > t0))
+    throw InputError("MeshHeatModel::step: t1 = " + std::to_string(t1) +
+                     " must exceed t0 = " + std::to_string(t0));
   const int n = part_->size();
   ModelStep st;
   st.t0 = t0, st.t1 = t1;
   Eigen::VectorXd x0;
   if (active_.empty()) {
-    if (mean.size() != 0) throw InputError("MeshHeatModel::step: the first step takes an empty mean, got " + std::to_string(mean.size()));
+    if (mean.size() != 0)
+      throw InputError("MeshHeatModel::step: the first step takes an empty mean, got " +
+                       std::to_string(mean.size()));
     active_.resize(static_cast<size_t>(n));
     std::iota(active_.begin(), active_.end(), 0);
     st.entering = active_;
@@ -82,7 +90,9 @@ ModelStep MeshHeatModel::step(double t0, double t1, const Eigen::VectorXd& mean)
     st.entering_var = Eigen::VectorXd::Constant(n, options_.initial_std * options_.initial_std);
     x0 = st.entering_mean;
   } else {
-    if (mean.size() != n) throw InputError("MeshHeatModel::step: mean has " + std::to_string(mean.size()) + " entries, the state " + std::to_string(n));
+    if (mean.size() != n)
+      throw InputError("MeshHeatModel::step: mean has " + std::to_string(mean.size()) +
+                       " entries, the state " + std::to_string(n));
     x0 = mean;
   }
   const double dt = t1 - t0;
@@ -95,7 +105,8 @@ ModelStep MeshHeatModel::step(double t0, double t1, const Eigen::VectorXd& mean)
     const Eigen::Vector3d spot = spot_.position(t0);
     const double r2 = options_.spot_noise_radius * options_.spot_noise_radius;
     for (int i = 0; i < n; ++i)
-      st.W[i] += options_.spot_noise * dt * std::exp(-(part_->points.p_WP.row(i).transpose() - spot).squaredNorm() / r2);
+      st.W[i] += options_.spot_noise * dt *
+                 std::exp(-(part_->points.p_WP.row(i).transpose() - spot).squaredNorm() / r2);
   }
   if (!integrator_) integrator_ = std::make_unique<NetworkIntegrator>(net_, options_.cvode);
   const CvodeStats before = integrator_->stats();
@@ -109,10 +120,11 @@ ModelStep MeshHeatModel::step(double t0, double t1, const Eigen::VectorXd& mean)
 void MeshHeatModel::restore(const Checkpoint& c) {
   const int n = part_->size();
   if (!c.active.empty() && static_cast<int>(c.active.size()) != n)
-    throw InputError("MeshHeatModel::restore: the checkpoint has " + std::to_string(c.active.size()) + " points in the state, the part " +
-                     std::to_string(n));
+    throw InputError("MeshHeatModel::restore: the checkpoint has " + std::to_string(c.active.size()) +
+                     " points in the state, the part " + std::to_string(n));
   for (size_t k = 0; k < c.active.size(); ++k)
-    if (c.active[k] != static_cast<int>(k)) throw InputError("MeshHeatModel::restore: the checkpoint's state is not this part's points in order");
+    if (c.active[k] != static_cast<int>(k))
+      throw InputError("MeshHeatModel::restore: the checkpoint's state is not this part's points in order");
   active_ = c.active;
   integrator_.reset();
 }

@@ -353,7 +353,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   double t = 0;
   long steps = 0, captures = 0;
   double t_start = 0, wall_before = 0;  // resumed: where this session started, wall time spent before
-  struct StopRequested {};              // control.until reached
+  bool stop = false;                    // control.until reached
   double max_lateness = 0;
   SpMat last_M;            // the last step's linearization, for the prediction to the arrival time
   Eigen::VectorXd last_W;
@@ -386,7 +386,10 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
                       last_err.mean_ext, last_err.mean_int);
         progress(t, t_end, buf);
       }
-      if (control.until > 0 && t + 1e-9 >= control.until) throw StopRequested{};
+      if (control.until > 0 && t + 1e-9 >= control.until) {
+        stop = true;
+        return;
+      }
     }
   };
 
@@ -445,8 +448,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     if (current_view) c.current_view = current_view->matrix();
     write_run_checkpoint((dir / "checkpoint.h5").string(), c);
   };
-  try {
-  while (t + dt <= t_end + 1e-9) {
+  while (!stop && t + dt <= t_end + 1e-9) {
     const auto& ids = model.active();
     const int n = static_cast<int>(ids.size());
     if (n == 0) {
@@ -561,7 +563,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     // capture is at the first filter step after arrival + settle.
     const double capture_time = t + std::ceil((move.duration + config.robot.settle_time) / dt - 1e-9) * dt;
     step_to(capture_time);
-    if (t + 1e-9 < capture_time || t + 1e-9 >= t_end) break;  // the run ends before the camera is there
+    if (stop || t + 1e-9 < capture_time || t + 1e-9 >= t_end) break;  // the run ends before the camera is there
     // Capture, measure, update.
     const camera::ThermalFrame frame = cam.capture(t);
     const auto& ids2 = model.active();
@@ -640,7 +642,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       since_checkpoint = 0;
     }
   }
-  } catch (const StopRequested&) {
+  if (stop) {  // as if killed: no summary.json, resumable from the last checkpoint
     RunSummary s;
     s.simulated_seconds = t;
     s.wall_seconds = wall_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

@@ -15,8 +15,12 @@ constexpr int kFormatVersion = 1;
 
 std::vector<double> as_vector(const double* p, Eigen::Index n) { return std::vector<double>(p, p + n); }
 
-void write_doubles(hid_t f, const char* name, const std::vector<double>& v) { write_1d(f, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, v, nullptr); }
-void write_ints(hid_t f, const char* name, const std::vector<int>& v) { write_1d(f, name, H5T_STD_I32LE, H5T_NATIVE_INT, v, nullptr); }
+void write_doubles(hid_t f, const char* name, const std::vector<double>& v) {
+  write_1d(f, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, v, nullptr);
+}
+void write_ints(hid_t f, const char* name, const std::vector<int>& v) {
+  write_1d(f, name, H5T_STD_I32LE, H5T_NATIVE_INT, v, nullptr);
+}
 void write_string(hid_t f, const char* name, const std::string& s) {
   write_1d(f, name, H5T_STD_U8LE, H5T_NATIVE_UCHAR, std::vector<unsigned char>(s.begin(), s.end()), nullptr);
 }
@@ -24,7 +28,8 @@ void write_string(hid_t f, const char* name, const std::string& s) {
 // name/{colptr,rowind,values} and the shape as attributes.
 void write_sparse(hid_t f, const char* name, SpMat A) {
   A.makeCompressed();
-  const hid_t g = h5id(H5Gcreate2(f, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), std::string("group ") + name);
+  const hid_t g =
+      h5id(H5Gcreate2(f, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), std::string("group ") + name);
   attr_double(g, "rows", static_cast<double>(A.rows()));
   attr_double(g, "cols", static_cast<double>(A.cols()));
   write_ints(g, "colptr", std::vector<int>(A.outerIndexPtr(), A.outerIndexPtr() + A.outerSize() + 1));
@@ -36,7 +41,8 @@ void write_sparse(hid_t f, const char* name, SpMat A) {
 class Reader {
  public:
   explicit Reader(const std::string& path) : path_(path) {
-    if (!std::filesystem::exists(path)) throw InputError(path + ": no such file (a run writes its checkpoint after its first captures)");
+    if (!std::filesystem::exists(path))
+      throw InputError(path + ": no such file (a run writes its checkpoint after its first captures)");
     H5E_auto2_t fn;
     void* data;
     H5Eget_auto2(H5E_DEFAULT, &fn, &data);
@@ -44,7 +50,8 @@ class Reader {
     f_ = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
     H5Eset_auto2(H5E_DEFAULT, fn, data);
     if (f_ < 0) throw InputError(path + ": not an HDF5 file");
-    if (read_attr_string(f_, "format") != kFormat) throw InputError(path + ": not a fieldsense run checkpoint (attribute format)");
+    if (read_attr_string(f_, "format") != kFormat)
+      throw InputError(path + ": not a fieldsense run checkpoint (attribute format)");
   }
   ~Reader() { H5Fclose(f_); }
   hid_t file() const { return f_; }
@@ -53,8 +60,12 @@ class Reader {
     if (H5Lexists(loc, name, H5P_DEFAULT) <= 0) throw InputError(path_ + ": dataset " + name + " is missing");
     return read_all<T>(loc, name, mem, static_cast<size_t>(extent(loc, path_, name, 1)[0]));
   }
-  std::vector<double> doubles(const char* name, hid_t loc = -1) const { return vec<double>(loc < 0 ? f_ : loc, name, H5T_NATIVE_DOUBLE); }
-  std::vector<int> ints(const char* name, hid_t loc = -1) const { return vec<int>(loc < 0 ? f_ : loc, name, H5T_NATIVE_INT); }
+  std::vector<double> doubles(const char* name, hid_t loc = -1) const {
+    return vec<double>(loc < 0 ? f_ : loc, name, H5T_NATIVE_DOUBLE);
+  }
+  std::vector<int> ints(const char* name, hid_t loc = -1) const {
+    return vec<int>(loc < 0 ? f_ : loc, name, H5T_NATIVE_INT);
+  }
   std::string string(const char* name) const {
     const auto v = vec<unsigned char>(f_, name, H5T_NATIVE_UCHAR);
     return std::string(v.begin(), v.end());
@@ -70,19 +81,25 @@ class Reader {
     double rows = 0, cols = 0;
     for (auto [key, out] : {std::pair{"rows", &rows}, std::pair{"cols", &cols}}) {
       const hid_t a = H5Aopen(g, key, H5P_DEFAULT);
-      if (a < 0 || H5Aread(a, H5T_NATIVE_DOUBLE, out) < 0) throw InputError(path_ + ": " + name + " has no attribute " + key);
+      if (a < 0 || H5Aread(a, H5T_NATIVE_DOUBLE, out) < 0)
+        throw InputError(path_ + ": " + name + " has no attribute " + key);
       H5Aclose(a);
     }
     const std::vector<int> p = ints("colptr", g), i = ints("rowind", g);
     const std::vector<double> v = doubles("values", g);
     H5Gclose(g);
     const auto c = static_cast<Eigen::Index>(cols), r = static_cast<Eigen::Index>(rows);
-    if (static_cast<Eigen::Index>(p.size()) != c + 1 || p.front() != 0 || p.back() != static_cast<int>(i.size()) || i.size() != v.size())
-      throw InputError(path_ + ": " + name + " is not a compressed-column matrix of " + std::to_string(r) + " × " + std::to_string(c));
+    if (static_cast<Eigen::Index>(p.size()) != c + 1 || p.front() != 0 ||
+        p.back() != static_cast<int>(i.size()) || i.size() != v.size())
+      throw InputError(path_ + ": " + name + " is not a compressed-column matrix of " + std::to_string(r) +
+                       " × " + std::to_string(c));
     for (size_t k = 0; k + 1 < p.size(); ++k)
-      if (p[k + 1] < p[k]) throw InputError(path_ + ": " + name + "/colptr decreases at column " + std::to_string(k));
+      if (p[k + 1] < p[k])
+        throw InputError(path_ + ": " + name + "/colptr decreases at column " + std::to_string(k));
     for (int row : i)
-      if (row < 0 || row >= r) throw InputError(path_ + ": " + name + "/rowind has row " + std::to_string(row) + " outside 0…" + std::to_string(r - 1));
+      if (row < 0 || row >= r)
+        throw InputError(path_ + ": " + name + "/rowind has row " + std::to_string(row) + " outside 0…" +
+                         std::to_string(r - 1));
     SpMat A(r, c);
     A.reserve(static_cast<Eigen::Index>(v.size()));
     std::copy(p.begin(), p.end(), A.outerIndexPtr());
@@ -97,7 +114,9 @@ class Reader {
   hid_t f_ = -1;
 };
 
-Eigen::VectorXd to_eigen(const std::vector<double>& v) { return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size())); }
+Eigen::VectorXd to_eigen(const std::vector<double>& v) {
+  return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+}
 
 }  // namespace
 
@@ -126,8 +145,10 @@ void write_run_checkpoint(const std::string& path, const RunCheckpoint& c) {
     write_doubles(f, "model_boundary_T", as_vector(c.model.boundary_T.data(), c.model.boundary_T.size()));
     write_string(f, "filter_kind", c.filter_kind);
     write_doubles(f, "mean", as_vector(c.mean.data(), c.mean.size()));
-    if (c.filter_kind == "dense") write_doubles(f, "covariance", as_vector(c.covariance.data(), c.covariance.size()));
-    else write_sparse(f, "information", c.information);
+    if (c.filter_kind == "dense")
+      write_doubles(f, "covariance", as_vector(c.covariance.data(), c.covariance.size()));
+    else
+      write_sparse(f, "information", c.information);
     write_string(f, "camera_noise", c.camera_noise);
     write_string(f, "policy_rng", c.policy_rng);
     write_doubles(f, "joints", std::vector<double>(c.joints.begin(), c.joints.end()));
@@ -150,7 +171,8 @@ RunCheckpoint read_run_checkpoint(const std::string& path) {
   c.captures = static_cast<long>(r.scalar("captures"));
   c.metrics_rows = static_cast<long>(r.scalar("metrics_rows"));
   const std::vector<double> sums = r.doubles("sums");
-  if (sums.size() != c.sums.size()) throw InputError(path + ": sums has " + std::to_string(sums.size()) + " entries, expected 5");
+  if (sums.size() != c.sums.size())
+    throw InputError(path + ": sums has " + std::to_string(sums.size()) + " entries, expected 5");
   std::copy(sums.begin(), sums.end(), c.sums.begin());
   c.sum_rows = static_cast<long>(r.scalar("sum_rows"));
   c.max_lateness = r.scalar("max_lateness");
@@ -167,11 +189,13 @@ RunCheckpoint read_run_checkpoint(const std::string& path) {
   c.mean = to_eigen(r.doubles("mean"));
   const auto n = c.mean.size();
   if (static_cast<Eigen::Index>(c.model.active.size()) != n)
-    throw InputError(path + ": mean has " + std::to_string(n) + " entries, model_active " + std::to_string(c.model.active.size()));
+    throw InputError(path + ": mean has " + std::to_string(n) + " entries, model_active " +
+                     std::to_string(c.model.active.size()));
   if (c.filter_kind == "dense") {
     const std::vector<double> P = r.doubles("covariance");
     if (static_cast<Eigen::Index>(P.size()) != n * n)
-      throw InputError(path + ": covariance has " + std::to_string(P.size()) + " entries, expected " + std::to_string(n * n));
+      throw InputError(path + ": covariance has " + std::to_string(P.size()) + " entries, expected " +
+                       std::to_string(n * n));
     c.covariance = Eigen::Map<const Eigen::MatrixXd>(P.data(), n, n);
   } else if (c.filter_kind == "sparse") {
     c.information = r.sparse("information");
@@ -181,12 +205,16 @@ RunCheckpoint read_run_checkpoint(const std::string& path) {
   c.camera_noise = r.string("camera_noise");
   c.policy_rng = r.string("policy_rng");
   const std::vector<double> q = r.doubles("joints");
-  if (q.size() != 6) throw InputError(path + ": joints has " + std::to_string(q.size()) + " entries, expected 6");
+  if (q.size() != 6)
+    throw InputError(path + ": joints has " + std::to_string(q.size()) + " entries, expected 6");
   std::copy(q.begin(), q.end(), c.joints.begin());
-  for (auto [name, out] : {std::pair{"fixed_pose", &c.fixed_pose}, std::pair{"current_view", &c.current_view}}) {
+  for (auto [name, out] :
+       {std::pair{"fixed_pose", &c.fixed_pose}, std::pair{"current_view", &c.current_view}}) {
     if (!r.has(name)) continue;
     const std::vector<double> m = r.doubles(name);
-    if (m.size() != 16) throw InputError(path + ": " + std::string(name) + " has " + std::to_string(m.size()) + " entries, expected 16");
+    if (m.size() != 16)
+      throw InputError(path + ": " + std::string(name) + " has " + std::to_string(m.size()) +
+                       " entries, expected 16");
     *out = Eigen::Map<const Eigen::Matrix4d>(m.data());
   }
   return c;

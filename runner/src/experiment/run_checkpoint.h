@@ -18,24 +18,24 @@ namespace fieldsense::runner {
 
 struct RunCheckpoint {
   // The loop.
-  double t = 0;            ///< s, virtual time (just after a capture's update)
+  double t = 0;  ///< s, virtual time (just after a capture's update)
   long steps = 0, captures = 0;
-  long metrics_rows = 0;   ///< rows of metrics.csv up to here (views.csv and belief.h5 have `captures`)
+  long metrics_rows = 0;         ///< rows of metrics.csv up to here (views.csv and belief.h5 have `captures`)
   std::array<double, 5> sums{};  ///< running sums of the after-initialization averages
   long sum_rows = 0;
   double max_lateness = 0, horizon = 0;
-  double wall_seconds = 0;  ///< wall time spent up to here (added to the resumed part's)
+  double wall_seconds = 0;             ///< wall time spent up to here (added to the resumed part's)
   Eigen::SparseMatrix<double> last_M;  ///< the last step's linearization (planning's prediction to arrival)
   Eigen::VectorXd last_W;
-  std::vector<double> capture_times;   ///< s, one per capture (the VTK series' index)
+  std::vector<double> capture_times;  ///< s, one per capture (the VTK series' index)
   // The estimator.
   model::HeatModel::Checkpoint model;
-  std::string filter_kind;             ///< sparse | dense
+  std::string filter_kind;  ///< sparse | dense
   Eigen::VectorXd mean;
   Eigen::SparseMatrix<double> information;  ///< sparse: Y as stored
   Eigen::MatrixXd covariance;               ///< dense: P
   // The emulated world.
-  std::string camera_noise, policy_rng;     ///< generator states (text form)
+  std::string camera_noise, policy_rng;  ///< generator states (text form)
   std::array<double, 6> joints{};
   std::optional<Eigen::Matrix4d> fixed_pose, current_view;
 };

@@ -19,20 +19,24 @@ class AmScenarioPart final : public ScenarioPart {
       : config_(c), part_(std::make_shared<const geometry::AmPart>(geometry::make_am_part(c.part))) {
     const int L = c.model.active_layers;
     for (int i = 0; i < part_->points.size(); ++i)
-      if (part_->layer[static_cast<size_t>(i)] < L) init_end_ = std::max(init_end_, part_->deposition_time[static_cast<size_t>(i)]);
+      if (part_->layer[static_cast<size_t>(i)] < L)
+        init_end_ = std::max(init_end_, part_->deposition_time[static_cast<size_t>(i)]);
   }
   const geometry::ControlPointSet& points() const override { return part_->points; }
   std::unique_ptr<model::HeatModel> make_model() const override {
     return std::make_unique<model::DepositionHeatModel>(part_, config_.model);
   }
-  process::ProcessScenario process_scenario() const override { return process::am_part_scenario(*part_, config_.process); }
+  process::ProcessScenario process_scenario() const override {
+    return process::am_part_scenario(*part_, config_.process);
+  }
   double end_time() const override { return part_->path.end_time(); }
   double init_end() const override { return init_end_; }
   bool exterior(int id, double t) const override { return part_->exterior(id, t); }
   Eigen::RowVector3d normal(int id, double t) const override {
     const int above = part_->above[static_cast<size_t>(id)];
     const bool top = above < 0 || !part_->deposited(above, t);
-    return top && !part_->wall[static_cast<size_t>(id)] ? Eigen::RowVector3d(0, 0, 1) : Eigen::RowVector3d(part_->points.normal.row(id));
+    return top && !part_->wall[static_cast<size_t>(id)] ? Eigen::RowVector3d(0, 0, 1)
+                                                        : Eigen::RowVector3d(part_->points.normal.row(id));
   }
   geometry::TriangleMesh surface(double t) const override { return part_->deposited_mesh(t, true); }
   double geometry_time(double t) const override { return t; }
@@ -40,12 +44,14 @@ class AmScenarioPart final : public ScenarioPart {
     // Robot A's torch: a box standing on the torch point.
     const Eigen::Vector3d p = part_->path.position(t);
     const Eigen::Vector3d h(config_.robot.torch_radius, config_.robot.torch_radius, 0);
-    return {Eigen::AlignedBox3d(p - h + Eigen::Vector3d(0, 0, 0.002), p + h + Eigen::Vector3d(0, 0, config_.robot.torch_height))};
+    return {Eigen::AlignedBox3d(p - h + Eigen::Vector3d(0, 0, 0.002),
+                                p + h + Eigen::Vector3d(0, 0, config_.robot.torch_height))};
   }
   Eigen::AlignedBox3d cell() const override {
     const geometry::AmPartOptions& po = config_.part;
-    return Eigen::AlignedBox3d(Eigen::Vector3d(-0.5 * po.substrate_length, -0.5 * po.substrate_width, -po.substrate_thickness),
-                               Eigen::Vector3d(0.5 * po.substrate_length, 0.5 * po.substrate_width, po.layers * po.layer_height));
+    return Eigen::AlignedBox3d(
+        Eigen::Vector3d(-0.5 * po.substrate_length, -0.5 * po.substrate_width, -po.substrate_thickness),
+        Eigen::Vector3d(0.5 * po.substrate_length, 0.5 * po.substrate_width, po.layers * po.layer_height));
   }
 
  private:
@@ -83,7 +89,8 @@ class MeshScenarioPart final : public ScenarioPart {
     return std::make_unique<model::MeshHeatModel>(part_, spot_, o);
   }
   process::ProcessScenario process_scenario() const override {
-    return process::mesh_scenario(part_->mesh, config_.process.voxel, config_.mesh.duration, config_.part.power, config_.part.torch_speed);
+    return process::mesh_scenario(part_->mesh, config_.process.voxel, config_.mesh.duration,
+                                  config_.part.power, config_.part.torch_speed);
   }
   double end_time() const override { return end_time_; }
   double init_end() const override { return 0; }
@@ -108,11 +115,13 @@ geometry::TriangleMesh scenario_mesh(const MeshPartConfig& m) {
   ro.scale = m.scale;
   geometry::TriangleMesh mesh = geometry::read_mesh(m.file, ro).mesh;
   if (m.up == "y")  // (x, y, z) → (x, −z, y): +y becomes +z, handedness kept
-    for (Eigen::Index i = 0; i < mesh.V.rows(); ++i) mesh.V.row(i) = Eigen::RowVector3d(mesh.V(i, 0), -mesh.V(i, 2), mesh.V(i, 1));
+    for (Eigen::Index i = 0; i < mesh.V.rows(); ++i)
+      mesh.V.row(i) = Eigen::RowVector3d(mesh.V(i, 0), -mesh.V(i, 2), mesh.V(i, 1));
   const Eigen::AlignedBox3d bb = geometry::bounding_box(mesh);
   const Eigen::RowVector3d shift(-bb.center().x(), -bb.center().y(), -bb.min().z());
   mesh.V.rowwise() += shift;
-  if (m.subdivisions > 0) mesh = geometry::subdivide(mesh, m.subdivisions, geometry::SubdivisionScheme::kLoop);
+  if (m.subdivisions > 0)
+    mesh = geometry::subdivide(mesh, m.subdivisions, geometry::SubdivisionScheme::kLoop);
   return mesh;
 }
 

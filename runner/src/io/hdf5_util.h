@@ -26,7 +26,8 @@ inline void attr_string(hid_t obj, const char* name, const std::string& value) {
   H5Tset_size(t, std::max<size_t>(1, value.size()));
   H5Tset_cset(t, H5T_CSET_UTF8);
   const hid_t sp = H5Screate(H5S_SCALAR);
-  const hid_t a = h5id(H5Acreate2(obj, name, t, sp, H5P_DEFAULT, H5P_DEFAULT), std::string("attribute ") + name);
+  const hid_t a =
+      h5id(H5Acreate2(obj, name, t, sp, H5P_DEFAULT, H5P_DEFAULT), std::string("attribute ") + name);
   h5check(H5Awrite(a, t, value.empty() ? " " : value.c_str()), std::string("writing attribute ") + name);
   H5Aclose(a), H5Sclose(sp), H5Tclose(t);
 }
@@ -45,25 +46,30 @@ inline std::string read_attr_string(hid_t obj, const char* name) {
 
 inline void attr_double(hid_t obj, const char* name, double v) {
   const hid_t sp = H5Screate(H5S_SCALAR);
-  const hid_t a = h5id(H5Acreate2(obj, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT), std::string("attribute ") + name);
+  const hid_t a = h5id(H5Acreate2(obj, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT),
+                       std::string("attribute ") + name);
   H5Awrite(a, H5T_NATIVE_DOUBLE, &v);
   H5Aclose(a), H5Sclose(sp);
 }
 
 template <typename T>
-inline void write_1d(hid_t loc, const char* name, hid_t file_type, hid_t mem_type, const std::vector<T>& v, const char* units) {
+inline void write_1d(hid_t loc, const char* name, hid_t file_type, hid_t mem_type, const std::vector<T>& v,
+                     const char* units) {
   const hsize_t dims[1] = {v.size()};
   const hid_t sp = H5Screate_simple(1, dims, nullptr);
-  const hid_t d = h5id(H5Dcreate2(loc, name, file_type, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), std::string("dataset ") + name);
-  if (!v.empty()) h5check(H5Dwrite(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), std::string("writing ") + name);
+  const hid_t d = h5id(H5Dcreate2(loc, name, file_type, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                       std::string("dataset ") + name);
+  if (!v.empty())
+    h5check(H5Dwrite(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), std::string("writing ") + name);
   if (units) attr_string(d, "units", units);
   H5Dclose(d), H5Sclose(sp);
 }
 
 inline void write_scalar(hid_t loc, const char* name, double v) {
   const hid_t sp = H5Screate(H5S_SCALAR);
-  hid_t d = H5Lexists(loc, name, H5P_DEFAULT) > 0 ? H5Dopen2(loc, name, H5P_DEFAULT)
-                                                  : H5Dcreate2(loc, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  hid_t d = H5Lexists(loc, name, H5P_DEFAULT) > 0
+                ? H5Dopen2(loc, name, H5P_DEFAULT)
+                : H5Dcreate2(loc, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   h5id(d, std::string("dataset ") + name);
   h5check(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, &v), std::string("writing ") + name);
   H5Dclose(d), H5Sclose(sp);
@@ -86,7 +92,8 @@ inline std::vector<hsize_t> extent(hid_t file, const std::string& file_name, con
   const int r = H5Sget_simple_extent_ndims(sp);
   if (r != rank) {
     H5Sclose(sp), H5Dclose(d);
-    throw InputError(file_name + ": dataset /" + std::string(name) + " has rank " + std::to_string(r) + ", expected " + std::to_string(rank));
+    throw InputError(file_name + ": dataset /" + std::string(name) + " has rank " + std::to_string(r) +
+                     ", expected " + std::to_string(rank));
   }
   std::vector<hsize_t> dims(static_cast<size_t>(rank));
   H5Sget_simple_extent_dims(sp, dims.data(), nullptr);
@@ -98,7 +105,8 @@ template <typename T>
 inline std::vector<T> read_all(hid_t file, const char* name, hid_t mem_type, size_t count) {
   std::vector<T> v(count);
   const hid_t d = H5Dopen2(file, name, H5P_DEFAULT);
-  if (count) h5check(H5Dread(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), std::string("reading ") + name);
+  if (count)
+    h5check(H5Dread(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), std::string("reading ") + name);
   H5Dclose(d);
   return v;
 }

@@ -19,7 +19,8 @@ namespace {
 // A cube of side L meshed finely enough that the surface selection finds
 // vertices everywhere (midpoint subdivision keeps the geometry).
 TriangleMesh fine_cube(double L, int levels) {
-  return subdivide(testing::box_mesh(Eigen::Vector3d::Zero(), Eigen::Vector3d::Constant(L)), levels, SubdivisionScheme::kMidpoint);
+  return subdivide(testing::box_mesh(Eigen::Vector3d::Zero(), Eigen::Vector3d::Constant(L)), levels,
+                   SubdivisionScheme::kMidpoint);
 }
 
 TEST(MeshPart, VolumesAndAreasAddUpToTheMesh) {
@@ -69,15 +70,17 @@ TEST(MeshPart, SlowestConductionModeOfACubeDecaysAtTheAnalyticRate) {
 }
 
 TEST(MeshPart, BunnyAtTenThousandPoints) {
-  // configs/bunny.yaml's part: the bunny scaled to ≈ 0.15 m, 4.2 mm spacing: ≈ 10,000 control points (issue 9).
+  // configs/bunny.yaml's part: the bunny scaled to ≈ 0.15 m, 4.2 mm spacing: ≈ 10,000 control points (issue
+  // 9).
   MeshReadOptions ro;
   ro.scale = 0.015;
-  const TriangleMesh bunny = subdivide(read_mesh(testing::bunny_path(), ro).mesh, 1, SubdivisionScheme::kLoop);
+  const TriangleMesh bunny =
+      subdivide(read_mesh(testing::bunny_path(), ro).mesh, 1, SubdivisionScheme::kLoop);
   MeshPartOptions o;
   o.spacing = 0.0042;
   const MeshPart p = make_mesh_part(bunny, o);
-  std::printf("bunny: %d control points (%d surface), %zu links, extent %.3f m\n", p.size(), p.num_surface, p.links.size(),
-              bounding_box(bunny).sizes().maxCoeff());
+  std::printf("bunny: %d control points (%d surface), %zu links, extent %.3f m\n", p.size(), p.num_surface,
+              p.links.size(), bounding_box(bunny).sizes().maxCoeff());
   EXPECT_NEAR(p.volume.sum() / signed_volume(bunny), 1.0, 0.15);
   EXPECT_GT(p.size(), 8000);
   EXPECT_LT(p.size(), 12000);

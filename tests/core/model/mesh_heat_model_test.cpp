@@ -16,7 +16,8 @@ namespace {
 
 std::shared_ptr<const geometry::MeshPart> cube_part() {
   const geometry::TriangleMesh m = geometry::subdivide(
-      geometry::testing::box_mesh(Eigen::Vector3d::Zero(), Eigen::Vector3d::Constant(0.04)), 4, geometry::SubdivisionScheme::kMidpoint);
+      geometry::testing::box_mesh(Eigen::Vector3d::Zero(), Eigen::Vector3d::Constant(0.04)), 4,
+      geometry::SubdivisionScheme::kMidpoint);
   geometry::MeshPartOptions o;
   o.spacing = 0.005;
   return std::make_shared<const geometry::MeshPart>(geometry::make_mesh_part(m, o));
@@ -86,7 +87,8 @@ TEST(MeshHeatModel, ConvectiveCoolingMatchesTheLumpedSolution) {
   for (; t + o.dt <= 120 + 1e-9; t += o.dt) x = model.step(t, t + o.dt, x).mean;
   const auto& p = model.part();
   const double rc = o.material.density * o.material.specific_heat;
-  const double lumped = 300 + 300 * std::exp(-o.material.convection * p.area.sum() * t / (rc * p.volume.sum()));
+  const double lumped =
+      300 + 300 * std::exp(-o.material.convection * p.area.sum() * t / (rc * p.volume.sum()));
   EXPECT_NEAR((energy(model, x) / (rc * p.volume.sum()) - 300) / (lumped - 300), 1.0, 0.01);
 }
 

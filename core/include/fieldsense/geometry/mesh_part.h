@@ -23,19 +23,19 @@
 namespace fieldsense::geometry {
 
 struct MeshPartOptions {
-  double spacing = 0.005;      ///< m: the interior lattice's spacing and the surface selection's grid
-  double merge_fraction = 0.8; ///< the bounding-box selection's merge radius, in spacings (control_points.h)
-  int surface_links = 4;       ///< interior points each surface point couples to (nearest)
-  void validate() const;       ///< "part.spacing = 0: must be > 0"
+  double spacing = 0.005;       ///< m: the interior lattice's spacing and the surface selection's grid
+  double merge_fraction = 0.8;  ///< the bounding-box selection's merge radius, in spacings (control_points.h)
+  int surface_links = 4;        ///< interior points each surface point couples to (nearest)
+  void validate() const;        ///< "part.spacing = 0: must be > 0"
 };
 
 struct MeshPart {
   TriangleMesh mesh;
-  ControlPointSet points;     ///< surface points first (kSurface, on mesh vertices), then interior (kInterior)
+  ControlPointSet points;  ///< surface points first (kSurface, on mesh vertices), then interior (kInterior)
   int num_surface = 0;
-  double spacing = 0;         ///< m
-  Eigen::VectorXd volume;     ///< m³ per point (skin: area · s/2; lattice: s³)
-  Eigen::VectorXd area;       ///< m² exposed to the surroundings (surface points; 0 inside)
+  double spacing = 0;            ///< m
+  Eigen::VectorXd volume;        ///< m³ per point (skin: area · s/2; lattice: s³)
+  Eigen::VectorXd area;          ///< m² exposed to the surroundings (surface points; 0 inside)
   std::vector<GraphEdge> links;  ///< i < j, each pair once; G = k · factor
   int size() const { return points.size(); }
 };

@@ -25,14 +25,15 @@ struct MeshHeatModelOptions {
   double spot_radius = 0.003;        ///< m, Gaussian radius of the model's heat input over surface points
   bool radiation = true;
   CvodeOptions cvode;
-  void validate() const;             ///< "model.<key> = v: must be ..."
+  void validate() const;  ///< "model.<key> = v: must be ..."
 };
 
 class MeshHeatModel final : public HeatModel {
  public:
   /// `spot`: where the heat source is and its power per segment (its
   /// positions on or near the surface).
-  MeshHeatModel(std::shared_ptr<const geometry::MeshPart> part, geometry::ToolPath spot, const MeshHeatModelOptions& options);
+  MeshHeatModel(std::shared_ptr<const geometry::MeshPart> part, geometry::ToolPath spot,
+                const MeshHeatModelOptions& options);
   int num_points() const override { return part_->size(); }
   const std::vector<int>& active() const override { return active_; }
   /// The first step brings every point into the state (entering) with the
