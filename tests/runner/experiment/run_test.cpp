@@ -305,6 +305,38 @@ TEST(Run, ResumeEqualsAnUninterruptedRun) {
     // A complete run is not resumed.
     EXPECT_THROW(run_experiment(again, part.string(), truth, {}, {}, RunControl{true, 0}), InputError);
   }
+  // A damaged checkpoint is named, with what is wrong in it; nothing is written.
+  {
+    const ScenarioConfig config = load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml",
+                                                {std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, "run.checkpoint_every=4"});
+    std::ostringstream log;
+    const auto truth = scenario_ground_truth(config, log, true);
+    const fs::path bad = dir / "damaged";
+    run_experiment(config, bad.string(), truth, {}, {}, RunControl{false, 33.0});
+    const std::string metrics = file_text(bad / "metrics.csv");
+    const auto message = [&] {
+      try {
+        run_experiment(config, bad.string(), truth, {}, {}, RunControl{true, 0});
+      } catch (const InputError& e) {
+        return std::string(e.what());
+      }
+      return std::string("no error");
+    };
+    std::ofstream(bad / "checkpoint.h5", std::ios::trunc) << "not HDF5";
+    std::string m = message();
+    EXPECT_NE(m.find("checkpoint.h5: not an HDF5 file"), std::string::npos) << m;
+    // An HDF5 file with the right format attribute but no datasets.
+    const hid_t f = H5Fcreate((bad / "checkpoint.h5").string().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    const hid_t t = H5Tcopy(H5T_C_S1);
+    H5Tset_size(t, 25);
+    const hid_t sp = H5Screate(H5S_SCALAR);
+    const hid_t a = H5Acreate2(f, "format", t, sp, H5P_DEFAULT, H5P_DEFAULT);
+    H5Awrite(a, t, "fieldsense-run-checkpoint");
+    H5Aclose(a), H5Sclose(sp), H5Tclose(t), H5Fclose(f);
+    m = message();
+    EXPECT_NE(m.find("checkpoint.h5: dataset t is missing"), std::string::npos) << m;
+    EXPECT_EQ(file_text(bad / "metrics.csv"), metrics);  // the outputs so far stay as they were
+  }
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
