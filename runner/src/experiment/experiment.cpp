@@ -296,7 +296,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     metrics.open(dir / "metrics.csv");
     views.open(dir / "views.csv");
     metrics << "time_s,n_active,max_abs_err_ext_K,mean_abs_err_ext_K,max_abs_err_int_K,mean_abs_err_int_K,mean_var_K2,nees,nees_dof,measured\n";
-    views << "capture,time_s,policy,x_m,y_m,z_m,rx,ry,rz,q1,q2,q3,q4,q5,q6,travel_time_s,waited_s,predicted_ig,points_observed,points_measured\n";
+    views << "capture,time_s,policy,x_m,y_m,z_m,rx,ry,rz,q1,q2,q3,q4,q5,q6,travel_time_s,waited_s,predicted_ig,points_observed,points_measured,points_saturated\n";
     bfile = std::make_unique<BeliefFile>((dir / "belief.h5").string(), points.p_WP);
   }
   std::vector<std::pair<double, std::string>> pvd;
@@ -589,9 +589,10 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     const Eigen::Vector3d rv = robot::rotation_vector(frame.X_WC.linear());
     const robot::Joints q = ur.joints();
     char buf[512];
-    std::snprintf(buf, sizeof buf, "%ld,%.4f,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f,%.6g,%zu,%zu\n", captures, t,
+    std::snprintf(buf, sizeof buf, "%ld,%.4f,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f,%.6g,%zu,%zu,%d\n", captures, t,
                   pol.c_str(), frame.X_WC.translation().x(), frame.X_WC.translation().y(), frame.X_WC.translation().z(), rv.x(), rv.y(),
-                  rv.z(), q[0], q[1], q[2], q[3], q[4], q[5], move.duration, waited, predicted_ig, seen.indices.size(), meas.indices.size());
+                  rv.z(), q[0], q[1], q[2], q[3], q[4], q[5], move.duration, waited, predicted_ig, seen.indices.size(), meas.indices.size(),
+                  meas.saturated);
     views << buf;
     views.flush();
     waited = 0;

@@ -390,7 +390,11 @@ TEST(Run, BunnyMeshPartEndToEnd) {
               j["after_initialization"]["max_abs_err_ext_K"].get<double>(), j["after_initialization"]["max_abs_err_int_K"].get<double>());
   EXPECT_LT(j["after_initialization"]["mean_abs_err_ext_K"].get<double>(), 30.0);
   const Csv v = read_csv(dir / "views.csv");
-  for (size_t r = 0; r < v.rows.size(); ++r) EXPECT_GT(v.at(r, "points_measured"), 10) << r;
+  for (size_t r = 0; r < v.rows.size(); ++r) {
+    EXPECT_GT(v.at(r, "points_measured"), 10) << r;
+    EXPECT_EQ(v.at(r, "points_saturated"), 0) << r;  // the bunny's camera range covers it
+    EXPECT_LE(v.at(r, "points_measured") + v.at(r, "points_saturated"), v.at(r, "points_observed")) << r;
+  }
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
