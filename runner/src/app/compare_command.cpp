@@ -354,7 +354,7 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
            << "set output '" << (dir / (std::string("compare.") + fmt)).string() << "'\n"
            << "set style data histograms\nset style histogram errorbars gap 2 lw 1\nset style fill solid 0.6 border -1\n"
            << "set boxwidth 0.9\nset yrange [0:*]\nset grid ytics\nset ylabel 'mean abs error after initialization, K'\n"
-           << "set title '" << config.name << ": " << a->seeds << " seed(s) per policy, mean ± std'\nset xtics noenhanced\n"
+           << "set title '" << config.name << ": " << a->seeds << " seed(s) per policy, mean ± std' noenhanced\nset xtics noenhanced\n"
            << "plot '" << (dir / "compare.dat").string() << "' using 2:3:xtic(1) title 'exterior', '' using 4:5 title 'interior'\n";
         FILE* g = ::popen("gnuplot", "w");
         if (!g) throw Error("compare: cannot start gnuplot");
