@@ -335,7 +335,8 @@ def main():
         n = r.counter("n")
         per_s = r.median / 1000 / 0.15
         target(f"filter on the bunny's 3-D graph (configs/bunny.yaml's part), n = {n:,.0f}, per simulated second",
-               "≤ 0.1 s at 10k", f"≥ {per_s:,.0f} s (predictions alone)", False if n >= 9000 else None,
+               "≤ 0.1 s at 10k" if n >= 9000 else "wall time (no goal at this size)", f"≥ {per_s:,.0f} s (predictions alone)",
+               False if n >= 9000 else None,
                "filter_bench SparsePredictBunny: one prediction × 1/dt; the updates come on top")
     rd = find(rows, "RunDefault")
     rd_any = next((r for r in rows if r.family == "RunDefault"), None)
