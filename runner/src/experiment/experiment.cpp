@@ -145,7 +145,6 @@ void keep_lines(const std::string& path, long lines) {
 
 geometry::TriangleMesh box_mesh(const Eigen::AlignedBox3d& b) { return geometry::union_of_boxes_mesh({b}); }
 
-
 }  // namespace
 
 std::string ground_truth_cache_file(const ScenarioConfig& config) {
@@ -223,6 +222,8 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     if (!fs::is_directory(dir)) throw InputError(directory + ": no such run directory to resume");
     if (fs::exists(dir / "summary.json")) throw InputError(directory + ": the run is complete (summary.json exists); nothing to resume");
     if (fs::exists(dir / "checkpoint.h5")) resume_from = read_run_checkpoint((dir / "checkpoint.h5").string());
+    if (resume_from && resume_from->filter_kind != config.filter_kind)  // before any output is touched
+      throw InputError(directory + "/checkpoint.h5: filter " + resume_from->filter_kind + ", the config says " + config.filter_kind);
   }
   fs::create_directories(directory);
   if (!resume_from) {
@@ -353,6 +354,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   double t = 0;
   long steps = 0, captures = 0;
   double t_start = 0, wall_before = 0;  // resumed: where this session started, wall time spent before
+  const auto wall_elapsed = [&] { return wall_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
   bool stop = false;                    // control.until reached
   double max_lateness = 0;
   SpMat last_M;            // the last step's linearization, for the prediction to the arrival time
@@ -378,7 +380,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       if (progress && t - last_progress >= 5) {
         last_progress = t;
         // Simulated vs wall time, the ETA at the rate so far, the current errors.
-        const double wall = wall_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+        const double wall = wall_elapsed();
         const double rate = t / std::max(1e-9, wall);
         char buf[240];
         std::snprintf(buf, sizeof buf, "t = %.1f / %.1f s (wall %.0f s, %.2f× real time, ETA %.0f s), %d points, %ld captures, mean error %.1f K ext / %.1f K int",
@@ -403,8 +405,6 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   };
   if (resume_from) {
     const RunCheckpoint& c = *resume_from;
-    if (c.filter_kind != config.filter_kind)
-      throw InputError(directory + "/checkpoint.h5: filter " + c.filter_kind + ", the config says " + config.filter_kind);
     t = t_start = c.t;
     steps = c.steps, captures = c.captures, metrics_rows = c.metrics_rows;
     std::copy(c.sums.begin(), c.sums.end(), sums);
@@ -431,7 +431,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     c.t = t, c.steps = steps, c.captures = captures, c.metrics_rows = metrics_rows;
     std::copy(sums, sums + 5, c.sums.begin());
     c.sum_rows = sum_rows, c.max_lateness = max_lateness, c.horizon = horizon;
-    c.wall_seconds = wall_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    c.wall_seconds = wall_elapsed();
     c.last_M = last_M, c.last_W = last_W;
     for (const auto& e : pvd) c.capture_times.push_back(e.first);
     c.model = model.checkpoint();
@@ -643,28 +643,23 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       since_checkpoint = 0;
     }
   }
-  if (stop) {  // as if killed: no summary.json, resumable from the last checkpoint
-    RunSummary s;
-    s.simulated_seconds = t;
-    s.wall_seconds = wall_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-    s.steps = steps, s.captures = captures, s.init_end_time = init_end;
-    s.directory = directory;
-    s.complete = false;
-    return s;
-  }
   RunSummary s;
   s.simulated_seconds = t;
-  s.wall_seconds = wall_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  s.wall_seconds = wall_elapsed();
   s.steps = steps;
   s.captures = captures;
   s.init_end_time = init_end;
+  s.directory = directory;
+  if (stop) {  // as if killed: no summary.json, resumable from the last checkpoint
+    s.complete = false;
+    return s;
+  }
   if (sum_rows > 0) {
     s.mean_abs_err_ext = sums[0] / sum_rows, s.mean_abs_err_int = sums[1] / sum_rows, s.max_abs_err_ext = sums[2] / sum_rows;
     s.max_abs_err_int = sums[3] / sum_rows, s.mean_var = sums[4] / sum_rows;
   } else {
     s.mean_abs_err_ext = s.mean_abs_err_int = s.max_abs_err_ext = s.max_abs_err_int = s.mean_var = NAN;
   }
-  s.directory = directory;
   s.max_lateness = max_lateness;
   nlohmann::json j;
   j["fieldsense_version"] = version();

@@ -67,9 +67,9 @@ class MeshScenarioPart final : public ScenarioPart {
     o.spacing = c.part.control_point_spacing;
     part_ = std::make_shared<const geometry::MeshPart>(geometry::make_mesh_part(scenario_mesh(c.mesh), o));
     // The spot's path as the ground truth has it (ray-cast onto the top).
-    const process::ProcessScenario ps = process_scenario();
-    spot_ = ps.source_path;
-    end_time_ = ps.end_time;
+    const MeshPartConfig& m = c.mesh;
+    spot_ = process::mesh_spot_path(part_->mesh, c.process.voxel, m.duration, c.part.power, c.part.torch_speed);
+    end_time_ = std::max(m.duration, spot_.end_time());
   }
   const geometry::ControlPointSet& points() const override { return part_->points; }
   std::unique_ptr<model::HeatModel> make_model() const override {

@@ -213,27 +213,13 @@ ProcessScenario box_scenario(const Eigen::Vector3d& lo, const Eigen::Vector3d& h
   return s;
 }
 
-ProcessScenario mesh_scenario(const geometry::TriangleMesh& mesh, double h, double duration, double power, double speed) {
+geometry::ToolPath mesh_spot_path(const geometry::TriangleMesh& mesh, double h, double duration, double power, double speed) {
   positive("mesh.voxel", h);
   positive("mesh.duration", duration);
   positive("mesh.source.speed", speed);
-  geometry::require_closed(mesh, "process mesh", "voxelization");
+  // Along x over the middle of the object, on the surface seen from above,
+  // one point per cell.
   const Eigen::AlignedBox3d bb = geometry::bounding_box(mesh);
-  ProcessScenario s;
-  s.kind = "mesh";
-  uniform_edges(s.grid.x, bb.min().x() - h, bb.max().x() + h, h);
-  uniform_edges(s.grid.y, bb.min().y() - h, bb.max().y() + h, h);
-  uniform_edges(s.grid.z, bb.min().z() - h, bb.max().z() + h, h);
-  geometry::Vertices centers(s.grid.cells(), 3);
-  for (int k = 0; k < s.grid.nz(); ++k)
-    for (int j = 0; j < s.grid.ny(); ++j)
-      for (int i = 0; i < s.grid.nx(); ++i) centers.row(s.grid.cell(i, j, k)) = s.grid.center(i, j, k).transpose();
-  const std::vector<char> in = geometry::InsideTester(mesh, "process mesh").inside(centers);
-  s.activation_time.assign(static_cast<size_t>(s.grid.cells()), kInf);
-  for (long c = 0; c < s.grid.cells(); ++c)
-    if (in[static_cast<size_t>(c)]) s.activation_time[static_cast<size_t>(c)] = 0.0;
-  // The spot's path: along x over the middle of the object, on the surface
-  // seen from above, one point per cell.
   const sensing::RaycastScene scene(mesh);
   std::vector<geometry::ScanRow> rows;
   const double y = bb.center().y(), top = bb.max().z() + 1.0;
@@ -248,7 +234,26 @@ ProcessScenario mesh_scenario(const geometry::TriangleMesh& mesh, double h, doub
   // `duration` s, or the path's time if that is longer.
   const double path_end = geometry::tool_path_from_rows(rows).end_time();
   rows.push_back({1, rows.back().p, 0.0, std::max(0.0, duration - path_end)});
-  s.source_path = geometry::tool_path_from_rows(rows);
+  return geometry::tool_path_from_rows(rows);
+}
+
+ProcessScenario mesh_scenario(const geometry::TriangleMesh& mesh, double h, double duration, double power, double speed) {
+  geometry::require_closed(mesh, "process mesh", "voxelization");
+  ProcessScenario s;
+  s.kind = "mesh";
+  s.source_path = mesh_spot_path(mesh, h, duration, power, speed);
+  const Eigen::AlignedBox3d bb = geometry::bounding_box(mesh);
+  uniform_edges(s.grid.x, bb.min().x() - h, bb.max().x() + h, h);
+  uniform_edges(s.grid.y, bb.min().y() - h, bb.max().y() + h, h);
+  uniform_edges(s.grid.z, bb.min().z() - h, bb.max().z() + h, h);
+  geometry::Vertices centers(s.grid.cells(), 3);
+  for (int k = 0; k < s.grid.nz(); ++k)
+    for (int j = 0; j < s.grid.ny(); ++j)
+      for (int i = 0; i < s.grid.nx(); ++i) centers.row(s.grid.cell(i, j, k)) = s.grid.center(i, j, k).transpose();
+  const std::vector<char> in = geometry::InsideTester(mesh, "process mesh").inside(centers);
+  s.activation_time.assign(static_cast<size_t>(s.grid.cells()), kInf);
+  for (long c = 0; c < s.grid.cells(); ++c)
+    if (in[static_cast<size_t>(c)]) s.activation_time[static_cast<size_t>(c)] = 0.0;
   s.end_time = std::max(duration, s.source_path.end_time());
   s.bottom_is_plate = false;
   return s;
