@@ -44,25 +44,60 @@ SparseCholesky::~SparseCholesky() {
   if (L_) cholmod_free_factor(&L_, common_.get());
 }
 
-void SparseCholesky::analyze(const Eigen::SparseMatrix<double>& A) {
+void SparseCholesky::analyze(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering) {
+  analyze_as(A, ordering, false);
+}
+
+void SparseCholesky::analyze_as(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering, bool gram) {
   if (!A.isCompressed()) throw InternalError("SparseCholesky::analyze: matrix not compressed");
+  if (ordering && static_cast<Eigen::Index>(ordering->size()) != A.rows())
+    throw InternalError("SparseCholesky::analyze: the ordering has " + std::to_string(ordering->size()) +
+                        " entries for a matrix of " + std::to_string(A.rows()) + " rows");
   if (L_) cholmod_free_factor(&L_, common_.get());
-  cholmod_sparse s = view(A, -1);
-  L_ = cholmod_analyze(&s, common_.get());
-  if (!L_ || common_.get()->status < CHOLMOD_OK)
-    throw NumericalError("cholmod_analyze failed with status " + std::to_string(common_.get()->status));
+  cholmod_sparse s = view(A, gram ? 0 : -1);
+  cholmod_common* c = common_.get();
+  if (ordering) {
+    const int nmethods = c->nmethods, method0 = c->method[0].ordering, postorder = c->postorder;
+    c->nmethods = 1;
+    c->method[0].ordering = CHOLMOD_GIVEN;
+    c->postorder = 0;  // keep the given ordering as it is (its layout is shared)
+    L_ = cholmod_analyze_p(&s, const_cast<int*>(ordering->data()), nullptr, 0, c);
+    c->nmethods = nmethods;
+    c->method[0].ordering = method0;
+    c->postorder = postorder;
+    ordering_ = *ordering;
+  } else {
+    L_ = cholmod_analyze(&s, c);
+    ordering_.clear();
+  }
+  if (!L_ || c->status < CHOLMOD_OK)
+    throw NumericalError("cholmod_analyze failed with status " + std::to_string(c->status));
   n_ = static_cast<int>(A.rows());
+  gram_ = gram;
   pattern_p_.assign(A.outerIndexPtr(), A.outerIndexPtr() + A.cols() + 1);
   pattern_i_.assign(A.innerIndexPtr(), A.innerIndexPtr() + A.nonZeros());
 }
 
-void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& A, const std::string& what) {
-  const bool same = L_ && A.rows() == n_ &&
+void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& A, const std::string& what,
+                               const std::vector<int>* ordering) {
+  factorize_as(A, what, ordering, false);
+}
+
+void SparseCholesky::factorize_gram(const Eigen::SparseMatrix<double>& X, const std::string& what) {
+  factorize_as(X, what, nullptr, true);
+}
+
+void SparseCholesky::factorize_as(const Eigen::SparseMatrix<double>& A, const std::string& what,
+                                  const std::vector<int>* ordering, bool gram) {
+  if (!A.isCompressed()) throw InternalError("SparseCholesky::factorize: matrix not compressed");
+  const bool same = L_ && A.rows() == n_ && gram == gram_ &&
+                    static_cast<Eigen::Index>(pattern_p_.size()) == A.cols() + 1 &&
                     std::equal(pattern_p_.begin(), pattern_p_.end(), A.outerIndexPtr()) &&
                     static_cast<Eigen::Index>(pattern_i_.size()) == A.nonZeros() &&
-                    std::equal(pattern_i_.begin(), pattern_i_.end(), A.innerIndexPtr());
-  if (!same) analyze(A);
-  cholmod_sparse s = view(A, -1);
+                    std::equal(pattern_i_.begin(), pattern_i_.end(), A.innerIndexPtr()) &&
+                    (ordering ? *ordering == ordering_ : ordering_.empty());
+  if (!same) analyze_as(A, ordering, gram);
+  cholmod_sparse s = view(A, gram ? 0 : -1);
   const int ok = cholmod_factorize(&s, L_, common_.get());
   flops_ = common_.get()->fl;
   const int status = common_.get()->status;

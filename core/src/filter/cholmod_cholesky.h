@@ -47,13 +47,21 @@ class SparseCholesky {
   SparseCholesky(const SparseCholesky&) = delete;
   SparseCholesky& operator=(const SparseCholesky&) = delete;
 
-  /// Symbolic analysis (fill-reducing ordering) of A's pattern, explicit
-  /// zeros included. Re-done only when the pattern changes.
-  void analyze(const Eigen::SparseMatrix<double>& A);
-  /// Numeric factorization; analyzes first if A's pattern differs from the
-  /// analyzed one. Throws NumericalError naming `what`, the CHOLMOD status
-  /// and the column where the matrix is not positive definite.
-  void factorize(const Eigen::SparseMatrix<double>& A, const std::string& what);
+  /// Symbolic analysis of A's pattern, explicit zeros included: with
+  /// CHOLMOD's fill-reducing ordering, or with `ordering` when given
+  /// (row k of the permuted matrix is row ordering[k] of A; e.g. a perfect
+  /// elimination ordering of a chordal pattern, which then has no fill).
+  /// Re-done only when the pattern or the ordering changes.
+  void analyze(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering = nullptr);
+  /// The factorization of X Xᵀ (X n × m, any pattern) without forming the
+  /// product: CHOLMOD analyzes and factors the Gram matrix itself, from X's
+  /// columns (the product's structural pattern, exact zeros included).
+  void factorize_gram(const Eigen::SparseMatrix<double>& X, const std::string& what);
+  /// Numeric factorization; analyzes first if A's pattern (or the ordering)
+  /// differs from the analyzed one. Throws NumericalError naming `what`, the
+  /// CHOLMOD status and the column where the matrix is not positive definite.
+  void factorize(const Eigen::SparseMatrix<double>& A, const std::string& what,
+                 const std::vector<int>* ordering = nullptr);
   Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
   Eigen::MatrixXd solve(const Eigen::MatrixXd& B) const;
   /// The same solve with the caller's cholmod_common: safe from several
@@ -73,6 +81,11 @@ class SparseCholesky {
   cholmod_factor* L_ = nullptr;
   int n_ = 0;
   std::vector<int> pattern_p_, pattern_i_;
+  std::vector<int> ordering_;  // the given ordering analyzed with; empty: CHOLMOD's
+  bool gram_ = false;          // the analysis is of X Xᵀ (stype 0) rather than of a lower triangle
+  void analyze_as(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering, bool gram);
+  void factorize_as(const Eigen::SparseMatrix<double>& A, const std::string& what, const std::vector<int>* ordering,
+                    bool gram);
   double flops_ = 0;
 };
 

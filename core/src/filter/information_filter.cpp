@@ -63,15 +63,6 @@ InformationFilter::~InformationFilter() = default;
 InformationFilter::InformationFilter(InformationFilter&&) noexcept = default;
 InformationFilter& InformationFilter::operator=(InformationFilter&&) noexcept = default;
 
-const InformationFilter::Factor& InformationFilter::factor() const {
-  if (!factor_) factor_ = std::make_unique<Factor>();
-  if (!factor_valid_) {
-    factor_->chol.factorize(Y(), "information filter: factorization of Y");
-    factor_valid_ = true;
-  }
-  return *factor_;
-}
-
 void InformationFilter::add_variables(const Eigen::VectorXd& mean, const Eigen::VectorXd& variance) {
   const Eigen::Index n = x_.size(), m = mean.size();
   if (variance.size() != m) throw InputError("add_variables: one variance per mean");
@@ -338,6 +329,21 @@ struct InformationFilter::MaxDetCache {
   }
 };
 
+const InformationFilter::Factor& InformationFilter::factor() const {
+  if (!factor_) factor_ = std::make_unique<Factor>();
+  if (!factor_valid_) {
+    // Y on the chordal pattern of the last max-det prediction (plus the
+    // diagonal of point measurements): its perfect elimination ordering
+    // factors it without fill (4k lattice: 1.0 M entries, 0.36 GFLOP against
+    // 1.6 M, 1.0 GFLOP with CHOLMOD's own ordering).
+    const std::vector<int>* ordering =
+        maxdet_ && static_cast<int>(maxdet_->F.perm.size()) == size() ? &maxdet_->F.perm : nullptr;
+    factor_->chol.factorize(Y(), "information filter: factorization of Y", ordering);
+    factor_valid_ = true;
+  }
+  return *factor_;
+}
+
 const SpMat& InformationFilter::Y() const {
   if (y_pending_) {
     Y_ = factor_product(maxdet_->F, maxdet_->G);
@@ -398,15 +404,18 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
   if (c.g_valid) {
     gather(detail::takahashi(F.colptr, F.rowind, c.G.data(), F.perm), QF);
   } else {
-    c.chol_y.factorize(padded(Y(), c.Fpattern), "information filter predict: factorization of Y");
+    c.chol_y.factorize(padded(Y(), c.Fpattern), "information filter predict: factorization of Y", &c.F.perm);
     gather(c.chol_y.selected_inverse(), QF);
   }
   for (int j = 0; j < n; ++j) QF[static_cast<size_t>(F.colptr[static_cast<size_t>(j)])] += W[F.perm[static_cast<size_t>(j)]];
   // 2. Ŝ ≈ (P + W)⁻¹: the max-det completion of P + W on F.
-  const SpMat S = factor_product(F, maxdet_factor(F, c.super, QF, "information filter predict (P + W)"));
-  // 3. The exact prediction of that Gaussian: Mᵀ Ŝ M (F widened by two rings).
-  const SpMat Yb = padded(SpMat(SpMat(M.transpose()) * (S * M)), c.Fpattern);
-  c.chol_b.factorize(Yb, "information filter predict: factorization of Mᵀ S M");
+  const auto G1 = maxdet_factor(F, c.super, QF, "information filter predict (P + W)");
+  // 3. The exact prediction of that Gaussian: Mᵀ Ŝ M = X Xᵀ with X = Mᵀ Ĝ
+  // (Ŝ = Ĝ Ĝᵀ), factored by CHOLMOD as a Gram matrix without forming Ŝ or
+  // the product. Its pattern is F widened by two rings, F included
+  // structurally (M's diagonal is structurally nonzero).
+  const SpMat X = SpMat(M.transpose()) * factor_matrix(F, G1);
+  c.chol_b.factorize_gram(X, "information filter predict: factorization of Mᵀ S M");
   summary_.factor_flops = c.chol_b.flops();
   const detail::SelectedInverse Pb = c.chol_b.selected_inverse();
   summary_.factor_nonzeros = static_cast<long>(Pb.values.size());
