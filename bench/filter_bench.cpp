@@ -160,15 +160,17 @@ void BM_DenseUpdate(benchmark::State& state) {
   bench::report_peak_rss(state);
 }
 
-// Sizes: the sparse filter at 1k, 4k, 16k (the prediction's setup at 64k
-// takes tens of minutes today: docs/filter.md), threads 1 and 2 up to 4k;
-// the dense reference at 1k and 4k (its memory and n³ stop it there).
+// Sizes: the sparse filter at 1k, 4k, 16k and 64k, both families, threads
+// 1 and 2 up to 4k; not 256k: CHOLMOD's analysis of the prediction's
+// widened pattern there (2-D family) has 141 M factor entries and 199 GFLOP,
+// and one instance (setup, a warm-up and a timed prediction) would take most
+// of an hour (docs/filter.md). The dense reference at 1k and 4k (its memory
+// and n³ stop it there). From 16k on every instance runs once (bench/run).
 void sparse_sizes(benchmark::internal::Benchmark* b, bool with_op) {
-  for (int n : {1024, 4096, 16384})
+  for (int n : {1024, 4096, 16384, 65536})
     for (int layers : {4, 1})
       for (int threads : {1, 2}) {
         if ((n > 4096 || layers == 1) && threads == 2) continue;
-        if (n > 4096 && layers == 1) continue;
         if (with_op)
           for (int op : {0, 1, 2}) b->Args({n, layers, op, threads});
         else

@@ -282,14 +282,18 @@ def main():
     dn = cad.get("dense", {})
     if len(sp) >= 2:
         ns = sorted(sp)
-        e, c = fit_exponent([(n, sp[n]) for n in ns[-2:]])
         for goal_n, goal_s in ((10_000, 0.1), (100_000, 1.0)):
             if goal_n in sp:
                 v, how = sp[goal_n], "measured"
             else:
+                # The two sizes around the goal (interpolation), else the two largest.
+                below = [n for n in ns if n < goal_n]
+                above = [n for n in ns if n > goal_n]
+                pair = [below[-1], above[0]] if below and above else ns[-2:]
+                e, c = fit_exponent([(n, sp[n]) for n in pair])
                 v = math.exp(c) * goal_n ** e
-                inside = ns[0] <= goal_n <= ns[-1]
-                how = f"{'interpolated' if inside else 'extrapolated'} from n = {ns[-2]:,}–{ns[-1]:,} (n^{e:.2f})"
+                inside = pair[0] <= goal_n <= pair[1]
+                how = f"{'interpolated' if inside else 'extrapolated'} from n = {pair[0]:,}–{pair[1]:,} (n^{e:.2f})"
             target(f"filter at n = {goal_n:,}, per simulated second (dt = {DT} s, a capture every {CAPTURE_EVERY:.0f} s)",
                    f"≤ {goal_s} s (≤ {goal_s * DT * 1e3:.0f} ms per step)", f"{v:.2f} s ({v * DT * 1e3:,.0f} ms per step)",
                    v <= goal_s, how)
