@@ -19,6 +19,8 @@ void dtrmm_(const char* side, const char* uplo, const char* ta, const char* diag
 void dtrsm_(const char* side, const char* uplo, const char* ta, const char* diag, const int* m, const int* n,
             const double* alpha, const double* a, const int* lda, double* b, const int* ldb, std::size_t,
             std::size_t, std::size_t, std::size_t);
+void dsyrk_(const char* uplo, const char* trans, const int* n, const int* k, const double* alpha, const double* a,
+            const int* lda, const double* beta, double* c, const int* ldc, std::size_t, std::size_t);
 void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info, std::size_t);
 }
 
@@ -34,6 +36,15 @@ inline void gemm(char ta, char tb, double alpha, const Mat& A, const Mat& B, dou
   if (m == 0 || n == 0) return;
   const int lda = ld(A), ldb = ld(B), ldc = ld(C);
   dgemm_(&ta, &tb, &m, &n, &k, &alpha, A.data(), &lda, B.data(), &ldb, &beta, C.data(), &ldc, 1, 1);
+}
+
+/// The lower triangle of C = alpha · A Aᵀ + beta · C (C n × n sized by the caller).
+inline void syrk_lower(double alpha, const Mat& A, double beta, Mat& C) {
+  const int n = static_cast<int>(C.rows()), k = static_cast<int>(A.cols());
+  if (n == 0) return;
+  const char uplo = 'L', trans = 'N';
+  const int lda = ld(A), ldc = ld(C);
+  dsyrk_(&uplo, &trans, &n, &k, &alpha, A.data(), &lda, &beta, C.data(), &ldc, 1, 1);
 }
 
 /// C = alpha · A B + beta · C, A symmetric (its lower triangle is read).

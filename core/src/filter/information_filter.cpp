@@ -292,11 +292,50 @@ SpMat factor_matrix(const detail::SelectedInverse& F, const std::vector<double>&
   return L;
 }
 
-// G Gᵀ.
-SpMat factor_product(const detail::SelectedInverse& F, const std::vector<double>& G) {
-  const SpMat L = factor_matrix(F, G);
-  SpMat Y = L * SpMat(L.transpose());
-  Y.makeCompressed();
+// Y = G Gᵀ in the original ordering, both triangles, on F's pattern (the
+// pattern of G Gᵀ for a factor on a chordal pattern). Supernode by
+// supernode: its dense block B (the columns J over the clique's rows) adds
+// B Bᵀ to the clique's entries, one BLAS syrk each, scattered into F's
+// layout (the clique's rows below each of its rows lie in that row's
+// column). Several times faster than the general sparse product.
+SpMat factor_product(const detail::SelectedInverse& F, const std::vector<int>& super, const std::vector<double>& G) {
+  const int n = static_cast<int>(F.perm.size());
+  std::vector<double> YF(F.rowind.size(), 0.0);
+  Eigen::MatrixXd B, C;
+  for (size_t sn = 0; sn + 1 < super.size(); ++sn) {
+    const int j0 = super[sn], nj = super[sn + 1] - j0;
+    const int s0 = F.colptr[static_cast<size_t>(j0)];
+    const int sz = F.colptr[static_cast<size_t>(j0) + 1] - s0;
+    const int* rows = F.rowind.data() + s0;
+    B.setZero(sz, nj);
+    for (int t = 0; t < nj; ++t) {
+      const double* g = G.data() + F.colptr[static_cast<size_t>(j0 + t)];  // rows[t], …, rows[sz − 1]
+      for (int a = t; a < sz; ++a) B(a, t) = g[a - t];
+    }
+    C.resize(sz, sz);
+    detail::blas::syrk_lower(1.0, B, 0.0, C);
+    for (int b = 0; b < sz; ++b) {
+      const int c = rows[b];
+      int p = F.colptr[static_cast<size_t>(c)];
+      const int pend = F.colptr[static_cast<size_t>(c) + 1];
+      for (int a = b; a < sz; ++a) {
+        while (p < pend && F.rowind[static_cast<size_t>(p)] < rows[a]) ++p;
+        if (p == pend || F.rowind[static_cast<size_t>(p)] != rows[a])
+          throw InternalError("factor_product: the chordal pattern misses an entry of a clique");
+        YF[static_cast<size_t>(p)] += C(a, b);
+      }
+    }
+  }
+  std::vector<Eigen::Triplet<double>> t;
+  t.reserve(2 * F.rowind.size());
+  for (int j = 0; j < n; ++j)
+    for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p) {
+      const int a = F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])], b = F.perm[static_cast<size_t>(j)];
+      t.emplace_back(a, b, YF[static_cast<size_t>(p)]);
+      if (a != b) t.emplace_back(b, a, YF[static_cast<size_t>(p)]);
+    }
+  SpMat Y(n, n);
+  Y.setFromTriplets(t.begin(), t.end());
   return Y;
 }
 
@@ -346,7 +385,7 @@ const InformationFilter::Factor& InformationFilter::factor() const {
 
 const SpMat& InformationFilter::Y() const {
   if (y_pending_) {
-    Y_ = factor_product(maxdet_->F, maxdet_->G);
+    Y_ = factor_product(maxdet_->F, maxdet_->super, maxdet_->G);
     y_pending_ = false;
   }
   return Y_;
