@@ -448,12 +448,13 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
   }
   for (int j = 0; j < n; ++j) QF[static_cast<size_t>(F.colptr[static_cast<size_t>(j)])] += W[F.perm[static_cast<size_t>(j)]];
   // 2. Ŝ ≈ (P + W)⁻¹: the max-det completion of P + W on F.
-  const auto G1 = maxdet_factor(F, c.super, QF, "information filter predict (P + W)");
+  const SpMat Ghat = factor_matrix(F, maxdet_factor(F, c.super, QF, "information filter predict (P + W)"));
   // 3. The exact prediction of that Gaussian: Mᵀ Ŝ M = X Xᵀ with X = Mᵀ Ĝ
   // (Ŝ = Ĝ Ĝᵀ), factored by CHOLMOD as a Gram matrix without forming Ŝ or
-  // the product. Its pattern is F widened by two rings, F included
-  // structurally (M's diagonal is structurally nonzero).
-  const SpMat X = SpMat(M.transpose()) * factor_matrix(F, G1);
+  // the product. Ĝ's pattern is added to X's as explicit zeros, so that
+  // X Xᵀ's pattern holds F (= pattern of Ĝ Ĝᵀ) whatever M's diagonal: the
+  // selected inversion below must cover F.
+  const SpMat X = SpMat(M.transpose()) * Ghat + 0.0 * Ghat;
   c.chol_b.factorize_gram(X, "information filter predict: factorization of Mᵀ S M");
   summary_.factor_flops = c.chol_b.flops();
   const detail::SelectedInverse Pb = c.chol_b.selected_inverse();
