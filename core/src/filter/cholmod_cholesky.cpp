@@ -60,7 +60,10 @@ void SparseCholesky::analyze_as(const Eigen::SparseMatrix<double>& A, const std:
     const int nmethods = c->nmethods, method0 = c->method[0].ordering, postorder = c->postorder;
     c->nmethods = 1;
     c->method[0].ordering = CHOLMOD_GIVEN;
-    c->postorder = 0;  // keep the given ordering as it is (its layout is shared)
+    // A symmetric matrix keeps the given ordering as it is (its factor's
+    // layout is shared with the chordal pattern); a Gram matrix's factor is
+    // private, and the etree postorder only helps its supernodes.
+    if (!gram) c->postorder = 0;
     L_ = cholmod_analyze_p(&s, const_cast<int*>(ordering->data()), nullptr, 0, c);
     c->nmethods = nmethods;
     c->method[0].ordering = method0;
@@ -83,8 +86,17 @@ void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& A, const std::
   factorize_as(A, what, ordering, false);
 }
 
-void SparseCholesky::factorize_gram(const Eigen::SparseMatrix<double>& X, const std::string& what) {
-  factorize_as(X, what, nullptr, true);
+void SparseCholesky::factorize_gram(const Eigen::SparseMatrix<double>& X, const std::string& what,
+                                    const std::vector<int>* ordering) {
+  factorize_as(X, what, ordering, true);
+}
+
+std::vector<int> SparseCholesky::ordering() const {
+  if (!L_) throw InternalError("SparseCholesky::ordering: nothing analyzed");
+  const auto* P = static_cast<const int*>(L_->Perm);
+  std::vector<int> perm(L_->n);
+  for (size_t k = 0; k < L_->n; ++k) perm[k] = P ? P[k] : static_cast<int>(k);
+  return perm;
 }
 
 void SparseCholesky::factorize_as(const Eigen::SparseMatrix<double>& A, const std::string& what,
@@ -158,12 +170,18 @@ double SelectedInverse::at(int i, int j) const {
   return values[static_cast<size_t>(it - rowind.begin())];
 }
 
-SelectedInverse SparseCholesky::selected_inverse() const {
-  // A simplicial, packed LLᵀ copy of the factor (the stored one stays as is).
+// A simplicial, packed LLᵀ copy of the factor (the stored one stays as is).
+cholmod_factor* SparseCholesky::simplicial_copy(const char* what) const {
   cholmod_factor* F = cholmod_copy_factor(L_, common_.get());
-  if (!F || !cholmod_change_factor(CHOLMOD_REAL, 1, 0, 1, 1, F, common_.get()))
-    throw NumericalError("selected inversion: cholmod_change_factor failed with status " +
-                         std::to_string(common_.get()->status));
+  if (!F || !cholmod_change_factor(CHOLMOD_REAL, 1, 0, 1, 1, F, common_.get())) {
+    if (F) cholmod_free_factor(&F, common_.get());
+    throw NumericalError(std::string(what) + ": cholmod_change_factor failed with status " + std::to_string(common_.get()->status));
+  }
+  return F;
+}
+
+SelectedInverse SparseCholesky::selected_inverse() const {
+  cholmod_factor* F = simplicial_copy("selected inversion");
   const int n = static_cast<int>(F->n);
   const auto* Lp = static_cast<const int*>(F->p);
   const auto* Li = static_cast<const int*>(F->i);
@@ -174,6 +192,32 @@ SelectedInverse SparseCholesky::selected_inverse() const {
                                 static_cast<const double*>(F->x), perm);
   cholmod_free_factor(&F, common_.get());
   return z;
+}
+
+SelectedInverse SparseCholesky::factor_pattern() const {
+  cholmod_factor* F = simplicial_copy("factor pattern");
+  const int n = static_cast<int>(F->n);
+  const auto* Lp = static_cast<const int*>(F->p);
+  const auto* Li = static_cast<const int*>(F->i);
+  const auto* P = static_cast<const int*>(F->Perm);
+  SelectedInverse z;
+  z.colptr.assign(Lp, Lp + n + 1);
+  z.rowind.assign(Li, Li + Lp[n]);
+  z.perm.resize(static_cast<size_t>(n));
+  z.inv_perm.resize(static_cast<size_t>(n));
+  for (int k = 0; k < n; ++k) z.perm[static_cast<size_t>(k)] = P ? P[k] : k;
+  for (int k = 0; k < n; ++k) z.inv_perm[static_cast<size_t>(z.perm[static_cast<size_t>(k)])] = k;
+  cholmod_free_factor(&F, common_.get());
+  return z;
+}
+
+SparseCholesky::SparseCholesky(const SparseCholesky& other)
+    : n_(other.n_), pattern_p_(other.pattern_p_), pattern_i_(other.pattern_i_), ordering_(other.ordering_),
+      gram_(other.gram_), flops_(other.flops_) {
+  if (other.L_) {
+    L_ = cholmod_copy_factor(other.L_, common_.get());
+    if (!L_) throw NumericalError("cholmod_copy_factor failed with status " + std::to_string(common_.get()->status));
+  }
 }
 
 SelectedInverse takahashi(const std::vector<int>& colptr, const std::vector<int>& rowind, const double* Lx,

@@ -44,7 +44,10 @@ class SparseCholesky {
  public:
   SparseCholesky();
   ~SparseCholesky();
-  SparseCholesky(const SparseCholesky&) = delete;
+  /// A copy with its own cholmod_common (the analysis and the numeric
+  /// factor copied: the copy factors matrices of the same pattern without a
+  /// new analysis).
+  SparseCholesky(const SparseCholesky& other);
   SparseCholesky& operator=(const SparseCholesky&) = delete;
 
   /// Symbolic analysis of A's pattern, explicit zeros included: with
@@ -56,7 +59,14 @@ class SparseCholesky {
   /// The factorization of X Xᵀ (X n × m, any pattern) without forming the
   /// product: CHOLMOD analyzes and factors the Gram matrix itself, from X's
   /// columns (the product's structural pattern, exact zeros included).
-  void factorize_gram(const Eigen::SparseMatrix<double>& X, const std::string& what);
+  /// With `ordering`, the given fill-reducing ordering (CHOLMOD_GIVEN,
+  /// postordered) instead of CHOLMOD's search, which forms the pattern of
+  /// X Xᵀ for its minimum-degree ordering.
+  void factorize_gram(const Eigen::SparseMatrix<double>& X, const std::string& what,
+                      const std::vector<int>* ordering = nullptr);
+  /// The fill-reducing ordering of the analysis (row k of the permuted
+  /// matrix is row ordering()[k] of A).
+  std::vector<int> ordering() const;
   /// Numeric factorization; analyzes first if A's pattern (or the ordering)
   /// differs from the analyzed one. Throws NumericalError naming `what`, the
   /// CHOLMOD status and the column where the matrix is not positive definite.
@@ -74,6 +84,8 @@ class SparseCholesky {
   /// Z = A⁻¹ on the factor's pattern (Takahashi recurrences on a simplicial
   /// LLᵀ copy of the factor).
   SelectedInverse selected_inverse() const;
+  /// The factor's pattern and ordering only (values empty).
+  SelectedInverse factor_pattern() const;
   int rows() const { return n_; }
 
  private:
@@ -87,6 +99,7 @@ class SparseCholesky {
   void factorize_as(const Eigen::SparseMatrix<double>& A, const std::string& what, const std::vector<int>* ordering,
                     bool gram);
   double flops_ = 0;
+  cholmod_factor* simplicial_copy(const char* what) const;
 };
 
 /// A non-owning cholmod_sparse view of a compressed Eigen matrix.

@@ -19,28 +19,48 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// The pattern of A as a matrix of ones.
-SpMat ones_like(const SpMat& A) {
-  SpMat P = A;
-  for (int k = 0; k < P.outerSize(); ++k)
-    for (SpMat::InnerIterator it(P, k); it; ++it) it.valueRef() = 1.0;
-  return P;
-}
-
-SpMat identity(int n) {
-  SpMat I(n, n);
-  I.setIdentity();
-  return I;
-}
-
 }  // namespace
 
 SpMat ring_pattern(const SpMat& graph, int k) {
   const int n = static_cast<int>(graph.rows());
-  SpMat B = ones_like(SpMat(ones_like(graph) + SpMat(ones_like(graph).transpose()) + identity(n)));
-  SpMat R = B;
-  for (int r = 1; r < k; ++r) R = ones_like(SpMat(R * B));
-  R.makeCompressed();
+  if (graph.cols() != n) throw InputError("ring_pattern: the graph's matrix is not square");
+  // The symmetric adjacency (pattern of graph + graphᵀ, no diagonal).
+  std::vector<std::vector<int>> adj(static_cast<size_t>(n));
+  for (int c = 0; c < n; ++c)
+    for (SpMat::InnerIterator it(graph, c); it; ++it) {
+      const int r = static_cast<int>(it.row());
+      if (r == c) continue;
+      adj[static_cast<size_t>(c)].push_back(r);
+      adj[static_cast<size_t>(r)].push_back(c);
+    }
+  // A breadth-first search of depth k from every vertex (a stamp per
+  // source marks the visited vertices): n × (ring size) work, no sparse
+  // matrix products.
+  std::vector<int> stamp(static_cast<size_t>(n), -1), outer(static_cast<size_t>(n) + 1, 0), inner, frontier, next;
+  for (int j = 0; j < n; ++j) {
+    const size_t first = inner.size();
+    stamp[static_cast<size_t>(j)] = j;
+    inner.push_back(j);
+    frontier.assign(1, j);
+    for (int d = 0; d < k && !frontier.empty(); ++d) {
+      next.clear();
+      for (int v : frontier)
+        for (int w : adj[static_cast<size_t>(v)])
+          if (stamp[static_cast<size_t>(w)] != j) {
+            stamp[static_cast<size_t>(w)] = j;
+            inner.push_back(w);
+            next.push_back(w);
+          }
+      frontier.swap(next);
+    }
+    std::sort(inner.begin() + static_cast<std::ptrdiff_t>(first), inner.end());
+    outer[static_cast<size_t>(j) + 1] = static_cast<int>(inner.size());
+  }
+  SpMat R(n, n);
+  R.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
+  std::copy(outer.begin(), outer.end(), R.outerIndexPtr());
+  std::copy(inner.begin(), inner.end(), R.innerIndexPtr());
+  std::fill(R.valuePtr(), R.valuePtr() + inner.size(), 1.0);
   return R;
 }
 
@@ -357,8 +377,12 @@ struct InformationFilter::MaxDetCache {
   detail::SelectedInverse F;              // pattern and ordering (values unused)
   std::vector<int> super;
   SpMat Fpattern;                         // F in the original ordering, both triangles
+  std::vector<int> gram_order;            // the fill-reducing ordering of Mᵀ Ŝ M
   detail::SparseCholesky chol_y, chol_b;
-  std::vector<double> G;
+  // When g_valid: Y = G Gᵀ on F (the last prediction's output), and P = the
+  // covariance on F it was completed from — the max-det completion agrees
+  // with it on F, so the entries of Y⁻¹ on F need no selected inversion.
+  std::vector<double> G, P;
   bool g_valid = false;
   bool matches(const SpMat& M) const {
     return static_cast<Eigen::Index>(key_outer.size()) == M.outerSize() + 1 &&
@@ -407,9 +431,20 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
       for (SpMat::InnerIterator it(A, j); it; ++it) it.valueRef() = it.row() == j ? 2.0 * deg[j] : -1.0;
     detail::SparseCholesky pattern_chol;
     pattern_chol.factorize(A, "information filter predict: chordal pattern");
-    c.F = pattern_chol.selected_inverse();
-    c.F.values.clear();
+    c.F = pattern_chol.factor_pattern();
     c.super = supernodes(c.F);
+    // The fill-reducing ordering of Mᵀ Ŝ M, whose pattern is F widened by
+    // M's one ring on each side: CHOLMOD's ordering of the (k + 2)-ring, a
+    // symmetric pattern at hand. Left to CHOLMOD, the Gram factorization's
+    // analysis forms the pattern of X Xᵀ for its minimum-degree ordering —
+    // on the default run, where the state changes at most steps, that was
+    // 10 % of the run's time.
+    {
+      const SpMat R = ring_pattern(M, options_.pattern_rings + 2);
+      detail::SparseCholesky ring_chol;
+      ring_chol.analyze(R);
+      c.gram_order = ring_chol.ordering();
+    }
     std::vector<Eigen::Triplet<double>> t;
     for (int j = 0; j < n; ++j)
       for (int p = c.F.colptr[static_cast<size_t>(j)]; p < c.F.colptr[static_cast<size_t>(j) + 1]; ++p) {
@@ -441,7 +476,7 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
   std::vector<double> QF;
   // 1. P on F, exactly, from the current Y (selected inversion), then + W.
   if (c.g_valid) {
-    gather(detail::takahashi(F.colptr, F.rowind, c.G.data(), F.perm), QF);
+    QF = c.P;
   } else {
     c.chol_y.factorize(padded(Y(), c.Fpattern), "information filter predict: factorization of Y", &c.F.perm);
     gather(c.chol_y.selected_inverse(), QF);
@@ -455,13 +490,14 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
   // X Xᵀ's pattern holds F (= pattern of Ĝ Ĝᵀ) whatever M's diagonal: the
   // selected inversion below must cover F.
   const SpMat X = SpMat(M.transpose()) * Ghat + 0.0 * Ghat;
-  c.chol_b.factorize_gram(X, "information filter predict: factorization of Mᵀ S M");
+  c.chol_b.factorize_gram(X, "information filter predict: factorization of Mᵀ S M", &c.gram_order);
   summary_.factor_flops = c.chol_b.flops();
   const detail::SelectedInverse Pb = c.chol_b.selected_inverse();
   summary_.factor_nonzeros = static_cast<long>(Pb.values.size());
   // 4. Back to F: the max-det completion of the predicted covariance on F.
   gather(Pb, QF);
   c.G = maxdet_factor(F, c.super, QF, "information filter predict (P⁻)");
+  c.P = std::move(QF);
   y_pending_ = true;  // Y = G Gᵀ, formed when asked for (Y())
   summary_.information_nonzeros = 2 * static_cast<long>(nnzF) - n;
   c.g_valid = true;
@@ -526,10 +562,11 @@ void InformationFilter::update(const SpMat& C, const Eigen::VectorXd& V, const E
 Eigen::VectorXd InformationFilter::marginal_variances() const {
   const fieldsense::detail::ThreadScope threads(size() < fieldsense::detail::kSerialBelow);
   if (maxdet_ && maxdet_->g_valid && !maxdet_->G.empty()) {
-    // Y = G Gᵀ from the last prediction: selected inversion on G directly.
-    const detail::SelectedInverse Z = detail::takahashi(maxdet_->F.colptr, maxdet_->F.rowind, maxdet_->G.data(), maxdet_->F.perm);
+    // Y = G Gᵀ from the last prediction, the max-det completion of the
+    // covariance P on F: its inverse agrees with P on F, diagonal included.
+    const auto& F = maxdet_->F;
     Eigen::VectorXd d(size());
-    for (int j = 0; j < size(); ++j) d[Z.perm[static_cast<size_t>(j)]] = Z.values[static_cast<size_t>(Z.colptr[static_cast<size_t>(j)])];
+    for (int j = 0; j < size(); ++j) d[F.perm[static_cast<size_t>(j)]] = maxdet_->P[static_cast<size_t>(F.colptr[static_cast<size_t>(j)])];
     return d;
   }
   const detail::SelectedInverse Z = factor().chol.selected_inverse();
@@ -580,13 +617,31 @@ std::unique_ptr<Filter> InformationFilter::clone() const {
   c->x_ = x_;
   c->Y_ = Y();
   c->summary_ = summary_;
+  // The prediction's pattern and analyses: a prediction on the copy with
+  // the same model pattern (the planner's look-ahead) reuses them.
+  if (maxdet_) c->maxdet_ = std::make_unique<MaxDetCache>(*maxdet_);
   return c;
 }
 
 double InformationFilter::log_det_information() const { return factor().chol.log_det(); }
 
 double InformationFilter::nees(const Eigen::VectorXd& x_true) const {
+  if (x_true.size() != size())
+    throw InputError("nees: the true state has " + std::to_string(x_true.size()) + " entries, the state " + std::to_string(size()));
   const Eigen::VectorXd e = x_true - x_;
+  if (y_pending_) {
+    // Y = G Gᵀ (F's ordering): eᵀ Y e = ‖Gᵀ e‖², without forming Y.
+    const auto& F = maxdet_->F;
+    const std::vector<double>& G = maxdet_->G;
+    double s = 0;
+    for (int j = 0; j < size(); ++j) {
+      double v = 0;
+      for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p)
+        v += G[static_cast<size_t>(p)] * e[F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])]];
+      s += v * v;
+    }
+    return s;
+  }
   return e.dot(Y() * e);
 }
 

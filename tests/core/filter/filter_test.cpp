@@ -244,6 +244,35 @@ TEST(InformationFilter, CloneIsIndependent) {
   const Eigen::VectorXd after = sc->marginal_variances();
   EXPECT_GT((after - before).cwiseAbs().maxCoeff(), 1.0);  // the copy moved
   EXPECT_LT((after - dc->marginal_variances()).cwiseQuotient(dc->marginal_variances()).cwiseAbs().maxCoeff(), 1e-3);
+  // The copy carries the prediction's pattern and analyses: its prediction
+  // rebuilt nothing and equals the original's own next prediction.
+  const auto& scs = static_cast<const InformationFilter&>(*sc).summary();
+  EXPECT_EQ(scs.pattern_rebuilds, sparse.summary().pattern_rebuilds);
+  sparse.predict(g.M, W, sparse.mean());
+  EXPECT_LT((sparse.marginal_variances() - after).cwiseQuotient(after).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+// ring_pattern: the pattern of (I + A + Aᵀ)^k, by breadth-first search,
+// against boolean matrix powers on a random directed graph.
+TEST(RingPattern, EqualsTheBooleanMatrixPower) {
+  std::mt19937 rng(7);
+  const int n = 60;
+  std::vector<Eigen::Triplet<double>> t;
+  std::uniform_int_distribution<int> pick(0, n - 1);
+  for (int e = 0; e < 90; ++e) t.emplace_back(pick(rng), pick(rng), 1.0);
+  Eigen::SparseMatrix<double> A(n, n);
+  A.setFromTriplets(t.begin(), t.end());
+  Eigen::MatrixXi B = Eigen::MatrixXi::Identity(n, n);
+  for (int k = 0; k < A.outerSize(); ++k)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(A, k); it; ++it) B(it.row(), it.col()) = B(it.col(), it.row()) = 1;
+  Eigen::MatrixXi R = Eigen::MatrixXi::Identity(n, n);
+  for (int k = 1; k <= 4; ++k) {
+    R = ((R * B).array() > 0).cast<int>();
+    const Eigen::SparseMatrix<double> P = ring_pattern(A, k);
+    ASSERT_TRUE(P.isCompressed());
+    EXPECT_EQ(P.nonZeros(), R.sum()) << "k = " << k;
+    EXPECT_EQ(Eigen::MatrixXi(Eigen::MatrixXd(P).cast<int>()), R) << "k = " << k;
+  }
 }
 
 // The first prediction from independent priors is exact on the 2-ring (and
@@ -252,7 +281,14 @@ TEST(InformationFilter, CloneIsIndependent) {
 TEST(InformationFilter, FirstPredictionIsExactOnTheTwoRing) {
   FirstPrediction f;
   auto& [g, W, sparse, dense] = f;
+  // NEES from the factor G (Y = G Gᵀ, not formed yet) against the dense
+  // one, then from the formed Y.
+  Eigen::VectorXd x_true = sparse.mean();
+  for (int i = 0; i < g.n(); ++i) x_true[i] += 30.0 * std::sin(0.7 * i);
+  const double nees_g = sparse.nees(x_true);
+  EXPECT_NEAR(nees_g / dense.nees(x_true), 1.0, 1e-10);
   EXPECT_LT(compare(sparse, dense).max_rel, 1e-10);
+  EXPECT_NEAR(sparse.nees(x_true) / nees_g, 1.0, 1e-12);
   EXPECT_EQ(sparse.summary().pattern_rings_used, InformationFilterOptions{}.pattern_rings);
   EXPECT_GT(sparse.summary().factor_flops, 0);
 }

@@ -118,10 +118,11 @@ struct InformationFilterSummary {
   double pattern_seconds = 0;
 };
 
-/// The sparse information filter: Y = P⁻¹ on a k-ring pattern (CHOLMOD),
-/// the mean kept beside it. Exact update; approximate prediction
-/// Y⁻ = trunc_k(Mᵀ S M), S = W⁻¹ − W⁻¹ (Y + W⁻¹)⁻¹ W⁻¹ with (Y + W⁻¹)⁻¹ on
-/// the (k + padding)-ring by selected inversion.
+/// The sparse information filter: Y = P⁻¹ sparse (CHOLMOD), the mean kept
+/// beside it. Exact update; approximate prediction, by default (max-det)
+/// Y⁻ = the maximum-determinant projection of the exact prediction of the
+/// max-det Gaussian on the chordal fill F of the k-ring (docs/filter.md);
+/// `SparsePrediction::kTruncate` is the truncation recipe.
 class InformationFilter final : public Filter {
  public:
   explicit InformationFilter(const InformationFilterOptions& options = {});
@@ -139,8 +140,9 @@ class InformationFilter final : public Filter {
   Eigen::MatrixXd covariance_block(const std::vector<int>& indices) const override;
   double log_det_information() const override;
   double nees(const Eigen::VectorXd& x_true) const override;
-  /// The mean and Y (and the options); factorizations and the prediction's
-  /// analyses are redone on the copy's first use.
+  /// The mean, Y and the options, with the prediction's chordal pattern and
+  /// symbolic analyses: a prediction of the copy with the same model pattern
+  /// (e.g. the planner's look-ahead) reuses them.
   std::unique_ptr<Filter> clone() const override;
 
   /// Y (both triangles stored).
