@@ -60,10 +60,7 @@ void SparseCholesky::analyze_as(const Eigen::SparseMatrix<double>& A, const std:
     const int nmethods = c->nmethods, method0 = c->method[0].ordering, postorder = c->postorder;
     c->nmethods = 1;
     c->method[0].ordering = CHOLMOD_GIVEN;
-    // A symmetric matrix keeps the given ordering as it is (its factor's
-    // layout is shared with the chordal pattern); a Gram matrix's factor is
-    // private, and the etree postorder only helps its supernodes.
-    if (!gram) c->postorder = 0;
+    c->postorder = 0;  // keep the given ordering as it is (its layout is shared)
     L_ = cholmod_analyze_p(&s, const_cast<int*>(ordering->data()), nullptr, 0, c);
     c->nmethods = nmethods;
     c->method[0].ordering = method0;
@@ -86,17 +83,8 @@ void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& A, const std::
   factorize_as(A, what, ordering, false);
 }
 
-void SparseCholesky::factorize_gram(const Eigen::SparseMatrix<double>& X, const std::string& what,
-                                    const std::vector<int>* ordering) {
-  factorize_as(X, what, ordering, true);
-}
-
-std::vector<int> SparseCholesky::ordering() const {
-  if (!L_) throw InternalError("SparseCholesky::ordering: nothing analyzed");
-  const auto* P = static_cast<const int*>(L_->Perm);
-  std::vector<int> perm(L_->n);
-  for (size_t k = 0; k < L_->n; ++k) perm[k] = P ? P[k] : static_cast<int>(k);
-  return perm;
+void SparseCholesky::factorize_gram(const Eigen::SparseMatrix<double>& X, const std::string& what) {
+  factorize_as(X, what, nullptr, true);
 }
 
 void SparseCholesky::factorize_as(const Eigen::SparseMatrix<double>& A, const std::string& what,

@@ -59,14 +59,7 @@ class SparseCholesky {
   /// The factorization of X Xᵀ (X n × m, any pattern) without forming the
   /// product: CHOLMOD analyzes and factors the Gram matrix itself, from X's
   /// columns (the product's structural pattern, exact zeros included).
-  /// With `ordering`, the given fill-reducing ordering (CHOLMOD_GIVEN,
-  /// postordered) instead of CHOLMOD's search, which forms the pattern of
-  /// X Xᵀ for its minimum-degree ordering.
-  void factorize_gram(const Eigen::SparseMatrix<double>& X, const std::string& what,
-                      const std::vector<int>* ordering = nullptr);
-  /// The fill-reducing ordering of the analysis (row k of the permuted
-  /// matrix is row ordering()[k] of A).
-  std::vector<int> ordering() const;
+  void factorize_gram(const Eigen::SparseMatrix<double>& X, const std::string& what);
   /// Numeric factorization; analyzes first if A's pattern (or the ordering)
   /// differs from the analyzed one. Throws NumericalError naming `what`, the
   /// CHOLMOD status and the column where the matrix is not positive definite.

@@ -377,7 +377,6 @@ struct InformationFilter::MaxDetCache {
   detail::SelectedInverse F;              // pattern and ordering (values unused)
   std::vector<int> super;
   SpMat Fpattern;                         // F in the original ordering, both triangles
-  std::vector<int> gram_order;            // the fill-reducing ordering of Mᵀ Ŝ M
   detail::SparseCholesky chol_y, chol_b;
   // When g_valid: Y = G Gᵀ on F (the last prediction's output), and P = the
   // covariance on F it was completed from — the max-det completion agrees
@@ -433,18 +432,6 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
     pattern_chol.factorize(A, "information filter predict: chordal pattern");
     c.F = pattern_chol.factor_pattern();
     c.super = supernodes(c.F);
-    // The fill-reducing ordering of Mᵀ Ŝ M, whose pattern is F widened by
-    // M's one ring on each side: CHOLMOD's ordering of the (k + 2)-ring, a
-    // symmetric pattern at hand. Left to CHOLMOD, the Gram factorization's
-    // analysis forms the pattern of X Xᵀ for its minimum-degree ordering —
-    // on the default run, where the state changes at most steps, that was
-    // 10 % of the run's time.
-    {
-      const SpMat R = ring_pattern(M, options_.pattern_rings + 2);
-      detail::SparseCholesky ring_chol;
-      ring_chol.analyze(R);
-      c.gram_order = ring_chol.ordering();
-    }
     std::vector<Eigen::Triplet<double>> t;
     for (int j = 0; j < n; ++j)
       for (int p = c.F.colptr[static_cast<size_t>(j)]; p < c.F.colptr[static_cast<size_t>(j) + 1]; ++p) {
@@ -490,7 +477,7 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
   // X Xᵀ's pattern holds F (= pattern of Ĝ Ĝᵀ) whatever M's diagonal: the
   // selected inversion below must cover F.
   const SpMat X = SpMat(M.transpose()) * Ghat + 0.0 * Ghat;
-  c.chol_b.factorize_gram(X, "information filter predict: factorization of Mᵀ S M", &c.gram_order);
+  c.chol_b.factorize_gram(X, "information filter predict: factorization of Mᵀ S M");
   summary_.factor_flops = c.chol_b.flops();
   const detail::SelectedInverse Pb = c.chol_b.selected_inverse();
   summary_.factor_nonzeros = static_cast<long>(Pb.values.size());
