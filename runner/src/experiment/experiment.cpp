@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <future>
 #include <random>
 #include <sstream>
 
@@ -309,15 +310,18 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   };
   double sums[5] = {0, 0, 0, 0, 0};
   long sum_rows = 0;
+  // The state's point ids as of the belief's time: a copy, so that the
+  // model may compute the next step meanwhile (step_to).
+  std::vector<int> state_ids = model.active();
   const auto active_positions = [&] {
-    const auto& ids = model.active();
+    const auto& ids = state_ids;
     Eigen::Matrix<double, Eigen::Dynamic, 3> P(static_cast<Eigen::Index>(ids.size()), 3);
     for (size_t k = 0; k < ids.size(); ++k) P.row(static_cast<Eigen::Index>(k)) = points.p_WP.row(ids[k]);
     return P;
   };
   Err last_err;  // the last logged row's errors, for the progress line
   const auto log_row = [&](double t, bool measured, bool with_nees) {
-    const auto& ids = model.active();
+    const auto& ids = state_ids;
     const int n = static_cast<int>(ids.size());
     Err& e = last_err;
     e = Err{};
@@ -361,9 +365,23 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   Eigen::VectorXd last_W;
   double horizon = config.robot.settle_time;  // expected travel + settle of the next move
   double last_progress = -1e9;
+  // The model's step (the mean by CVODE, M and W) depends on the belief
+  // only through the mean, which the prediction sets to the step's own
+  // mean: so the next step is computed on a second thread while the
+  // filter predicts and the row is logged — when the next step is sure to
+  // be taken (no capture, end or stop before it), since the model's state
+  // moves with it. The numbers are those of the serial order.
   const auto step_to = [&](double target) {
+    std::future<model::ModelStep> ahead;
+    const auto will_step = [&](double t0) {
+      return t0 + dt <= target + 1e-9 && t0 + dt <= t_end + 1e-9 && !(control.until > 0 && t0 + 1e-9 >= control.until);
+    };
     while (t + dt <= target + 1e-9 && t + dt <= t_end + 1e-9) {
-      const model::ModelStep s = model.step(t, t + dt, belief->mean());
+      const model::ModelStep s = ahead.valid() ? ahead.get() : model.step(t, t + dt, belief->mean());
+      state_ids = model.active();
+      if (control.pipeline && will_step(t + dt)) {
+        ahead = std::async(std::launch::async, [&model, mean = s.mean, t1 = t + dt, dt] { return model.step(t1, t1 + dt, mean); });
+      }
       apply_step(*belief, s);
       last_M = s.M, last_W = s.W;
       t += dt;
@@ -384,7 +402,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
         const double rate = t / std::max(1e-9, wall);
         char buf[240];
         std::snprintf(buf, sizeof buf, "t = %.1f / %.1f s (wall %.0f s, %.2f× real time, ETA %.0f s), %d points, %ld captures, mean error %.1f K ext / %.1f K int",
-                      t, t_end, wall, rate, (t_end - t) / std::max(1e-9, rate), static_cast<int>(model.active().size()), captures,
+                      t, t_end, wall, rate, (t_end - t) / std::max(1e-9, rate), static_cast<int>(state_ids.size()), captures,
                       last_err.mean_ext, last_err.mean_int);
         progress(t, t_end, buf);
       }
@@ -411,6 +429,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     sum_rows = c.sum_rows, max_lateness = c.max_lateness, horizon = c.horizon, wall_before = c.wall_seconds;
     last_M = c.last_M, last_W = c.last_W;
     model.restore(c.model);
+    state_ids = model.active();
     if (dense) static_cast<filter::DenseKalmanFilter&>(*belief).restore(c.mean, c.covariance);
     else static_cast<filter::InformationFilter&>(*belief).restore(c.mean, c.information);
     cam.set_noise_state(c.camera_noise);

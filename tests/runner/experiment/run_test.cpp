@@ -262,6 +262,30 @@ bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
 }
 
+// The model's next step computed on a second thread while the filter
+// predicts (RunControl::pipeline, the default) gives the serial order's
+// numbers, bit for bit.
+TEST(Run, PipelinedStepsEqualTheSerialOrder) {
+  const fs::path dir = fs::temp_directory_path() / ("fieldsense_pipeline_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const ScenarioConfig config = load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml",
+                                              {std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, "run.end_time=30"});
+  std::ostringstream log;
+  const auto truth = scenario_ground_truth(config, log, true);
+  RunControl serial;
+  serial.pipeline = false;
+  const RunSummary a = run_experiment(config, (dir / "serial").string(), truth, {}, {}, serial);
+  const RunSummary b = run_experiment(config, (dir / "pipelined").string(), truth);
+  ASSERT_TRUE(a.complete && b.complete);
+  EXPECT_GT(a.steps, 150);
+  EXPECT_GT(a.captures, 3);
+  EXPECT_EQ(b.steps, a.steps);
+  EXPECT_EQ(b.captures, a.captures);
+  EXPECT_EQ(file_text(dir / "pipelined" / "metrics.csv"), file_text(dir / "serial" / "metrics.csv"));
+  EXPECT_EQ(file_text(dir / "pipelined" / "views.csv"), file_text(dir / "serial" / "views.csv"));
+  fs::remove_all(dir);
+}
+
 TEST(Run, ResumeEqualsAnUninterruptedRun) {
   const fs::path dir = fs::temp_directory_path() / ("fieldsense_resume_test_" + std::to_string(::getpid()));
   fs::remove_all(dir);

@@ -55,6 +55,10 @@ struct RunControl {
   /// > 0: stop at this virtual time (s) as if killed there: no summary.json,
   /// the directory resumable from its last checkpoint.
   double until = 0;
+  /// Compute the model's next step (the mean by CVODE, M and W) on a second
+  /// thread while the filter predicts and the row is logged. The numbers
+  /// are those of the serial order (false), which a test checks.
+  bool pipeline = true;
 };
 
 /// Runs the experiment into `directory` (created). `progress(t, t_end,
