@@ -67,7 +67,11 @@ void SparseCholesky::analyze_as(const Eigen::SparseMatrix<double>& A, const std:
     c->postorder = postorder;
     ordering_ = *ordering;
   } else {
-    L_ = cholmod_analyze(&s, c);
+    if (gram) {
+      analyze_gram(s);
+    } else {
+      L_ = cholmod_analyze(&s, c);
+    }
     ordering_.clear();
   }
   if (!L_ || c->status < CHOLMOD_OK)
@@ -76,6 +80,35 @@ void SparseCholesky::analyze_as(const Eigen::SparseMatrix<double>& A, const std:
   gram_ = gram;
   pattern_p_.assign(A.outerIndexPtr(), A.outerIndexPtr() + A.cols() + 1);
   pattern_i_.assign(A.innerIndexPtr(), A.innerIndexPtr() + A.nonZeros());
+}
+
+// A Gram matrix X Xᵀ: COLAMD on X first — it needs no pattern of X Xᵀ —
+// and, where the factorization is heavy (≥ 500 flops per entry, the test
+// of CHOLMOD's default strategy), METIS as well, the sparser factor kept.
+// CHOLMOD's default (AMD on the formed pattern of X Xᵀ, METIS only when
+// also lnz/anz ≥ 5) filled the prediction's factor more or as much on every
+// pattern measured (filter_bench, factor entries, default → this): 4-layer
+// lattice 1k 389 k → 311 k (COLAMD), 4k 4.33 M → 2.87 M (METIS; COLAMD
+// 3.77 M), 16k 15.0 M → 15.0 M (METIS; COLAMD 16.3 M); 2-D 4k 1.29 M →
+// 1.18 M, 16k 6.64 M → 5.32 M (COLAMD); the bunny at 5.5 mm 8.35 M →
+// 4.81 M (20.4 → 6.1 GFLOP). Forming the pattern of X Xᵀ had been a tenth
+// of the default run's time (its state changes at most steps).
+void SparseCholesky::analyze_gram(cholmod_sparse& s) {
+  cholmod_common* c = common_.get();
+  const int nmethods = c->nmethods, method0 = c->method[0].ordering;
+  c->nmethods = 1;
+  c->method[0].ordering = CHOLMOD_COLAMD;
+  L_ = cholmod_analyze(&s, c);
+  if (L_ && c->status >= CHOLMOD_OK && c->fl >= 500 * c->lnz) {
+    const double lnz = c->lnz;
+    c->method[0].ordering = CHOLMOD_METIS;
+    cholmod_factor* nd = cholmod_analyze(&s, c);
+    if (nd && c->status >= CHOLMOD_OK && c->lnz < lnz) std::swap(L_, nd);
+    if (nd) cholmod_free_factor(&nd, c);
+    c->status = CHOLMOD_OK;  // METIS not installed, or out of memory: COLAMD's stands
+  }
+  c->nmethods = nmethods;
+  c->method[0].ordering = method0;
 }
 
 void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& A, const std::string& what,

@@ -93,6 +93,7 @@ class SparseCholesky {
                     bool gram);
   double flops_ = 0;
   cholmod_factor* simplicial_copy(const char* what) const;
+  void analyze_gram(cholmod_sparse& s);
 };
 
 /// A non-owning cholmod_sparse view of a compressed Eigen matrix.
