@@ -201,22 +201,10 @@ cholmod_factor* SparseCholesky::simplicial_copy(const char* what) const {
   return F;
 }
 
-SelectedInverse SparseCholesky::selected_inverse() const {
-  cholmod_factor* F = simplicial_copy("selected inversion");
-  const int n = static_cast<int>(F->n);
-  const auto* Lp = static_cast<const int*>(F->p);
-  const auto* Li = static_cast<const int*>(F->i);
-  const auto* P = static_cast<const int*>(F->Perm);
-  std::vector<int> perm(static_cast<size_t>(n));
-  for (int k = 0; k < n; ++k) perm[static_cast<size_t>(k)] = P ? P[k] : k;
-  SelectedInverse z = takahashi(std::vector<int>(Lp, Lp + n + 1), std::vector<int>(Li, Li + Lp[n]),
-                                static_cast<const double*>(F->x), perm);
-  cholmod_free_factor(&F, common_.get());
-  return z;
-}
+namespace {
 
-SelectedInverse SparseCholesky::factor_pattern() const {
-  cholmod_factor* F = simplicial_copy("factor pattern");
+// The pattern and ordering of a simplicial factor (values empty).
+SelectedInverse pattern_of(const cholmod_factor* F) {
   const int n = static_cast<int>(F->n);
   const auto* Lp = static_cast<const int*>(F->p);
   const auto* Li = static_cast<const int*>(F->i);
@@ -228,6 +216,28 @@ SelectedInverse SparseCholesky::factor_pattern() const {
   z.inv_perm.resize(static_cast<size_t>(n));
   for (int k = 0; k < n; ++k) z.perm[static_cast<size_t>(k)] = P ? P[k] : k;
   for (int k = 0; k < n; ++k) z.inv_perm[static_cast<size_t>(z.perm[static_cast<size_t>(k)])] = k;
+  return z;
+}
+
+}  // namespace
+
+SelectedInverse SparseCholesky::selected_inverse() const {
+  cholmod_factor* F = simplicial_copy("selected inversion");
+  const SelectedInverse p = pattern_of(F);
+  SelectedInverse z;
+  try {
+    z = takahashi(p.colptr, p.rowind, static_cast<const double*>(F->x), p.perm);
+  } catch (...) {
+    cholmod_free_factor(&F, common_.get());
+    throw;
+  }
+  cholmod_free_factor(&F, common_.get());
+  return z;
+}
+
+SelectedInverse SparseCholesky::factor_pattern() const {
+  cholmod_factor* F = simplicial_copy("factor pattern");
+  SelectedInverse z = pattern_of(F);
   cholmod_free_factor(&F, common_.get());
   return z;
 }
