@@ -123,6 +123,7 @@ void InformationFilter::restore(const Eigen::VectorXd& mean, const SpMat& Y) {
 void InformationFilter::remove_variables(const std::vector<int>& indices) {
   if (indices.empty()) return;
   const int n = size();
+  const fieldsense::detail::ThreadScope threads(n < fieldsense::detail::kSerialBelow);
   std::vector<int> where(static_cast<size_t>(n), 0);  // ≥ 0: kept position, < 0: −(removed position) − 1
   std::vector<char> drop(static_cast<size_t>(n), 0);
   for (int i : indices) {
@@ -394,6 +395,7 @@ struct InformationFilter::MaxDetCache {
 const InformationFilter::Factor& InformationFilter::factor() const {
   if (!factor_) factor_ = std::make_unique<Factor>();
   if (!factor_valid_) {
+    const fieldsense::detail::ThreadScope threads(size() < fieldsense::detail::kSerialBelow);
     // Y on the chordal pattern of the last max-det prediction (plus the
     // diagonal of point measurements): its perfect elimination ordering
     // factors it without fill (4k lattice: 1.0 M entries, 0.36 GFLOP against
@@ -408,6 +410,11 @@ const InformationFilter::Factor& InformationFilter::factor() const {
 
 const SpMat& InformationFilter::Y() const {
   if (y_pending_) {
+    // One BLAS syrk per supernode: on one thread below kSerialBelow. Called
+    // outside a serial scope (add_variables, queries), OpenBLAS' OpenMP
+    // build ran these small syrks on a team whose barriers took 14 % of the
+    // default run's CPU time.
+    const fieldsense::detail::ThreadScope threads(size() < fieldsense::detail::kSerialBelow);
     Y_ = factor_product(maxdet_->F, maxdet_->super, maxdet_->G);
     y_pending_ = false;
   }
