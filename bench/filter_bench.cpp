@@ -124,6 +124,10 @@ void BM_SparseUpdateAndQueries(benchmark::State& state) {
   std::vector<int> block;
   for (int i = 0; i < std::min(n, 500); ++i) block.push_back(i * (n / std::min(n, 500)));
   const int what = static_cast<int>(state.range(2));  // 0 update, 1 marginal variances, 2 covariance block
+  // The queries as the planner makes them: after a capture's update, so
+  // that the variances need the selected inversion of Y's factor (right
+  // after a prediction they are read from the covariance it kept).
+  if (what != 0) f.update(C, V, z);
   for (auto _ : state) {
     if (what == 0) f.update(C, V, z);
     if (what == 1) benchmark::DoNotOptimize(f.marginal_variances());
