@@ -362,7 +362,7 @@ TEST(InformationFilter, MaxDetPredictionTracksTheExactFilter) {
     in_band_sparse += ns >= lo && ns <= hi;
     in_band_dense += nd >= lo && nd <= hi;
   }
-  std::cout << "max-det k = 2, worst over " << cycles << " captures: mean |σs/σe − 1| = " << worst.mean_rel
+  std::cout << "max-det k = " << InformationFilterOptions{}.pattern_rings << " (the default), worst over " << cycles << " captures: mean |σs/σe − 1| = " << worst.mean_rel
             << ", max = " << worst.max_rel << ", min σs/σe = " << worst.min_ratio << ", mean |Δx̂|/σe = " << worst_mean_err
             << "; NEES in the 95% band: sparse " << in_band_sparse << ", dense " << in_band_dense << "\n";
   EXPECT_LE(worst.mean_rel, 0.01);
