@@ -313,6 +313,23 @@ SpMat factor_matrix(const detail::SelectedInverse& F, const std::vector<double>&
   return L;
 }
 
+// The symmetric matrix with values QF on F's layout (QF[p] at entry p, the
+// lower triangle in F's ordering), in the original ordering, both triangles.
+SpMat symmetric_on(const detail::SelectedInverse& F, const std::vector<double>& QF) {
+  const int n = static_cast<int>(F.perm.size());
+  std::vector<Eigen::Triplet<double>> t;
+  t.reserve(2 * F.rowind.size());
+  for (int j = 0; j < n; ++j)
+    for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p) {
+      const int a = F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])], b = F.perm[static_cast<size_t>(j)];
+      t.emplace_back(a, b, QF[static_cast<size_t>(p)]);
+      if (a != b) t.emplace_back(b, a, QF[static_cast<size_t>(p)]);
+    }
+  SpMat S(n, n);
+  S.setFromTriplets(t.begin(), t.end());
+  return S;
+}
+
 // Y = G Gᵀ in the original ordering, both triangles, on F's pattern (the
 // pattern of G Gᵀ for a factor on a chordal pattern). Supernode by
 // supernode: its dense block B (the columns J over the clique's rows) adds
@@ -320,7 +337,6 @@ SpMat factor_matrix(const detail::SelectedInverse& F, const std::vector<double>&
 // layout (the clique's rows below each of its rows lie in that row's
 // column). Several times faster than the general sparse product.
 SpMat factor_product(const detail::SelectedInverse& F, const std::vector<int>& super, const std::vector<double>& G) {
-  const int n = static_cast<int>(F.perm.size());
   std::vector<double> YF(F.rowind.size(), 0.0);
   Eigen::MatrixXd B, C;
   for (size_t sn = 0; sn + 1 < super.size(); ++sn) {
@@ -347,17 +363,7 @@ SpMat factor_product(const detail::SelectedInverse& F, const std::vector<int>& s
       }
     }
   }
-  std::vector<Eigen::Triplet<double>> t;
-  t.reserve(2 * F.rowind.size());
-  for (int j = 0; j < n; ++j)
-    for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p) {
-      const int a = F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])], b = F.perm[static_cast<size_t>(j)];
-      t.emplace_back(a, b, YF[static_cast<size_t>(p)]);
-      if (a != b) t.emplace_back(b, a, YF[static_cast<size_t>(p)]);
-    }
-  SpMat Y(n, n);
-  Y.setFromTriplets(t.begin(), t.end());
-  return Y;
+  return symmetric_on(F, YF);
 }
 
 // A matrix with A's values on pattern(A) ∪ pattern(P) (explicit zeros elsewhere).
@@ -439,15 +445,7 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
     pattern_chol.factorize(A, "information filter predict: chordal pattern");
     c.F = pattern_chol.factor_pattern();
     c.super = supernodes(c.F);
-    std::vector<Eigen::Triplet<double>> t;
-    for (int j = 0; j < n; ++j)
-      for (int p = c.F.colptr[static_cast<size_t>(j)]; p < c.F.colptr[static_cast<size_t>(j) + 1]; ++p) {
-        const int a = c.F.perm[static_cast<size_t>(c.F.rowind[static_cast<size_t>(p)])], b = c.F.perm[static_cast<size_t>(j)];
-        t.emplace_back(a, b, 1.0);
-        if (a != b) t.emplace_back(b, a, 1.0);
-      }
-    c.Fpattern.resize(n, n);
-    c.Fpattern.setFromTriplets(t.begin(), t.end());
+    c.Fpattern = symmetric_on(c.F, std::vector<double>(c.F.rowind.size(), 1.0));
     ++summary_.pattern_rebuilds;
     summary_.pattern_seconds += seconds_since(tp);
   }
