@@ -29,6 +29,11 @@ target_link_libraries(fieldsense_am_replay PUBLIC fieldsense::core)
 add_executable(filter_acceptance filter_acceptance.cpp)
 fieldsense_target_flags(filter_acceptance)
 target_link_libraries(filter_acceptance PRIVATE fieldsense_am_replay)
+# Whether the information can be propagated less often than the mean: a
+# dense study of lumped multi-step predictions (docs/filter.md).
+add_executable(lumped_study lumped_study.cpp)
+fieldsense_target_flags(lumped_study)
+target_link_libraries(lumped_study PRIVATE Eigen3::Eigen)
 fieldsense_add_bench(planning_bench SOURCES planning_bench.cpp LIBS fieldsense::core)
 
 # Runner-side suites: the ground-truth process, camera rendering, the

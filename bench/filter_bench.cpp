@@ -16,6 +16,7 @@
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
+#include <chrono>
 #include <cmath>
 
 #include "support/rss.h"
@@ -82,8 +83,9 @@ void BM_SparsePredict(benchmark::State& state) {
 // The bunny experiment's state (issue 9): the Stanford bunny scaled to
 // 0.15 m (one Loop subdivision), control points at `spacing_um`
 // (geometry/mesh_part.h: surface skin + interior lattice), M from its heat
-// model at 1000 K, the calibrated default noise. A 3-D graph: its chordal
-// fill is what the AM part's thin 4-layer window avoids.
+// model at 1000 K, the calibrated default noise; `rings` = the filter's
+// pattern_rings (3 is the default). A 3-D graph: its chordal fill is what
+// the AM part's thin 4-layer window avoids.
 void BM_SparsePredictBunny(benchmark::State& state) {
   set_blas_threads(1);
   omp_set_num_threads(static_cast<int>(state.range(1)));
@@ -99,7 +101,9 @@ void BM_SparsePredictBunny(benchmark::State& state) {
   model::MeshHeatModel model(part, geometry::ToolPath{}, mo);
   const model::ModelStep s = model.step(0, mo.dt, Eigen::VectorXd(0));
   const int n = static_cast<int>(s.M.rows());
-  filter::InformationFilter f;
+  filter::InformationFilterOptions fo;
+  fo.pattern_rings = static_cast<int>(state.range(2));
+  filter::InformationFilter f(fo);
   f.add_variables(s.entering_mean, s.entering_var);
   f.predict(s.M, s.W, s.mean);  // builds the pattern and the analyses
   for (auto _ : state) f.predict(s.M, s.W, s.mean);
@@ -138,6 +142,52 @@ void BM_SparseUpdateAndQueries(benchmark::State& state) {
   bench::report_peak_rss(state);
 }
 
+// The largest sizes, where one setup (the first prediction: the chordal
+// pattern, the symbolic analyses and a prediction) takes minutes: one
+// instance sets up once and times every operation in turn — a prediction
+// (the benchmark's time), then an update, the marginal variances and a
+// 500-point covariance block after it, as the rows above measure them —
+// reported as counters (ms) that bench/report.py reads as the predict and
+// update/queries rows of that size. One thread.
+void BM_SparseAllOps(benchmark::State& state) {
+  set_blas_threads(1);
+  omp_set_num_threads(1);
+  const SpMat M = lattice_step(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
+  const int n = static_cast<int>(M.rows());
+  const Eigen::VectorXd W = Eigen::VectorXd::Constant(n, 10.0), x = Eigen::VectorXd::Constant(n, 1000);
+  const auto clock = std::chrono::steady_clock::now;
+  const auto ms_since = [](std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  };
+  filter::InformationFilter f;
+  f.add_variables(x, Eigen::VectorXd::Constant(n, 2500));
+  auto t0 = clock();
+  f.predict(M, W, x);  // builds the pattern and the analyses
+  state.counters["setup_ms"] = ms_since(t0);
+  for (auto _ : state) f.predict(M, W, x);
+  state.counters["n"] = n;
+  state.counters["factor_nnz"] = static_cast<double>(f.summary().factor_nonzeros);
+  state.counters["predict_gflop"] = f.summary().factor_flops * 1e-9;
+  const SpMat C = selector(n, 3);
+  const Eigen::VectorXd V = Eigen::VectorXd::Constant(C.rows(), 9.0), z = Eigen::VectorXd::Constant(C.rows(), 990);
+  std::vector<int> block;
+  for (int i = 0; i < std::min(n, 500); ++i) block.push_back(i * (n / std::min(n, 500)));
+  t0 = clock();
+  f.update(C, V, z);  // the first update after a prediction also forms Y from its factor G
+  state.counters["first_update_ms"] = ms_since(t0);
+  t0 = clock();
+  f.update(C, V, z);
+  state.counters["update_ms"] = ms_since(t0);
+  t0 = clock();
+  benchmark::DoNotOptimize(f.marginal_variances());
+  state.counters["variances_ms"] = ms_since(t0);
+  t0 = clock();
+  benchmark::DoNotOptimize(f.covariance_block(block));
+  state.counters["block_ms"] = ms_since(t0);
+  state.counters["threads"] = 1;
+  bench::report_peak_rss(state);
+}
+
 void BM_DensePredict(benchmark::State& state) {
   set_blas_threads(static_cast<int>(state.range(1)));
   const SpMat M = lattice_step(static_cast<int>(state.range(0)), 4);
@@ -165,16 +215,18 @@ void BM_DenseUpdate(benchmark::State& state) {
 }
 
 // Sizes: the sparse filter at 1k, 4k, 16k and 64k, both families, threads
-// 1 and 2 up to 4k; not 256k: CHOLMOD's analysis of the prediction's
-// widened pattern there (2-D family) has 141 M factor entries and 199 GFLOP,
-// and one instance (setup, a warm-up and a timed prediction) would take most
-// of an hour (docs/filter.md). The dense reference at 1k and 4k (its memory
-// and n³ stop it there). From 16k on every instance runs once (bench/run).
+// 1 and 2 up to 4k, one instance per operation; 64k 4-layer and 256k 2-D in
+// BM_SparseAllOps (one setup for all operations). Not 256k 4-layer: the
+// prediction's widened factor there does not fit in this machine's 24 GB
+// (64k 4-layer: 86 M entries, 7.5 GB peak; docs/filter.md). The dense
+// reference at 1k and 4k (its memory and n³ stop it there). From 16k on
+// every instance runs once (bench/run).
 void sparse_sizes(benchmark::internal::Benchmark* b, bool with_op) {
   for (int n : {1024, 4096, 16384, 65536})
     for (int layers : {4, 1})
       for (int threads : {1, 2}) {
         if ((n > 4096 || layers == 1) && threads == 2) continue;
+        if (n == 65536 && layers == 4) continue;  // BM_SparseAllOps
         if (with_op)
           for (int op : {0, 1, 2}) b->Args({n, layers, op, threads});
         else
@@ -183,10 +235,13 @@ void sparse_sizes(benchmark::internal::Benchmark* b, bool with_op) {
 }
 BENCHMARK(BM_SparsePredict)->ArgNames({"n", "layers", "threads"})->Apply([](auto* b) { sparse_sizes(b, false); })
     ->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_SparsePredictBunny)->ArgNames({"spacing_um", "threads"})->Args({5500, 1})->Args({4200, 1})->Args({4200, 2})
+BENCHMARK(BM_SparsePredictBunny)->ArgNames({"spacing_um", "threads", "rings"})->Args({5500, 1, 3})->Args({4200, 1, 3})->Args({4200, 2, 3})
+    ->Args({5500, 1, 2})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 BENCHMARK(BM_SparseUpdateAndQueries)->ArgNames({"n", "layers", "op", "threads"})->Apply([](auto* b) { sparse_sizes(b, true); })
     ->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_SparseAllOps)->ArgNames({"n", "layers"})->Args({65536, 4})->Args({262144, 1})
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 BENCHMARK(BM_DensePredict)->ArgNames({"n", "threads"})->ArgsProduct({{1024, 4096}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 BENCHMARK(BM_DenseUpdate)->ArgNames({"n", "threads"})->ArgsProduct({{1024, 4096}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 

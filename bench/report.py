@@ -88,7 +88,33 @@ def load(results):
                     continue
                 if isinstance(v, (int, float)):
                     row.counters.setdefault(k, []).append(float(v))
-    return list(rows.values())
+    return expand_all_ops(list(rows.values()))
+
+
+def expand_all_ops(rows):
+    """filter_bench's SparseAllOps instances (the largest sizes: one setup,
+    every operation timed in turn) as the SparsePredict and
+    SparseUpdateAndQueries rows of their size, so that the tables, the
+    cadence and the exponents read them like the others."""
+    out = list(rows)
+    for r in rows:
+        if r.family != "SparseAllOps" or not r.times:
+            continue
+        base = {"n": r.params["n"], "layers": r.params["layers"]}
+        p = Row(r.suite, "SparsePredict", {**base, "threads": 1})
+        p.times = list(r.times)
+        for c in ("factor_nnz", "peak_rss_MB"):
+            if c in r.counters:
+                p.counters[c] = list(r.counters[c])
+        if "predict_gflop" in r.counters:
+            p.counters["GFLOPs"] = [g / (t / 1e3) for g, t in zip(r.counters["predict_gflop"], r.times)]
+        out.append(p)
+        for op, c in ((0, "update_ms"), (1, "variances_ms"), (2, "block_ms")):
+            if c in r.counters:
+                q = Row(r.suite, "SparseUpdateAndQueries", {**base, "op": op, "threads": 1})
+                q.times = list(r.counters[c])
+                out.append(q)
+    return out
 
 
 def fmt_time(ms):
@@ -145,6 +171,8 @@ COUNTERS = [
     ("real_time_factor", "real-time factor"), ("sim_s_per_wall_s", "sim s / wall s"), ("voxels", "voxels"),
     ("cvode_steps", "CVODE steps"), ("points", "points"), ("visible", "visible"), ("pixels_on_part", "pixels on part"),
     ("steps", "steps"), ("captures", "captures"), ("cvode_steps_per_step", "CVODE steps/step"), ("peak_rss_MB", "peak RSS MB"),
+    ("setup_ms", "setup ms"), ("first_update_ms", "first update ms"), ("update_ms", "update ms"), ("variances_ms", "variances ms"),
+    ("block_ms", "block ms"),
 ]
 BASELINES = {  # family -> (baseline family, params to match, name)
     "SparsePredict": ("DensePredict", ("n", "threads"), "dense predict"),

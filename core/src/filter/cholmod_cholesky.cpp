@@ -68,7 +68,7 @@ void SparseCholesky::analyze_as(const Eigen::SparseMatrix<double>& A, const std:
     ordering_ = *ordering;
   } else {
     if (gram) {
-      analyze_gram(s);
+      order_gram(s);
     } else {
       L_ = cholmod_analyze(&s, c);
     }
@@ -78,6 +78,7 @@ void SparseCholesky::analyze_as(const Eigen::SparseMatrix<double>& A, const std:
     throw NumericalError("cholmod_analyze failed with status " + std::to_string(c->status));
   n_ = static_cast<int>(A.rows());
   gram_ = gram;
+  layout_ = false;
   pattern_p_.assign(A.outerIndexPtr(), A.outerIndexPtr() + A.cols() + 1);
   pattern_i_.assign(A.innerIndexPtr(), A.innerIndexPtr() + A.nonZeros());
 }
@@ -93,7 +94,7 @@ void SparseCholesky::analyze_as(const Eigen::SparseMatrix<double>& A, const std:
 // 1.18 M, 16k 6.64 M → 5.32 M (COLAMD); the bunny at 5.5 mm 8.35 M →
 // 4.81 M (20.4 → 6.1 GFLOP). Forming the pattern of X Xᵀ had been a tenth
 // of the default run's time (its state changes at most steps).
-void SparseCholesky::analyze_gram(cholmod_sparse& s) {
+void SparseCholesky::order_gram(cholmod_sparse& s) {
   cholmod_common* c = common_.get();
   const int nmethods = c->nmethods, method0 = c->method[0].ordering;
   c->nmethods = 1;
@@ -111,26 +112,30 @@ void SparseCholesky::analyze_gram(cholmod_sparse& s) {
   c->method[0].ordering = method0;
 }
 
+void SparseCholesky::analyze_gram(const Eigen::SparseMatrix<double>& X) { analyze_as(X, nullptr, true); }
+
+void SparseCholesky::factorize_analyzed(const Eigen::SparseMatrix<double>& A, const std::string& what) {
+  if (!L_ || A.rows() != n_ || A.cols() != n_)
+    throw InternalError("SparseCholesky::factorize_analyzed: no analysis of a " + std::to_string(A.rows()) + " × " +
+                        std::to_string(A.cols()) + " matrix");
+  numeric(A, what);
+}
+
 void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& A, const std::string& what,
                                const std::vector<int>* ordering) {
-  factorize_as(A, what, ordering, false);
-}
-
-void SparseCholesky::factorize_gram(const Eigen::SparseMatrix<double>& X, const std::string& what) {
-  factorize_as(X, what, nullptr, true);
-}
-
-void SparseCholesky::factorize_as(const Eigen::SparseMatrix<double>& A, const std::string& what,
-                                  const std::vector<int>* ordering, bool gram) {
-  if (!A.isCompressed()) throw InternalError("SparseCholesky::factorize: matrix not compressed");
-  const bool same = L_ && A.rows() == n_ && gram == gram_ &&
+  const bool same = L_ && A.rows() == n_ && !gram_ &&
                     static_cast<Eigen::Index>(pattern_p_.size()) == A.cols() + 1 &&
                     std::equal(pattern_p_.begin(), pattern_p_.end(), A.outerIndexPtr()) &&
                     static_cast<Eigen::Index>(pattern_i_.size()) == A.nonZeros() &&
                     std::equal(pattern_i_.begin(), pattern_i_.end(), A.innerIndexPtr()) &&
                     (ordering ? *ordering == ordering_ : ordering_.empty());
-  if (!same) analyze_as(A, ordering, gram);
-  cholmod_sparse s = view(A, gram ? 0 : -1);
+  if (!same) analyze_as(A, ordering, false);
+  numeric(A, what);
+}
+
+void SparseCholesky::numeric(const Eigen::SparseMatrix<double>& A, const std::string& what) {
+  if (!A.isCompressed()) throw InternalError("SparseCholesky::factorize: matrix not compressed");
+  cholmod_sparse s = view(A, -1);  // the lower triangle
   const int ok = cholmod_factorize(&s, L_, common_.get());
   flops_ = common_.get()->fl;
   const int status = common_.get()->status;
@@ -182,63 +187,76 @@ double SparseCholesky::log_det() const {
   return ld;
 }
 
-double SelectedInverse::at(int i, int j) const {
+int SelectedInverse::position(int i, int j) const {
   int a = inv_perm[static_cast<size_t>(i)], b = inv_perm[static_cast<size_t>(j)];
   if (a < b) std::swap(a, b);  // lower: row a in column b
   const auto first = rowind.begin() + colptr[static_cast<size_t>(b)], last = rowind.begin() + colptr[static_cast<size_t>(b) + 1];
   const auto it = std::lower_bound(first, last, a);
-  if (it == last || *it != a) return std::numeric_limits<double>::quiet_NaN();
-  return values[static_cast<size_t>(it - rowind.begin())];
+  return it == last || *it != a ? -1 : static_cast<int>(it - rowind.begin());
 }
 
-// A simplicial, packed LLᵀ copy of the factor (the stored one stays as is).
-cholmod_factor* SparseCholesky::simplicial_copy(const char* what) const {
-  cholmod_factor* F = cholmod_copy_factor(L_, common_.get());
-  if (!F || !cholmod_change_factor(CHOLMOD_REAL, 1, 0, 1, 1, F, common_.get())) {
-    if (F) cholmod_free_factor(&F, common_.get());
-    throw NumericalError(std::string(what) + ": cholmod_change_factor failed with status " + std::to_string(common_.get()->status));
+double SelectedInverse::at(int i, int j) const {
+  const int p = position(i, j);
+  return p < 0 ? std::numeric_limits<double>::quiet_NaN() : values[static_cast<size_t>(p)];
+}
+
+// Column j of a supernode s (columns k1 … k2 − 1, rows Ls[pi[s] …
+// pi[s + 1]), values column-major at px[s]) holds the supernode's rows from
+// its own diagonal on: the layout CHOLMOD's conversion to a simplicial
+// factor produces, without its copies.
+void SparseCholesky::build_layout() const {
+  if (layout_) return;
+  if (!L_ || !L_->is_super)
+    throw InternalError("SparseCholesky: the factor is not supernodal (selected inversion needs CHOLMOD's supernodal LLᵀ)");
+  const int n = static_cast<int>(L_->n);
+  const auto* super = static_cast<const int*>(L_->super);
+  const auto* pi = static_cast<const int*>(L_->pi);
+  const auto* ls = static_cast<const int*>(L_->s);
+  const auto* P = static_cast<const int*>(L_->Perm);
+  SelectedInverse& z = inverse_;
+  z.colptr.assign(static_cast<size_t>(n) + 1, 0);
+  for (size_t s = 0; s < L_->nsuper; ++s) {
+    const int nsrow = pi[s + 1] - pi[s];
+    for (int j = super[s]; j < super[s + 1]; ++j) z.colptr[static_cast<size_t>(j) + 1] = nsrow - (j - super[s]);
   }
-  return F;
-}
-
-namespace {
-
-// The pattern and ordering of a simplicial factor (values empty).
-SelectedInverse pattern_of(const cholmod_factor* F) {
-  const int n = static_cast<int>(F->n);
-  const auto* Lp = static_cast<const int*>(F->p);
-  const auto* Li = static_cast<const int*>(F->i);
-  const auto* P = static_cast<const int*>(F->Perm);
-  SelectedInverse z;
-  z.colptr.assign(Lp, Lp + n + 1);
-  z.rowind.assign(Li, Li + Lp[n]);
+  for (int j = 0; j < n; ++j) z.colptr[static_cast<size_t>(j) + 1] += z.colptr[static_cast<size_t>(j)];
+  z.rowind.resize(static_cast<size_t>(z.colptr[static_cast<size_t>(n)]));
+  for (size_t s = 0; s < L_->nsuper; ++s)
+    for (int j = super[s]; j < super[s + 1]; ++j)
+      std::copy(ls + pi[s] + (j - super[s]), ls + pi[s + 1], z.rowind.begin() + z.colptr[static_cast<size_t>(j)]);
   z.perm.resize(static_cast<size_t>(n));
   z.inv_perm.resize(static_cast<size_t>(n));
   for (int k = 0; k < n; ++k) z.perm[static_cast<size_t>(k)] = P ? P[k] : k;
   for (int k = 0; k < n; ++k) z.inv_perm[static_cast<size_t>(z.perm[static_cast<size_t>(k)])] = k;
-  return z;
+  z.values.assign(z.rowind.size(), 0.0);
+  lx_.assign(z.rowind.size(), 0.0);
+  layout_ = true;
 }
 
-}  // namespace
-
-SelectedInverse SparseCholesky::selected_inverse() const {
-  cholmod_factor* F = simplicial_copy("selected inversion");
-  const SelectedInverse p = pattern_of(F);
-  SelectedInverse z;
-  try {
-    z = takahashi(p.colptr, p.rowind, static_cast<const double*>(F->x), p.perm);
-  } catch (...) {
-    cholmod_free_factor(&F, common_.get());
-    throw;
+const SelectedInverse& SparseCholesky::selected_inverse() const {
+  build_layout();
+  if (L_->xtype != CHOLMOD_REAL || !L_->is_ll) throw InternalError("SparseCholesky::selected_inverse: no numeric LLᵀ factor");
+  const auto* super = static_cast<const int*>(L_->super);
+  const auto* pi = static_cast<const int*>(L_->pi);
+  const auto* px = static_cast<const int*>(L_->px);
+  const auto* x = static_cast<const double*>(L_->x);
+  const auto& cp = inverse_.colptr;
+  for (size_t s = 0; s < L_->nsuper; ++s) {
+    const int nsrow = pi[s + 1] - pi[s];
+    for (int j = super[s]; j < super[s + 1]; ++j) {
+      const int t = j - super[s];
+      const double* col = x + px[s] + static_cast<size_t>(t) * static_cast<size_t>(nsrow) + t;
+      std::copy(col, col + (nsrow - t), lx_.begin() + cp[static_cast<size_t>(j)]);
+    }
   }
-  cholmod_free_factor(&F, common_.get());
-  return z;
+  takahashi(inverse_, lx_.data());
+  return inverse_;
 }
 
 SelectedInverse SparseCholesky::factor_pattern() const {
-  cholmod_factor* F = simplicial_copy("factor pattern");
-  SelectedInverse z = pattern_of(F);
-  cholmod_free_factor(&F, common_.get());
+  build_layout();
+  SelectedInverse z = inverse_;
+  z.values.clear();
   return z;
 }
 
@@ -251,18 +269,11 @@ SparseCholesky::SparseCholesky(const SparseCholesky& other)
   }
 }
 
-SelectedInverse takahashi(const std::vector<int>& colptr, const std::vector<int>& rowind, const double* Lx,
-                          const std::vector<int>& perm) {
-  const int n = static_cast<int>(perm.size());
-  SelectedInverse z;
-  z.colptr = colptr;
-  z.rowind = rowind;
-  z.values.assign(rowind.size(), 0.0);
-  z.perm = perm;
-  z.inv_perm.resize(static_cast<size_t>(n));
-  for (int k = 0; k < n; ++k) z.inv_perm[static_cast<size_t>(perm[static_cast<size_t>(k)])] = k;
-  const int* Lp = colptr.data();
-  const int* Li = rowind.data();
+void takahashi(SelectedInverse& z, const double* Lx) {
+  const int n = static_cast<int>(z.perm.size());
+  z.values.resize(z.rowind.size());
+  const int* Lp = z.colptr.data();
+  const int* Li = z.rowind.data();
   // Supernodal Takahashi recurrences. A supernode is a run of columns J
   // sharing the rows I below them (struct(j) = {j} ∪ struct(j + 1)); with
   // the dense blocks L_JJ, L_IJ and Z_II (Z_II lies on the pattern: I is a
@@ -316,7 +327,6 @@ SelectedInverse takahashi(const std::vector<int>& colptr, const std::vector<int>
       for (int a = 0; a < ni; ++a) zv[nj + a - t] = Zij(a, t);
     }
   }
-  return z;
 }
 
 }  // namespace fieldsense::filter::detail

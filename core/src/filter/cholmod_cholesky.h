@@ -32,13 +32,14 @@ struct SelectedInverse {
   std::vector<int> perm, inv_perm;  ///< row k of P A Pᵀ is row perm[k] of A
   /// (A⁻¹)_ij if (i, j) lies on the pattern; NaN otherwise.
   double at(int i, int j) const;
+  /// The index into `values` of (A⁻¹)_ij (either triangle); −1 if off the pattern.
+  int position(int i, int j) const;
 };
 
 /// Takahashi recurrences: Z = (L Lᵀ)⁻¹ on the pattern of a lower-triangular
-/// factor L given column-wise (`colptr`, `rowind`, diagonal first in each
-/// column, values `Lx`), in the ordering `perm`.
-SelectedInverse takahashi(const std::vector<int>& colptr, const std::vector<int>& rowind, const double* Lx,
-                          const std::vector<int>& perm);
+/// factor L given column-wise on z's layout (`z.colptr`, `z.rowind`,
+/// diagonal first in each column, values `Lx`); z.values receives Z.
+void takahashi(SelectedInverse& z, const double* Lx);
 
 class SparseCholesky {
  public:
@@ -56,10 +57,17 @@ class SparseCholesky {
   /// elimination ordering of a chordal pattern, which then has no fill).
   /// Re-done only when the pattern or the ordering changes.
   void analyze(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering = nullptr);
-  /// The factorization of X Xᵀ (X n × m, any pattern) without forming the
-  /// product: CHOLMOD analyzes and factors the Gram matrix itself, from X's
-  /// columns (the product's structural pattern, exact zeros included).
-  void factorize_gram(const Eigen::SparseMatrix<double>& X, const std::string& what);
+  /// The symbolic analysis of X Xᵀ (X n × m, any pattern) without forming
+  /// the product: CHOLMOD orders the Gram matrix from X's columns (its
+  /// structural pattern, exact zeros included), for factorize_analyzed to
+  /// factor a symmetric matrix on that pattern.
+  void analyze_gram(const Eigen::SparseMatrix<double>& X);
+  /// Numeric factorization of the symmetric A (lower triangle, original
+  /// ordering) under the current analysis, with no new analysis and no
+  /// pattern check: A's pattern must lie in the analyzed one (e.g. A is
+  /// X Xᵀ, or a matrix on its pattern, after analyze_gram(X)). Errors as
+  /// factorize's.
+  void factorize_analyzed(const Eigen::SparseMatrix<double>& A, const std::string& what);
   /// Numeric factorization; analyzes first if A's pattern (or the ordering)
   /// differs from the analyzed one. Throws NumericalError naming `what`, the
   /// CHOLMOD status and the column where the matrix is not positive definite.
@@ -74,9 +82,11 @@ class SparseCholesky {
   double log_det() const;
   /// Floating-point operations of the last numeric factorization (CHOLMOD's count).
   double flops() const { return flops_; }
-  /// Z = A⁻¹ on the factor's pattern (Takahashi recurrences on a simplicial
-  /// LLᵀ copy of the factor).
-  SelectedInverse selected_inverse() const;
+  /// Z = A⁻¹ on the factor's pattern (Takahashi recurrences on the
+  /// supernodal factor's columns). The result lives in this object until
+  /// the next factorization or selected_inverse() (its pattern is kept per
+  /// analysis, its buffers reused): not for concurrent calls.
+  const SelectedInverse& selected_inverse() const;
   /// The factor's pattern and ordering only (values empty).
   SelectedInverse factor_pattern() const;
   int rows() const { return n_; }
@@ -89,11 +99,16 @@ class SparseCholesky {
   std::vector<int> ordering_;  // the given ordering analyzed with; empty: CHOLMOD's
   bool gram_ = false;          // the analysis is of X Xᵀ (stype 0) rather than of a lower triangle
   void analyze_as(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering, bool gram);
-  void factorize_as(const Eigen::SparseMatrix<double>& A, const std::string& what, const std::vector<int>* ordering,
-                    bool gram);
+  void numeric(const Eigen::SparseMatrix<double>& A, const std::string& what);
   double flops_ = 0;
-  cholmod_factor* simplicial_copy(const char* what) const;
-  void analyze_gram(cholmod_sparse& s);
+  // The factor's columns as a column-compressed lower triangle (the
+  // supernodes' rows, explicit zeros included), built once per analysis;
+  // the values copied from the supernodes per selected inversion.
+  mutable SelectedInverse inverse_;
+  mutable std::vector<double> lx_;
+  mutable bool layout_ = false;
+  void build_layout() const;
+  void order_gram(cholmod_sparse& s);
 };
 
 /// A non-owning cholmod_sparse view of a compressed Eigen matrix.

@@ -336,7 +336,8 @@ SpMat symmetric_on(const detail::SelectedInverse& F, const std::vector<double>& 
 // B Bᵀ to the clique's entries, one BLAS syrk each, scattered into F's
 // layout (the clique's rows below each of its rows lie in that row's
 // column). Several times faster than the general sparse product.
-SpMat factor_product(const detail::SelectedInverse& F, const std::vector<int>& super, const std::vector<double>& G) {
+std::vector<double> factor_product_on(const detail::SelectedInverse& F, const std::vector<int>& super,
+                                      const std::vector<double>& G) {
   std::vector<double> YF(F.rowind.size(), 0.0);
   Eigen::MatrixXd B, C;
   for (size_t sn = 0; sn + 1 < super.size(); ++sn) {
@@ -363,7 +364,87 @@ SpMat factor_product(const detail::SelectedInverse& F, const std::vector<int>& s
       }
     }
   }
-  return symmetric_on(F, YF);
+  return YF;
+}
+
+SpMat factor_product(const detail::SelectedInverse& F, const std::vector<int>& super, const std::vector<double>& G) {
+  return symmetric_on(F, factor_product_on(F, super, G));
+}
+
+// Position of entry (row, col) in the compressed matrix S; −1 if absent.
+int position_in(const SpMat& S, int row, int col) {
+  const int* first = S.innerIndexPtr() + S.outerIndexPtr()[col];
+  const int* last = S.innerIndexPtr() + S.outerIndexPtr()[col + 1];
+  const int* it = std::lower_bound(first, last, row);
+  return it != last && *it == row ? static_cast<int>(it - S.innerIndexPtr()) : -1;
+}
+
+// The lower triangle of Mᵀ S M (S symmetric, both triangles stored; all in
+// the original ordering), column by column with dense accumulators:
+// t = S M(:,j), then the rows i ≥ j of Mᵀ t. With `build`, `out`'s pattern
+// is made first: the structural pattern of Mᵀ S M with `extra`'s lower
+// triangle added; without, `out` keeps its pattern (from a build with the
+// same patterns of M and S) and its values are overwritten. A few flops per
+// entry of the result — CHOLMOD assembling the Gram matrix X Xᵀ
+// (X = Mᵀ Ĝ) inside its factorization had been 40 % of a prediction at 1k.
+void congruence_lower(const SpMat& M, const SpMat& S, const SpMat* extra, SpMat& out, bool build) {
+  const int n = static_cast<int>(M.rows());
+  const SpMat Mt = M.transpose();  // column a of Mᵀ: row a of M
+  std::vector<std::vector<int>> rows(build ? static_cast<size_t>(n) : 0);
+  // Pass 1 (build): the pattern; pass 2: the values.
+  for (int pass = build ? 1 : 2; pass <= 2; ++pass) {
+    if (pass == 2 && build) {
+      std::vector<int> outer(static_cast<size_t>(n) + 1, 0);
+      for (int j = 0; j < n; ++j) outer[static_cast<size_t>(j) + 1] = outer[static_cast<size_t>(j)] + static_cast<int>(rows[static_cast<size_t>(j)].size());
+      out = SpMat(n, n);
+      out.resizeNonZeros(outer[static_cast<size_t>(n)]);
+      std::copy(outer.begin(), outer.end(), out.outerIndexPtr());
+      for (int j = 0; j < n; ++j) std::copy(rows[static_cast<size_t>(j)].begin(), rows[static_cast<size_t>(j)].end(), out.innerIndexPtr() + outer[static_cast<size_t>(j)]);
+      std::fill(out.valuePtr(), out.valuePtr() + outer[static_cast<size_t>(n)], 0.0);
+      rows.clear();
+    }
+#pragma omp parallel
+    {
+      std::vector<double> tw(static_cast<size_t>(n), 0.0), yw(pass == 2 ? static_cast<size_t>(n) : 0, 0.0);
+      std::vector<int> tmark(static_cast<size_t>(n), -1), ymark(pass == 1 ? static_cast<size_t>(n) : 0, -1), tl;
+#pragma omp for schedule(dynamic, 32)
+      for (int j = 0; j < n; ++j) {
+        tl.clear();
+        for (SpMat::InnerIterator mb(M, j); mb; ++mb)
+          for (SpMat::InnerIterator sa(S, static_cast<int>(mb.row())); sa; ++sa) {
+            const auto a = static_cast<size_t>(sa.row());
+            if (tmark[a] != j) tmark[a] = j, tw[a] = 0.0, tl.push_back(static_cast<int>(a));
+            tw[a] += sa.value() * mb.value();
+          }
+        if (pass == 1) {
+          std::vector<int>& r = rows[static_cast<size_t>(j)];
+          for (int a : tl)
+            for (SpMat::InnerIterator mi(Mt, a); mi; ++mi) {
+              const auto i = static_cast<size_t>(mi.row());
+              if (static_cast<int>(i) >= j && ymark[i] != j) ymark[i] = j, r.push_back(static_cast<int>(i));
+            }
+          if (extra)
+            for (SpMat::InnerIterator e(*extra, j); e; ++e) {
+              const auto i = static_cast<size_t>(e.row());
+              if (static_cast<int>(i) >= j && ymark[i] != j) ymark[i] = j, r.push_back(static_cast<int>(i));
+            }
+          std::sort(r.begin(), r.end());
+          continue;
+        }
+        for (int a : tl) {
+          const double ta = tw[static_cast<size_t>(a)];
+          for (SpMat::InnerIterator mi(Mt, a); mi; ++mi)
+            if (mi.row() >= j) yw[static_cast<size_t>(mi.row())] += mi.value() * ta;
+        }
+        const int* ri = out.innerIndexPtr();
+        double* v = out.valuePtr();
+        for (int p = out.outerIndexPtr()[j]; p < out.outerIndexPtr()[j + 1]; ++p) {
+          v[p] = yw[static_cast<size_t>(ri[p])];
+          yw[static_cast<size_t>(ri[p])] = 0.0;
+        }
+      }
+    }
+  }
 }
 
 // A matrix with A's values on pattern(A) ∪ pattern(P) (explicit zeros elsewhere).
@@ -385,6 +466,13 @@ struct InformationFilter::MaxDetCache {
   std::vector<int> super;
   SpMat Fpattern;                         // F in the original ordering, both triangles
   detail::SparseCholesky chol_y, chol_b;
+  // Ŝ on Fpattern's layout (entry p of F at s_lo[p] and s_up[p]), and
+  // Y_b = Mᵀ Ŝ M's lower triangle on its pattern (with F's), once chol_b
+  // holds the analysis of that pattern (b_analyzed).
+  std::vector<int> s_lo, s_up;
+  SpMat S, Yb;
+  bool b_analyzed = false;
+  std::vector<int> f_in_b;  // entry p of F at f_in_b[p] in the selected inverse of chol_b's factor
   // When g_valid: Y = G Gᵀ on F (the last prediction's output), and P = the
   // covariance on F it was completed from — the max-det completion agrees
   // with it on F, so the entries of Y⁻¹ on F need no selected inversion.
@@ -436,16 +524,21 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
     c.key_outer.assign(M.outerIndexPtr(), M.outerIndexPtr() + M.outerSize() + 1);
     c.key_inner.assign(M.innerIndexPtr(), M.innerIndexPtr() + M.nonZeros());
     // The chordal pattern F: the filled pattern of the k-ring of the model graph.
-    SpMat A = ring_pattern(M, options_.pattern_rings);
-    Eigen::VectorXd deg(n);
-    for (int j = 0; j < n; ++j) deg[j] = static_cast<double>(A.col(j).nonZeros());
-    for (int j = 0; j < n; ++j)  // diagonally dominant: only its factor's pattern matters
-      for (SpMat::InnerIterator it(A, j); it; ++it) it.valueRef() = it.row() == j ? 2.0 * deg[j] : -1.0;
+    const SpMat A = ring_pattern(M, options_.pattern_rings);
     detail::SparseCholesky pattern_chol;
-    pattern_chol.factorize(A, "information filter predict: chordal pattern");
+    pattern_chol.analyze(A);  // the symbolic factor's pattern is all F needs
     c.F = pattern_chol.factor_pattern();
     c.super = supernodes(c.F);
     c.Fpattern = symmetric_on(c.F, std::vector<double>(c.F.rowind.size(), 1.0));
+    c.S = c.Fpattern;
+    c.s_lo.resize(c.F.rowind.size());
+    c.s_up.resize(c.F.rowind.size());
+    for (int j = 0; j < n; ++j)
+      for (int p = c.F.colptr[static_cast<size_t>(j)]; p < c.F.colptr[static_cast<size_t>(j) + 1]; ++p) {
+        const int a = c.F.perm[static_cast<size_t>(c.F.rowind[static_cast<size_t>(p)])], b = c.F.perm[static_cast<size_t>(j)];
+        c.s_lo[static_cast<size_t>(p)] = position_in(c.S, a, b);
+        c.s_up[static_cast<size_t>(p)] = position_in(c.S, b, a);
+      }
     ++summary_.pattern_rebuilds;
     summary_.pattern_seconds += seconds_since(tp);
   }
@@ -474,20 +567,44 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
     gather(c.chol_y.selected_inverse(), QF);
   }
   for (int j = 0; j < n; ++j) QF[static_cast<size_t>(F.colptr[static_cast<size_t>(j)])] += W[F.perm[static_cast<size_t>(j)]];
-  // 2. Ŝ ≈ (P + W)⁻¹: the max-det completion of P + W on F.
-  const SpMat Ghat = factor_matrix(F, maxdet_factor(F, c.super, QF, "information filter predict (P + W)"));
-  // 3. The exact prediction of that Gaussian: Mᵀ Ŝ M = X Xᵀ with X = Mᵀ Ĝ
-  // (Ŝ = Ĝ Ĝᵀ), factored by CHOLMOD as a Gram matrix without forming Ŝ or
-  // the product. Ĝ's pattern is added to X's as explicit zeros, so that
-  // X Xᵀ's pattern holds F (= pattern of Ĝ Ĝᵀ) whatever M's diagonal: the
-  // selected inversion below must cover F.
-  const SpMat X = SpMat(M.transpose()) * Ghat + 0.0 * Ghat;
-  c.chol_b.factorize_gram(X, "information filter predict: factorization of Mᵀ S M");
+  // 2. Ŝ ≈ (P + W)⁻¹: the max-det completion of P + W on F, Ŝ = Ĝ Ĝᵀ.
+  const std::vector<double> ghat = maxdet_factor(F, c.super, QF, "information filter predict (P + W)");
+  {
+    const std::vector<double> SF = factor_product_on(F, c.super, ghat);
+    double* sv = c.S.valuePtr();
+    for (size_t p = 0; p < nnzF; ++p) sv[c.s_lo[p]] = sv[c.s_up[p]] = SF[p];
+  }
+  // 3. The exact prediction of that Gaussian, Y_b = Mᵀ Ŝ M, formed
+  // (congruence_lower) and factored by CHOLMOD. Its ordering is that of the
+  // Gram matrix X Xᵀ, X = Mᵀ Ĝ (COLAMD on X needs no product; analyze_gram),
+  // analyzed once per pattern. Ĝ's pattern is added to X's, and F's to
+  // Y_b's, as explicit zeros, so that the factor holds F whatever M's
+  // diagonal: the selected inversion below must cover F.
+  if (!c.b_analyzed) {
+    const SpMat Ghat = factor_matrix(F, ghat);
+    const SpMat X = SpMat(M.transpose()) * Ghat + 0.0 * Ghat;
+    c.chol_b.analyze_gram(X);
+    congruence_lower(M, c.S, &c.Fpattern, c.Yb, true);
+    c.b_analyzed = true;
+  }
+  congruence_lower(M, c.S, nullptr, c.Yb, false);
+  c.chol_b.factorize_analyzed(c.Yb, "information filter predict: factorization of Mᵀ S M");
   summary_.factor_flops = c.chol_b.flops();
-  const detail::SelectedInverse Pb = c.chol_b.selected_inverse();
+  const detail::SelectedInverse& Pb = c.chol_b.selected_inverse();
   summary_.factor_nonzeros = static_cast<long>(Pb.values.size());
   // 4. Back to F: the max-det completion of the predicted covariance on F.
-  gather(Pb, QF);
+  // (F's entries located once per analysis in Pb's layout.)
+  if (c.f_in_b.empty()) {
+    c.f_in_b.resize(nnzF);
+    for (int j = 0; j < n; ++j)
+      for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p) {
+        const int q = Pb.position(F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])], F.perm[static_cast<size_t>(j)]);
+        if (q < 0) throw InternalError("information filter predict: the factor of Mᵀ S M misses an entry of F");
+        c.f_in_b[static_cast<size_t>(p)] = q;
+      }
+  }
+  QF.resize(nnzF);
+  for (size_t p = 0; p < nnzF; ++p) QF[p] = Pb.values[static_cast<size_t>(c.f_in_b[p])];
   c.G = maxdet_factor(F, c.super, QF, "information filter predict (P⁻)");
   c.P = std::move(QF);
   y_pending_ = true;  // Y = G Gᵀ, formed when asked for (Y())
@@ -507,7 +624,7 @@ void InformationFilter::predict_truncate(const SpMat& M, const Eigen::VectorXd& 
   if (!factor_) factor_ = std::make_unique<Factor>();
   factor_->chol.factorize(A, "information filter predict: factorization of Y + W⁻¹");
   summary_.factor_flops = factor_->chol.flops();
-  const detail::SelectedInverse Z = factor_->chol.selected_inverse();
+  const detail::SelectedInverse& Z = factor_->chol.selected_inverse();
   summary_.factor_nonzeros = static_cast<long>(Z.values.size());
   // S = W⁻¹ − W⁻¹ Z W⁻¹ on the padded pattern (Woodbury).
   SpMat S = Ppad;
@@ -561,7 +678,7 @@ Eigen::VectorXd InformationFilter::marginal_variances() const {
     for (int j = 0; j < size(); ++j) d[F.perm[static_cast<size_t>(j)]] = maxdet_->P[static_cast<size_t>(F.colptr[static_cast<size_t>(j)])];
     return d;
   }
-  const detail::SelectedInverse Z = factor().chol.selected_inverse();
+  const detail::SelectedInverse& Z = factor().chol.selected_inverse();
   Eigen::VectorXd d(size());
   for (int i = 0; i < size(); ++i) d[i] = Z.at(i, i);
   return d;
