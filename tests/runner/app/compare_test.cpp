@@ -74,15 +74,22 @@ TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
     EXPECT_GT(e, 0);
     ext[rows[r][col("policy")]].push_back(e);
   }
-  // compare.md's mean ± std, recomputed.
+  // compare.md's mean ± std, recomputed from compare.csv's (rounded)
+  // values: equal to the table's two decimals, ± one unit of the last
+  // printed digit of either (a string match failed when the recomputed sd
+  // fell on the other side of a rounding boundary: 0.025 → 0.02 vs 0.03).
   std::ifstream md_in(dir / "compare.md");
   const std::string md((std::istreambuf_iterator<char>(md_in)), std::istreambuf_iterator<char>());
   for (const auto& [policy, v] : ext) {
     ASSERT_EQ(v.size(), 2u);
     const double mean = (v[0] + v[1]) / 2, sd = std::abs(v[0] - v[1]) / std::sqrt(2.0);
-    char cell[64];
-    std::snprintf(cell, sizeof cell, "%.2f ± %.2f", mean, sd);
-    EXPECT_NE(md.find("| " + policy + " | 2 | " + cell), std::string::npos) << policy << " " << cell << "\n" << md;
+    const std::string head = "| " + policy + " | 2 | ";
+    const size_t at = md.find(head);
+    ASSERT_NE(at, std::string::npos) << policy << "\n" << md;
+    double md_mean = NAN, md_sd = NAN;
+    ASSERT_EQ(std::sscanf(md.c_str() + at + head.size(), "%lf ± %lf", &md_mean, &md_sd), 2) << md.substr(at, 80);
+    EXPECT_NEAR(md_mean, mean, 0.011) << policy << "\n" << md;
+    EXPECT_NEAR(md_sd, sd, 0.011) << policy << "\n" << md;
   }
   EXPECT_NE(md.find("| max_information | fixed |"), std::string::npos) << md;
 
