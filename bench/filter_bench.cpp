@@ -80,6 +80,32 @@ void BM_SparsePredict(benchmark::State& state) {
   bench::report_peak_rss(state);
 }
 
+// What an exact prediction over `steps` steps at once would cost: the
+// information of x_{k+r} from x_k is M_r = M^r (the r-ring) with the noise
+// Σ_{i<r} M^i W M^iᵀ — sparse, exact (docs/filter.md "Propagating the
+// information less often"). Timed with M^r and a diagonal W of the same
+// size, which has the same cost: Ŝ lives on F either way, and the widened
+// factor of M_rᵀ Ŝ M_r (F grown by 2r rings) is what costs. Per simulated
+// step: this time / steps, against steps = 1.
+void BM_SparsePredictSteps(benchmark::State& state) {
+  set_blas_threads(1);
+  omp_set_num_threads(1);
+  const SpMat M1 = lattice_step(static_cast<int>(state.range(0)), 4);
+  SpMat M = M1;
+  for (int r = 1; r < state.range(1); ++r) M = SpMat(M * M1);
+  const int n = static_cast<int>(M.rows());
+  const Eigen::VectorXd W = Eigen::VectorXd::Constant(n, 10.0 * static_cast<double>(state.range(1))),
+                        x = Eigen::VectorXd::Constant(n, 1000);
+  filter::InformationFilter f;
+  f.add_variables(x, Eigen::VectorXd::Constant(n, 2500));
+  f.predict(M, W, x);  // builds the pattern and the analyses
+  for (auto _ : state) f.predict(M, W, x);
+  state.counters["n"] = n;
+  state.counters["factor_nnz"] = static_cast<double>(f.summary().factor_nonzeros);
+  state.counters["GFLOPs"] = benchmark::Counter(f.summary().factor_flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+  bench::report_peak_rss(state);
+}
+
 // The bunny experiment's state (issue 9): the Stanford bunny scaled to
 // 0.15 m (one Loop subdivision), control points at `spacing_um`
 // (geometry/mesh_part.h: surface skin + interior lattice), M from its heat
@@ -238,6 +264,7 @@ BENCHMARK(BM_SparsePredict)->ArgNames({"n", "layers", "threads"})->Apply([](auto
 BENCHMARK(BM_SparsePredictBunny)->ArgNames({"spacing_um", "threads", "rings"})->Args({5500, 1, 3})->Args({4200, 1, 3})->Args({4200, 2, 3})
     ->Args({5500, 1, 2})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
+BENCHMARK(BM_SparsePredictSteps)->ArgNames({"n", "steps"})->ArgsProduct({{1024, 4096}, {1, 2, 3}})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_SparseUpdateAndQueries)->ArgNames({"n", "layers", "op", "threads"})->Apply([](auto* b) { sparse_sizes(b, true); })
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_SparseAllOps)->ArgNames({"n", "layers"})->Args({65536, 4})->Args({262144, 1})

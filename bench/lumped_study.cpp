@@ -65,6 +65,17 @@ int main(int argc, char** argv) {
   const VectorXd lambda = (M - I).eigenvalues().real();
   std::printf("n = %d, q = %g K²/s, a capture every %g s (%d steps), dt·λ in [%.2g, %.2f]\n", n, q, capture, m,
               lambda.minCoeff(), lambda.maxCoeff());
+  // The reference's predicted σ at every capture (the updates do not
+  // depend on the candidate: the same views for all).
+  std::vector<VectorXd> sigma_ref;
+  {
+    MatrixXd P = 2500 * I;
+    for (int c = 0; c < captures; ++c) {
+      for (int k = 0; k < m; ++k) P = A * (P + W) * A.transpose();
+      sigma_ref.push_back(P.diagonal().cwiseSqrt());
+      update(P, c % 2);
+    }
+  }
   std::printf("%3s  %-12s %22s %20s %16s\n", "r", "noise", "mean |σ/σ_ref − 1|", "max |σ/σ_ref − 1|", "min σ/σ_ref");
   for (int r : {2, 3, 4, 8, m}) {
     if (m % r || r > m) continue;
@@ -74,18 +85,16 @@ int main(int argc, char** argv) {
     const MatrixXd noises[] = {r * W, r * W + 0.5 * r * (r - 1) * (E * W + W * E.transpose()), sum};
     const char* names[] = {"lumped", "first-order", "PSD sum"};
     for (int s = 0; s < 3; ++s) {
-      MatrixXd Pref = 2500 * I, P = Pref;
+      MatrixXd P = 2500 * I;
       double worst_mean = 0, worst_max = 0, min_ratio = 1e300;
       for (int c = 0; c < captures; ++c) {
-        for (int k = 0; k < m; ++k) Pref = A * (Pref + W) * A.transpose();
         for (int k = 0; k < m / r; ++k) P = Ar * (P + noises[s]) * Ar.transpose();
-        const VectorXd ratio = (P.diagonal().array() / Pref.diagonal().array()).sqrt();
+        const VectorXd ratio = P.diagonal().cwiseSqrt().cwiseQuotient(sigma_ref[static_cast<size_t>(c)]);
         if (c >= 5) {
           worst_mean = std::max(worst_mean, (ratio.array() - 1).abs().mean());
           worst_max = std::max(worst_max, (ratio.array() - 1).abs().maxCoeff());
           min_ratio = std::min(min_ratio, ratio.minCoeff());
         }
-        update(Pref, c % 2);
         update(P, c % 2);
       }
       std::printf("%3d  %-12s %21.2f%% %19.2f%% %16.4f\n", r, names[s], 100 * worst_mean, 100 * worst_max, min_ratio);

@@ -584,10 +584,11 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
     const SpMat Ghat = factor_matrix(F, ghat);
     const SpMat X = SpMat(M.transpose()) * Ghat + 0.0 * Ghat;
     c.chol_b.analyze_gram(X);
-    congruence_lower(M, c.S, &c.Fpattern, c.Yb, true);
+    congruence_lower(M, c.S, &c.Fpattern, c.Yb, true);  // pattern and values
     c.b_analyzed = true;
+  } else {
+    congruence_lower(M, c.S, nullptr, c.Yb, false);
   }
-  congruence_lower(M, c.S, nullptr, c.Yb, false);
   c.chol_b.factorize_analyzed(c.Yb, "information filter predict: factorization of Mᵀ S M");
   summary_.factor_flops = c.chol_b.flops();
   const detail::SelectedInverse& Pb = c.chol_b.selected_inverse();
