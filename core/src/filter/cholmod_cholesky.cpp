@@ -228,8 +228,6 @@ void SparseCholesky::build_layout() const {
   z.inv_perm.resize(static_cast<size_t>(n));
   for (int k = 0; k < n; ++k) z.perm[static_cast<size_t>(k)] = P ? P[k] : k;
   for (int k = 0; k < n; ++k) z.inv_perm[static_cast<size_t>(z.perm[static_cast<size_t>(k)])] = k;
-  z.values.assign(z.rowind.size(), 0.0);
-  lx_.assign(z.rowind.size(), 0.0);
   layout_ = true;
 }
 
@@ -241,6 +239,7 @@ const SelectedInverse& SparseCholesky::selected_inverse() const {
   const auto* px = static_cast<const int*>(L_->px);
   const auto* x = static_cast<const double*>(L_->x);
   const auto& cp = inverse_.colptr;
+  lx_.resize(inverse_.rowind.size());
   for (size_t s = 0; s < L_->nsuper; ++s) {
     const int nsrow = pi[s + 1] - pi[s];
     for (int j = super[s]; j < super[s + 1]; ++j) {
@@ -255,8 +254,8 @@ const SelectedInverse& SparseCholesky::selected_inverse() const {
 
 SelectedInverse SparseCholesky::factor_pattern() const {
   build_layout();
-  SelectedInverse z = inverse_;
-  z.values.clear();
+  SelectedInverse z;
+  z.colptr = inverse_.colptr, z.rowind = inverse_.rowind, z.perm = inverse_.perm, z.inv_perm = inverse_.inv_perm;
   return z;
 }
 
