@@ -44,17 +44,22 @@ SparseCholesky::~SparseCholesky() {
   if (L_) cholmod_free_factor(&L_, common_.get());
 }
 
-void SparseCholesky::analyze(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering) {
-  analyze_as(A, ordering, false);
+namespace {
+int stype_of(Triangle t) { return t == Triangle::kUpper ? 1 : -1; }
+}  // namespace
+
+void SparseCholesky::analyze(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering, Triangle triangle) {
+  analyze_as(A, ordering, false, triangle);
 }
 
-void SparseCholesky::analyze_as(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering, bool gram) {
+void SparseCholesky::analyze_as(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering, bool gram,
+                                Triangle triangle) {
   if (!A.isCompressed()) throw InternalError("SparseCholesky::analyze: matrix not compressed");
   if (ordering && static_cast<Eigen::Index>(ordering->size()) != A.rows())
     throw InternalError("SparseCholesky::analyze: the ordering has " + std::to_string(ordering->size()) +
                         " entries for a matrix of " + std::to_string(A.rows()) + " rows");
   if (L_) cholmod_free_factor(&L_, common_.get());
-  cholmod_sparse s = view(A, gram ? 0 : -1);
+  cholmod_sparse s = view(A, gram ? 0 : stype_of(triangle));
   cholmod_common* c = common_.get();
   if (ordering) {
     const int nmethods = c->nmethods, method0 = c->method[0].ordering, postorder = c->postorder;
@@ -78,6 +83,7 @@ void SparseCholesky::analyze_as(const Eigen::SparseMatrix<double>& A, const std:
     throw NumericalError("cholmod_analyze failed with status " + std::to_string(c->status));
   n_ = static_cast<int>(A.rows());
   gram_ = gram;
+  triangle_ = triangle;
   layout_ = false;
   pattern_p_.assign(A.outerIndexPtr(), A.outerIndexPtr() + A.cols() + 1);
   pattern_i_.assign(A.innerIndexPtr(), A.innerIndexPtr() + A.nonZeros());
@@ -112,30 +118,30 @@ void SparseCholesky::order_gram(cholmod_sparse& s) {
   c->method[0].ordering = method0;
 }
 
-void SparseCholesky::analyze_gram(const Eigen::SparseMatrix<double>& X) { analyze_as(X, nullptr, true); }
+void SparseCholesky::analyze_gram(const Eigen::SparseMatrix<double>& X) { analyze_as(X, nullptr, true, Triangle::kLower); }
 
-void SparseCholesky::factorize_analyzed(const Eigen::SparseMatrix<double>& A, const std::string& what) {
+void SparseCholesky::factorize_analyzed(const Eigen::SparseMatrix<double>& A, const std::string& what, Triangle triangle) {
   if (!L_ || A.rows() != n_ || A.cols() != n_)
     throw InternalError("SparseCholesky::factorize_analyzed: no analysis of a " + std::to_string(A.rows()) + " × " +
                         std::to_string(A.cols()) + " matrix");
-  numeric(A, what);
+  numeric(A, what, triangle);
 }
 
 void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& A, const std::string& what,
-                               const std::vector<int>* ordering) {
-  const bool same = L_ && A.rows() == n_ && !gram_ &&
+                               const std::vector<int>* ordering, Triangle triangle) {
+  const bool same = L_ && A.rows() == n_ && !gram_ && triangle == triangle_ &&
                     static_cast<Eigen::Index>(pattern_p_.size()) == A.cols() + 1 &&
                     std::equal(pattern_p_.begin(), pattern_p_.end(), A.outerIndexPtr()) &&
                     static_cast<Eigen::Index>(pattern_i_.size()) == A.nonZeros() &&
                     std::equal(pattern_i_.begin(), pattern_i_.end(), A.innerIndexPtr()) &&
                     (ordering ? *ordering == ordering_ : ordering_.empty());
-  if (!same) analyze_as(A, ordering, false);
-  numeric(A, what);
+  if (!same) analyze_as(A, ordering, false, triangle);
+  numeric(A, what, triangle);
 }
 
-void SparseCholesky::numeric(const Eigen::SparseMatrix<double>& A, const std::string& what) {
+void SparseCholesky::numeric(const Eigen::SparseMatrix<double>& A, const std::string& what, Triangle triangle) {
   if (!A.isCompressed()) throw InternalError("SparseCholesky::factorize: matrix not compressed");
-  cholmod_sparse s = view(A, -1);  // the lower triangle
+  cholmod_sparse s = view(A, stype_of(triangle));
   const int ok = cholmod_factorize(&s, L_, common_.get());
   flops_ = common_.get()->fl;
   const int status = common_.get()->status;
@@ -261,7 +267,7 @@ SelectedInverse SparseCholesky::factor_pattern() const {
 
 SparseCholesky::SparseCholesky(const SparseCholesky& other)
     : n_(other.n_), pattern_p_(other.pattern_p_), pattern_i_(other.pattern_i_), ordering_(other.ordering_),
-      gram_(other.gram_), flops_(other.flops_) {
+      gram_(other.gram_), triangle_(other.triangle_), flops_(other.flops_) {
   if (other.L_) {
     L_ = cholmod_copy_factor(other.L_, common_.get());
     if (!L_) throw NumericalError("cholmod_copy_factor failed with status " + std::to_string(common_.get()->status));

@@ -41,6 +41,12 @@ struct SelectedInverse {
 /// diagonal first in each column, values `Lx`); z.values receives Z.
 void takahashi(SelectedInverse& z, const double* Lx);
 
+/// Which triangle of a symmetric matrix CHOLMOD reads (the other is
+/// ignored). For a matrix with both stored, kUpper saves one of the two
+/// transpositions CHOLMOD's supernodal factorization makes of a permuted
+/// lower triangle (cholmod_factorize: tril(PAP') from triu(A) in one pass).
+enum class Triangle { kLower, kUpper };
+
 class SparseCholesky {
  public:
   SparseCholesky();
@@ -56,23 +62,25 @@ class SparseCholesky {
   /// (row k of the permuted matrix is row ordering[k] of A; e.g. a perfect
   /// elimination ordering of a chordal pattern, which then has no fill).
   /// Re-done only when the pattern or the ordering changes.
-  void analyze(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering = nullptr);
+  void analyze(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering = nullptr,
+               Triangle triangle = Triangle::kLower);
   /// The symbolic analysis of X Xᵀ (X n × m, any pattern) without forming
   /// the product: CHOLMOD orders the Gram matrix from X's columns (its
   /// structural pattern, exact zeros included), for factorize_analyzed to
   /// factor a symmetric matrix on that pattern.
   void analyze_gram(const Eigen::SparseMatrix<double>& X);
-  /// Numeric factorization of the symmetric A (lower triangle, original
+  /// Numeric factorization of the symmetric A (the given triangle, original
   /// ordering) under the current analysis, with no new analysis and no
   /// pattern check: A's pattern must lie in the analyzed one (e.g. A is
   /// X Xᵀ, or a matrix on its pattern, after analyze_gram(X)). Errors as
   /// factorize's.
-  void factorize_analyzed(const Eigen::SparseMatrix<double>& A, const std::string& what);
-  /// Numeric factorization; analyzes first if A's pattern (or the ordering)
-  /// differs from the analyzed one. Throws NumericalError naming `what`, the
+  void factorize_analyzed(const Eigen::SparseMatrix<double>& A, const std::string& what,
+                          Triangle triangle = Triangle::kLower);
+  /// Numeric factorization; analyzes first if A's pattern (or the ordering,
+  /// or the triangle) differs from the analyzed one. Throws NumericalError naming `what`, the
   /// CHOLMOD status and the column where the matrix is not positive definite.
   void factorize(const Eigen::SparseMatrix<double>& A, const std::string& what,
-                 const std::vector<int>* ordering = nullptr);
+                 const std::vector<int>* ordering = nullptr, Triangle triangle = Triangle::kLower);
   Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
   Eigen::MatrixXd solve(const Eigen::MatrixXd& B) const;
   /// The same solve with the caller's cholmod_common: safe from several
@@ -97,9 +105,10 @@ class SparseCholesky {
   int n_ = 0;
   std::vector<int> pattern_p_, pattern_i_;
   std::vector<int> ordering_;  // the given ordering analyzed with; empty: CHOLMOD's
-  bool gram_ = false;          // the analysis is of X Xᵀ (stype 0) rather than of a lower triangle
-  void analyze_as(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering, bool gram);
-  void numeric(const Eigen::SparseMatrix<double>& A, const std::string& what);
+  bool gram_ = false;          // the analysis is of X Xᵀ (stype 0) rather than of a triangle
+  Triangle triangle_ = Triangle::kLower;  // the triangle analyzed (not for a Gram analysis)
+  void analyze_as(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering, bool gram, Triangle triangle);
+  void numeric(const Eigen::SparseMatrix<double>& A, const std::string& what, Triangle triangle);
   double flops_ = 0;
   // The factor's columns as a column-compressed lower triangle (the
   // supernodes' rows, explicit zeros included), built once per analysis;

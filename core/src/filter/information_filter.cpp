@@ -92,14 +92,22 @@ void InformationFilter::add_variables(const Eigen::VectorXd& mean, const Eigen::
                        " and variance " + std::to_string(variance[i]) + "; expected finite values, variance > 0");
   x_.conservativeResize(n + m);
   x_.tail(m) = mean;
-  const SpMat& Y0 = Y();
-  std::vector<Eigen::Triplet<double>> t;
-  t.reserve(static_cast<size_t>(Y0.nonZeros() + m));
-  for (int k = 0; k < Y0.outerSize(); ++k)
-    for (SpMat::InnerIterator it(Y0, k); it; ++it) t.emplace_back(static_cast<int>(it.row()), static_cast<int>(it.col()), it.value());
-  for (Eigen::Index i = 0; i < m; ++i) t.emplace_back(static_cast<int>(n + i), static_cast<int>(n + i), 1.0 / variance[i]);
+  // The new variables are the last columns, each its diagonal entry alone:
+  // Y's compressed arrays with m columns appended.
+  Y();
+  Y_.makeCompressed();
+  const SpMat& Y0 = Y_;
+  const auto nnz0 = static_cast<Eigen::Index>(Y0.outerIndexPtr()[n]);
   SpMat Y(n + m, n + m);
-  Y.setFromTriplets(t.begin(), t.end());
+  Y.resizeNonZeros(nnz0 + m);
+  std::copy(Y0.outerIndexPtr(), Y0.outerIndexPtr() + n + 1, Y.outerIndexPtr());
+  std::copy(Y0.innerIndexPtr(), Y0.innerIndexPtr() + nnz0, Y.innerIndexPtr());
+  std::copy(Y0.valuePtr(), Y0.valuePtr() + nnz0, Y.valuePtr());
+  for (Eigen::Index i = 0; i < m; ++i) {
+    Y.innerIndexPtr()[nnz0 + i] = static_cast<int>(n + i);
+    Y.valuePtr()[nnz0 + i] = 1.0 / variance[i];
+    Y.outerIndexPtr()[n + i + 1] = static_cast<int>(nnz0 + i + 1);
+  }
   Y_ = std::move(Y);
   factor_valid_ = false;
   maxdet_.reset();
@@ -157,7 +165,7 @@ void InformationFilter::remove_variables(const std::vector<int>& indices) {
     if (Ylk.col(c).nonZeros() > 0) border.push_back(c);
   if (!border.empty()) {
     detail::SparseCholesky chol;
-    chol.factorize(Yll, "information filter: marginalization (factor of the removed block)");
+    chol.factorize(Yll, "information filter: marginalization (factor of the removed block)", nullptr, detail::Triangle::kUpper);
     Eigen::MatrixXd B(nl, static_cast<Eigen::Index>(border.size()));
     for (size_t b = 0; b < border.size(); ++b) B.col(static_cast<Eigen::Index>(b)) = Eigen::VectorXd(Ylk.col(border[b]));
     const Eigen::MatrixXd X = chol.solve(B);
@@ -313,21 +321,65 @@ SpMat factor_matrix(const detail::SelectedInverse& F, const std::vector<double>&
   return L;
 }
 
-// The symmetric matrix with values QF on F's layout (QF[p] at entry p, the
-// lower triangle in F's ordering), in the original ordering, both triangles.
-SpMat symmetric_on(const detail::SelectedInverse& F, const std::vector<double>& QF) {
+// F's pattern in the original ordering, both triangles, as a compressed
+// matrix with zero values, and where each entry p of F's layout (the lower
+// triangle in F's ordering) lies in it: at lo[p] and up[p] (the same for a
+// diagonal entry). Two bucket passes, by rows and then by columns, so that
+// each column's rows come out sorted: no search, no triplet sort (a
+// binary search per entry had been 5 % of the default run, whose pattern
+// changes at most steps).
+void symmetric_layout(const detail::SelectedInverse& F, SpMat& S, std::vector<int>& lo, std::vector<int>& up) {
   const int n = static_cast<int>(F.perm.size());
-  std::vector<Eigen::Triplet<double>> t;
-  t.reserve(2 * F.rowind.size());
+  const size_t nnzF = F.rowind.size();
+  std::vector<int> rstart(static_cast<size_t>(n) + 1, 0), outer(static_cast<size_t>(n) + 1, 0);
   for (int j = 0; j < n; ++j)
     for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p) {
       const int a = F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])], b = F.perm[static_cast<size_t>(j)];
-      t.emplace_back(a, b, QF[static_cast<size_t>(p)]);
-      if (a != b) t.emplace_back(b, a, QF[static_cast<size_t>(p)]);
+      ++rstart[static_cast<size_t>(a) + 1], ++outer[static_cast<size_t>(b) + 1];
+      if (a != b) ++rstart[static_cast<size_t>(b) + 1], ++outer[static_cast<size_t>(a) + 1];
     }
-  SpMat S(n, n);
-  S.setFromTriplets(t.begin(), t.end());
-  return S;
+  for (int i = 0; i < n; ++i) {
+    rstart[static_cast<size_t>(i) + 1] += rstart[static_cast<size_t>(i)];
+    outer[static_cast<size_t>(i) + 1] += outer[static_cast<size_t>(i)];
+  }
+  const int total = outer[static_cast<size_t>(n)];
+  // By rows: (column, slot), slot = 2p for (a, b), 2p + 1 for (b, a).
+  std::vector<int> rcol(static_cast<size_t>(total)), rslot(static_cast<size_t>(total)), next(rstart.begin(), rstart.end() - 1);
+  for (int j = 0; j < n; ++j)
+    for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p) {
+      const int a = F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])], b = F.perm[static_cast<size_t>(j)];
+      int q = next[static_cast<size_t>(a)]++;
+      rcol[static_cast<size_t>(q)] = b, rslot[static_cast<size_t>(q)] = 2 * p;
+      if (a != b) {
+        q = next[static_cast<size_t>(b)]++;
+        rcol[static_cast<size_t>(q)] = a, rslot[static_cast<size_t>(q)] = 2 * p + 1;
+      }
+    }
+  S = SpMat(n, n);
+  S.resizeNonZeros(total);
+  std::copy(outer.begin(), outer.end(), S.outerIndexPtr());
+  std::fill(S.valuePtr(), S.valuePtr() + total, 0.0);
+  lo.resize(nnzF);
+  up.resize(nnzF);
+  next.assign(outer.begin(), outer.end() - 1);
+  for (int r = 0; r < n; ++r)
+    for (int e = rstart[static_cast<size_t>(r)]; e < rstart[static_cast<size_t>(r) + 1]; ++e) {
+      const int q = next[static_cast<size_t>(rcol[static_cast<size_t>(e)])]++;
+      S.innerIndexPtr()[q] = r;
+      const int slot = rslot[static_cast<size_t>(e)];
+      if (slot % 2 == 0) {
+        lo[static_cast<size_t>(slot / 2)] = q;
+        if (r == rcol[static_cast<size_t>(e)]) up[static_cast<size_t>(slot / 2)] = q;  // diagonal
+      } else {
+        up[static_cast<size_t>(slot / 2)] = q;
+      }
+    }
+}
+
+// Values QF on F's layout written into S (from symmetric_layout).
+void scatter_symmetric(const std::vector<double>& QF, const std::vector<int>& lo, const std::vector<int>& up, SpMat& S) {
+  double* v = S.valuePtr();
+  for (size_t p = 0; p < QF.size(); ++p) v[lo[p]] = v[up[p]] = QF[p];
 }
 
 // Y = G Gᵀ in the original ordering, both triangles, on F's pattern (the
@@ -367,29 +419,16 @@ std::vector<double> factor_product_on(const detail::SelectedInverse& F, const st
   return YF;
 }
 
-SpMat factor_product(const detail::SelectedInverse& F, const std::vector<int>& super, const std::vector<double>& G) {
-  return symmetric_on(F, factor_product_on(F, super, G));
-}
-
-// Position of entry (row, col) in the compressed matrix S; −1 if absent.
-int position_in(const SpMat& S, int row, int col) {
-  const int* first = S.innerIndexPtr() + S.outerIndexPtr()[col];
-  const int* last = S.innerIndexPtr() + S.outerIndexPtr()[col + 1];
-  const int* it = std::lower_bound(first, last, row);
-  return it != last && *it == row ? static_cast<int>(it - S.innerIndexPtr()) : -1;
-}
-
-// The lower triangle of Mᵀ S M (S symmetric, both triangles stored; all in
+// The upper triangle of Mᵀ S M (S symmetric, both triangles stored; all in
 // the original ordering), column by column with dense accumulators:
-// t = S M(:,j), then the rows i ≥ j of Mᵀ t. With `build`, `out`'s pattern
-// is made first: the structural pattern of Mᵀ S M with `extra`'s lower
+// t = S M(:,j), then the rows i ≤ j of Mᵀ t (Mt = Mᵀ given). With `build`, `out`'s pattern
+// is made first: the structural pattern of Mᵀ S M with `extra`'s upper
 // triangle added; without, `out` keeps its pattern (from a build with the
 // same patterns of M and S) and its values are overwritten. A few flops per
 // entry of the result — CHOLMOD assembling the Gram matrix X Xᵀ
 // (X = Mᵀ Ĝ) inside its factorization had been 40 % of a prediction at 1k.
-void congruence_lower(const SpMat& M, const SpMat& S, const SpMat* extra, SpMat& out, bool build) {
-  const int n = static_cast<int>(M.rows());
-  const SpMat Mt = M.transpose();  // column a of Mᵀ: row a of M
+void congruence_upper(const SpMat& M, const SpMat& Mt, const SpMat& S, const SpMat* extra, SpMat& out, bool build) {
+  const int n = static_cast<int>(M.rows());  // column a of Mt (= Mᵀ): row a of M
   std::vector<std::vector<int>> rows(build ? static_cast<size_t>(n) : 0);
   // Pass 1 (build): the pattern; pass 2: the values.
   for (int pass = build ? 1 : 2; pass <= 2; ++pass) {
@@ -421,12 +460,12 @@ void congruence_lower(const SpMat& M, const SpMat& S, const SpMat* extra, SpMat&
           for (int a : tl)
             for (SpMat::InnerIterator mi(Mt, a); mi; ++mi) {
               const auto i = static_cast<size_t>(mi.row());
-              if (static_cast<int>(i) >= j && ymark[i] != j) ymark[i] = j, r.push_back(static_cast<int>(i));
+              if (static_cast<int>(i) <= j && ymark[i] != j) ymark[i] = j, r.push_back(static_cast<int>(i));
             }
           if (extra)
             for (SpMat::InnerIterator e(*extra, j); e; ++e) {
               const auto i = static_cast<size_t>(e.row());
-              if (static_cast<int>(i) >= j && ymark[i] != j) ymark[i] = j, r.push_back(static_cast<int>(i));
+              if (static_cast<int>(i) <= j && ymark[i] != j) ymark[i] = j, r.push_back(static_cast<int>(i));
             }
           std::sort(r.begin(), r.end());
           continue;
@@ -434,7 +473,7 @@ void congruence_lower(const SpMat& M, const SpMat& S, const SpMat* extra, SpMat&
         for (int a : tl) {
           const double ta = tw[static_cast<size_t>(a)];
           for (SpMat::InnerIterator mi(Mt, a); mi; ++mi)
-            if (mi.row() >= j) yw[static_cast<size_t>(mi.row())] += mi.value() * ta;
+            if (mi.row() <= j) yw[static_cast<size_t>(mi.row())] += mi.value() * ta;
         }
         const int* ri = out.innerIndexPtr();
         double* v = out.valuePtr();
@@ -445,6 +484,41 @@ void congruence_lower(const SpMat& M, const SpMat& S, const SpMat* extra, SpMat&
       }
     }
   }
+}
+
+// Where each entry p of F's layout lies in Z's layout (both lower
+// triangles, each in its own ordering): F's entries bucketed by Z's
+// column, each column of Z scattered once — no search per entry.
+std::vector<int> positions_in(const detail::SelectedInverse& Z, const detail::SelectedInverse& F, const std::string& what) {
+  const int n = static_cast<int>(F.perm.size());
+  const size_t nnzF = F.rowind.size();
+  std::vector<int> start(static_cast<size_t>(n) + 1, 0), zrow(nnzF), slot(nnzF), out(nnzF, -1);
+  const auto in_z = [&](int j, int p) {
+    const int a = Z.inv_perm[static_cast<size_t>(F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])])];
+    const int b = Z.inv_perm[static_cast<size_t>(F.perm[static_cast<size_t>(j)])];
+    return std::pair<int, int>(std::max(a, b), std::min(a, b));  // (row, column) of the lower triangle
+  };
+  for (int j = 0; j < n; ++j)
+    for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p) ++start[static_cast<size_t>(in_z(j, p).second) + 1];
+  for (int i = 0; i < n; ++i) start[static_cast<size_t>(i) + 1] += start[static_cast<size_t>(i)];
+  std::vector<int> next(start.begin(), start.end() - 1), where(static_cast<size_t>(n), -1);
+  for (int j = 0; j < n; ++j)
+    for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p) {
+      const auto [r, col] = in_z(j, p);
+      const int e = next[static_cast<size_t>(col)]++;
+      zrow[static_cast<size_t>(e)] = r, slot[static_cast<size_t>(e)] = p;
+    }
+  for (int col = 0; col < n; ++col) {
+    const int q0 = Z.colptr[static_cast<size_t>(col)], q1 = Z.colptr[static_cast<size_t>(col) + 1];
+    for (int q = q0; q < q1; ++q) where[static_cast<size_t>(Z.rowind[static_cast<size_t>(q)])] = q;
+    for (int e = start[static_cast<size_t>(col)]; e < start[static_cast<size_t>(col) + 1]; ++e) {
+      const int q = where[static_cast<size_t>(zrow[static_cast<size_t>(e)])];
+      if (q < 0) throw InternalError(what + " misses an entry of F");
+      out[static_cast<size_t>(slot[static_cast<size_t>(e)])] = q;
+    }
+    for (int q = q0; q < q1; ++q) where[static_cast<size_t>(Z.rowind[static_cast<size_t>(q)])] = -1;
+  }
+  return out;
 }
 
 // A matrix with A's values on pattern(A) ∪ pattern(P) (explicit zeros elsewhere).
@@ -466,8 +540,12 @@ struct InformationFilter::MaxDetCache {
   std::vector<int> super;
   SpMat Fpattern;                         // F in the original ordering, both triangles
   detail::SparseCholesky chol_y, chol_b;
+  // Mᵀ on its own layout, its values gathered from M's (entry q = M's entry
+  // mt_src[q]): no transposition per prediction.
+  SpMat Mt;
+  std::vector<int> mt_src;
   // Ŝ on Fpattern's layout (entry p of F at s_lo[p] and s_up[p]), and
-  // Y_b = Mᵀ Ŝ M's lower triangle on its pattern (with F's), once chol_b
+  // Y_b = Mᵀ Ŝ M's upper triangle on its pattern (with F's), once chol_b
   // holds the analysis of that pattern (b_analyzed).
   std::vector<int> s_lo, s_up;
   SpMat S, Yb;
@@ -496,7 +574,7 @@ const InformationFilter::Factor& InformationFilter::factor() const {
     // 1.6 M, 1.0 GFLOP with CHOLMOD's own ordering).
     const std::vector<int>* ordering =
         maxdet_ && static_cast<int>(maxdet_->F.perm.size()) == size() ? &maxdet_->F.perm : nullptr;
-    factor_->chol.factorize(Y(), "information filter: factorization of Y", ordering);
+    factor_->chol.factorize(Y(), "information filter: factorization of Y", ordering, detail::Triangle::kUpper);
     factor_valid_ = true;
   }
   return *factor_;
@@ -509,7 +587,9 @@ const SpMat& InformationFilter::Y() const {
     // build ran these small syrks on a team whose barriers took 14 % of the
     // default run's CPU time.
     const fieldsense::detail::ThreadScope threads(size() < fieldsense::detail::kSerialBelow);
-    Y_ = factor_product(maxdet_->F, maxdet_->super, maxdet_->G);
+    const auto& c = *maxdet_;
+    Y_ = c.S;  // F's layout, both triangles; every value overwritten
+    scatter_symmetric(factor_product_on(c.F, c.super, c.G), c.s_lo, c.s_up, Y_);
     y_pending_ = false;
   }
   return Y_;
@@ -529,16 +609,15 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
     pattern_chol.analyze(A);  // the symbolic factor's pattern is all F needs
     c.F = pattern_chol.factor_pattern();
     c.super = supernodes(c.F);
-    c.Fpattern = symmetric_on(c.F, std::vector<double>(c.F.rowind.size(), 1.0));
-    c.S = c.Fpattern;
-    c.s_lo.resize(c.F.rowind.size());
-    c.s_up.resize(c.F.rowind.size());
-    for (int j = 0; j < n; ++j)
-      for (int p = c.F.colptr[static_cast<size_t>(j)]; p < c.F.colptr[static_cast<size_t>(j) + 1]; ++p) {
-        const int a = c.F.perm[static_cast<size_t>(c.F.rowind[static_cast<size_t>(p)])], b = c.F.perm[static_cast<size_t>(j)];
-        c.s_lo[static_cast<size_t>(p)] = position_in(c.S, a, b);
-        c.s_up[static_cast<size_t>(p)] = position_in(c.S, b, a);
-      }
+    symmetric_layout(c.F, c.S, c.s_lo, c.s_up);
+    c.Fpattern = c.S;
+    {
+      SpMat Mi = M;  // values: their own positions (exact in a double)
+      for (Eigen::Index q = 0; q < Mi.nonZeros(); ++q) Mi.valuePtr()[q] = static_cast<double>(q);
+      c.Mt = Mi.transpose();
+      c.mt_src.resize(static_cast<size_t>(c.Mt.nonZeros()));
+      for (Eigen::Index q = 0; q < c.Mt.nonZeros(); ++q) c.mt_src[static_cast<size_t>(q)] = static_cast<int>(c.Mt.valuePtr()[q]);
+    }
     ++summary_.pattern_rebuilds;
     summary_.pattern_seconds += seconds_since(tp);
   }
@@ -563,7 +642,8 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
   if (c.g_valid) {
     QF = c.P;
   } else {
-    c.chol_y.factorize(padded(Y(), c.Fpattern), "information filter predict: factorization of Y", &c.F.perm);
+    c.chol_y.factorize(padded(Y(), c.Fpattern), "information filter predict: factorization of Y", &c.F.perm,
+                       detail::Triangle::kUpper);
     gather(c.chol_y.selected_inverse(), QF);
   }
   for (int j = 0; j < n; ++j) QF[static_cast<size_t>(F.colptr[static_cast<size_t>(j)])] += W[F.perm[static_cast<size_t>(j)]];
@@ -571,39 +651,33 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
   const std::vector<double> ghat = maxdet_factor(F, c.super, QF, "information filter predict (P + W)");
   {
     const std::vector<double> SF = factor_product_on(F, c.super, ghat);
-    double* sv = c.S.valuePtr();
-    for (size_t p = 0; p < nnzF; ++p) sv[c.s_lo[p]] = sv[c.s_up[p]] = SF[p];
+    scatter_symmetric(SF, c.s_lo, c.s_up, c.S);
   }
+  for (size_t q = 0; q < c.mt_src.size(); ++q) c.Mt.valuePtr()[q] = M.valuePtr()[c.mt_src[q]];
   // 3. The exact prediction of that Gaussian, Y_b = Mᵀ Ŝ M, formed
-  // (congruence_lower) and factored by CHOLMOD. Its ordering is that of the
-  // Gram matrix X Xᵀ, X = Mᵀ Ĝ (COLAMD on X needs no product; analyze_gram),
+  // (congruence_upper: the upper triangle, which CHOLMOD permutes in one
+  // transposition, the lower in two) and factored by CHOLMOD. Its ordering
+  // is that of the Gram matrix X Xᵀ, X = Mᵀ Ĝ (COLAMD on X needs no
+  // product; analyze_gram),
   // analyzed once per pattern. Ĝ's pattern is added to X's, and F's to
   // Y_b's, as explicit zeros, so that the factor holds F whatever M's
   // diagonal: the selected inversion below must cover F.
   if (!c.b_analyzed) {
     const SpMat Ghat = factor_matrix(F, ghat);
-    const SpMat X = SpMat(M.transpose()) * Ghat + 0.0 * Ghat;
+    const SpMat X = c.Mt * Ghat + 0.0 * Ghat;
     c.chol_b.analyze_gram(X);
-    congruence_lower(M, c.S, &c.Fpattern, c.Yb, true);  // pattern and values
+    congruence_upper(M, c.Mt, c.S, &c.Fpattern, c.Yb, true);  // pattern and values
     c.b_analyzed = true;
   } else {
-    congruence_lower(M, c.S, nullptr, c.Yb, false);
+    congruence_upper(M, c.Mt, c.S, nullptr, c.Yb, false);
   }
-  c.chol_b.factorize_analyzed(c.Yb, "information filter predict: factorization of Mᵀ S M");
+  c.chol_b.factorize_analyzed(c.Yb, "information filter predict: factorization of Mᵀ S M", detail::Triangle::kUpper);
   summary_.factor_flops = c.chol_b.flops();
   const detail::SelectedInverse& Pb = c.chol_b.selected_inverse();
   summary_.factor_nonzeros = static_cast<long>(Pb.values.size());
   // 4. Back to F: the max-det completion of the predicted covariance on F.
   // (F's entries located once per analysis in Pb's layout.)
-  if (c.f_in_b.empty()) {
-    c.f_in_b.resize(nnzF);
-    for (int j = 0; j < n; ++j)
-      for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p) {
-        const int q = Pb.position(F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])], F.perm[static_cast<size_t>(j)]);
-        if (q < 0) throw InternalError("information filter predict: the factor of Mᵀ S M misses an entry of F");
-        c.f_in_b[static_cast<size_t>(p)] = q;
-      }
-  }
+  if (c.f_in_b.empty()) c.f_in_b = positions_in(Pb, F, "information filter predict: the factor of Mᵀ S M");
   QF.resize(nnzF);
   for (size_t p = 0; p < nnzF; ++p) QF[p] = Pb.values[static_cast<size_t>(c.f_in_b[p])];
   c.G = maxdet_factor(F, c.super, QF, "information filter predict (P⁻)");
@@ -623,7 +697,7 @@ void InformationFilter::predict_truncate(const SpMat& M, const Eigen::VectorXd& 
   SpMat A = Y() + SpMat(Winv.asDiagonal()) + 0.0 * Ppad;
   A.makeCompressed();
   if (!factor_) factor_ = std::make_unique<Factor>();
-  factor_->chol.factorize(A, "information filter predict: factorization of Y + W⁻¹");
+  factor_->chol.factorize(A, "information filter predict: factorization of Y + W⁻¹", nullptr, detail::Triangle::kUpper);
   summary_.factor_flops = factor_->chol.flops();
   const detail::SelectedInverse& Z = factor_->chol.selected_inverse();
   summary_.factor_nonzeros = static_cast<long>(Z.values.size());
