@@ -62,8 +62,12 @@ void BM_RunSmall(benchmark::State& state) {
 BENCHMARK(BM_RunSmall)->ArgNames({"sim_s", "threads"})->ArgsProduct({{15, 60}, {1, 2}})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
+// sim_s 0: the whole run (573 simulated s, to the tool path's end). The first
+// 120 s hold at most 2.4 layers (≤ 1,148 points), the rest 4 active layers
+// (1,400–1,750 points): the whole run's factor is the one the issue means.
 void BM_RunDefault(benchmark::State& state) { run_loop(state, "", {}, true); }
-BENCHMARK(BM_RunDefault)->ArgNames({"sim_s", "threads"})->Args({120, 2})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
+BENCHMARK(BM_RunDefault)->ArgNames({"sim_s", "threads"})->Args({120, 2})->Args({0, 2})
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
 }  // namespace
 

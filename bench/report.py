@@ -370,12 +370,15 @@ def main():
                "≤ 0.1 s at 10k" if n >= 9000 else "wall time (no goal at this size)", f"≥ {per_s:,.0f} s (predictions alone)",
                False if n >= 9000 else None,
                "filter_bench SparsePredictBunny: one prediction × 1/dt; the updates come on top")
-    rd = find(rows, "RunDefault")
+    # The whole run (sim_s 0) is the figure; the first 120 s (≤ 2.4
+    # layers in the state) are faster than the rest.
+    rd = find(rows, "RunDefault", sim_s=0) or find(rows, "RunDefault")
     rd_any = next((r for r in rows if r.family == "RunDefault"), None)
     if rd:
         f = rd.counter("real_time_factor")
+        span = "the whole run" if rd.params["sim_s"] == 0 else f"first {rd.params['sim_s']} s"
         target("default `fieldsense run`, real-time factor", "≥ 20×", f"{f:.2f}×", f >= 20,
-               f"loop_bench RunDefault: first {rd.params['sim_s']} s, {rd.params['threads']} threads")
+               f"loop_bench RunDefault: {span}, {rd.params['threads']} threads")
     else:
         target("default `fieldsense run`, real-time factor", "≥ 20×", "–", None,
                rd_any.error if rd_any and rd_any.error else "full mode only")
