@@ -3,9 +3,16 @@
 find_package(GTest REQUIRED CONFIG)
 include(GoogleTest)
 
-# fieldsense_add_test(<name> SOURCES ... LIBS ... [LOCK resource])
+# fieldsense_add_test(<name> SOURCES ... LIBS ... [LOCK resource] [THREADS n])
+# THREADS: OpenMP threads per test process (default 2). ctest runs two
+# tests at once on this 2-core machine; a 2-thread team beside another busy
+# test stalls at every barrier (SimulateCommand.ResumeEqualsAnUninterruptedRun:
+# 9.6 s alone, 31 s beside a busy core with 2 threads, 17 s with 1).
 function(fieldsense_add_test name)
-  cmake_parse_arguments(ARG "" "LOCK" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "" "LOCK;THREADS" "SOURCES;LIBS" ${ARGN})
+  if(NOT ARG_THREADS)
+    set(ARG_THREADS 2)
+  endif()
   add_executable(${name} ${ARG_SOURCES})
   fieldsense_target_flags(${name})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
@@ -20,7 +27,7 @@ function(fieldsense_add_test name)
     target_compile_definitions(${name} PRIVATE FIELDSENSE_TRUTH_CACHE="${PROJECT_BINARY_DIR}/bench_cache")
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" ${lock})
+    PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=${ARG_THREADS}" ${lock})
 endfunction()
 
 fieldsense_add_test(core_foundation_test
@@ -67,9 +74,11 @@ if(FIELDSENSE_BUILD_RUNNER)
     SOURCES runner/experiment/scenario_config_test.cpp runner/io/vtk_writer_test.cpp
     LIBS fieldsense::runner)
 
+  # The simulator's small grids: one thread each (no test here is about threads).
   fieldsense_add_test(runner_process_test
     SOURCES runner/process/voxel_simulator_test.cpp runner/process/ground_truth_test.cpp runner/process/vtk_import_test.cpp
-    LIBS fieldsense::runner HDF5::HDF5 ZLIB::ZLIB)
+    LIBS fieldsense::runner HDF5::HDF5 ZLIB::ZLIB
+    THREADS 1)
   target_include_directories(runner_process_test PRIVATE ${PROJECT_SOURCE_DIR}/bench)  # support/linear_table.h
 
   fieldsense_add_test(runner_robot_test
