@@ -421,9 +421,9 @@ std::vector<double> factor_product_on(const detail::SelectedInverse& F, const st
 
 // The upper triangle of Mᵀ S M (S symmetric, both triangles stored; all in
 // the original ordering), column by column with dense accumulators:
-// t = S M(:,j), then the rows i ≤ j of Mᵀ t (Mt = Mᵀ given). With `build`, `out`'s pattern
-// is made first: the structural pattern of Mᵀ S M with `extra`'s upper
-// triangle added; without, `out` keeps its pattern (from a build with the
+// t = S M(:,j), then the rows i ≤ j of Mᵀ t (Mt = Mᵀ given). With
+// `build`, `out`'s pattern is made first: the structural pattern of
+// Mᵀ S M with `extra`'s upper triangle added; without, `out` keeps its pattern (from a build with the
 // same patterns of M and S) and its values are overwritten. A few flops per
 // entry of the result — CHOLMOD assembling the Gram matrix X Xᵀ
 // (X = Mᵀ Ĝ) inside its factorization had been 40 % of a prediction at 1k.
@@ -538,13 +538,14 @@ struct InformationFilter::MaxDetCache {
   std::vector<int> key_outer, key_inner;  // M's pattern
   detail::SelectedInverse F;              // pattern and ordering (values unused)
   std::vector<int> super;
-  SpMat Fpattern;                         // F in the original ordering, both triangles
   detail::SparseCholesky chol_y, chol_b;
   // Mᵀ on its own layout, its values gathered from M's (entry q = M's entry
   // mt_src[q]): no transposition per prediction.
   SpMat Mt;
   std::vector<int> mt_src;
-  // Ŝ on Fpattern's layout (entry p of F at s_lo[p] and s_up[p]), and
+  // Ŝ on F's pattern in the original ordering, both triangles (entry p of
+  // F at s_lo[p] and s_up[p]; the pattern also serves as F's wherever only
+  // F's structure is wanted), and
   // Y_b = Mᵀ Ŝ M's upper triangle on its pattern (with F's), once chol_b
   // holds the analysis of that pattern (b_analyzed).
   std::vector<int> s_lo, s_up;
@@ -610,7 +611,6 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
     c.F = pattern_chol.factor_pattern();
     c.super = supernodes(c.F);
     symmetric_layout(c.F, c.S, c.s_lo, c.s_up);
-    c.Fpattern = c.S;
     {
       SpMat Mi = M;  // values: their own positions (exact in a double)
       for (Eigen::Index q = 0; q < Mi.nonZeros(); ++q) Mi.valuePtr()[q] = static_cast<double>(q);
@@ -642,7 +642,7 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
   if (c.g_valid) {
     QF = c.P;
   } else {
-    c.chol_y.factorize(padded(Y(), c.Fpattern), "information filter predict: factorization of Y", &c.F.perm,
+    c.chol_y.factorize(padded(Y(), c.S), "information filter predict: factorization of Y", &c.F.perm,
                        detail::Triangle::kUpper);
     gather(c.chol_y.selected_inverse(), QF);
   }
@@ -666,7 +666,7 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
     const SpMat Ghat = factor_matrix(F, ghat);
     const SpMat X = c.Mt * Ghat + 0.0 * Ghat;
     c.chol_b.analyze_gram(X);
-    congruence_upper(M, c.Mt, c.S, &c.Fpattern, c.Yb, true);  // pattern and values
+    congruence_upper(M, c.Mt, c.S, &c.S, c.Yb, true);  // pattern and values
     c.b_analyzed = true;
   } else {
     congruence_upper(M, c.Mt, c.S, nullptr, c.Yb, false);
