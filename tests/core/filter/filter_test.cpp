@@ -14,6 +14,7 @@
 #include "fieldsense/geometry/neighbour_graph.h"
 #include "fieldsense/model/thermal_network.h"
 #include "filter/cholmod_cholesky.h"
+#include "thread_scope.h"
 
 namespace fieldsense::filter {
 namespace {
@@ -388,6 +389,35 @@ TEST(InformationFilter, MaxDetPredictionTracksTheExactFilter) {
   EXPECT_LE(m.mean_rel, 0.01);
   EXPECT_LE(m.max_rel, 0.05);
   EXPECT_GE(m.min_ratio, 0.98);
+}
+
+// The serial scope must hold regions with their own num_threads clause
+// (CHOLMOD's supernodal loops ask for 4) to one thread, and put the
+// caller's settings back. Reference: omp_get_num_threads() in the region.
+TEST(ThreadScope, SerialScopeHoldsNumThreadsClausesToOneThread) {
+  const auto team = [] {
+    int n = 0;
+#pragma omp parallel num_threads(3)
+    {
+#pragma omp single
+      n = omp_get_num_threads();
+    }
+    return n;
+  };
+  const int threads = omp_get_max_threads(), levels = omp_get_max_active_levels();
+  ASSERT_EQ(team(), 3);  // the clause wins over OMP_NUM_THREADS outside a scope
+  {
+    const fieldsense::detail::ThreadScope serial(true);
+    EXPECT_EQ(team(), 1);
+    EXPECT_EQ(omp_get_max_threads(), 1);
+  }
+  EXPECT_EQ(team(), 3);
+  EXPECT_EQ(omp_get_max_threads(), threads);
+  EXPECT_EQ(omp_get_max_active_levels(), levels);
+  {
+    const fieldsense::detail::ThreadScope parallel(false);
+    EXPECT_EQ(team(), 3);
+  }
 }
 
 }  // namespace
