@@ -35,6 +35,7 @@ model:
   heat_input_efficiency: 0.0   # torch power into the model (0: none)
   heat_input_radius: 0.003     # m
   radiation: true
+  entering: bead               # bead | deposition: when a point enters the state
   cvode:
     relative_tolerance: 0.0001
     absolute_tolerance: 0.01   # K

@@ -56,15 +56,24 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
     Eigen::VectorXd entering_truth = s.entering_mean;
     for (Eigen::Index i = 0; i < entering_truth.size(); ++i) entering_truth[i] += std::sqrt(s.entering_var[i]) * normal(rng);
     truth = append(remove_entries(truth, s.leaving), entering_truth);
+    // Points held in the state before they were laid, laid now: a fresh
+    // draw from their prior (model.entering = bead).
+    for (size_t a = 0; a < s.reset.size(); ++a) {
+      const auto ea = static_cast<Eigen::Index>(a);
+      nominal[s.reset[a]] = s.reset_mean[ea];
+      truth[s.reset[a]] = s.reset_mean[ea] + std::sqrt(s.reset_var[ea]) * normal(rng);
+    }
     const auto t0 = Clock::now();
     sparse.remove_variables(s.leaving);
     sparse.add_variables(s.entering_mean, s.entering_var);
+    sparse.reset_variables(s.reset, s.reset_mean, s.reset_var);
     const double ts = since(t0);
     double td = 0;
     if (o.run_dense) {
       const auto t1 = Clock::now();
       dense.remove_variables(s.leaving);
       dense.add_variables(s.entering_mean, s.entering_var);
+      dense.reset_variables(s.reset, s.reset_mean, s.reset_var);
       td = since(t1);
     }
     const int n = static_cast<int>(nominal.size());
@@ -95,17 +104,32 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
       // The view: the exterior point the reference is least sure of (the
       // paper's max-uncertainty rule); every exterior point within the
       // view radius of it is observed.
+      // Only laid points count: with model.entering = bead the state also
+      // holds points of the current bead not laid yet (uncoupled, in both
+      // filters alike), left out of the view and of every comparison.
       const std::vector<int>& ids = model.active();
+      std::vector<int> laid;
+      for (int i = 0; i < n; ++i)
+        if (part->deposited(ids[static_cast<size_t>(i)], t)) laid.push_back(i);
+      const auto on_laid = [&](const Eigen::VectorXd& v) {
+        Eigen::VectorXd out(static_cast<Eigen::Index>(laid.size()));
+        for (size_t a = 0; a < laid.size(); ++a) out[static_cast<Eigen::Index>(a)] = v[laid[a]];
+        return out;
+      };
+      const auto exterior = [&](int i) {
+        const int id = ids[static_cast<size_t>(i)];
+        return part->deposited(id, t) && part->exterior(id, t);
+      };
       const Eigen::VectorXd var = o.run_dense ? dense.marginal_variances() : sparse.marginal_variances();
       int target = -1;
       for (int i = 0; i < n; ++i)
-        if (part->exterior(ids[static_cast<size_t>(i)], t) && (target < 0 || var[i] > var[target])) target = i;
+        if (exterior(i) && (target < 0 || var[i] > var[target])) target = i;
       std::vector<Eigen::Triplet<double>> c;
       if (target >= 0) {
         const Eigen::Vector3d pt = part->points.p_WP.row(ids[static_cast<size_t>(target)]).transpose();
         for (int i = 0; i < n; ++i) {
           const int id = ids[static_cast<size_t>(i)];
-          if (part->exterior(id, t) && (part->points.p_WP.row(id).transpose() - pt).norm() <= o.view_radius)
+          if (exterior(i) && (part->points.p_WP.row(id).transpose() - pt).norm() <= o.view_radius)
             c.emplace_back(static_cast<int>(c.size()), i, 1.0);
         }
       }
@@ -121,22 +145,31 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
       r.sparse_seconds += tsu;
       CycleRecord rec;
       rec.time = t;
-      rec.n = n;
+      const int nl = static_cast<int>(laid.size());
+      rec.n = nl;
       rec.observed = static_cast<int>(C.rows());
-      rec.nees_sparse = sparse.nees(truth);
-      rec.nees_lo = filter::chi_squared_quantile(n, 0.025);
-      rec.nees_hi = filter::chi_squared_quantile(n, 0.975);
+      // The NEES over the laid points: the points held for later are
+      // independent of them in both filters, so the full NEES with their
+      // truth set to the filter's mean is the laid points' own.
+      const auto laid_truth = [&](const filter::Filter& f) {
+        Eigen::VectorXd x = f.mean();
+        for (int i : laid) x[i] = truth[i];
+        return x;
+      };
+      rec.nees_sparse = sparse.nees(laid_truth(sparse));
+      rec.nees_lo = filter::chi_squared_quantile(nl, 0.025);
+      rec.nees_hi = filter::chi_squared_quantile(nl, 0.975);
       if (o.run_dense) {
         const auto t5 = Clock::now();
         dense.update(C, V, z);
         td += since(t5);
-        const Eigen::VectorXd ss = sparse.marginal_variances().cwiseSqrt(), se = dense.marginal_variances().cwiseSqrt();
+        const Eigen::VectorXd ss = on_laid(sparse.marginal_variances()).cwiseSqrt(), se = on_laid(dense.marginal_variances()).cwiseSqrt();
         const Eigen::ArrayXd ratio = ss.array() / se.array();
         rec.mean_rel = (ratio - 1).abs().mean();
         rec.max_rel = (ratio - 1).abs().maxCoeff();
         rec.min_ratio = ratio.minCoeff();
-        rec.mean_err = ((sparse.mean() - dense.mean()).array().abs() / se.array()).mean();
-        rec.nees_dense = dense.nees(truth);
+        rec.mean_err = ((on_laid(sparse.mean()) - on_laid(dense.mean())).array().abs() / se.array()).mean();
+        rec.nees_dense = dense.nees(laid_truth(dense));
         r.worst_mean_rel = std::max(r.worst_mean_rel, rec.mean_rel);
         r.worst_max_rel = std::max(r.worst_max_rel, rec.max_rel);
         r.worst_min_ratio = std::min(r.worst_min_ratio, rec.min_ratio);

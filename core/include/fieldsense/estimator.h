@@ -9,7 +9,8 @@ namespace fieldsense {
 
 /// Applies a model step to the belief in the order ModelStep documents:
 /// marginalize the leaving points, append the entering ones with their
-/// priors, then predict through M with noise W to the model's mean.
+/// priors, reset the points laid in the step to theirs, then predict
+/// through M with noise W to the model's mean.
 void apply_step(filter::Filter& belief, const model::ModelStep& step);
 
 }  // namespace fieldsense

@@ -1,5 +1,6 @@
 #include <Eigen/Cholesky>
 #include <Eigen/SparseLU>
+#include <algorithm>
 #include <cmath>
 
 #include "fieldsense/error.h"
@@ -64,6 +65,35 @@ void DenseKalmanFilter::restore(const Eigen::VectorXd& mean, const Eigen::Matrix
   if (!mean.allFinite() || !P.allFinite()) throw InputError("DenseKalmanFilter::restore: the mean or P is not finite");
   x_ = mean;
   P_ = P;
+}
+
+void check_reset(const std::vector<int>& indices, const Eigen::VectorXd& mean, const Eigen::VectorXd& variance, int n) {
+  if (mean.size() != static_cast<Eigen::Index>(indices.size()) || variance.size() != mean.size())
+    throw InputError("reset_variables: " + std::to_string(indices.size()) + " indices, " + std::to_string(mean.size()) + " means, " +
+                     std::to_string(variance.size()) + " variances; expected one mean and one variance per index");
+  std::vector<char> seen(static_cast<size_t>(std::max(n, 0)), 0);
+  for (size_t a = 0; a < indices.size(); ++a) {
+    const int i = indices[a];
+    const auto ea = static_cast<Eigen::Index>(a);
+    if (i < 0 || i >= n)
+      throw InputError("reset_variables: index " + std::to_string(i) + " (entry " + std::to_string(a) + ") outside the state of " +
+                       std::to_string(n));
+    if (seen[static_cast<size_t>(i)]++) throw InputError("reset_variables: index " + std::to_string(i) + " given twice");
+    if (!std::isfinite(mean[ea]) || !(std::isfinite(variance[ea]) && variance[ea] > 0))
+      throw InputError("reset_variables: variable " + std::to_string(i) + " has mean " + std::to_string(mean[ea]) + " and variance " +
+                       std::to_string(variance[ea]) + "; expected finite values, variance > 0");
+  }
+}
+
+void DenseKalmanFilter::reset_variables(const std::vector<int>& indices, const Eigen::VectorXd& mean, const Eigen::VectorXd& variance) {
+  check_reset(indices, mean, variance, size());
+  for (size_t a = 0; a < indices.size(); ++a) {
+    const int i = indices[a];
+    P_.row(i).setZero();
+    P_.col(i).setZero();
+    P_(i, i) = variance[static_cast<Eigen::Index>(a)];
+    x_[i] = mean[static_cast<Eigen::Index>(a)];
+  }
 }
 
 void DenseKalmanFilter::add_variables(const Eigen::VectorXd& mean, const Eigen::VectorXd& variance) {

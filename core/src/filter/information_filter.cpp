@@ -728,6 +728,81 @@ void InformationFilter::predict_truncate(const SpMat& M, const Eigen::VectorXd& 
   Y_.makeCompressed();
 }
 
+void InformationFilter::reset_variables(const std::vector<int>& indices, const Eigen::VectorXd& mean, const Eigen::VectorXd& variance) {
+  const int n = size();
+  check_reset(indices, mean, variance, n);
+  if (indices.empty()) return;
+  const fieldsense::detail::ThreadScope threads(n < fieldsense::detail::kSerialBelow);
+  std::vector<double> var(static_cast<size_t>(n), 0.0);  // > 0: reset to this variance
+  for (size_t a = 0; a < indices.size(); ++a) var[static_cast<size_t>(indices[a])] = variance[static_cast<Eigen::Index>(a)];
+  if (maxdet_ && maxdet_->g_valid) {
+    // Y = the max-det completion of P on F: zero the variables' rows and
+    // columns of P on F and set their variances. Uncorrelated already, G
+    // changes only on their diagonal (G's column j is √d_j (e_j − u) with
+    // u = 0, and no other column reaches row j); else G is completed anew.
+    auto& c = *maxdet_;
+    const detail::SelectedInverse& F = c.F;
+    bool coupled = false;
+    for (int j = 0; j < n; ++j) {
+      const int gj = F.perm[static_cast<size_t>(j)];
+      const int p0 = F.colptr[static_cast<size_t>(j)], p1 = F.colptr[static_cast<size_t>(j) + 1];
+      if (var[static_cast<size_t>(gj)] > 0) {
+        c.P[static_cast<size_t>(p0)] = var[static_cast<size_t>(gj)];
+        c.G[static_cast<size_t>(p0)] = 1.0 / std::sqrt(var[static_cast<size_t>(gj)]);
+      }
+      for (int p = p0 + 1; p < p1; ++p) {
+        const int gi = F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])];
+        if (var[static_cast<size_t>(gi)] > 0 || var[static_cast<size_t>(gj)] > 0) {
+          coupled = coupled || c.P[static_cast<size_t>(p)] != 0.0;
+          c.P[static_cast<size_t>(p)] = 0.0;
+        }
+      }
+    }
+    if (coupled) c.G = maxdet_factor(F, c.super, c.P, "information filter reset");
+    y_pending_ = true;
+  } else {
+    const SpMat& Y0 = Y();
+    bool coupled = false;
+    for (int i : indices)
+      for (SpMat::InnerIterator it(Y0, i); it; ++it)
+        if (it.row() != i && it.value() != 0.0) coupled = true;
+    if (!coupled) {
+      // Uncorrelated: only the diagonal entries change (Y stores both
+      // triangles, so column i holds all of row i).
+      for (int i : indices)
+        for (SpMat::InnerIterator it(Y_, i); it; ++it)
+          if (it.row() == i) it.valueRef() = 1.0 / var[static_cast<size_t>(i)];
+    } else {
+      // Exact: marginalize them out, append them as independent priors and
+      // move them back to their places.
+      std::vector<int> sorted = indices;
+      std::sort(sorted.begin(), sorted.end());
+      Eigen::VectorXd m(static_cast<Eigen::Index>(sorted.size())), v(m.size());
+      for (size_t a = 0; a < sorted.size(); ++a) v[static_cast<Eigen::Index>(a)] = var[static_cast<size_t>(sorted[a])];
+      m.setZero();
+      remove_variables(sorted);
+      add_variables(m, v);
+      // State order now: the kept variables, then `sorted`; back to the original.
+      Eigen::VectorXi to(n);  // new position → original index
+      std::vector<char> is_reset(static_cast<size_t>(n), 0);
+      for (int i : sorted) is_reset[static_cast<size_t>(i)] = 1;
+      int k = 0;
+      for (int i = 0; i < n; ++i)
+        if (!is_reset[static_cast<size_t>(i)]) to[k++] = i;
+      for (int i : sorted) to[k++] = i;
+      const Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm(to);
+      SpMat Yp;
+      Yp = Y().twistedBy(perm);  // P Y Pᵀ: entry (a, b) to (to[a], to[b])
+      Y_ = std::move(Yp);
+      Y_.makeCompressed();
+      x_ = Eigen::VectorXd(perm * x_);
+      maxdet_.reset();
+    }
+  }
+  for (size_t a = 0; a < indices.size(); ++a) x_[indices[a]] = mean[static_cast<Eigen::Index>(a)];
+  factor_valid_ = false;
+}
+
 void InformationFilter::update(const SpMat& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z) {
   const auto t0 = std::chrono::steady_clock::now();
   check_measurement(C, V, z, size());

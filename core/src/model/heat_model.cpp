@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <limits>
 #include <numeric>
 
 #include "fieldsense/error.h"
@@ -41,6 +42,8 @@ void HeatModelOptions::validate() const {
   in_range("model.torch_noise_radius", torch_noise_radius, 1e-6, 10, "m");
   in_range("model.heat_input_efficiency", heat_input_efficiency, 0, 1, "");
   in_range("model.heat_input_radius", heat_input_radius, 1e-5, 1, "m");
+  if (entering != "bead" && entering != "deposition")
+    throw InputError("model.entering = " + entering + ": must be bead or deposition");
   cvode.validate();
 }
 
@@ -49,10 +52,25 @@ DepositionHeatModel::DepositionHeatModel(std::shared_ptr<const geometry::AmPart>
   options_.validate();
   const geometry::AmPart& p = *part_;
   const int n = p.points.size();
+  // Enter times: the deposition, or the earliest deposition in the bead.
+  enter_time_ = p.deposition_time;
+  if (options_.entering == "bead") {
+    std::map<std::pair<int, int>, double> start;
+    for (int i = 0; i < n; ++i) {
+      const auto key = std::make_pair(p.layer[static_cast<size_t>(i)], p.bead[static_cast<size_t>(i)]);
+      const double td = p.deposition_time[static_cast<size_t>(i)];
+      auto [it, fresh] = start.emplace(key, td);
+      if (!fresh) it->second = std::min(it->second, td);
+    }
+    for (int i = 0; i < n; ++i)
+      enter_time_[static_cast<size_t>(i)] = start.at(std::make_pair(p.layer[static_cast<size_t>(i)], p.bead[static_cast<size_t>(i)]));
+  }
   order_.resize(static_cast<size_t>(n));
   std::iota(order_.begin(), order_.end(), 0);
   std::stable_sort(order_.begin(), order_.end(), [&](int a, int b) {
-    return p.deposition_time[static_cast<size_t>(a)] < p.deposition_time[static_cast<size_t>(b)];
+    const auto ia = static_cast<size_t>(a), ib = static_cast<size_t>(b);
+    if (enter_time_[ia] != enter_time_[ib]) return enter_time_[ia] < enter_time_[ib];
+    return p.deposition_time[ia] < p.deposition_time[ib];
   });
   boundary_T_ = Eigen::VectorXd::Constant(n, std::nan(""));
   std::map<std::array<int, 3>, int> index;
@@ -69,6 +87,10 @@ DepositionHeatModel::DepositionHeatModel(std::shared_ptr<const geometry::AmPart>
 }
 
 ThermalNetwork DepositionHeatModel::network(const std::vector<int>& ids, double t, bool as_deposited) const {
+  return network_at(ids, t, as_deposited ? std::numeric_limits<double>::infinity() : t);
+}
+
+ThermalNetwork DepositionHeatModel::network_at(const std::vector<int>& ids, double t, double deposited_by) const {
   const geometry::AmPart& p = *part_;
   const MaterialOptions& mat = options_.material;
   const Eigen::Vector3d h = p.lattice_spacing;
@@ -84,7 +106,7 @@ ThermalNetwork DepositionHeatModel::network(const std::vector<int>& ids, double 
   // A point not deposited by t is frozen (no flows, no losses) and its
   // links carry G = 0, so the link list — the Jacobian's pattern — is the
   // same at every t for the same ids.
-  auto deposited = [&](int g) { return as_deposited || p.deposited(g, t); };
+  auto deposited = [&](int g) { return p.deposited(g, deposited_by); };
   for (int k = 0; k < n; ++k) {
     const int g = ids[static_cast<size_t>(k)];
     net.capacity[k] = mat.density * mat.specific_heat * h.prod();
@@ -161,9 +183,10 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
   ModelStep st;
   st.t0 = t0;
   st.t1 = t1;
-  // Entering: deposited in (t0, t1] (and anything earlier not yet entered).
+  // Entering: points whose enter time (deposition, or bead start) is in
+  // (t0, t1] (and anything earlier not yet entered).
   std::vector<int> entering;
-  while (next_ < order_.size() && p.deposition_time[static_cast<size_t>(order_[next_])] <= t1)
+  while (next_ < order_.size() && enter_time_[static_cast<size_t>(order_[next_])] <= t1)
     entering.push_back(order_[next_++]);
   int new_top = top_layer_;
   for (int g : entering) new_top = std::max(new_top, p.layer[static_cast<size_t>(g)]);
@@ -179,8 +202,12 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
       st.leaving.push_back(static_cast<int>(k));
       boundary_T_[g] = mean[static_cast<Eigen::Index>(k)];
     } else {
+      // Held in the state before it was laid, laid in (t0, t1]: reset.
+      const double td = p.deposition_time[static_cast<size_t>(g)];
+      const bool laid_now = td > t0 && td <= t1;
+      if (laid_now) st.reset.push_back(static_cast<int>(m));
       survivors.push_back(g);
-      x0[m++] = mean[static_cast<Eigen::Index>(k)];
+      x0[m++] = laid_now ? options_.material.deposition_temperature : mean[static_cast<Eigen::Index>(k)];
     }
   }
   // Entering points of layers already below the window (possible only with
@@ -200,11 +227,16 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
   const auto ne = static_cast<Eigen::Index>(st.entering.size());
   st.entering_mean = Eigen::VectorXd::Constant(ne, options_.material.deposition_temperature);
   st.entering_var = Eigen::VectorXd::Constant(ne, options_.deposition_std * options_.deposition_std);
+  const auto nr = static_cast<Eigen::Index>(st.reset.size());
+  st.reset_mean = Eigen::VectorXd::Constant(nr, options_.material.deposition_temperature);
+  st.reset_var = Eigen::VectorXd::Constant(nr, options_.deposition_std * options_.deposition_std);
 
-  // The linearization at the mean at t0, every state point taking part.
+  // The linearization at the mean at t0, every point laid by t1 taking
+  // part; points held for later are frozen and uncoupled (identity rows and
+  // columns of M, the links kept at 0 so that M's pattern stays).
   const double dt = t1 - t0;
   {
-    const ThermalNetwork net = network(active_, t0, true);
+    const ThermalNetwork net = network_at(active_, t0, t1);
     st.M = implicit_step_matrix(net.jacobian(x0), dt);
   }
   // Process noise: white, optionally larger near the torch.
@@ -220,10 +252,12 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
   // The mean through the nonlinear model: CVODE between deposition events.
   // A point not yet deposited holds its deposition temperature until its time.
   std::vector<double> stops;
-  for (int g : st.entering) {
+  const auto stop_at = [&](int g) {
     const double td = p.deposition_time[static_cast<size_t>(g)];
     if (td > t0 && td < t1) stops.push_back(td);
-  }
+  };
+  for (int g : st.entering) stop_at(g);
+  for (int k : st.reset) stop_at(active_[static_cast<size_t>(k)]);
   std::sort(stops.begin(), stops.end());
   stops.erase(std::unique(stops.begin(), stops.end()), stops.end());
   stops.push_back(t1);

@@ -320,19 +320,30 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     return P;
   };
   Err last_err;  // the last logged row's errors, for the progress line
+  int last_present = 0;  // and its number of present points
   const auto log_row = [&](double t, bool measured, bool with_nees) {
     const auto& ids = state_ids;
     const int n = static_cast<int>(ids.size());
     Err& e = last_err;
     e = Err{};
     double nees = NAN;
+    int n_present = 0;
     if (n > 0) {
-      const Eigen::VectorXd T = truth->temperatures(active_positions(), t);
+      Eigen::VectorXd T = truth->temperatures(active_positions(), t);
       const Eigen::VectorXd var = belief->marginal_variances();
       const Eigen::VectorXd& x = belief->mean();
-      double se = 0, si = 0, me = 0, mi = 0;
+      double se = 0, si = 0, me = 0, mi = 0, var_sum = 0;
       int ne = 0, ni = 0;
       for (int k = 0; k < n; ++k) {
+        if (!part->present(ids[static_cast<size_t>(k)], t)) {
+          // Held in the state before it is laid: uncorrelated with the
+          // rest, so with its "truth" at the mean the NEES is the present
+          // points' own.
+          T[k] = x[k];
+          continue;
+        }
+        ++n_present;
+        var_sum += var[k];
         if (!std::isfinite(T[k])) continue;
         const double err = std::abs(x[k] - T[k]);
         if (part->exterior(ids[static_cast<size_t>(k)], t)) se += err, me = std::max(me, err), ++ne;
@@ -340,16 +351,17 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       }
       if (ne) e.max_ext = me, e.mean_ext = se / ne;
       if (ni) e.max_int = mi, e.mean_int = si / ni;
-      e.mean_var = var.mean();
-      if (with_nees && T.allFinite()) nees = belief->nees(T);
+      if (n_present) e.mean_var = var_sum / n_present;
+      if (with_nees && n_present && T.allFinite()) nees = belief->nees(T);
       if (t > init_end && ne && ni) {
         sums[0] += e.mean_ext, sums[1] += e.mean_int, sums[2] += e.max_ext, sums[3] += e.max_int, sums[4] += e.mean_var;
         ++sum_rows;
       }
     }
     char buf[300];
-    std::snprintf(buf, sizeof buf, "%.4f,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%d\n", t, n, e.max_ext, e.mean_ext, e.max_int, e.mean_int,
-                  e.mean_var, nees, n, measured ? 1 : 0);
+    std::snprintf(buf, sizeof buf, "%.4f,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%d\n", t, n_present, e.max_ext, e.mean_ext, e.max_int, e.mean_int,
+                  e.mean_var, nees, n_present, measured ? 1 : 0);
+    last_present = n_present;
     metrics << buf;
     metrics.flush();
     ++metrics_rows;
@@ -402,7 +414,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
         const double rate = t / std::max(1e-9, wall);
         char buf[240];
         std::snprintf(buf, sizeof buf, "t = %.1f / %.1f s (wall %.0f s, %.2f× real time, ETA %.0f s), %d points, %ld captures, mean error %.1f K ext / %.1f K int",
-                      t, t_end, wall, rate, (t_end - t) / std::max(1e-9, rate), static_cast<int>(state_ids.size()), captures,
+                      t, t_end, wall, rate, (t_end - t) / std::max(1e-9, rate), last_present, captures,
                       last_err.mean_ext, last_err.mean_int);
         progress(t, t_end, buf);
       }
@@ -477,14 +489,20 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     // The state's geometry at t: positions, and normals of the exposed points.
     const Eigen::Matrix<double, Eigen::Dynamic, 3> P = active_positions();
     geometry::Vertices Pv = P, N = geometry::Vertices::Zero(n, 3);
-    std::vector<int> eligible;
+    std::vector<int> eligible, present;
     for (int k = 0; k < n; ++k) {
       const int id = ids[static_cast<size_t>(k)];
+      if (!part->present(id, t)) continue;
+      present.push_back(k);
       if (!part->exterior(id, t)) continue;
       eligible.push_back(k);
       N.row(k) = part->normal(id, t);
     }
-    const Eigen::Vector3d center = P.colwise().mean().transpose();
+    if (present.empty()) {
+      wait(dt);
+      continue;
+    }
+    const Eigen::Vector3d center = P(present, Eigen::all).colwise().mean().transpose();
     std::vector<Eigen::AlignedBox3d> keep_out = {cell_box};
     for (const auto& b : part->occluders(t)) keep_out.push_back(b);
     ur.set_keep_out(keep_out);
@@ -621,8 +639,10 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     const Eigen::VectorXd var = belief->marginal_variances();
     const Eigen::VectorXd T = truth->temperatures(Pv, t);
     for (int k = 0; k < n2; ++k) {
-      const auto id = static_cast<size_t>(ids2[static_cast<size_t>(k)]);
-      mean[id] = belief->mean()[k], sd[id] = std::sqrt(var[k]), tr[id] = T[k];
+      const int id = ids2[static_cast<size_t>(k)];
+      if (!part->present(id, t)) continue;  // in the state, not laid yet: NaN like a point outside it
+      const auto i = static_cast<size_t>(id);
+      mean[i] = belief->mean()[k], sd[i] = std::sqrt(var[k]), tr[i] = T[k];
     }
     bfile->append(t, mean, sd, tr);
     VtkPolyData d;
@@ -708,7 +728,11 @@ NoiseCalibration calibrate_noise(const ScenarioConfig& config, const process::Gr
   if (config.part_kind != "am")
     throw InputError("calibrate: part.kind = " + config.part_kind + " is not supported (the calibration follows the AM part's deposition)");
   auto part = std::make_shared<const geometry::AmPart>(geometry::make_am_part(config.part));
-  model::DepositionHeatModel model(part, config.model);
+  // Points enter when laid: a point held in the state before it is laid
+  // has no residual to fit.
+  model::HeatModelOptions mo = config.model;
+  mo.entering = "deposition";
+  model::DepositionHeatModel model(part, mo);
   const double dt = config.model.dt;
   const double t_end = config.run.end_time > 0 ? std::min(config.run.end_time, part->path.end_time()) : part->path.end_time();
   NoiseCalibration c;

@@ -86,6 +86,8 @@ void visit_estimator(V& v, C& c) {
   v.field("heat_input_efficiency", m.heat_input_efficiency, 0.0, 1.0);
   v.field("heat_input_radius", m.heat_input_radius, 1e-5, 1.0);
   v.field("radiation", m.radiation);
+  static const std::set<std::string> kEntering = {"bead", "deposition"};
+  v.field("entering", m.entering, kEntering);
   v.begin_section("cvode");
   v.field("relative_tolerance", m.cvode.relative_tolerance, 0.0, 1.0, true);
   v.field("absolute_tolerance", m.cvode.absolute_tolerance, 0.0, kInf, true);

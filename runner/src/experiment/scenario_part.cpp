@@ -31,7 +31,8 @@ class AmScenarioPart final : public ScenarioPart {
   }
   double end_time() const override { return part_->path.end_time(); }
   double init_end() const override { return init_end_; }
-  bool exterior(int id, double t) const override { return part_->exterior(id, t); }
+  bool present(int id, double t) const override { return part_->deposited(id, t); }
+  bool exterior(int id, double t) const override { return part_->deposited(id, t) && part_->exterior(id, t); }
   Eigen::RowVector3d normal(int id, double t) const override {
     const int above = part_->above[static_cast<size_t>(id)];
     const bool top = above < 0 || !part_->deposited(above, t);
@@ -94,6 +95,7 @@ class MeshScenarioPart final : public ScenarioPart {
   }
   double end_time() const override { return end_time_; }
   double init_end() const override { return 0; }
+  bool present(int, double) const override { return true; }
   bool exterior(int id, double) const override { return id < part_->num_surface; }
   Eigen::RowVector3d normal(int id, double) const override { return part_->points.normal.row(id); }
   geometry::TriangleMesh surface(double) const override { return part_->mesh; }

@@ -29,7 +29,11 @@ class ScenarioPart {
   /// s: the end of the initialization period (AM: the first active_layers
   /// layers laid; mesh: 0).
   virtual double init_end() const = 0;
-  /// Point `id` is on an exposed face at t (and deposited).
+  /// Point `id` exists at t (AM: deposited). The state may hold points
+  /// before they exist (model.entering = bead): they are left out of the
+  /// views, the measurements and every output.
+  virtual bool present(int id, double t) const = 0;
+  /// Point `id` is on an exposed face at t (and present).
   virtual bool exterior(int id, double t) const = 0;
   /// The outward normal a measurement of exterior point `id` sees at t.
   virtual Eigen::RowVector3d normal(int id, double t) const = 0;

@@ -391,6 +391,125 @@ TEST(InformationFilter, MaxDetPredictionTracksTheExactFilter) {
   EXPECT_GE(m.min_ratio, 0.98);
 }
 
+// Reference: the dense filter's exact reset (P's row and column zeroed, the
+// variance set). Without a prediction the information filter holds Y
+// itself, and its reset is exact too: a correlated variable by
+// marginalization and re-insertion, an uncorrelated one by its diagonal.
+TEST(InformationFilter, ResetMatchesTheDenseFilterExactly) {
+  const int n = 400;
+  const SpMat Y = random_spd(n, 5);
+  const Eigen::VectorXd x = Eigen::VectorXd::LinSpaced(n, 500, 1500);
+  InformationFilter sparse;
+  DenseKalmanFilter dense;
+  sparse.restore(x, Y);
+  dense.restore(x, Eigen::MatrixXd(Y).inverse());
+  const std::vector<int> idx = {51, 3, 50, 399};
+  const Eigen::Vector4d m(1700, 1600, 1500, 1400), v(2500, 100, 400, 900);
+  const auto compare = [&](const char* what) {
+    const Eigen::MatrixXd Ps = Eigen::MatrixXd(sparse.information()).inverse();
+    EXPECT_LT((Ps - dense.covariance()).cwiseAbs().maxCoeff(), 1e-10 * dense.covariance().diagonal().maxCoeff()) << what;
+    EXPECT_LT((sparse.mean() - dense.mean()).cwiseAbs().maxCoeff(), 1e-9) << what;
+  };
+  sparse.reset_variables(idx, m, v);  // correlated: marginalize and re-insert
+  dense.reset_variables(idx, m, v);
+  compare("correlated");
+  for (size_t a = 0; a < idx.size(); ++a) {
+    EXPECT_DOUBLE_EQ(dense.covariance()(idx[a], idx[a]), v[static_cast<Eigen::Index>(a)]);
+    EXPECT_DOUBLE_EQ(sparse.mean()[idx[a]], m[static_cast<Eigen::Index>(a)]);
+  }
+  sparse.reset_variables(idx, m.reverse(), 2 * v);  // now uncorrelated: the diagonal alone
+  dense.reset_variables(idx, m.reverse(), 2 * v);
+  compare("uncorrelated");
+}
+
+// A variable held out of the dynamics (identity row and column of M, its
+// couplings stored as zeros — a point not laid yet) stays exactly
+// uncorrelated through max-det predictions, so its reset keeps the
+// prediction's pattern and touches only its own entries; a correlated
+// variable's reset after a prediction zeroes P on F and completes it anew.
+// Reference: the dense filter fed the same steps.
+TEST(InformationFilter, ResetAfterPredictionsKeepsHeldVariablesExact) {
+  GridProblem g;
+  const int n = g.n(), v = 200;
+  SpMat M = g.M;
+  for (int c = 0; c < n; ++c)
+    for (SpMat::InnerIterator it(M, c); it; ++it)
+      if ((it.row() == v) != (c == v)) it.valueRef() = 0.0;
+      else if (c == v) it.valueRef() = 1.0;
+  InformationFilter sparse;
+  DenseKalmanFilter dense;
+  const Eigen::VectorXd m0 = Eigen::VectorXd::Constant(n, 1000), v0 = Eigen::VectorXd::Constant(n, 2500);
+  sparse.add_variables(m0, v0);
+  dense.add_variables(m0, v0);
+  const Eigen::VectorXd W = Eigen::VectorXd::Constant(n, 67 * g.dt);
+  Eigen::SparseLU<SpMat> lu(M);
+  for (int k = 0; k < 20; ++k) {
+    sparse.predict(M, W, lu.solve(sparse.mean()));
+    dense.predict(M, W, lu.solve(dense.mean()));
+    if (k % 5 == 4) {
+      const std::vector<int> seen = half_exterior(g, k);
+      const SpMat C = selector(seen, n);
+      const Eigen::VectorXd V = Eigen::VectorXd::Constant(C.rows(), 9.0), z = C * Eigen::VectorXd::Constant(n, 990);
+      sparse.update(C, V, z);
+      dense.update(C, V, z);
+    }
+  }
+  // Exactly uncorrelated in the sparse filter: its column of Y holds zeros.
+  const SpMat Y = sparse.information();
+  for (SpMat::InnerIterator it(Y, v); it; ++it)
+    if (it.row() != v) {
+      ASSERT_EQ(it.value(), 0.0) << "row " << it.row();
+    }
+  const long rebuilds = sparse.summary().pattern_rebuilds;
+  sparse.reset_variables({v}, Eigen::VectorXd::Constant(1, 1700), Eigen::VectorXd::Constant(1, 400));
+  dense.reset_variables({v}, Eigen::VectorXd::Constant(1, 1700), Eigen::VectorXd::Constant(1, 400));
+  EXPECT_DOUBLE_EQ(sparse.marginal_variances()[v], 400);
+  EXPECT_DOUBLE_EQ(sparse.mean()[v], 1700);
+  // The rest of the belief is untouched: the same comparison as before.
+  Comparison before = compare(sparse, dense);
+  EXPECT_LE(before.mean_rel, 0.01);
+  EXPECT_LE(before.max_rel, 0.05);
+  sparse.predict(M, W, lu.solve(sparse.mean()));
+  dense.predict(M, W, lu.solve(dense.mean()));
+  EXPECT_EQ(sparse.summary().pattern_rebuilds, rebuilds);  // same model pattern: nothing rebuilt
+  EXPECT_NEAR(sparse.marginal_variances()[v], 400 + W[v], 1e-7);
+  // A correlated variable after a prediction (Y held as the completion of P on F).
+  const int u = 17;
+  sparse.reset_variables({u}, Eigen::VectorXd::Constant(1, 1500), Eigen::VectorXd::Constant(1, 900));
+  dense.reset_variables({u}, Eigen::VectorXd::Constant(1, 1500), Eigen::VectorXd::Constant(1, 900));
+  const Eigen::MatrixXd Ps = Eigen::MatrixXd(sparse.information()).inverse();
+  EXPECT_NEAR(Ps(u, u), 900, 1e-9 * 900);
+  double cross = 0;
+  for (int i = 0; i < n; ++i)
+    if (i != u) cross = std::max(cross, std::abs(Ps(i, u)));
+  EXPECT_LT(cross, 1e-10 * 900);
+  const Comparison after = compare(sparse, dense);
+  EXPECT_LE(after.mean_rel, 0.01);
+  EXPECT_LE(after.max_rel, 0.05);
+  EXPECT_GE(after.min_ratio, 0.98);
+}
+
+TEST(InformationFilter, BadResetsNameTheEntry) {
+  InformationFilter f;
+  DenseKalmanFilter d;
+  f.add_variables(Eigen::VectorXd::Constant(3, 1000), Eigen::VectorXd::Constant(3, 100));
+  d.add_variables(Eigen::VectorXd::Constant(3, 1000), Eigen::VectorXd::Constant(3, 100));
+  const auto message = [](Filter& filter, const std::vector<int>& idx, double var) {
+    try {
+      filter.reset_variables(idx, Eigen::VectorXd::Constant(static_cast<Eigen::Index>(idx.size()), 1000),
+                             Eigen::VectorXd::Constant(static_cast<Eigen::Index>(idx.size()), var));
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  for (Filter* filter : {static_cast<Filter*>(&f), static_cast<Filter*>(&d)}) {
+    EXPECT_NE(message(*filter, {3}, 100).find("index 3 (entry 0) outside the state of 3"), std::string::npos);
+    EXPECT_NE(message(*filter, {1, 1}, 100).find("index 1 given twice"), std::string::npos);
+    EXPECT_NE(message(*filter, {2}, 0).find("variable 2 has mean"), std::string::npos);
+  }
+}
+
 // The serial scope must hold regions with their own num_threads clause
 // (CHOLMOD's supernodal loops ask for 4) to one thread, and put the
 // caller's settings back. Reference: omp_get_num_threads() in the region.

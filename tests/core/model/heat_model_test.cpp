@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <numbers>
 #include <random>
 
@@ -209,6 +210,7 @@ TEST(ThermalNetwork, LinearImplicitStepConvergesAtFirstOrder) {
 TEST(DepositionHeatModel, EnterLeaveEventsFollowTheLayers) {
   auto part = small_part(6);
   HeatModelOptions o;
+  o.entering = "deposition";
   DepositionHeatModel model(part, o);
   std::vector<int> entered(6, 0), left(6, 0);
   Eigen::VectorXd mean(0);
@@ -237,6 +239,86 @@ TEST(DepositionHeatModel, EnterLeaveEventsFollowTheLayers) {
   EXPECT_GT(mean.minCoeff(), 300);
 }
 
+// Reference: the same model with points entering when laid. With
+// `entering: bead` the state also holds the current bead's points not laid
+// yet; on the laid points every step must be the same — mean, M, W — and
+// the held points must be frozen and uncoupled (identity rows and columns
+// of M), reset exactly when laid, while M's pattern changes only at bead
+// starts and layer changes.
+TEST(DepositionHeatModel, BeadEnteringEqualsDepositionOnTheLaidPoints) {
+  const int layers = 2;
+  auto part = small_part(layers);
+  HeatModelOptions od, ob;
+  od.entering = "deposition";
+  ob.entering = "bead";
+  DepositionHeatModel dep(part, od), bead(part, ob);
+  const double dt = 0.3;
+  Eigen::VectorXd md(0), mb(0);
+  long pattern_changes_dep = 0, pattern_changes_bead = 0, resets = 0, steps = 0;
+  std::vector<int> outer_b, inner_b, outer_d, inner_d;
+  const auto changed = [](const Eigen::SparseMatrix<double>& M, std::vector<int>& outer, std::vector<int>& inner) {
+    const bool same = static_cast<Eigen::Index>(outer.size()) == M.cols() + 1 &&
+                      std::equal(outer.begin(), outer.end(), M.outerIndexPtr()) &&
+                      static_cast<Eigen::Index>(inner.size()) == M.nonZeros() && std::equal(inner.begin(), inner.end(), M.innerIndexPtr());
+    outer.assign(M.outerIndexPtr(), M.outerIndexPtr() + M.cols() + 1);
+    inner.assign(M.innerIndexPtr(), M.innerIndexPtr() + M.nonZeros());
+    return !same;
+  };
+  double worst_mean = 0, worst_M = 0;
+  for (double t = 0; t + dt <= part->path.end_time(); t += dt) {
+    const ModelStep sd = dep.step(t, t + dt, md), sb = bead.step(t, t + dt, mb);
+    ++steps;
+    pattern_changes_dep += changed(sd.M, outer_d, inner_d);
+    pattern_changes_bead += changed(sb.M, outer_b, inner_b);
+    const std::vector<int>& ad = dep.active();
+    const std::vector<int>& ab = bead.active();
+    std::vector<int> where(static_cast<size_t>(part->points.size()), -1);  // id → bead state index
+    for (size_t k = 0; k < ab.size(); ++k) where[static_cast<size_t>(ab[k])] = static_cast<int>(k);
+    // The laid points are the same set; the others are not laid by t + dt.
+    int laid = 0;
+    for (int g : ab) laid += part->deposited(g, t + dt);
+    ASSERT_EQ(laid, static_cast<int>(ad.size())) << "t = " << t;
+    for (int g : ad) ASSERT_GE(where[static_cast<size_t>(g)], 0) << "point " << g << " at t = " << t;
+    for (int k : sb.reset) {
+      const int g = ab[static_cast<size_t>(k)];
+      EXPECT_GT(part->deposition_time[static_cast<size_t>(g)], t);
+      EXPECT_LE(part->deposition_time[static_cast<size_t>(g)], t + dt);
+      ++resets;
+    }
+    // Mean, W and M on the laid points.
+    for (size_t a = 0; a < ad.size(); ++a) {
+      const int kb = where[static_cast<size_t>(ad[a])];
+      worst_mean = std::max(worst_mean, std::abs(sd.mean[static_cast<Eigen::Index>(a)] - sb.mean[kb]));
+      EXPECT_EQ(sd.W[static_cast<Eigen::Index>(a)], sb.W[kb]);
+    }
+    for (int c = 0; c < sd.M.outerSize(); ++c)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(sd.M, c); it; ++it)
+        worst_M = std::max(worst_M, std::abs(it.value() - sb.M.coeff(where[static_cast<size_t>(ad[static_cast<size_t>(it.row())])],
+                                                                     where[static_cast<size_t>(ad[static_cast<size_t>(c)])])));
+    // The held points: identity rows and columns, frozen at the deposition temperature.
+    for (int c = 0; c < sb.M.outerSize(); ++c)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(sb.M, c); it; ++it) {
+        const bool held = !part->deposited(ab[static_cast<size_t>(c)], t + dt) || !part->deposited(ab[static_cast<size_t>(it.row())], t + dt);
+        if (held) {
+          ASSERT_EQ(it.value(), it.row() == c ? 1.0 : 0.0) << "M(" << it.row() << ", " << c << ") at t = " << t;
+        }
+      }
+    for (size_t k = 0; k < ab.size(); ++k)
+      if (!part->deposited(ab[k], t + dt)) {
+        ASSERT_EQ(sb.mean[static_cast<Eigen::Index>(k)], od.material.deposition_temperature);
+      }
+    md = sd.mean, mb = sb.mean;
+  }
+  std::cout << steps << " steps: M's pattern changed " << pattern_changes_dep << " times entering by deposition, " << pattern_changes_bead
+            << " by bead; " << resets << " resets; worst |Δmean| " << worst_mean << " K, |ΔM| " << worst_M << "\n";
+  EXPECT_LT(worst_mean, 1e-9);
+  EXPECT_LT(worst_M, 1e-15);
+  EXPECT_GT(resets, 500);
+  // Three beads per layer; a bead start and a layer change may fall in different steps.
+  EXPECT_LE(pattern_changes_bead, 3 * layers + layers + 1);
+  EXPECT_GT(pattern_changes_dep, 10 * pattern_changes_bead);
+}
+
 TEST(DepositionHeatModel, BadOptionsNameTheKey) {
   HeatModelOptions o;
   o.material.density = -1;
@@ -255,6 +337,14 @@ TEST(DepositionHeatModel, BadOptionsNameTheKey) {
   o = HeatModelOptions{};
   o.cvode.relative_tolerance = 0;
   EXPECT_THROW(o.validate(), InputError);
+  o = HeatModelOptions{};
+  o.entering = "layer";
+  try {
+    o.validate();
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("model.entering = layer: must be bead or deposition"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -27,6 +27,12 @@ class Filter {
   virtual void add_variables(const Eigen::VectorXd& mean, const Eigen::VectorXd& variance) = 0;
   /// Marginalizes the variables at `indices` (ascending) out of the belief.
   virtual void remove_variables(const std::vector<int>& indices) = 0;
+  /// Replaces the variables at `indices` (distinct, any order) by independent
+  /// priors N(mean[a], variance[a]) in place: each is marginalized out and
+  /// put back uncorrelated with the rest (e.g. a point held in the state
+  /// before it exists, when it is laid). Throws InputError naming the entry
+  /// on a bad index, a non-finite mean or a variance ≤ 0.
+  virtual void reset_variables(const std::vector<int>& indices, const Eigen::VectorXd& mean, const Eigen::VectorXd& variance) = 0;
   /// Prediction through the implicit step M x_{k+1} = x_k + w + dt·b,
   /// w ~ N(0, diag W): the covariance becomes M⁻¹(P + W)M⁻ᵀ; the mean is
   /// the model's (`mean`, e.g. CVODE through the nonlinear model).
@@ -52,6 +58,8 @@ class Filter {
 
 /// Checks z and V of an update (finite, V > 0, sizes), naming the index.
 void check_measurement(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z, int n);
+/// Checks the arguments of reset_variables against a state of n variables.
+void check_reset(const std::vector<int>& indices, const Eigen::VectorXd& mean, const Eigen::VectorXd& variance, int n);
 
 /// The exact dense covariance-form Kalman filter with the Joseph update
 /// (Sehr et al. Eq. 7): O(n³) per step, for n up to a few thousand.
@@ -61,6 +69,8 @@ class DenseKalmanFilter final : public Filter {
   const Eigen::VectorXd& mean() const override { return x_; }
   void add_variables(const Eigen::VectorXd& mean, const Eigen::VectorXd& variance) override;
   void remove_variables(const std::vector<int>& indices) override;
+  /// Exact: the rows and columns of P zeroed, the variances set.
+  void reset_variables(const std::vector<int>& indices, const Eigen::VectorXd& mean, const Eigen::VectorXd& variance) override;
   void predict(const Eigen::SparseMatrix<double>& M, const Eigen::VectorXd& W, const Eigen::VectorXd& mean) override;
   void update(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z) override;
   Eigen::VectorXd marginal_variances() const override { return P_.diagonal(); }
@@ -134,6 +144,15 @@ class InformationFilter final : public Filter {
   const Eigen::VectorXd& mean() const override { return x_; }
   void add_variables(const Eigen::VectorXd& mean, const Eigen::VectorXd& variance) override;
   void remove_variables(const std::vector<int>& indices) override;
+  /// A variable already uncorrelated with the rest (the usual case: a point
+  /// held in the state, decoupled, before it is laid) only gets its new
+  /// prior — no factorization, and the prediction's chordal pattern and
+  /// analyses stay. A correlated one: after a prediction (Y held as the
+  /// max-det completion of the covariance P on the chordal pattern F) P's
+  /// rows and columns are zeroed on F and the completion recomputed, which
+  /// is the max-det projection of the exact reset; after an update (Y
+  /// itself) the exact marginalization and re-insertion.
+  void reset_variables(const std::vector<int>& indices, const Eigen::VectorXd& mean, const Eigen::VectorXd& variance) override;
   void predict(const Eigen::SparseMatrix<double>& M, const Eigen::VectorXd& W, const Eigen::VectorXd& mean) override;
   void update(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z) override;
   Eigen::VectorXd marginal_variances() const override;

@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "fieldsense/geometry/am_part.h"
@@ -24,6 +25,13 @@ struct ModelStep {
   std::vector<int> entering;       ///< global point ids appended after the survivors
   Eigen::VectorXd entering_mean;   ///< K
   Eigen::VectorXd entering_var;    ///< K²
+  /// State indices (after `leaving` and `entering`) of points held in the
+  /// state before they were laid and laid in (t0, t1]: their belief is
+  /// reset to the independent prior (reset_mean, reset_var) before the
+  /// prediction (Filter::reset_variables).
+  std::vector<int> reset;
+  Eigen::VectorXd reset_mean;      ///< K
+  Eigen::VectorXd reset_var;       ///< K²
   Eigen::VectorXd mean;            ///< the mean at t1 through the nonlinear model (CVODE), new state order
   Eigen::SparseMatrix<double> M;   ///< implicit-step matrix, the linearization at the mean at t0
   Eigen::VectorXd W;               ///< diagonal process-noise covariance, K²
@@ -89,6 +97,13 @@ struct HeatModelOptions {
   /// Gaussian of this radius (0 = no heat input, the paper's model).
   double heat_input_efficiency = 0;
   double heat_input_radius = 0.003;  ///< m
+  /// When a point enters the state: "deposition" (when the deposit covers
+  /// it) or "bead" (with the rest of its bead, when the bead starts: the
+  /// points not laid yet are held frozen and uncoupled, their links at
+  /// G = 0, and reset to the deposition prior when laid). With "bead" the
+  /// state — and the sparse filter's pattern — changes a few times per
+  /// layer instead of at nearly every step (docs/model.md "Entering").
+  std::string entering = "bead";
   CvodeOptions cvode;
   void validate() const;
 };
@@ -98,8 +113,9 @@ struct HeatModelOptions {
 /// neighbours, convection and radiation on exposed faces (walls, the faces
 /// toward not-yet-deposited neighbours, the top), the first layer coupled to
 /// the substrate and the lowest active layer to the retired layer below
-/// (its last estimate, fixed). A point enters when the deposit covers it;
-/// when a new layer starts, the oldest active layer leaves.
+/// (its last estimate, fixed). A point enters when the deposit covers it,
+/// or with its bead (`HeatModelOptions::entering`); when a new layer
+/// starts, the oldest active layer leaves.
 class DepositionHeatModel final : public HeatModel {
  public:
   DepositionHeatModel(std::shared_ptr<const geometry::AmPart> part, const HeatModelOptions& options);
@@ -122,12 +138,17 @@ class DepositionHeatModel final : public HeatModel {
   void restore(const Checkpoint& c) override;
   /// The torch's heat input over [ta, tb] into `net` (points `ids`).
   void add_heat_input(ThermalNetwork& net, const std::vector<int>& ids, double ta, double tb) const;
+  /// s: when point `id` enters the state (its deposition, or its bead's start).
+  double enter_time(int id) const { return enter_time_[static_cast<size_t>(id)]; }
 
  private:
+  // `network` with the points deposited by `deposited_by` taking part.
+  ThermalNetwork network_at(const std::vector<int>& ids, double t, double deposited_by) const;
   std::shared_ptr<const geometry::AmPart> part_;
   HeatModelOptions options_;
   std::vector<int> active_;
-  std::vector<int> order_;            // global ids sorted by deposition time
+  std::vector<int> order_;            // global ids sorted by enter time, then deposition time
+  std::vector<double> enter_time_;    // per point
   size_t next_ = 0;                   // next entry of order_ to enter
   int top_layer_ = -1;
   Eigen::VectorXd boundary_T_;        // last estimate of retired points (NaN otherwise)
