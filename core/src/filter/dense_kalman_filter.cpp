@@ -67,6 +67,17 @@ void DenseKalmanFilter::restore(const Eigen::VectorXd& mean, const Eigen::Matrix
   P_ = P;
 }
 
+std::vector<int> known_entries(const Eigen::VectorXd& x_true, int n) {
+  if (x_true.size() != n)
+    throw InputError("nees: the true state has " + std::to_string(x_true.size()) + " entries, the state " + std::to_string(n));
+  std::vector<int> known;
+  known.reserve(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i)
+    if (std::isfinite(x_true[i])) known.push_back(i);
+  if (known.empty() && n > 0) throw InputError("nees: no entry of the true state is finite");
+  return known;
+}
+
 void check_reset(const std::vector<int>& indices, const Eigen::VectorXd& mean, const Eigen::VectorXd& variance, int n) {
   if (mean.size() != static_cast<Eigen::Index>(indices.size()) || variance.size() != mean.size())
     throw InputError("reset_variables: " + std::to_string(indices.size()) + " indices, " + std::to_string(mean.size()) + " means, " +
@@ -171,8 +182,15 @@ double DenseKalmanFilter::log_det_information() const {
 }
 
 double DenseKalmanFilter::nees(const Eigen::VectorXd& x_true) const {
-  const Eigen::VectorXd e = x_true - x_;
-  return e.dot(P_.llt().solve(e));
+  const std::vector<int> known = known_entries(x_true, size());
+  if (static_cast<int>(known.size()) == size()) {
+    const Eigen::VectorXd e = x_true - x_;
+    return e.dot(P_.llt().solve(e));
+  }
+  // The marginal of the known entries: their block of P.
+  const Eigen::VectorXd e = x_true(known) - x_(known);
+  const Eigen::MatrixXd Pk = P_(known, known);
+  return e.dot(Pk.llt().solve(e));
 }
 
 }  // namespace fieldsense::filter

@@ -885,8 +885,33 @@ std::unique_ptr<Filter> InformationFilter::clone() const {
 double InformationFilter::log_det_information() const { return factor().chol.log_det(); }
 
 double InformationFilter::nees(const Eigen::VectorXd& x_true) const {
-  if (x_true.size() != size())
-    throw InputError("nees: the true state has " + std::to_string(x_true.size()) + " entries, the state " + std::to_string(size()));
+  const std::vector<int> known = known_entries(x_true, size());
+  if (static_cast<int>(known.size()) < size()) {
+    // The marginal precision of the known set K is the Schur complement
+    // Y_KK − Y_KU Y_UU⁻¹ Y_UK (U: the unknown entries), so with e_U = 0
+    // and y = Y e: NEES = e_Kᵀ y_K − y_Uᵀ Y_UU⁻¹ y_U — one factorization of
+    // the (small) unknown block.
+    const fieldsense::detail::ThreadScope threads(size() < fieldsense::detail::kSerialBelow);
+    Eigen::VectorXd e = Eigen::VectorXd::Zero(size());
+    for (int i : known) e[i] = x_true[i] - x_[i];
+    const SpMat& Y0 = Y();
+    const Eigen::VectorXd y = Y0 * e;
+    std::vector<int> where(static_cast<size_t>(size()), -1), unknown;
+    for (int i = 0; i < size(); ++i)
+      if (!std::isfinite(x_true[i])) where[static_cast<size_t>(i)] = static_cast<int>(unknown.size()), unknown.push_back(i);
+    std::vector<Eigen::Triplet<double>> t;
+    for (int i : unknown)
+      for (SpMat::InnerIterator it(Y0, i); it; ++it)
+        if (where[static_cast<size_t>(it.row())] >= 0)
+          t.emplace_back(where[static_cast<size_t>(it.row())], where[static_cast<size_t>(i)], it.value());
+    const auto nu = static_cast<Eigen::Index>(unknown.size());
+    SpMat Yuu(nu, nu);
+    Yuu.setFromTriplets(t.begin(), t.end());
+    detail::SparseCholesky chol;
+    chol.factorize(Yuu, "information filter nees: factorization of the unknown entries' block", nullptr, detail::Triangle::kUpper);
+    const Eigen::VectorXd yu = y(unknown);
+    return e.dot(y) - yu.dot(chol.solve(yu));
+  }
   const Eigen::VectorXd e = x_true - x_;
   if (y_pending_) {
     // Y = G Gᵀ (F's ordering): eᵀ Y e = ‖Gᵀ e‖², without forming Y.

@@ -327,7 +327,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     Err& e = last_err;
     e = Err{};
     double nees = NAN;
-    int n_present = 0;
+    int n_present = 0, n_truth = 0;
     if (n > 0) {
       Eigen::VectorXd T = truth->temperatures(active_positions(), t);
       const Eigen::VectorXd var = belief->marginal_variances();
@@ -344,7 +344,8 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
         }
         ++n_present;
         var_sum += var[k];
-        if (!std::isfinite(T[k])) continue;
+        if (!std::isfinite(T[k])) continue;  // no truth here: the NEES marginalizes it out
+        ++n_truth;
         const double err = std::abs(x[k] - T[k]);
         if (part->exterior(ids[static_cast<size_t>(k)], t)) se += err, me = std::max(me, err), ++ne;
         else si += err, mi = std::max(mi, err), ++ni;
@@ -352,7 +353,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       if (ne) e.max_ext = me, e.mean_ext = se / ne;
       if (ni) e.max_int = mi, e.mean_int = si / ni;
       if (n_present) e.mean_var = var_sum / n_present;
-      if (with_nees && n_present && T.allFinite()) nees = belief->nees(T);
+      if (with_nees && n_truth > 0) nees = belief->nees(T);
       if (t > init_end && ne && ni) {
         sums[0] += e.mean_ext, sums[1] += e.mean_int, sums[2] += e.max_ext, sums[3] += e.max_int, sums[4] += e.mean_var;
         ++sum_rows;
@@ -360,7 +361,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     }
     char buf[300];
     std::snprintf(buf, sizeof buf, "%.4f,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%d\n", t, n_present, e.max_ext, e.mean_ext, e.max_int, e.mean_int,
-                  e.mean_var, nees, n_present, measured ? 1 : 0);
+                  e.mean_var, nees, n_truth, measured ? 1 : 0);
     last_present = n_present;
     metrics << buf;
     metrics.flush();

@@ -489,6 +489,54 @@ TEST(InformationFilter, ResetAfterPredictionsKeepsHeldVariablesExact) {
   EXPECT_GE(after.min_ratio, 0.98);
 }
 
+// Reference: the NEES of the marginal of the known entries from the dense
+// inverse of Y — e_Kᵀ (P_KK)⁻¹ e_K — both for Y itself (after an update)
+// and for Y held as the max-det completion's factor (after a prediction).
+TEST(InformationFilter, NeesMarginalizesUnknownEntries) {
+  GridProblem g;
+  const int n = g.n();
+  InformationFilter sparse;
+  DenseKalmanFilter dense;
+  sparse.add_variables(Eigen::VectorXd::Constant(n, 1000), Eigen::VectorXd::Constant(n, 2500));
+  dense.add_variables(Eigen::VectorXd::Constant(n, 1000), Eigen::VectorXd::Constant(n, 2500));
+  const Eigen::VectorXd W = Eigen::VectorXd::Constant(n, 67 * g.dt);
+  Eigen::SparseLU<SpMat> lu(g.M);
+  Eigen::VectorXd truth = Eigen::VectorXd::LinSpaced(n, 950, 1050);
+  std::vector<int> unknown = {0, 1, 2, 40, 41, 200, 383};
+  for (int i : unknown) truth[i] = std::nan("");
+  std::vector<int> known;
+  for (int i = 0; i < n; ++i)
+    if (std::isfinite(truth[i])) known.push_back(i);
+  const auto reference = [&](const InformationFilter& f) {
+    const Eigen::MatrixXd P = Eigen::MatrixXd(f.information()).inverse();
+    const Eigen::VectorXd e = truth(known) - f.mean()(known);
+    const Eigen::MatrixXd Pk = P(known, known);
+    return e.dot(Pk.llt().solve(e));
+  };
+  for (int k = 0; k < 6; ++k) {
+    sparse.predict(g.M, W, lu.solve(sparse.mean()));
+    dense.predict(g.M, W, lu.solve(dense.mean()));
+    if (k == 2) {
+      const SpMat C = selector(half_exterior(g, k), n);
+      const Eigen::VectorXd V = Eigen::VectorXd::Constant(C.rows(), 9.0), z = C * Eigen::VectorXd::Constant(n, 990);
+      sparse.update(C, V, z);
+      dense.update(C, V, z);
+      const double ref = reference(sparse);
+      EXPECT_NEAR(sparse.nees(truth), ref, 1e-9 * ref) << "after an update";
+    }
+  }
+  const double ref = reference(sparse);  // after a prediction: Y held as G Gᵀ
+  EXPECT_NEAR(sparse.nees(truth), ref, 1e-9 * ref);
+  EXPECT_GT(ref, 0);
+  // The dense filter's marginal, against its own covariance block.
+  const Eigen::VectorXd e = truth(known) - dense.mean()(known);
+  const Eigen::MatrixXd Pk = dense.covariance()(known, known);
+  const double dref = e.dot(Pk.llt().solve(e));
+  EXPECT_NEAR(dense.nees(truth), dref, 1e-9 * dref);
+  EXPECT_THROW(sparse.nees(Eigen::VectorXd::Constant(n, std::nan(""))), InputError);
+  EXPECT_THROW(dense.nees(Eigen::VectorXd::Zero(n + 1)), InputError);
+}
+
 TEST(InformationFilter, BadResetsNameTheEntry) {
   InformationFilter f;
   DenseKalmanFilter d;

@@ -48,7 +48,10 @@ class Filter {
   /// log det P⁻¹.
   virtual double log_det_information() const = 0;
 
-  /// (x − x̂)ᵀ P⁻¹ (x − x̂) against a true state.
+  /// (x − x̂)ᵀ P⁻¹ (x − x̂) against a true state. Entries of x_true that
+  /// are NaN (no truth there) are marginalized out: the NEES of the
+  /// marginal belief of the finite entries, whose count is its degrees of
+  /// freedom. Throws InputError on a size mismatch or no finite entry.
   virtual double nees(const Eigen::VectorXd& x_true) const = 0;
 
   /// An independent copy of the belief (e.g. to predict it to the time a
@@ -58,6 +61,10 @@ class Filter {
 
 /// Checks z and V of an update (finite, V > 0, sizes), naming the index.
 void check_measurement(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z, int n);
+/// The indices of the finite entries of a true state of n variables (the
+/// NEES marginalizes the rest); throws InputError on a size mismatch or
+/// when none is finite.
+std::vector<int> known_entries(const Eigen::VectorXd& x_true, int n);
 /// Checks the arguments of reset_variables against a state of n variables.
 void check_reset(const std::vector<int>& indices, const Eigen::VectorXd& mean, const Eigen::VectorXd& variance, int n);
 
