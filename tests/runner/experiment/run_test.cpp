@@ -401,8 +401,18 @@ TEST(Run, BunnyMeshPartEndToEnd) {
     }
   }
   EXPECT_EQ(captures, s.captures);
+  // The NEES marginalizes the points the truth does not cover: finite in
+  // every row, with that many fewer degrees of freedom.
+  int short_rows = 0;
+  for (size_t r = 0; r < m.rows.size(); ++r) {
+    EXPECT_TRUE(std::isfinite(m.at(r, "nees")) && m.at(r, "nees") > 0) << "row " << r;
+    EXPECT_LE(m.at(r, "nees_dof"), n) << r;
+    EXPECT_GT(m.at(r, "nees_dof"), 0.95 * n) << r;
+    short_rows += m.at(r, "nees_dof") < n;
+  }
+  std::printf("bunny (coarse): NEES over fewer than all %d points in %d of %zu rows\n", n, short_rows, m.rows.size());
   // The voxelized truth covers almost every control point (thin features
-  // the 6 mm cells miss have none: their errors and the NEES skip them).
+  // the 6 mm cells miss have none: their errors skip them).
   const std::vector<double> tr = h5_doubles(dir / "belief.h5", "/truth");
   ASSERT_EQ(static_cast<long>(tr.size()), s.captures * n);
   long finite = 0;
