@@ -116,10 +116,7 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
         for (size_t a = 0; a < laid.size(); ++a) out[static_cast<Eigen::Index>(a)] = v[laid[a]];
         return out;
       };
-      const auto exterior = [&](int i) {
-        const int id = ids[static_cast<size_t>(i)];
-        return part->deposited(id, t) && part->exterior(id, t);
-      };
+      const auto exterior = [&](int i) { return part->exterior(ids[static_cast<size_t>(i)], t); };
       const Eigen::VectorXd var = o.run_dense ? dense.marginal_variances() : sparse.marginal_variances();
       int target = -1;
       for (int i = 0; i < n; ++i)

@@ -893,12 +893,12 @@ double InformationFilter::nees(const Eigen::VectorXd& x_true) const {
     // the (small) unknown block.
     const fieldsense::detail::ThreadScope threads(size() < fieldsense::detail::kSerialBelow);
     Eigen::VectorXd e = Eigen::VectorXd::Zero(size());
-    for (int i : known) e[i] = x_true[i] - x_[i];
+    std::vector<int> where(static_cast<size_t>(size()), -1), unknown;  // where: position in U
+    for (int i = 0; i < size(); ++i)
+      if (std::isfinite(x_true[i])) e[i] = x_true[i] - x_[i];
+      else where[static_cast<size_t>(i)] = static_cast<int>(unknown.size()), unknown.push_back(i);
     const SpMat& Y0 = Y();
     const Eigen::VectorXd y = Y0 * e;
-    std::vector<int> where(static_cast<size_t>(size()), -1), unknown;
-    for (int i = 0; i < size(); ++i)
-      if (!std::isfinite(x_true[i])) where[static_cast<size_t>(i)] = static_cast<int>(unknown.size()), unknown.push_back(i);
     std::vector<Eigen::Triplet<double>> t;
     for (int i : unknown)
       for (SpMat::InnerIterator it(Y0, i); it; ++it)

@@ -163,6 +163,7 @@ double AmPart::deposition_time_at(const Eigen::Vector3d& p) const {
 
 bool AmPart::exterior(int p, double t) const {
   const auto i = static_cast<size_t>(p);
+  if (!deposited(p, t)) return false;
   if (wall[i]) return true;
   const int a = above[i];
   return a < 0 || !deposited(a, t);

@@ -253,7 +253,7 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
           bead.values.push_back(p.bead[static_cast<size_t>(i)]);
           tdep.values.push_back(p.deposition_time[static_cast<size_t>(i)]);
           dep.values.push_back(p.deposited(i, t));
-          ext.values.push_back(p.deposited(i, t) && p.exterior(i, t));
+          ext.values.push_back(p.exterior(i, t));
         }
         d.point_data = {layer, bead, tdep, ext, dep};
         write_vtp(a.out, d);

@@ -32,7 +32,7 @@ class AmScenarioPart final : public ScenarioPart {
   double end_time() const override { return part_->path.end_time(); }
   double init_end() const override { return init_end_; }
   bool present(int id, double t) const override { return part_->deposited(id, t); }
-  bool exterior(int id, double t) const override { return part_->deposited(id, t) && part_->exterior(id, t); }
+  bool exterior(int id, double t) const override { return part_->exterior(id, t); }
   Eigen::RowVector3d normal(int id, double t) const override {
     const int above = part_->above[static_cast<size_t>(id)];
     const bool top = above < 0 || !part_->deposited(above, t);

@@ -118,6 +118,7 @@ TEST(AmPart, ExteriorFlagsOnHandPickedPoints) {
   EXPECT_TRUE(p.exterior(middle, t_above - 1e-6));  // top of the newest layer
   EXPECT_FALSE(p.exterior(middle, t_above + 1e-6));  // covered
   EXPECT_TRUE(p.exterior(outer, p.path.end_time()));  // walls stay exposed
+  EXPECT_FALSE(p.exterior(outer, p.deposition_time[static_cast<size_t>(outer)] - 1e-6));  // not laid yet
   // The last layer's points are on top at the end.
   const int top = find_point(p, -23, 5, 11);
   EXPECT_TRUE(p.exterior(top, p.path.end_time()));

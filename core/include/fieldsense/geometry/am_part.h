@@ -59,7 +59,7 @@ struct AmPart {
   /// Deposited at time t (deposition_time ≤ t).
   bool deposited(int p, double t) const { return deposition_time[static_cast<size_t>(p)] <= t; }
   /// On an exposed face at time t: outer or pocket wall, or the top of the
-  /// material (nothing deposited directly above yet). Only meaningful for deposited points.
+  /// material (nothing deposited directly above yet); false before the point is deposited.
   bool exterior(int p, double t) const;
 
   /// Deposited material at time t as axis-aligned boxes (min, max): whole
