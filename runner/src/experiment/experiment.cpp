@@ -307,6 +307,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   // Metrics of the current belief against the truth.
   struct Err {
     double max_ext = NAN, mean_ext = NAN, max_int = NAN, mean_int = NAN, mean_var = NAN;
+    int present = 0;  // points of the state that exist at that time
   };
   double sums[5] = {0, 0, 0, 0, 0};
   long sum_rows = 0;
@@ -320,14 +321,14 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     return P;
   };
   Err last_err;  // the last logged row's errors, for the progress line
-  int last_present = 0;  // and its number of present points
   const auto log_row = [&](double t, bool measured, bool with_nees) {
     const auto& ids = state_ids;
     const int n = static_cast<int>(ids.size());
     Err& e = last_err;
     e = Err{};
     double nees = NAN;
-    int n_present = 0, n_truth = 0;
+    int& n_present = e.present;
+    int n_truth = 0;
     if (n > 0) {
       Eigen::VectorXd T = truth->temperatures(active_positions(), t);
       const Eigen::VectorXd var = belief->marginal_variances();
@@ -362,7 +363,6 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     char buf[300];
     std::snprintf(buf, sizeof buf, "%.4f,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%d\n", t, n_present, e.max_ext, e.mean_ext, e.max_int, e.mean_int,
                   e.mean_var, nees, n_truth, measured ? 1 : 0);
-    last_present = n_present;
     metrics << buf;
     metrics.flush();
     ++metrics_rows;
@@ -415,7 +415,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
         const double rate = t / std::max(1e-9, wall);
         char buf[240];
         std::snprintf(buf, sizeof buf, "t = %.1f / %.1f s (wall %.0f s, %.2f× real time, ETA %.0f s), %d points, %ld captures, mean error %.1f K ext / %.1f K int",
-                      t, t_end, wall, rate, (t_end - t) / std::max(1e-9, rate), last_present, captures,
+                      t, t_end, wall, rate, (t_end - t) / std::max(1e-9, rate), last_err.present, captures,
                       last_err.mean_ext, last_err.mean_int);
         progress(t, t_end, buf);
       }
