@@ -65,10 +65,15 @@ class SparseCholesky {
   void analyze(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering = nullptr,
                Triangle triangle = Triangle::kLower);
   /// The symbolic analysis of X Xᵀ (X n × m, any pattern) without forming
-  /// the product: CHOLMOD orders the Gram matrix from X's columns (its
-  /// structural pattern, exact zeros included), for factorize_analyzed to
-  /// factor a symmetric matrix on that pattern.
-  void analyze_gram(const Eigen::SparseMatrix<double>& X);
+  /// the product: of the orderings COLAMD on X's columns (its structural
+  /// pattern, exact zeros included), METIS and CHOLMOD's nested dissection,
+  /// the one with the fewest factorization flops, for factorize_analyzed to
+  /// factor a symmetric matrix on that pattern. With `gram` (a triangle of
+  /// a symmetric matrix on the pattern of X Xᵀ, e.g. the matrix to be
+  /// factored) the two nested dissections order it instead of forming the
+  /// pattern of X Xᵀ from X, each.
+  void analyze_gram(const Eigen::SparseMatrix<double>& X, const Eigen::SparseMatrix<double>* gram = nullptr,
+                    Triangle gram_triangle = Triangle::kLower);
   /// Numeric factorization of the symmetric A (the given triangle, original
   /// ordering) under the current analysis, with no new analysis and no
   /// pattern check: A's pattern must lie in the analyzed one (e.g. A is
@@ -107,7 +112,8 @@ class SparseCholesky {
   std::vector<int> ordering_;  // the given ordering analyzed with; empty: CHOLMOD's
   bool gram_ = false;          // the analysis is of X Xᵀ (stype 0) rather than of a triangle
   Triangle triangle_ = Triangle::kLower;  // the triangle analyzed (not for a Gram analysis)
-  void analyze_as(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering, bool gram, Triangle triangle);
+  void analyze_as(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering, bool gram, Triangle triangle,
+                  const Eigen::SparseMatrix<double>* sym = nullptr, Triangle sym_triangle = Triangle::kLower);
   void numeric(const Eigen::SparseMatrix<double>& A, const std::string& what, Triangle triangle);
   double flops_ = 0;
   // The factor's columns as a column-compressed lower triangle (the
@@ -117,7 +123,7 @@ class SparseCholesky {
   mutable std::vector<double> lx_;
   mutable bool layout_ = false;
   void build_layout() const;
-  void order_gram(cholmod_sparse& s);
+  void order_gram(cholmod_sparse& s, cholmod_sparse* sym);
 };
 
 /// A non-owning cholmod_sparse view of a compressed Eigen matrix.

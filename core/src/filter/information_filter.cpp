@@ -657,16 +657,16 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
   // 3. The exact prediction of that Gaussian, Y_b = Mᵀ Ŝ M, formed
   // (congruence_upper: the upper triangle, which CHOLMOD permutes in one
   // transposition, the lower in two) and factored by CHOLMOD. Its ordering
-  // is that of the Gram matrix X Xᵀ, X = Mᵀ Ĝ (COLAMD on X needs no
-  // product; analyze_gram),
-  // analyzed once per pattern. Ĝ's pattern is added to X's, and F's to
+  // is the cheapest to factor of COLAMD on X (Y_b = X Xᵀ, X = Mᵀ Ĝ) and
+  // two nested dissections of Y_b's pattern (analyze_gram), analyzed once
+  // per pattern. Ĝ's pattern is added to X's, and F's to
   // Y_b's, as explicit zeros, so that the factor holds F whatever M's
   // diagonal: the selected inversion below must cover F.
   if (!c.b_analyzed) {
     const SpMat Ghat = factor_matrix(F, ghat);
     const SpMat X = c.Mt * Ghat + 0.0 * Ghat;
-    c.chol_b.analyze_gram(X);
     congruence_upper(M, c.Mt, c.S, &c.S, c.Yb, true);  // pattern and values
+    c.chol_b.analyze_gram(X, &c.Yb, detail::Triangle::kUpper);
     c.b_analyzed = true;
   } else {
     congruence_upper(M, c.Mt, c.S, nullptr, c.Yb, false);

@@ -8,6 +8,7 @@
 #include <Eigen/SparseLU>
 #include <Eigen/Eigenvalues>
 #include <iostream>
+#include <limits>
 #include <random>
 
 #include "fieldsense/error.h"
@@ -273,6 +274,78 @@ TEST(RingPattern, EqualsTheBooleanMatrixPower) {
     ASSERT_TRUE(P.isCompressed());
     EXPECT_EQ(P.nonZeros(), R.sum()) << "k = " << k;
     EXPECT_EQ(Eigen::MatrixXi(Eigen::MatrixXd(P).cast<int>()), R) << "k = " << k;
+  }
+}
+
+// The Gram ordering (analyze_gram) keeps, of the orderings that need no
+// pattern of X Xᵀ (COLAMD on X, METIS and NESDIS on its columns), the one
+// with the fewest factorization flops — checked against each candidate
+// analyzed by CHOLMOD directly — and the factorization under it solves
+// X Xᵀ x = b (against Eigen's dense LLᵀ). The instances are the default
+// run's shape: X = Mᵀ G with M the implicit step on a thin closed loop of
+// a lattice (a 4-layer, 6-wide rectangular ring, as the AM window's) and G
+// lower triangular on the chordal fill of its 3-ring.
+TEST(SparseCholesky, GramOrderingKeepsTheFewestFlops) {
+  for (const int side : {14, 22}) {
+    std::vector<std::array<int, 3>> ijk;
+    for (int k = 0; k < 4; ++k)
+      for (int j = 0; j < side; ++j)
+        for (int i = 0; i < side; ++i)
+          if (std::min({i, j, side - 1 - i, side - 1 - j}) < 3) ijk.push_back({i, j, k});
+    const int n = static_cast<int>(ijk.size());
+    const geometry::NeighbourGraph g = geometry::lattice_graph(ijk, Eigen::Vector3d(0.002, 0.002, 0.0015));
+    std::vector<Eigen::Triplet<double>> t;
+    for (int i = 0; i < n; ++i) t.emplace_back(i, i, 7.0);
+    for (const auto& e : g.edges) t.emplace_back(e.i, e.j, -1.0), t.emplace_back(e.j, e.i, -1.0);
+    SpMat M(n, n);
+    M.setFromTriplets(t.begin(), t.end());
+    detail::SparseCholesky pattern;
+    pattern.analyze(ring_pattern(M, 3));
+    const detail::SelectedInverse F = pattern.factor_pattern();
+    std::vector<Eigen::Triplet<double>> gt;
+    for (int j = 0; j < n; ++j)
+      for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p) {
+        const int r = F.rowind[static_cast<size_t>(p)];
+        gt.emplace_back(F.perm[static_cast<size_t>(r)], F.perm[static_cast<size_t>(j)], r == j ? 2.0 : 0.1 / (1 + r - j));
+      }
+    SpMat G(n, n);
+    G.setFromTriplets(gt.begin(), gt.end());
+    const SpMat X = SpMat(M.transpose()) * G;
+
+    detail::CholmodCommon common;
+    cholmod_common* c = common.get();
+    c->nmethods = 1;
+    const SpMat A = X * SpMat(X.transpose());
+    const SpMat upper = A.triangularView<Eigen::Upper>();
+    // The candidates' flops, each analyzed by CHOLMOD: the nested
+    // dissections on X (CHOLMOD forms the pattern of X Xᵀ) or on the
+    // symmetric matrix.
+    double best[2] = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+    std::string fls[2];
+    for (const int sym : {0, 1})
+      for (const int method : {CHOLMOD_COLAMD, CHOLMOD_METIS, CHOLMOD_NESDIS}) {
+        c->method[0].ordering = method;
+        cholmod_sparse s = sym && method != CHOLMOD_COLAMD ? detail::view(upper, 1) : detail::view(X, 0);
+        cholmod_factor* f = cholmod_analyze(&s, c);
+        ASSERT_NE(f, nullptr);
+        best[sym] = std::min(best[sym], c->fl);
+        fls[sym] += " " + std::to_string(c->fl);
+        cholmod_free_factor(&f, c);
+      }
+    // From X alone, and with the upper triangle of X Xᵀ given for the
+    // nested dissections (as the prediction does).
+    const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, -1.0, 2.0);
+    const Eigen::VectorXd ref = Eigen::MatrixXd(A).llt().solve(b);
+    for (const bool with_gram : {false, true}) {
+      detail::SparseCholesky gram;
+      gram.analyze_gram(X, with_gram ? &upper : nullptr, detail::Triangle::kUpper);
+      gram.factorize_analyzed(upper, "test: X Xᵀ", detail::Triangle::kUpper);
+      EXPECT_EQ(gram.flops(), best[with_gram]) << "n = " << n << ", with the Gram matrix: " << with_gram
+                                               << ", flops of COLAMD, METIS, NESDIS:" << fls[with_gram];
+      EXPECT_LT((gram.solve(b) - ref).norm(), 1e-10 * ref.norm()) << "n = " << n;
+      std::cout << "n = " << n << (with_gram ? ", on X Xᵀ" : ", on X") << ": factorization flops of COLAMD, METIS, NESDIS:"
+                << fls[with_gram] << "; kept " << gram.flops() << "\n";
+    }
   }
 }
 
