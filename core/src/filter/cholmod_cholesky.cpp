@@ -93,44 +93,49 @@ void SparseCholesky::analyze_as(const Eigen::SparseMatrix<double>& A, const std:
   pattern_i_.assign(A.innerIndexPtr(), A.innerIndexPtr() + A.nonZeros());
 }
 
-// A Gram matrix X Xᵀ: COLAMD on X (which needs no pattern of X Xᵀ),
-// METIS and CHOLMOD's nested dissection (NESDIS) — on `sym`, a triangle of
-// the symmetric matrix on that pattern, when given, else on X, for which
-// CHOLMOD forms the pattern of X Xᵀ — each analyzed, and the one with the
-// fewest factorization flops kept (the selected inversion that follows
-// costs about as much again).
+// A Gram matrix X Xᵀ: of COLAMD on X (which needs no pattern of X Xᵀ),
+// METIS and CHOLMOD's nested dissection (NESDIS) on `sym` — a triangle of
+// the symmetric matrix on that pattern, when given — and, where the
+// factorization is heavy (≥ 500 flops per entry, the test of CHOLMOD's
+// default strategy) or no `sym` is given, both on X (CHOLMOD forms the
+// pattern of X Xᵀ for each), the ordering with the fewest factorization
+// flops is kept (the selected inversion that follows costs about as much
+// again).
 // CHOLMOD's default (AMD on the formed pattern of X Xᵀ, METIS only when
 // also lnz/anz ≥ 5) filled the prediction's factor more or as much on every
 // pattern measured (filter_bench, factor entries, default → COLAMD or
 // METIS): 4-layer lattice 1k 389 k → 311 k, 4k 4.33 M → 2.87 M, 16k
 // 15.0 M → 15.0 M; 2-D 4k 1.29 M → 1.18 M, 16k 6.64 M → 5.32 M; the bunny
-// at 5.5 mm 8.35 M → 4.81 M (20.4 → 6.1 GFLOP). Until 2026-12-16 the
-// nested dissection was tried only where COLAMD's factorization was heavy
-// (≥ 500 flops per entry); on the default run's four-layer windows that
-// kept COLAMD's 3.06e8 flops where METIS needs 1.37e8 (n = 1,704), 1.90e8
-// where NESDIS needs 6.1e7 (n = 1,368) — and the analyses are rare now
-// (once per model pattern: per bead start). On the symmetric matrix the
-// nested dissections take a tenth of the time (2–4 against 22–34 ms at
-// n ≈ 500–900: no pattern of X Xᵀ to form, twice) and order somewhat
-// differently: on the default run's four-layer windows METIS gave the same
-// flops either way and NESDIS more (one window: 5.5e8 against 1.6e8 —
-// COLAMD or METIS is kept there); on the thin lattice ring of the test
-// (n = 528) METIS 1.28e7 against 1.02e7 on X, NESDIS 1.12e7 against 9.7e6.
+// at 5.5 mm 8.35 M → 4.81 M (20.4 → 6.1 GFLOP). Until 2026-12-16 only
+// COLAMD and, where heavy, METIS on X were tried; on the default run's
+// four-layer windows that kept COLAMD's 3.06e8 flops where METIS needs
+// 1.37e8 (n = 1,704), 1.90e8 where NESDIS needs 6.1e7 (n = 1,368) — and
+// the analyses are rare now (once per model pattern: per bead start). On
+// the symmetric matrix the nested dissections take a tenth of the time
+// (2–4 against 22–34 ms at n ≈ 500–900: no pattern of X Xᵀ to form) and
+// order somewhat differently: on those windows METIS gave the same flops
+// either way and NESDIS more; on the thin lattice ring of the test
+// (n = 528) METIS 1.28e7 against 1.02e7 on X, NESDIS 1.12e7 against 9.7e6;
+// the 4-layer lattice at 4k: 2.44 M factor entries on X, 2.87 M on the
+// symmetric matrix.
 void SparseCholesky::order_gram(cholmod_sparse& s, cholmod_sparse* sym) {
   cholmod_common* c = common_.get();
   const int nmethods = c->nmethods, method0 = c->method[0].ordering;
   c->nmethods = 1;
   double best_fl = 0, best_lnz = 0;
-  for (const int method : {CHOLMOD_COLAMD, CHOLMOD_METIS, CHOLMOD_NESDIS}) {
+  const auto candidate = [&](int method, cholmod_sparse* a) {
     c->method[0].ordering = method;
-    cholmod_factor* f = cholmod_analyze(method != CHOLMOD_COLAMD && sym ? sym : &s, c);
+    cholmod_factor* f = cholmod_analyze(a, c);
     if (f && c->status >= CHOLMOD_OK && (!L_ || c->fl < best_fl)) {
       if (L_) cholmod_free_factor(&L_, c);
       L_ = f, f = nullptr, best_fl = c->fl, best_lnz = c->lnz;
     }
     if (f) cholmod_free_factor(&f, c);
     if (L_) c->status = CHOLMOD_OK;  // METIS not installed, or out of memory: the best so far stands
-  }
+  };
+  candidate(CHOLMOD_COLAMD, &s);
+  if (sym) candidate(CHOLMOD_METIS, sym), candidate(CHOLMOD_NESDIS, sym);
+  if (!sym || (L_ && best_fl >= 500 * best_lnz)) candidate(CHOLMOD_METIS, &s), candidate(CHOLMOD_NESDIS, &s);
   c->fl = best_fl, c->lnz = best_lnz;  // the kept analysis' counts (flops() reports them)
   c->nmethods = nmethods;
   c->method[0].ordering = method0;

@@ -277,21 +277,25 @@ TEST(RingPattern, EqualsTheBooleanMatrixPower) {
   }
 }
 
-// The Gram ordering (analyze_gram) keeps, of the orderings that need no
-// pattern of X Xᵀ (COLAMD on X, METIS and NESDIS on its columns), the one
-// with the fewest factorization flops — checked against each candidate
-// analyzed by CHOLMOD directly — and the factorization under it solves
-// X Xᵀ x = b (against Eigen's dense LLᵀ). The instances are the default
-// run's shape: X = Mᵀ G with M the implicit step on a thin closed loop of
-// a lattice (a 4-layer, 6-wide rectangular ring, as the AM window's) and G
-// lower triangular on the chordal fill of its 3-ring.
+// The Gram ordering (analyze_gram) keeps the candidate with the fewest
+// factorization flops — checked against each candidate analyzed by CHOLMOD
+// directly: COLAMD on X; METIS and NESDIS on X; with the Gram matrix's
+// triangle given, METIS and NESDIS on it, and on X only where the best of
+// those is heavy (≥ 500 flops per factor entry) — and the factorization
+// under it solves X Xᵀ x = b (against Eigen's dense LLᵀ). X = Mᵀ G with
+// M the implicit step on a lattice and G lower triangular on the chordal
+// fill of its 3-ring: two thin closed loops (a 4-layer, 6-wide rectangular
+// ring, the AM window's shape) and a 9³ cube. None of them is heavy (that
+// takes ~1,000 entries per factor column: the bunny's and the 16k
+// lattice's benchmarks); the expectation follows the rule either way.
 TEST(SparseCholesky, GramOrderingKeepsTheFewestFlops) {
-  for (const int side : {14, 22}) {
+  for (const int side : {14, 22, 9}) {
+    const bool cube = side == 9;
     std::vector<std::array<int, 3>> ijk;
-    for (int k = 0; k < 4; ++k)
+    for (int k = 0; k < (cube ? side : 4); ++k)
       for (int j = 0; j < side; ++j)
         for (int i = 0; i < side; ++i)
-          if (std::min({i, j, side - 1 - i, side - 1 - j}) < 3) ijk.push_back({i, j, k});
+          if (cube || std::min({i, j, side - 1 - i, side - 1 - j}) < 3) ijk.push_back({i, j, k});
     const int n = static_cast<int>(ijk.size());
     const geometry::NeighbourGraph g = geometry::lattice_graph(ijk, Eigen::Vector3d(0.002, 0.002, 0.0015));
     std::vector<Eigen::Triplet<double>> t;
@@ -311,41 +315,49 @@ TEST(SparseCholesky, GramOrderingKeepsTheFewestFlops) {
     SpMat G(n, n);
     G.setFromTriplets(gt.begin(), gt.end());
     const SpMat X = SpMat(M.transpose()) * G;
+    const SpMat A = X * SpMat(X.transpose());
+    const SpMat upper = A.triangularView<Eigen::Upper>();
 
+    // Each candidate's flops and factor entries, analyzed by CHOLMOD.
     detail::CholmodCommon common;
     cholmod_common* c = common.get();
     c->nmethods = 1;
-    const SpMat A = X * SpMat(X.transpose());
-    const SpMat upper = A.triangularView<Eigen::Upper>();
-    // The candidates' flops, each analyzed by CHOLMOD: the nested
-    // dissections on X (CHOLMOD forms the pattern of X Xᵀ) or on the
-    // symmetric matrix.
-    double best[2] = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
-    std::string fls[2];
-    for (const int sym : {0, 1})
-      for (const int method : {CHOLMOD_COLAMD, CHOLMOD_METIS, CHOLMOD_NESDIS}) {
-        c->method[0].ordering = method;
-        cholmod_sparse s = sym && method != CHOLMOD_COLAMD ? detail::view(upper, 1) : detail::view(X, 0);
-        cholmod_factor* f = cholmod_analyze(&s, c);
-        ASSERT_NE(f, nullptr);
-        best[sym] = std::min(best[sym], c->fl);
-        fls[sym] += " " + std::to_string(c->fl);
-        cholmod_free_factor(&f, c);
-      }
-    // From X alone, and with the upper triangle of X Xᵀ given for the
-    // nested dissections (as the prediction does).
+    struct Count { double fl, lnz; };
+    const auto analyzed = [&](int method, bool on_gram) {
+      c->method[0].ordering = method;
+      cholmod_sparse s = on_gram ? detail::view(upper, 1) : detail::view(X, 0);
+      cholmod_factor* f = cholmod_analyze(&s, c);
+      EXPECT_NE(f, nullptr);
+      const Count k{c->fl, c->lnz};
+      cholmod_free_factor(&f, c);
+      return k;
+    };
+    const Count colamd = analyzed(CHOLMOD_COLAMD, false), metis_x = analyzed(CHOLMOD_METIS, false),
+                nesdis_x = analyzed(CHOLMOD_NESDIS, false), metis_g = analyzed(CHOLMOD_METIS, true),
+                nesdis_g = analyzed(CHOLMOD_NESDIS, true);
+    const auto fewest = [](std::initializer_list<Count> l) {
+      Count b = *l.begin();
+      for (const Count& k : l)
+        if (k.fl < b.fl) b = k;
+      return b;
+    };
+    const double from_x = fewest({colamd, metis_x, nesdis_x}).fl;
+    Count from_gram = fewest({colamd, metis_g, nesdis_g});
+    const bool heavy = from_gram.fl >= 500 * from_gram.lnz;
+    if (heavy) from_gram = fewest({from_gram, metis_x, nesdis_x});
+
     const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, -1.0, 2.0);
     const Eigen::VectorXd ref = Eigen::MatrixXd(A).llt().solve(b);
     for (const bool with_gram : {false, true}) {
       detail::SparseCholesky gram;
       gram.analyze_gram(X, with_gram ? &upper : nullptr, detail::Triangle::kUpper);
       gram.factorize_analyzed(upper, "test: X Xᵀ", detail::Triangle::kUpper);
-      EXPECT_EQ(gram.flops(), best[with_gram]) << "n = " << n << ", with the Gram matrix: " << with_gram
-                                               << ", flops of COLAMD, METIS, NESDIS:" << fls[with_gram];
+      EXPECT_EQ(gram.flops(), with_gram ? from_gram.fl : from_x) << "n = " << n << ", with the Gram matrix: " << with_gram;
       EXPECT_LT((gram.solve(b) - ref).norm(), 1e-10 * ref.norm()) << "n = " << n;
-      std::cout << "n = " << n << (with_gram ? ", on X Xᵀ" : ", on X") << ": factorization flops of COLAMD, METIS, NESDIS:"
-                << fls[with_gram] << "; kept " << gram.flops() << "\n";
     }
+    std::cout << "n = " << n << ", factorization flops: COLAMD " << colamd.fl << ", on X METIS " << metis_x.fl
+              << " NESDIS " << nesdis_x.fl << ", on X Xᵀ METIS " << metis_g.fl << " NESDIS " << nesdis_g.fl
+              << (heavy ? " (heavy)" : "") << "; kept " << from_gram.fl << "\n";
   }
 }
 
