@@ -95,7 +95,7 @@ void SparseCholesky::analyze_as(const Eigen::SparseMatrix<double>& A, const std:
 
 // A Gram matrix X Xᵀ: of COLAMD on X (which needs no pattern of X Xᵀ),
 // METIS and CHOLMOD's nested dissection (NESDIS) on `sym` — a triangle of
-// the symmetric matrix on that pattern, when given — and, where the
+// the symmetric matrix on that pattern, when given — and, where COLAMD's
 // factorization is heavy (≥ 500 flops per entry, the test of CHOLMOD's
 // default strategy) or no `sym` is given, both on X (CHOLMOD forms the
 // pattern of X Xᵀ for each), the ordering with the fewest factorization
@@ -134,8 +134,9 @@ void SparseCholesky::order_gram(cholmod_sparse& s, cholmod_sparse* sym) {
     if (L_) c->status = CHOLMOD_OK;  // METIS not installed, or out of memory: the best so far stands
   };
   candidate(CHOLMOD_COLAMD, &s);
+  const bool heavy = L_ && best_fl >= 500 * best_lnz;  // COLAMD's: the old rule's candidates stay in
   if (sym) candidate(CHOLMOD_METIS, sym), candidate(CHOLMOD_NESDIS, sym);
-  if (!sym || (L_ && best_fl >= 500 * best_lnz)) candidate(CHOLMOD_METIS, &s), candidate(CHOLMOD_NESDIS, &s);
+  if (!sym || heavy) candidate(CHOLMOD_METIS, &s), candidate(CHOLMOD_NESDIS, &s);
   c->fl = best_fl, c->lnz = best_lnz;  // the kept analysis' counts (flops() reports them)
   c->nmethods = nmethods;
   c->method[0].ordering = method0;
