@@ -95,12 +95,14 @@ void SparseCholesky::analyze_as(const Eigen::SparseMatrix<double>& A, const std:
 
 // A Gram matrix X Xᵀ: of COLAMD on X (which needs no pattern of X Xᵀ),
 // METIS and CHOLMOD's nested dissection (NESDIS) on `sym` — a triangle of
-// the symmetric matrix on that pattern, when given — and, where COLAMD's
-// factorization is heavy (≥ 500 flops per entry, the test of CHOLMOD's
-// default strategy) or no `sym` is given, both on X (CHOLMOD forms the
-// pattern of X Xᵀ for each), the ordering with the fewest factorization
-// flops is kept (the selected inversion that follows costs about as much
-// again).
+// the symmetric matrix on that pattern, when given — and METIS on X where
+// COLAMD's factorization is heavy (≥ 500 flops per entry, the test of
+// CHOLMOD's default strategy; CHOLMOD forms the pattern of X Xᵀ for it),
+// the ordering with the fewest factorization flops is kept (the selected
+// inversion that follows costs about as much again). Without `sym`, METIS
+// and NESDIS order X. (NESDIS on X as well added 40 s to the analysis of
+// the bunny's 9.5k-point prediction — 101 against 61 s for the benchmark —
+// and no better ordering on the benchmarks' patterns.)
 // CHOLMOD's default (AMD on the formed pattern of X Xᵀ, METIS only when
 // also lnz/anz ≥ 5) filled the prediction's factor more or as much on every
 // pattern measured (filter_bench, factor entries, default → COLAMD or
@@ -136,7 +138,8 @@ void SparseCholesky::order_gram(cholmod_sparse& s, cholmod_sparse* sym) {
   candidate(CHOLMOD_COLAMD, &s);
   const bool heavy = L_ && best_fl >= 500 * best_lnz;  // COLAMD's: the old rule's candidates stay in
   if (sym) candidate(CHOLMOD_METIS, sym), candidate(CHOLMOD_NESDIS, sym);
-  if (!sym || heavy) candidate(CHOLMOD_METIS, &s), candidate(CHOLMOD_NESDIS, &s);
+  if (!sym || heavy) candidate(CHOLMOD_METIS, &s);
+  if (!sym) candidate(CHOLMOD_NESDIS, &s);
   c->fl = best_fl, c->lnz = best_lnz;  // the kept analysis' counts (flops() reports them)
   c->nmethods = nmethods;
   c->method[0].ordering = method0;

@@ -70,9 +70,9 @@ class SparseCholesky {
   /// the one with the fewest factorization flops, for factorize_analyzed to
   /// factor a symmetric matrix on that pattern. With `gram` (a triangle of
   /// a symmetric matrix on the pattern of X Xᵀ, e.g. the matrix to be
-  /// factored) the two nested dissections order it, cheaply, and order X
-  /// (forming the pattern of X Xᵀ, each) only where COLAMD's factorization
-  /// is heavy (≥ 500 flops per factor entry).
+  /// factored) the two nested dissections order it, cheaply, and METIS
+  /// orders X (forming the pattern of X Xᵀ) only where COLAMD's
+  /// factorization is heavy (≥ 500 flops per factor entry).
   void analyze_gram(const Eigen::SparseMatrix<double>& X, const Eigen::SparseMatrix<double>* gram = nullptr,
                     Triangle gram_triangle = Triangle::kLower);
   /// Numeric factorization of the symmetric A (the given triangle, original

@@ -280,8 +280,8 @@ TEST(RingPattern, EqualsTheBooleanMatrixPower) {
 // The Gram ordering (analyze_gram) keeps the candidate with the fewest
 // factorization flops — checked against each candidate analyzed by CHOLMOD
 // directly: COLAMD on X; METIS and NESDIS on X; with the Gram matrix's
-// triangle given, METIS and NESDIS on it, and on X only where COLAMD's
-// is heavy (≥ 500 flops per factor entry) — and the factorization
+// triangle given, METIS and NESDIS on it, and METIS on X only where
+// COLAMD's is heavy (≥ 500 flops per factor entry) — and the factorization
 // under it solves X Xᵀ x = b (against Eigen's dense LLᵀ). X = Mᵀ G with
 // M the implicit step on a lattice and G lower triangular on the chordal
 // fill of its 3-ring: two thin closed loops (a 4-layer, 6-wide rectangular
@@ -344,7 +344,7 @@ TEST(SparseCholesky, GramOrderingKeepsTheFewestFlops) {
     const double from_x = fewest({colamd, metis_x, nesdis_x}).fl;
     Count from_gram = fewest({colamd, metis_g, nesdis_g});
     const bool heavy = colamd.fl >= 500 * colamd.lnz;
-    if (heavy) from_gram = fewest({from_gram, metis_x, nesdis_x});
+    if (heavy) from_gram = fewest({from_gram, metis_x});
 
     const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, -1.0, 2.0);
     const Eigen::VectorXd ref = Eigen::MatrixXd(A).llt().solve(b);
