@@ -285,12 +285,13 @@ TEST(RingPattern, EqualsTheBooleanMatrixPower) {
 // under it solves X Xᵀ x = b (against Eigen's dense LLᵀ). X = Mᵀ G with
 // M the implicit step on a lattice and G lower triangular on the chordal
 // fill of its 3-ring: two thin closed loops (a 4-layer, 6-wide rectangular
-// ring, the AM window's shape) and a 9³ cube. None of them is heavy (that
-// takes ~1,000 entries per factor column: the bunny's and the 16k
-// lattice's benchmarks); the expectation follows the rule either way.
+// ring, the AM window's shape; light) and a 12³ cube (heavy: COLAMD's
+// factorization takes ≥ 500 flops per entry, so METIS on X is tried too —
+// exercised, not discriminated: on the heavy lattices tried, METIS on X
+// ordered as on the Gram matrix or was not the fewest).
 TEST(SparseCholesky, GramOrderingKeepsTheFewestFlops) {
-  for (const int side : {14, 22, 9}) {
-    const bool cube = side == 9;
+  for (const int side : {14, 22, 12}) {
+    const bool cube = side == 12;
     std::vector<std::array<int, 3>> ijk;
     for (int k = 0; k < (cube ? side : 4); ++k)
       for (int j = 0; j < side; ++j)
@@ -344,6 +345,7 @@ TEST(SparseCholesky, GramOrderingKeepsTheFewestFlops) {
     const double from_x = fewest({colamd, metis_x, nesdis_x}).fl;
     Count from_gram = fewest({colamd, metis_g, nesdis_g});
     const bool heavy = colamd.fl >= 500 * colamd.lnz;
+    EXPECT_EQ(heavy, cube) << "n = " << n;
     if (heavy) from_gram = fewest({from_gram, metis_x});
 
     const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, -1.0, 2.0);
