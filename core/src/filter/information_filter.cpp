@@ -657,9 +657,9 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
   // 3. The exact prediction of that Gaussian, Y_b = Mᵀ Ŝ M, formed
   // (congruence_upper: the upper triangle, which CHOLMOD permutes in one
   // transposition, the lower in two) and factored by CHOLMOD. Its ordering
-  // is the cheapest to factor of COLAMD on X (Y_b = X Xᵀ, X = Mᵀ Ĝ) and
-  // two nested dissections of Y_b's pattern (analyze_gram), analyzed once
-  // per pattern. Ĝ's pattern is added to X's, and F's to
+  // is the cheapest to factor of COLAMD on X (Y_b = X Xᵀ, X = Mᵀ Ĝ), two
+  // nested dissections of Y_b's pattern and, where COLAMD's is heavy, METIS
+  // on X (analyze_gram), analyzed once per pattern. Ĝ's pattern is added to X's, and F's to
   // Y_b's, as explicit zeros, so that the factor holds F whatever M's
   // diagonal: the selected inversion below must cover F.
   if (!c.b_analyzed) {
