@@ -67,6 +67,22 @@ void DenseKalmanFilter::restore(const Eigen::VectorXd& mean, const Eigen::Matrix
   P_ = P;
 }
 
+namespace {
+// A snapshot that is a copy of the whole filter.
+class CloneSnapshot final : public BeliefSnapshot {
+ public:
+  explicit CloneSnapshot(std::unique_ptr<Filter> f) : f_(std::move(f)) {}
+  const Eigen::VectorXd& mean() const override { return f_->mean(); }
+  Eigen::VectorXd marginal_variances() const override { return f_->marginal_variances(); }
+  double nees(const Eigen::VectorXd& x_true) const override { return f_->nees(x_true); }
+
+ private:
+  std::unique_ptr<Filter> f_;
+};
+}  // namespace
+
+std::unique_ptr<const BeliefSnapshot> Filter::snapshot() const { return std::make_unique<CloneSnapshot>(clone()); }
+
 std::vector<int> known_entries(const Eigen::VectorXd& x_true, int n) {
   if (x_true.size() != n)
     throw InputError("nees: the true state has " + std::to_string(x_true.size()) + " entries, the state " + std::to_string(n));

@@ -3,6 +3,8 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <functional>
+#include <mutex>
 
 #include "cholmod_cholesky.h"
 #include "dense_blas.h"
@@ -528,35 +530,183 @@ SpMat padded(const SpMat& A, const SpMat& P) {
   return B;
 }
 
+// The chordal pattern F of the max-det prediction and what depends on it
+// alone: its supernodes and F's layout in the original ordering (both
+// triangles, zero values; entry p of F's layout at lo[p] and up[p]).
+// Immutable once built: shared by a filter, its copies and its snapshots.
+struct Chordal {
+  detail::SelectedInverse F;  // pattern and ordering (values unused)
+  std::vector<int> super;
+  SpMat layout;
+  std::vector<int> lo, up;
+};
+
+// The max-det completion of a covariance P on F: Y = G Gᵀ with (Y⁻¹)_F = P.
+// G is computed when first asked for, once, on whichever thread asks (a
+// prediction followed by another needs only P); P changes only while the
+// completion is not shared (reset_variables copies it first).
+class Completion {
+ public:
+  Completion(std::shared_ptr<const Chordal> chordal, std::vector<double> P, std::string what)
+      : chordal_(std::move(chordal)), P_(std::move(P)), what_(std::move(what)) {}
+  Completion(const Completion& o) : chordal_(o.chordal_), P_(o.P_), what_(o.what_) {
+    const std::lock_guard<std::mutex> lock(o.mutex_);
+    G_ = o.G_;
+    ready_ = o.ready_;
+  }
+  Completion& operator=(const Completion&) = delete;
+  const Chordal& chordal() const { return *chordal_; }
+  const std::vector<double>& P() const { return P_; }
+  // G on F's layout; a NumericalError (naming `what`) if a clique's block
+  // of P is not positive definite.
+  const std::vector<double>& G() const {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (!ready_) {
+      const fieldsense::detail::ThreadScope threads(static_cast<int>(chordal_->F.perm.size()) < fieldsense::detail::kSerialBelow);
+      G_ = maxdet_factor(chordal_->F, chordal_->super, P_, what_);
+      ready_ = true;
+    }
+    return G_;
+  }
+  // For reset_variables (unshared only): P's entries, and G's where G is
+  // computed already (else G follows from P when asked for).
+  std::vector<double>& P_to_reset() { return P_; }
+  void set_G_if_computed(size_t p, double v) {
+    if (ready_) G_[p] = v;
+  }
+  void recomplete(std::string what) {
+    ready_ = false;
+    G_.clear();
+    what_ = std::move(what);
+  }
+
+ private:
+  std::shared_ptr<const Chordal> chordal_;
+  std::vector<double> P_;
+  std::string what_;
+  mutable std::mutex mutex_;
+  mutable std::vector<double> G_;
+  mutable bool ready_ = false;
+};
+
+// Y = G Gᵀ in the original ordering, on F's layout.
+SpMat completion_information(const Completion& comp) {
+  // One BLAS syrk per supernode: on one thread below kSerialBelow. Called
+  // outside a serial scope (add_variables, queries, a snapshot's thread),
+  // OpenBLAS' OpenMP build ran these small syrks on a team whose barriers
+  // took 14 % of the default run's CPU time.
+  const Chordal& ch = comp.chordal();
+  const std::vector<double>& G = comp.G();
+  const fieldsense::detail::ThreadScope threads(static_cast<int>(ch.F.perm.size()) < fieldsense::detail::kSerialBelow);
+  SpMat Y = ch.layout;  // every value overwritten
+  scatter_symmetric(factor_product_on(ch.F, ch.super, G), ch.lo, ch.up, Y);
+  return Y;
+}
+
+// diag P in the original ordering: the completion's inverse agrees with P
+// on F, diagonal included.
+Eigen::VectorXd completion_variances(const Completion& comp) {
+  const detail::SelectedInverse& F = comp.chordal().F;
+  Eigen::VectorXd d(static_cast<Eigen::Index>(F.perm.size()));
+  for (size_t j = 0; j < F.perm.size(); ++j) d[F.perm[j]] = comp.P()[static_cast<size_t>(F.colptr[j])];
+  return d;
+}
+
+// NEES of the belief N(x, Y⁻¹) against x_true (Filter::nees). `Y` gives
+// the information matrix; with `comp` (Y = G Gᵀ from that completion) a
+// complete truth's NEES is ‖Gᵀ e‖², without forming Y.
+double information_nees(const Eigen::VectorXd& x, const Eigen::VectorXd& x_true, const Completion* comp,
+                        const std::function<const SpMat&()>& Y) {
+  const int n = static_cast<int>(x.size());
+  const std::vector<int> known = known_entries(x_true, n);
+  if (static_cast<int>(known.size()) < n) {
+    // The marginal precision of the known set K is the Schur complement
+    // Y_KK − Y_KU Y_UU⁻¹ Y_UK (U: the unknown entries), so with e_U = 0
+    // and y = Y e: NEES = e_Kᵀ y_K − y_Uᵀ Y_UU⁻¹ y_U — one factorization of
+    // the (small) unknown block.
+    const SpMat& Y0 = Y();
+    const fieldsense::detail::ThreadScope threads(n < fieldsense::detail::kSerialBelow);
+    Eigen::VectorXd e = Eigen::VectorXd::Zero(n);
+    std::vector<int> where(static_cast<size_t>(n), -1), unknown;  // where: position in U
+    for (int i = 0; i < n; ++i)
+      if (std::isfinite(x_true[i])) e[i] = x_true[i] - x[i];
+      else where[static_cast<size_t>(i)] = static_cast<int>(unknown.size()), unknown.push_back(i);
+    const Eigen::VectorXd y = Y0 * e;
+    std::vector<Eigen::Triplet<double>> t;
+    for (int i : unknown)
+      for (SpMat::InnerIterator it(Y0, i); it; ++it)
+        if (where[static_cast<size_t>(it.row())] >= 0)
+          t.emplace_back(where[static_cast<size_t>(it.row())], where[static_cast<size_t>(i)], it.value());
+    const auto nu = static_cast<Eigen::Index>(unknown.size());
+    SpMat Yuu(nu, nu);
+    Yuu.setFromTriplets(t.begin(), t.end());
+    detail::SparseCholesky chol;
+    chol.factorize(Yuu, "information filter nees: factorization of the unknown entries' block", nullptr, detail::Triangle::kUpper);
+    const Eigen::VectorXd yu = y(unknown);
+    return e.dot(y) - yu.dot(chol.solve(yu));
+  }
+  const Eigen::VectorXd e = x_true - x;
+  if (comp) {
+    // Y = G Gᵀ (F's ordering): eᵀ Y e = ‖Gᵀ e‖².
+    const detail::SelectedInverse& F = comp->chordal().F;
+    const std::vector<double>& G = comp->G();
+    double s = 0;
+    for (int j = 0; j < n; ++j) {
+      double v = 0;
+      for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p)
+        v += G[static_cast<size_t>(p)] * e[F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])]];
+      s += v * v;
+    }
+    return s;
+  }
+  return e.dot(Y() * e);
+}
+
+// A snapshot sharing a completion: the mean copied, Y formed only if a
+// NEES with unknown entries asks for it.
+class CompletionSnapshot final : public BeliefSnapshot {
+ public:
+  CompletionSnapshot(Eigen::VectorXd x, std::shared_ptr<const Completion> comp) : x_(std::move(x)), comp_(std::move(comp)) {}
+  const Eigen::VectorXd& mean() const override { return x_; }
+  Eigen::VectorXd marginal_variances() const override { return completion_variances(*comp_); }
+  double nees(const Eigen::VectorXd& x_true) const override {
+    return information_nees(x_, x_true, comp_.get(), [this]() -> const SpMat& {
+      if (Y_.rows() != x_.size()) Y_ = completion_information(*comp_);
+      return Y_;
+    });
+  }
+
+ private:
+  Eigen::VectorXd x_;
+  std::shared_ptr<const Completion> comp_;
+  mutable SpMat Y_;
+};
+
 }  // namespace
 
 // What the max-det prediction reuses while the model's pattern stays: the
 // chordal pattern F with its ordering and supernodes, the symbolic analyses
-// of the two factorizations, and G with Y = G Gᵀ on F when Y is the last
-// prediction's output (then P on F needs no new factorization).
+// of the two factorizations, and the completion of the covariance P on F
+// when Y is the last prediction's output (then P on F needs no new
+// factorization).
 struct InformationFilter::MaxDetCache {
   std::vector<int> key_outer, key_inner;  // M's pattern
-  detail::SelectedInverse F;              // pattern and ordering (values unused)
-  std::vector<int> super;
+  std::shared_ptr<const Chordal> chordal;
   detail::SparseCholesky chol_y, chol_b;
   // Mᵀ on its own layout, its values gathered from M's (entry q = M's entry
   // mt_src[q]): no transposition per prediction.
   SpMat Mt;
   std::vector<int> mt_src;
-  // Ŝ on F's pattern in the original ordering, both triangles (entry p of
-  // F at s_lo[p] and s_up[p]; the pattern also serves as F's wherever only
-  // F's structure is wanted), and
+  // Ŝ on F's layout (chordal->layout), and
   // Y_b = Mᵀ Ŝ M's upper triangle on its pattern (with F's), once chol_b
   // holds the analysis of that pattern (b_analyzed).
-  std::vector<int> s_lo, s_up;
   SpMat S, Yb;
   bool b_analyzed = false;
   std::vector<int> f_in_b;  // entry p of F at f_in_b[p] in the selected inverse of chol_b's factor
-  // When g_valid: Y = G Gᵀ on F (the last prediction's output), and P = the
-  // covariance on F it was completed from — the max-det completion agrees
-  // with it on F, so the entries of Y⁻¹ on F need no selected inversion.
-  std::vector<double> G, P;
-  bool g_valid = false;
+  // When Y is the last prediction's output: its completion, P = the
+  // covariance on F — the max-det completion agrees with it on F, so the
+  // entries of Y⁻¹ on F need no selected inversion.
+  std::shared_ptr<Completion> comp;
   bool matches(const SpMat& M) const {
     return static_cast<Eigen::Index>(key_outer.size()) == M.outerSize() + 1 &&
            static_cast<Eigen::Index>(key_inner.size()) == M.nonZeros() &&
@@ -574,7 +724,7 @@ const InformationFilter::Factor& InformationFilter::factor() const {
     // factors it without fill (4k lattice: 1.0 M entries, 0.36 GFLOP against
     // 1.6 M, 1.0 GFLOP with CHOLMOD's own ordering).
     const std::vector<int>* ordering =
-        maxdet_ && static_cast<int>(maxdet_->F.perm.size()) == size() ? &maxdet_->F.perm : nullptr;
+        maxdet_ && static_cast<int>(maxdet_->chordal->F.perm.size()) == size() ? &maxdet_->chordal->F.perm : nullptr;
     factor_->chol.factorize(Y(), "information filter: factorization of Y", ordering, detail::Triangle::kUpper);
     factor_valid_ = true;
   }
@@ -583,14 +733,7 @@ const InformationFilter::Factor& InformationFilter::factor() const {
 
 const SpMat& InformationFilter::Y() const {
   if (y_pending_) {
-    // One BLAS syrk per supernode: on one thread below kSerialBelow. Called
-    // outside a serial scope (add_variables, queries), OpenBLAS' OpenMP
-    // build ran these small syrks on a team whose barriers took 14 % of the
-    // default run's CPU time.
-    const fieldsense::detail::ThreadScope threads(size() < fieldsense::detail::kSerialBelow);
-    const auto& c = *maxdet_;
-    Y_ = c.S;  // F's layout, both triangles; every value overwritten
-    scatter_symmetric(factor_product_on(c.F, c.super, c.G), c.s_lo, c.s_up, Y_);
+    Y_ = completion_information(*maxdet_->comp);
     y_pending_ = false;
   }
   return Y_;
@@ -608,9 +751,12 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
     const SpMat A = ring_pattern(M, options_.pattern_rings);
     detail::SparseCholesky pattern_chol;
     pattern_chol.analyze(A);  // the symbolic factor's pattern is all F needs
-    c.F = pattern_chol.factor_pattern();
-    c.super = supernodes(c.F);
-    symmetric_layout(c.F, c.S, c.s_lo, c.s_up);
+    auto chordal = std::make_shared<Chordal>();
+    chordal->F = pattern_chol.factor_pattern();
+    chordal->super = supernodes(chordal->F);
+    symmetric_layout(chordal->F, chordal->layout, chordal->lo, chordal->up);
+    c.S = chordal->layout;
+    c.chordal = std::move(chordal);
     {
       SpMat Mi = M;  // values: their own positions (exact in a double)
       for (Eigen::Index q = 0; q < Mi.nonZeros(); ++q) Mi.valuePtr()[q] = static_cast<double>(q);
@@ -622,7 +768,8 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
     summary_.pattern_seconds += seconds_since(tp);
   }
   auto& c = *maxdet_;
-  const detail::SelectedInverse& F = c.F;
+  const Chordal& ch = *c.chordal;
+  const detail::SelectedInverse& F = ch.F;
   const size_t nnzF = F.rowind.size();
   // Q on F's layout from a selected inverse Z: directly when Z has F's
   // layout, else by lookup.
@@ -639,19 +786,19 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
   };
   std::vector<double> QF;
   // 1. P on F, exactly, from the current Y (selected inversion), then + W.
-  if (c.g_valid) {
-    QF = c.P;
+  if (c.comp) {
+    QF = c.comp->P();
   } else {
-    c.chol_y.factorize(padded(Y(), c.S), "information filter predict: factorization of Y", &c.F.perm,
+    c.chol_y.factorize(padded(Y(), ch.layout), "information filter predict: factorization of Y", &F.perm,
                        detail::Triangle::kUpper);
     gather(c.chol_y.selected_inverse(), QF);
   }
   for (int j = 0; j < n; ++j) QF[static_cast<size_t>(F.colptr[static_cast<size_t>(j)])] += W[F.perm[static_cast<size_t>(j)]];
   // 2. Ŝ ≈ (P + W)⁻¹: the max-det completion of P + W on F, Ŝ = Ĝ Ĝᵀ.
-  const std::vector<double> ghat = maxdet_factor(F, c.super, QF, "information filter predict (P + W)");
+  const std::vector<double> ghat = maxdet_factor(F, ch.super, QF, "information filter predict (P + W)");
   {
-    const std::vector<double> SF = factor_product_on(F, c.super, ghat);
-    scatter_symmetric(SF, c.s_lo, c.s_up, c.S);
+    const std::vector<double> SF = factor_product_on(F, ch.super, ghat);
+    scatter_symmetric(SF, ch.lo, ch.up, c.S);
   }
   for (size_t q = 0; q < c.mt_src.size(); ++q) c.Mt.valuePtr()[q] = M.valuePtr()[c.mt_src[q]];
   // 3. The exact prediction of that Gaussian, Y_b = Mᵀ Ŝ M, formed
@@ -675,16 +822,15 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
   summary_.factor_flops = c.chol_b.flops();
   const detail::SelectedInverse& Pb = c.chol_b.selected_inverse();
   summary_.factor_nonzeros = static_cast<long>(Pb.values.size());
-  // 4. Back to F: the max-det completion of the predicted covariance on F.
-  // (F's entries located once per analysis in Pb's layout.)
+  // 4. Back to F: the max-det completion of the predicted covariance on F
+  // — its factor G computed when first needed (the next prediction starts
+  // from P itself). (F's entries located once per analysis in Pb's layout.)
   if (c.f_in_b.empty()) c.f_in_b = positions_in(Pb, F, "information filter predict: the factor of Mᵀ S M");
   QF.resize(nnzF);
   for (size_t p = 0; p < nnzF; ++p) QF[p] = Pb.values[static_cast<size_t>(c.f_in_b[p])];
-  c.G = maxdet_factor(F, c.super, QF, "information filter predict (P⁻)");
-  c.P = std::move(QF);
+  c.comp = std::make_shared<Completion>(c.chordal, std::move(QF), "information filter predict (P⁻)");
   y_pending_ = true;  // Y = G Gᵀ, formed when asked for (Y())
   summary_.information_nonzeros = 2 * static_cast<long>(nnzF) - n;
-  c.g_valid = true;
 }
 
 void InformationFilter::predict_truncate(const SpMat& M, const Eigen::VectorXd& W) {
@@ -735,30 +881,33 @@ void InformationFilter::reset_variables(const std::vector<int>& indices, const E
   const fieldsense::detail::ThreadScope threads(n < fieldsense::detail::kSerialBelow);
   std::vector<double> var(static_cast<size_t>(n), 0.0);  // > 0: reset to this variance
   for (size_t a = 0; a < indices.size(); ++a) var[static_cast<size_t>(indices[a])] = variance[static_cast<Eigen::Index>(a)];
-  if (maxdet_ && maxdet_->g_valid) {
+  if (maxdet_ && maxdet_->comp) {
     // Y = the max-det completion of P on F: zero the variables' rows and
     // columns of P on F and set their variances. Uncorrelated already, G
     // changes only on their diagonal (G's column j is √d_j (e_j − u) with
     // u = 0, and no other column reaches row j); else G is completed anew.
     auto& c = *maxdet_;
-    const detail::SelectedInverse& F = c.F;
+    if (c.comp.use_count() > 1) c.comp = std::make_shared<Completion>(*c.comp);  // shared with a copy or a snapshot
+    Completion& comp = *c.comp;
+    std::vector<double>& P = comp.P_to_reset();
+    const detail::SelectedInverse& F = c.chordal->F;
     bool coupled = false;
     for (int j = 0; j < n; ++j) {
       const int gj = F.perm[static_cast<size_t>(j)];
       const int p0 = F.colptr[static_cast<size_t>(j)], p1 = F.colptr[static_cast<size_t>(j) + 1];
       if (var[static_cast<size_t>(gj)] > 0) {
-        c.P[static_cast<size_t>(p0)] = var[static_cast<size_t>(gj)];
-        c.G[static_cast<size_t>(p0)] = 1.0 / std::sqrt(var[static_cast<size_t>(gj)]);
+        P[static_cast<size_t>(p0)] = var[static_cast<size_t>(gj)];
+        comp.set_G_if_computed(static_cast<size_t>(p0), 1.0 / std::sqrt(var[static_cast<size_t>(gj)]));
       }
       for (int p = p0 + 1; p < p1; ++p) {
         const int gi = F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])];
         if (var[static_cast<size_t>(gi)] > 0 || var[static_cast<size_t>(gj)] > 0) {
-          coupled = coupled || c.P[static_cast<size_t>(p)] != 0.0;
-          c.P[static_cast<size_t>(p)] = 0.0;
+          coupled = coupled || P[static_cast<size_t>(p)] != 0.0;
+          P[static_cast<size_t>(p)] = 0.0;
         }
       }
     }
-    if (coupled) c.G = maxdet_factor(F, c.super, c.P, "information filter reset");
+    if (coupled) comp.recomplete("information filter reset");
     y_pending_ = true;
   } else {
     const SpMat& Y0 = Y();
@@ -812,7 +961,7 @@ void InformationFilter::update(const SpMat& C, const Eigen::VectorXd& V, const E
   Y_ = Y() + CtVinv * C;
   Y_.makeCompressed();
   factor_valid_ = false;
-  if (maxdet_) maxdet_->g_valid = false;
+  if (maxdet_) maxdet_->comp.reset();
   const Eigen::VectorXd innovation = z - C * x_;
   x_ += factor().chol.solve(Eigen::VectorXd(CtVinv * innovation));
   summary_.update_seconds = seconds_since(t0);
@@ -820,14 +969,8 @@ void InformationFilter::update(const SpMat& C, const Eigen::VectorXd& V, const E
 
 Eigen::VectorXd InformationFilter::marginal_variances() const {
   const fieldsense::detail::ThreadScope threads(size() < fieldsense::detail::kSerialBelow);
-  if (maxdet_ && maxdet_->g_valid && !maxdet_->G.empty()) {
-    // Y = G Gᵀ from the last prediction, the max-det completion of the
-    // covariance P on F: its inverse agrees with P on F, diagonal included.
-    const auto& F = maxdet_->F;
-    Eigen::VectorXd d(size());
-    for (int j = 0; j < size(); ++j) d[F.perm[static_cast<size_t>(j)]] = maxdet_->P[static_cast<size_t>(F.colptr[static_cast<size_t>(j)])];
-    return d;
-  }
+  // Y from the last prediction: the max-det completion of the covariance P on F.
+  if (maxdet_ && maxdet_->comp) return completion_variances(*maxdet_->comp);
   const detail::SelectedInverse& Z = factor().chol.selected_inverse();
   Eigen::VectorXd d(size());
   for (int i = 0; i < size(); ++i) d[i] = Z.at(i, i);
@@ -885,48 +1028,12 @@ std::unique_ptr<Filter> InformationFilter::clone() const {
 double InformationFilter::log_det_information() const { return factor().chol.log_det(); }
 
 double InformationFilter::nees(const Eigen::VectorXd& x_true) const {
-  const std::vector<int> known = known_entries(x_true, size());
-  if (static_cast<int>(known.size()) < size()) {
-    // The marginal precision of the known set K is the Schur complement
-    // Y_KK − Y_KU Y_UU⁻¹ Y_UK (U: the unknown entries), so with e_U = 0
-    // and y = Y e: NEES = e_Kᵀ y_K − y_Uᵀ Y_UU⁻¹ y_U — one factorization of
-    // the (small) unknown block.
-    const fieldsense::detail::ThreadScope threads(size() < fieldsense::detail::kSerialBelow);
-    Eigen::VectorXd e = Eigen::VectorXd::Zero(size());
-    std::vector<int> where(static_cast<size_t>(size()), -1), unknown;  // where: position in U
-    for (int i = 0; i < size(); ++i)
-      if (std::isfinite(x_true[i])) e[i] = x_true[i] - x_[i];
-      else where[static_cast<size_t>(i)] = static_cast<int>(unknown.size()), unknown.push_back(i);
-    const SpMat& Y0 = Y();
-    const Eigen::VectorXd y = Y0 * e;
-    std::vector<Eigen::Triplet<double>> t;
-    for (int i : unknown)
-      for (SpMat::InnerIterator it(Y0, i); it; ++it)
-        if (where[static_cast<size_t>(it.row())] >= 0)
-          t.emplace_back(where[static_cast<size_t>(it.row())], where[static_cast<size_t>(i)], it.value());
-    const auto nu = static_cast<Eigen::Index>(unknown.size());
-    SpMat Yuu(nu, nu);
-    Yuu.setFromTriplets(t.begin(), t.end());
-    detail::SparseCholesky chol;
-    chol.factorize(Yuu, "information filter nees: factorization of the unknown entries' block", nullptr, detail::Triangle::kUpper);
-    const Eigen::VectorXd yu = y(unknown);
-    return e.dot(y) - yu.dot(chol.solve(yu));
-  }
-  const Eigen::VectorXd e = x_true - x_;
-  if (y_pending_) {
-    // Y = G Gᵀ (F's ordering): eᵀ Y e = ‖Gᵀ e‖², without forming Y.
-    const auto& F = maxdet_->F;
-    const std::vector<double>& G = maxdet_->G;
-    double s = 0;
-    for (int j = 0; j < size(); ++j) {
-      double v = 0;
-      for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p)
-        v += G[static_cast<size_t>(p)] * e[F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])]];
-      s += v * v;
-    }
-    return s;
-  }
-  return e.dot(Y() * e);
+  return information_nees(x_, x_true, y_pending_ ? maxdet_->comp.get() : nullptr, [this]() -> const SpMat& { return Y(); });
+}
+
+std::unique_ptr<const BeliefSnapshot> InformationFilter::snapshot() const {
+  if (maxdet_ && maxdet_->comp) return std::make_unique<CompletionSnapshot>(x_, maxdet_->comp);
+  return Filter::snapshot();
 }
 
 }  // namespace fieldsense::filter

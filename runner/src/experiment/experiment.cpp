@@ -321,18 +321,25 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     return P;
   };
   Err last_err;  // the last logged row's errors, for the progress line
-  const auto log_row = [&](double t, bool measured, bool with_nees) {
-    const auto& ids = state_ids;
+  // One row of metrics.csv: computed from a snapshot of the belief (any
+  // thread), then committed in order (the calling thread).
+  struct Row {
+    Err e;
+    bool counts = false;  // after initialization, with both kinds of points: into the time averages
+    std::string line;
+  };
+  const auto compute_row = [&](const auto& b, const std::vector<int>& ids, const Eigen::VectorXd& T_at, double t,
+                               bool measured, bool with_nees) {
     const int n = static_cast<int>(ids.size());
-    Err& e = last_err;
-    e = Err{};
+    Row row;
+    Err& e = row.e;
     double nees = NAN;
     int& n_present = e.present;
     int n_truth = 0;
     if (n > 0) {
-      Eigen::VectorXd T = truth->temperatures(active_positions(), t);
-      const Eigen::VectorXd var = belief->marginal_variances();
-      const Eigen::VectorXd& x = belief->mean();
+      Eigen::VectorXd T = T_at;
+      const Eigen::VectorXd var = b.marginal_variances();
+      const Eigen::VectorXd& x = b.mean();
       double se = 0, si = 0, me = 0, mi = 0, var_sum = 0;
       int ne = 0, ni = 0;
       for (int k = 0; k < n; ++k) {
@@ -354,18 +361,46 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       if (ne) e.max_ext = me, e.mean_ext = se / ne;
       if (ni) e.max_int = mi, e.mean_int = si / ni;
       if (n_present) e.mean_var = var_sum / n_present;
-      if (with_nees && n_truth > 0) nees = belief->nees(T);
-      if (t > init_end && ne && ni) {
-        sums[0] += e.mean_ext, sums[1] += e.mean_int, sums[2] += e.max_ext, sums[3] += e.max_int, sums[4] += e.mean_var;
-        ++sum_rows;
-      }
+      if (with_nees && n_truth > 0) nees = b.nees(T);
+      row.counts = t > init_end && ne && ni;
     }
     char buf[300];
     std::snprintf(buf, sizeof buf, "%.4f,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%d\n", t, n_present, e.max_ext, e.mean_ext, e.max_int, e.mean_int,
                   e.mean_var, nees, n_truth, measured ? 1 : 0);
-    metrics << buf;
+    row.line = buf;
+    return row;
+  };
+  const auto commit_row = [&](const Row& row) {
+    last_err = row.e;
+    if (row.counts) {
+      const Err& e = row.e;
+      sums[0] += e.mean_ext, sums[1] += e.mean_int, sums[2] += e.max_ext, sums[3] += e.max_int, sums[4] += e.mean_var;
+      ++sum_rows;
+    }
+    metrics << row.line;
     metrics.flush();
     ++metrics_rows;
+  };
+  // A step's row computed on a second thread while the filter predicts the
+  // next step (`overlap`, with RunControl::pipeline): the snapshot shares
+  // the belief's covariance on its chordal pattern, and the completion's
+  // factor, which only the row's NEES needs, is computed there. The truth
+  // is read here (the tables' HDF5 stays on this thread).
+  std::future<Row> pending_row;
+  const auto flush_row = [&] {
+    if (pending_row.valid()) commit_row(pending_row.get());
+  };
+  const auto log_row = [&](double t, bool measured, bool with_nees, bool overlap = false) {
+    flush_row();
+    const std::vector<int>& ids = state_ids;
+    const Eigen::VectorXd T = ids.empty() ? Eigen::VectorXd() : truth->temperatures(active_positions(), t);
+    if (overlap) {
+      pending_row = std::async(std::launch::async, [&compute_row, snap = belief->snapshot(), ids, T, t, measured, with_nees] {
+        return compute_row(*snap, ids, T, t, measured, with_nees);
+      });
+    } else {
+      commit_row(compute_row(*belief, ids, T, t, measured, with_nees));
+    }
   };
 
   double t = 0;
@@ -407,8 +442,9 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
         if (now < due) std::this_thread::sleep_until(due);
         else max_lateness = std::max(max_lateness, std::chrono::duration<double>(now - due).count());
       }
-      log_row(t, false, !dense);
+      log_row(t, false, !dense, control.pipeline);
       if (progress && t - last_progress >= 5) {
+        flush_row();  // the line shows this step's errors
         last_progress = t;
         // Simulated vs wall time, the ETA at the rate so far, the current errors.
         const double wall = wall_elapsed();
@@ -420,6 +456,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
         progress(t, t_end, buf);
       }
       if (control.until > 0 && t + 1e-9 >= control.until) {
+        flush_row();
         stop = true;
         return;
       }
@@ -459,6 +496,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   // computes what the uninterrupted one does).
   long since_checkpoint = 0;
   const auto checkpoint = [&] {
+    flush_row();
     RunCheckpoint c;
     c.t = t, c.steps = steps, c.captures = captures, c.metrics_rows = metrics_rows;
     std::copy(sums, sums + 5, c.sums.begin());
@@ -683,6 +721,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       since_checkpoint = 0;
     }
   }
+  flush_row();
   RunSummary s;
   s.simulated_seconds = t;
   s.wall_seconds = wall_elapsed();

@@ -10,6 +10,7 @@
 #include <iostream>
 #include <limits>
 #include <random>
+#include <thread>
 
 #include "fieldsense/error.h"
 #include "fieldsense/geometry/neighbour_graph.h"
@@ -622,6 +623,73 @@ TEST(InformationFilter, NeesMarginalizesUnknownEntries) {
   EXPECT_NEAR(dense.nees(truth), dref, 1e-9 * dref);
   EXPECT_THROW(sparse.nees(Eigen::VectorXd::Constant(n, std::nan(""))), InputError);
   EXPECT_THROW(dense.nees(Eigen::VectorXd::Zero(n + 1)), InputError);
+}
+
+// A snapshot keeps its instant: read on another thread while the filter
+// predicts, resets and updates, its mean, variances and NEES (complete and
+// with unknown entries) are those of the dense inverse of Y at the instant
+// it was taken — after a prediction (it shares the completion, whose factor
+// it computes itself) and after an update (a copy).
+TEST(InformationFilter, SnapshotKeepsItsInstantWhileTheFilterMovesOn) {
+  GridProblem g;
+  const int n = g.n();
+  InformationFilter f;
+  f.add_variables(Eigen::VectorXd::LinSpaced(n, 900, 1100), Eigen::VectorXd::Constant(n, 2500));
+  const Eigen::VectorXd W = Eigen::VectorXd::Constant(n, 67 * g.dt);
+  Eigen::SparseLU<SpMat> lu(g.M);
+  Eigen::VectorXd truth = Eigen::VectorXd::LinSpaced(n, 1050, 950);
+  Eigen::VectorXd partial = truth;
+  for (int i : {3, 50, 51, 300}) partial[i] = std::nan("");
+  std::vector<int> known;
+  for (int i = 0; i < n; ++i)
+    if (std::isfinite(partial[i])) known.push_back(i);
+  struct Expected {
+    Eigen::VectorXd mean, var;
+    double nees, nees_partial;
+  };
+  const auto reference = [&] {
+    const Eigen::MatrixXd P = Eigen::MatrixXd(f.information()).inverse();
+    const Eigen::VectorXd e = truth - f.mean(), ek = e(known);
+    const Eigen::MatrixXd Pk = P(known, known);
+    return Expected{f.mean(), P.diagonal(), e.dot(P.llt().solve(e)), ek.dot(Pk.llt().solve(ek))};
+  };
+  const auto moves_on = [&] {  // what the filter does while the snapshot is read
+    // (a reset first: after a prediction it changes the shared completion's copy)
+    f.reset_variables({7}, Eigen::VectorXd::Constant(1, 1000), Eigen::VectorXd::Constant(1, 400));
+    f.predict(g.M, W, lu.solve(f.mean()));
+    f.predict(g.M, W, lu.solve(f.mean()));
+    const SpMat C = selector(half_exterior(g, 1), n);
+    f.update(C, Eigen::VectorXd::Constant(C.rows(), 9.0), C * truth);
+    f.predict(g.M, W, lu.solve(f.mean()));
+  };
+  for (int k = 0; k < 3; ++k) f.predict(g.M, W, lu.solve(f.mean()));
+  for (const bool after_update : {false, true}) {
+    if (after_update) {
+      const SpMat C = selector(half_exterior(g, 0), n);
+      f.update(C, Eigen::VectorXd::Constant(C.rows(), 9.0), C * truth);
+    }
+    const std::unique_ptr<const BeliefSnapshot> snap = f.snapshot();
+    const Expected ref = reference();  // (forms Y: the snapshot still computes its own factor)
+    Eigen::VectorXd mean, var;
+    double nees = 0, nees_partial = 0;
+    std::thread reader([&] {
+      nees = snap->nees(truth);
+      var = snap->marginal_variances();
+      nees_partial = snap->nees(partial);
+      mean = snap->mean();
+    });
+    moves_on();
+    reader.join();
+    const std::string when = after_update ? "after an update" : "after a prediction";
+    EXPECT_EQ(mean, ref.mean) << when;
+    EXPECT_LT(((var - ref.var).array().abs() / ref.var.array()).maxCoeff(), 1e-10) << when;
+    EXPECT_NEAR(nees, ref.nees, 1e-9 * ref.nees) << when;
+    EXPECT_NEAR(nees_partial, ref.nees_partial, 1e-9 * ref.nees_partial) << when;
+    // Read again after the filter moved: the same numbers, and not the filter's.
+    EXPECT_EQ(snap->nees(truth), nees) << when;
+    EXPECT_EQ(snap->marginal_variances(), var) << when;
+    EXPECT_GT(std::abs(f.nees(truth) - nees), 1e-6 * nees) << when;
+  }
 }
 
 TEST(InformationFilter, BadResetsNameTheEntry) {

@@ -15,6 +15,21 @@
 
 namespace fieldsense::filter {
 
+/// The belief at one instant, detached from the filter that held it: its
+/// mean, marginal variances and NEES stay those of that instant while the
+/// filter moves on, and may be evaluated on another thread meanwhile (e.g.
+/// `fieldsense run` logs step k while the filter predicts step k + 1).
+/// One snapshot's queries are not for concurrent calls among themselves.
+class BeliefSnapshot {
+ public:
+  virtual ~BeliefSnapshot() = default;
+  virtual const Eigen::VectorXd& mean() const = 0;
+  /// diag P, as Filter::marginal_variances at the snapshot's instant.
+  virtual Eigen::VectorXd marginal_variances() const = 0;
+  /// As Filter::nees at the snapshot's instant.
+  virtual double nees(const Eigen::VectorXd& x_true) const = 0;
+};
+
 /// Interface shared by both filters (SUNDIALS' op-table idea): a runner can
 /// repeat any run with the exact filter to check the sparse one.
 class Filter {
@@ -57,6 +72,10 @@ class Filter {
   /// An independent copy of the belief (e.g. to predict it to the time a
   /// camera will arrive and score views on it, leaving this one as it is).
   virtual std::unique_ptr<Filter> clone() const = 0;
+
+  /// The belief as it is now, for reading while this filter moves on. By
+  /// default a clone; implementations may share what they will not change.
+  virtual std::unique_ptr<const BeliefSnapshot> snapshot() const;
 };
 
 /// Checks z and V of an update (finite, V > 0, sizes), naming the index.
@@ -170,6 +189,12 @@ class InformationFilter final : public Filter {
   /// symbolic analyses: a prediction of the copy with the same model pattern
   /// (e.g. the planner's look-ahead) reuses them.
   std::unique_ptr<Filter> clone() const override;
+  /// After a max-det prediction the snapshot shares the completion's
+  /// covariance on F (no copy of Y or of the analyses), and its NEES
+  /// completes G on the thread that asks, once for both: the filter's next
+  /// prediction needs only that covariance, so logging a step can overlap
+  /// the next prediction. Otherwise a clone.
+  std::unique_ptr<const BeliefSnapshot> snapshot() const override;
 
   /// Y (both triangles stored).
   const Eigen::SparseMatrix<double>& information() const { return Y(); }
@@ -187,9 +212,10 @@ class InformationFilter final : public Filter {
   void predict_maxdet(const Eigen::SparseMatrix<double>& M, const Eigen::VectorXd& W);
   InformationFilterOptions options_;
   Eigen::VectorXd x_;
-  // Y, formed on demand: after a max-det prediction it is held as its factor
-  // G (Y = G Gᵀ on the chordal pattern) until something needs the matrix —
-  // the next prediction needs only G, so steps between captures skip it.
+  // Y, formed on demand: after a max-det prediction it is held as the
+  // completion of the covariance P on the chordal pattern (Y = G Gᵀ, G
+  // itself computed when first needed) until something needs the matrix —
+  // the next prediction needs only P, so steps between captures skip it.
   mutable Eigen::SparseMatrix<double> Y_;
   mutable bool y_pending_ = false;
   const Eigen::SparseMatrix<double>& Y() const;
