@@ -54,6 +54,14 @@ SpMat lattice_step(int n, int layers) {
   return model::implicit_step_matrix(net.jacobian(Eigen::VectorXd::Constant(net.size(), 1000)), 0.15);
 }
 
+// One step as `fieldsense run` takes it: the prediction, and the NEES its
+// row logs — which completes the factor G of Y = G Gᵀ (computed on first
+// use since 2026-12-16, so that these rows stay comparable with earlier ones).
+void predict_step(filter::InformationFilter& f, const SpMat& M, const Eigen::VectorXd& W, const Eigen::VectorXd& x) {
+  f.predict(M, W, x);
+  benchmark::DoNotOptimize(f.nees(x.array() + 1.0));
+}
+
 SpMat selector(int n, int stride) {
   std::vector<Eigen::Triplet<double>> t;
   int r = 0;
@@ -72,7 +80,7 @@ void BM_SparsePredict(benchmark::State& state) {
   filter::InformationFilter f;
   f.add_variables(x, Eigen::VectorXd::Constant(n, 2500));
   f.predict(M, W, x);  // the first prediction builds the pattern and the analyses
-  for (auto _ : state) f.predict(M, W, x);
+  for (auto _ : state) predict_step(f, M, W, x);
   state.counters["n"] = n;
   state.counters["factor_nnz"] = static_cast<double>(f.summary().factor_nonzeros);
   state.counters["GFLOPs"] = benchmark::Counter(f.summary().factor_flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
@@ -99,7 +107,7 @@ void BM_SparsePredictSteps(benchmark::State& state) {
   filter::InformationFilter f;
   f.add_variables(x, Eigen::VectorXd::Constant(n, 2500));
   f.predict(M, W, x);  // builds the pattern and the analyses
-  for (auto _ : state) f.predict(M, W, x);
+  for (auto _ : state) predict_step(f, M, W, x);
   state.counters["n"] = n;
   state.counters["factor_nnz"] = static_cast<double>(f.summary().factor_nonzeros);
   state.counters["GFLOPs"] = benchmark::Counter(f.summary().factor_flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
@@ -132,7 +140,7 @@ void BM_SparsePredictBunny(benchmark::State& state) {
   filter::InformationFilter f(fo);
   f.add_variables(s.entering_mean, s.entering_var);
   f.predict(s.M, s.W, s.mean);  // builds the pattern and the analyses
-  for (auto _ : state) f.predict(s.M, s.W, s.mean);
+  for (auto _ : state) predict_step(f, s.M, s.W, s.mean);
   state.counters["n"] = n;
   state.counters["factor_nnz"] = static_cast<double>(f.summary().factor_nonzeros);
   state.counters["GFLOPs"] = benchmark::Counter(f.summary().factor_flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
@@ -190,7 +198,7 @@ void BM_SparseAllOps(benchmark::State& state) {
   auto t0 = clock();
   f.predict(M, W, x);  // builds the pattern and the analyses
   state.counters["setup_ms"] = ms_since(t0);
-  for (auto _ : state) f.predict(M, W, x);
+  for (auto _ : state) predict_step(f, M, W, x);
   state.counters["n"] = n;
   state.counters["factor_nnz"] = static_cast<double>(f.summary().factor_nonzeros);
   state.counters["predict_gflop"] = f.summary().factor_flops * 1e-9;

@@ -83,6 +83,7 @@ void SparseCholesky::analyze_as(const Eigen::SparseMatrix<double>& A, const std:
     }
     ordering_.clear();
   }
+  labels_.clear();
   if (!L_ || c->status < CHOLMOD_OK)
     throw NumericalError("cholmod_analyze failed with status " + std::to_string(c->status));
   n_ = static_cast<int>(A.rows());
@@ -150,6 +151,39 @@ void SparseCholesky::analyze_gram(const Eigen::SparseMatrix<double>& X, const Ei
   analyze_as(X, nullptr, true, Triangle::kLower, gram, gram_triangle);
 }
 
+std::vector<int> SparseCholesky::ordering() const {
+  if (!L_) throw InternalError("SparseCholesky::ordering: no analysis");
+  const auto* P = static_cast<const int*>(L_->Perm);
+  std::vector<int> p(L_->n);
+  for (size_t k = 0; k < p.size(); ++k) {
+    const int q = P ? P[k] : static_cast<int>(k);
+    p[k] = labels_.empty() ? q : labels_[static_cast<size_t>(q)];
+  }
+  return p;
+}
+
+void SparseCholesky::analyze_permuted(const Eigen::SparseMatrix<double>& A, const std::vector<int>& perm) {
+  if (static_cast<Eigen::Index>(perm.size()) != A.rows())
+    throw InternalError("SparseCholesky::analyze_permuted: the permutation has " + std::to_string(perm.size()) +
+                        " entries for a matrix of " + std::to_string(A.rows()) + " rows");
+  cholmod_common* c = common_.get();
+  const int nmethods = c->nmethods, method0 = c->method[0].ordering, postorder = c->postorder;
+  c->nmethods = 1;
+  c->method[0].ordering = CHOLMOD_NATURAL;
+  c->postorder = 0;  // else CHOLMOD postorders the natural ordering (CHOLMOD_POSTORDERED) and permutes again
+  const auto restore = [&] { c->nmethods = nmethods, c->method[0].ordering = method0, c->postorder = postorder; };
+  try {
+    analyze_as(A, nullptr, false, Triangle::kLower);
+  } catch (...) {
+    restore();
+    throw;
+  }
+  restore();
+  if (L_->ordering != CHOLMOD_NATURAL)
+    throw InternalError("SparseCholesky::analyze_permuted: CHOLMOD did not keep the natural ordering (ordering " + std::to_string(L_->ordering) + ")");
+  labels_ = perm;
+}
+
 void SparseCholesky::factorize_analyzed(const Eigen::SparseMatrix<double>& A, const std::string& what, Triangle triangle) {
   if (!L_ || A.rows() != n_ || A.cols() != n_)
     throw InternalError("SparseCholesky::factorize_analyzed: no analysis of a " + std::to_string(A.rows()) + " × " +
@@ -164,7 +198,7 @@ void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& A, const std::
                     std::equal(pattern_p_.begin(), pattern_p_.end(), A.outerIndexPtr()) &&
                     static_cast<Eigen::Index>(pattern_i_.size()) == A.nonZeros() &&
                     std::equal(pattern_i_.begin(), pattern_i_.end(), A.innerIndexPtr()) &&
-                    (ordering ? *ordering == ordering_ : ordering_.empty());
+                    (ordering ? *ordering == ordering_ : ordering_.empty()) && labels_.empty();
   if (!same) analyze_as(A, ordering, false, triangle);
   numeric(A, what, triangle);
 }
@@ -193,12 +227,21 @@ Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& B, CholmodCommon& c
   d.ncol = static_cast<size_t>(B.cols());
   d.nzmax = d.nrow * d.ncol;
   d.d = d.nrow;
-  d.x = const_cast<double*>(B.data());
+  Eigen::MatrixXd Bp;  // analyze_permuted: B in the factored matrix's labels
+  if (!labels_.empty()) {
+    Bp.resize(B.rows(), B.cols());
+    for (Eigen::Index k = 0; k < B.rows(); ++k) Bp.row(k) = B.row(labels_[static_cast<size_t>(k)]);
+  }
+  d.x = const_cast<double*>(labels_.empty() ? B.data() : Bp.data());
   d.xtype = CHOLMOD_REAL;
   d.dtype = CHOLMOD_DOUBLE;
   cholmod_dense* x = cholmod_solve(CHOLMOD_A, L_, &d, common.get());
   if (!x) throw NumericalError("cholmod_solve failed with status " + std::to_string(common.get()->status));
-  Eigen::MatrixXd out = Eigen::Map<Eigen::MatrixXd>(static_cast<double*>(x->x), B.rows(), B.cols());
+  const Eigen::Map<const Eigen::MatrixXd> xm(static_cast<const double*>(x->x), B.rows(), B.cols());
+  Eigen::MatrixXd out(B.rows(), B.cols());
+  if (labels_.empty()) out = xm;
+  else
+    for (Eigen::Index k = 0; k < B.rows(); ++k) out.row(labels_[static_cast<size_t>(k)]) = xm.row(k);
   cholmod_free_dense(&x, common.get());
   return out;
 }
@@ -262,7 +305,10 @@ void SparseCholesky::build_layout() const {
       std::copy(ls + pi[s] + (j - super[s]), ls + pi[s + 1], z.rowind.begin() + z.colptr[static_cast<size_t>(j)]);
   z.perm.resize(static_cast<size_t>(n));
   z.inv_perm.resize(static_cast<size_t>(n));
-  for (int k = 0; k < n; ++k) z.perm[static_cast<size_t>(k)] = P ? P[k] : k;
+  for (int k = 0; k < n; ++k) {
+    const int q = P ? P[k] : k;
+    z.perm[static_cast<size_t>(k)] = labels_.empty() ? q : labels_[static_cast<size_t>(q)];
+  }
   for (int k = 0; k < n; ++k) z.inv_perm[static_cast<size_t>(z.perm[static_cast<size_t>(k)])] = k;
   layout_ = true;
 }
@@ -297,7 +343,7 @@ SelectedInverse SparseCholesky::factor_pattern() const {
 
 SparseCholesky::SparseCholesky(const SparseCholesky& other)
     : n_(other.n_), pattern_p_(other.pattern_p_), pattern_i_(other.pattern_i_), ordering_(other.ordering_),
-      gram_(other.gram_), triangle_(other.triangle_), flops_(other.flops_) {
+      labels_(other.labels_), gram_(other.gram_), triangle_(other.triangle_), flops_(other.flops_) {
   if (other.L_) {
     L_ = cholmod_copy_factor(other.L_, common_.get());
     if (!L_) throw NumericalError("cholmod_copy_factor failed with status " + std::to_string(common_.get()->status));

@@ -75,6 +75,18 @@ class SparseCholesky {
   /// factorization is heavy (≥ 500 flops per factor entry).
   void analyze_gram(const Eigen::SparseMatrix<double>& X, const Eigen::SparseMatrix<double>* gram = nullptr,
                     Triangle gram_triangle = Triangle::kLower);
+  /// The current analysis' ordering: row k of the factored matrix is row
+  /// ordering()[k] of the given one.
+  std::vector<int> ordering() const;
+  /// Re-analyzes for matrices given already permuted by `perm` (row k of
+  /// A is row perm[k] of the matrix meant), lower triangle: CHOLMOD's
+  /// natural ordering, with which its factorization reads A as it is
+  /// instead of permuting and transposing it — one pass over the matrix
+  /// less per factorization. With perm the ordering of an analysis of the
+  /// matrix meant (postordered, as CHOLMOD's are), the factor is the same,
+  /// entry for entry. selected_inverse() and solve() keep the labels of the
+  /// matrix meant; factorize_analyzed takes matrices so permuted, kLower.
+  void analyze_permuted(const Eigen::SparseMatrix<double>& A, const std::vector<int>& perm);
   /// Numeric factorization of the symmetric A (the given triangle, original
   /// ordering) under the current analysis, with no new analysis and no
   /// pattern check: A's pattern must lie in the analyzed one (e.g. A is
@@ -111,6 +123,7 @@ class SparseCholesky {
   int n_ = 0;
   std::vector<int> pattern_p_, pattern_i_;
   std::vector<int> ordering_;  // the given ordering analyzed with; empty: CHOLMOD's
+  std::vector<int> labels_;    // analyze_permuted: row k of the inputs is row labels_[k] of the matrix meant
   bool gram_ = false;          // the analysis is of X Xᵀ (stype 0) rather than of a triangle
   Triangle triangle_ = Triangle::kLower;  // the triangle analyzed (not for a Gram analysis)
   void analyze_as(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering, bool gram, Triangle triangle,

@@ -421,16 +421,65 @@ std::vector<double> factor_product_on(const detail::SelectedInverse& F, const st
   return YF;
 }
 
-// The upper triangle of Mᵀ S M (S symmetric, both triangles stored; all in
-// the original ordering), column by column with dense accumulators:
-// t = S M(:,j), then the rows i ≤ j of Mᵀ t (Mt = Mᵀ given). With
-// `build`, `out`'s pattern is made first: the structural pattern of
-// Mᵀ S M with `extra`'s upper triangle added; without, `out` keeps its pattern (from a build with the
-// same patterns of M and S) and its values are overwritten. A few flops per
-// entry of the result — CHOLMOD assembling the Gram matrix X Xᵀ
-// (X = Mᵀ Ĝ) inside its factorization had been 40 % of a prediction at 1k.
-void congruence_upper(const SpMat& M, const SpMat& Mt, const SpMat& S, const SpMat* extra, SpMat& out, bool build) {
+// Mᵀ with its rows relabeled (row i to inv[i]; none: kept), each column's
+// rows descending, and where each entry's value is in M's arrays (src):
+// built once per pattern, its values gathered per prediction.
+struct RelabeledTranspose {
+  std::vector<int> ptr, row, src;
+  std::vector<double> val;
+  RelabeledTranspose() = default;
+  RelabeledTranspose(const SpMat& M, const std::vector<int>* inv) {
+    const auto n = static_cast<size_t>(M.rows());
+    ptr.assign(n + 1, 0);
+    for (Eigen::Index q = 0; q < M.nonZeros(); ++q) ++ptr[static_cast<size_t>(M.innerIndexPtr()[q]) + 1];
+    for (size_t a = 0; a < n; ++a) ptr[a + 1] += ptr[a];
+    row.resize(static_cast<size_t>(M.nonZeros()));
+    src.resize(row.size());
+    std::vector<int> next(ptr.begin(), ptr.end() - 1);
+    for (Eigen::Index i = 0; i < M.outerSize(); ++i)
+      for (int q = M.outerIndexPtr()[i]; q < M.outerIndexPtr()[i + 1]; ++q) {
+        const auto a = static_cast<size_t>(M.innerIndexPtr()[q]);
+        const auto r = static_cast<size_t>(next[a]++);
+        row[r] = inv ? (*inv)[static_cast<size_t>(i)] : static_cast<int>(i);
+        src[r] = q;
+      }
+    std::vector<std::pair<int, int>> col;
+    for (size_t a = 0; a < n; ++a) {
+      col.clear();
+      for (int r = ptr[a]; r < ptr[a + 1]; ++r) col.emplace_back(row[static_cast<size_t>(r)], src[static_cast<size_t>(r)]);
+      std::sort(col.begin(), col.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
+      for (size_t b = 0; b < col.size(); ++b)
+        row[static_cast<size_t>(ptr[a]) + b] = col[b].first, src[static_cast<size_t>(ptr[a]) + b] = col[b].second;
+    }
+    val.assign(row.size(), 0.0);
+    gather(M);
+  }
+  void gather(const SpMat& M) {
+    for (size_t r = 0; r < src.size(); ++r) val[r] = M.valuePtr()[src[r]];
+  }
+};
+
+// The lower triangle of Π Mᵀ S M Πᵀ (S symmetric, both triangles stored,
+// M and S in the original ordering; Π the permutation with row k of the
+// result row perm[k] of Mᵀ S M, inv its inverse; none: the identity),
+// column by column with dense accumulators: t = S M(:,j), j = perm[k], then
+// the rows of Mᵀ t that land at or below k (Mt = Mᵀ relabeled by inv, its
+// rows descending: each column is read until its rows fall above). With `build`,
+// `out`'s pattern is made first: the structural pattern with `extra`'s
+// (original ordering) added; without, `out` keeps its pattern (from a build
+// with the same patterns of M and S and the same permutation) and its
+// values are overwritten. A few flops per entry of the result — CHOLMOD
+// assembling the Gram matrix X Xᵀ (X = Mᵀ Ĝ) inside its factorization had
+// been 40 % of a prediction at 1k; given in its factor's ordering, lower
+// triangle, CHOLMOD factors the result as it is (analyze_permuted).
+void congruence_lower(const SpMat& M, const RelabeledTranspose& Mt, const SpMat& S, const SpMat* extra, SpMat& out, bool build,
+                      const std::vector<int>* perm = nullptr, const std::vector<int>* inv = nullptr) {
   const int n = static_cast<int>(M.rows());  // column a of Mt (= Mᵀ): row a of M
+  const auto col_of = [perm](int k) { return perm ? (*perm)[static_cast<size_t>(k)] : k; };
+  const auto row_to = [inv](Eigen::Index i) { return inv ? (*inv)[static_cast<size_t>(i)] : static_cast<int>(i); };
+  const int* tp = Mt.ptr.data();
+  const int* tr = Mt.row.data();
+  const double* tv = Mt.val.data();
   std::vector<std::vector<int>> rows(build ? static_cast<size_t>(n) : 0);
   // Pass 1 (build): the pattern; pass 2: the values.
   for (int pass = build ? 1 : 2; pass <= 2; ++pass) {
@@ -449,9 +498,9 @@ void congruence_upper(const SpMat& M, const SpMat& Mt, const SpMat& S, const SpM
       std::vector<double> tw(static_cast<size_t>(n), 0.0), yw(pass == 2 ? static_cast<size_t>(n) : 0, 0.0);
       std::vector<int> tmark(static_cast<size_t>(n), -1), ymark(pass == 1 ? static_cast<size_t>(n) : 0, -1), tl;
 #pragma omp for schedule(dynamic, 32)
-      for (int j = 0; j < n; ++j) {
+      for (int j = 0; j < n; ++j) {  // column j of the result: column col_of(j) of Mᵀ S M
         tl.clear();
-        for (SpMat::InnerIterator mb(M, j); mb; ++mb)
+        for (SpMat::InnerIterator mb(M, col_of(j)); mb; ++mb)
           for (SpMat::InnerIterator sa(S, static_cast<int>(mb.row())); sa; ++sa) {
             const auto a = static_cast<size_t>(sa.row());
             if (tmark[a] != j) tmark[a] = j, tw[a] = 0.0, tl.push_back(static_cast<int>(a));
@@ -460,22 +509,21 @@ void congruence_upper(const SpMat& M, const SpMat& Mt, const SpMat& S, const SpM
         if (pass == 1) {
           std::vector<int>& r = rows[static_cast<size_t>(j)];
           for (int a : tl)
-            for (SpMat::InnerIterator mi(Mt, a); mi; ++mi) {
-              const auto i = static_cast<size_t>(mi.row());
-              if (static_cast<int>(i) <= j && ymark[i] != j) ymark[i] = j, r.push_back(static_cast<int>(i));
+            for (int q = tp[a]; q < tp[a + 1] && tr[q] >= j; ++q) {
+              const int i = tr[q];
+              if (ymark[static_cast<size_t>(i)] != j) ymark[static_cast<size_t>(i)] = j, r.push_back(i);
             }
           if (extra)
-            for (SpMat::InnerIterator e(*extra, j); e; ++e) {
-              const auto i = static_cast<size_t>(e.row());
-              if (static_cast<int>(i) <= j && ymark[i] != j) ymark[i] = j, r.push_back(static_cast<int>(i));
+            for (SpMat::InnerIterator e(*extra, col_of(j)); e; ++e) {
+              const int i = row_to(e.row());
+              if (i >= j && ymark[static_cast<size_t>(i)] != j) ymark[static_cast<size_t>(i)] = j, r.push_back(i);
             }
           std::sort(r.begin(), r.end());
           continue;
         }
         for (int a : tl) {
           const double ta = tw[static_cast<size_t>(a)];
-          for (SpMat::InnerIterator mi(Mt, a); mi; ++mi)
-            if (mi.row() <= j) yw[static_cast<size_t>(mi.row())] += mi.value() * ta;
+          for (int q = tp[a]; q < tp[a + 1] && tr[q] >= j; ++q) yw[static_cast<size_t>(tr[q])] += tv[q] * ta;
         }
         const int* ri = out.innerIndexPtr();
         double* v = out.valuePtr();
@@ -549,10 +597,14 @@ class Completion {
  public:
   Completion(std::shared_ptr<const Chordal> chordal, std::vector<double> P, std::string what)
       : chordal_(std::move(chordal)), P_(std::move(P)), what_(std::move(what)) {}
+  // A copy of P, and of G if it is there already: never waits for G being
+  // computed on another thread (the copy computes its own when asked).
   Completion(const Completion& o) : chordal_(o.chordal_), P_(o.P_), what_(o.what_) {
-    const std::lock_guard<std::mutex> lock(o.mutex_);
-    G_ = o.G_;
-    ready_ = o.ready_;
+    const std::unique_lock<std::mutex> lock(o.mutex_, std::try_to_lock);
+    if (lock.owns_lock() && o.ready_) {
+      G_ = o.G_;
+      ready_ = true;
+    }
   }
   Completion& operator=(const Completion&) = delete;
   const Chordal& chordal() const { return *chordal_; }
@@ -693,14 +745,15 @@ struct InformationFilter::MaxDetCache {
   std::vector<int> key_outer, key_inner;  // M's pattern
   std::shared_ptr<const Chordal> chordal;
   detail::SparseCholesky chol_y, chol_b;
-  // Mᵀ on its own layout, its values gathered from M's (entry q = M's entry
-  // mt_src[q]): no transposition per prediction.
-  SpMat Mt;
-  std::vector<int> mt_src;
+  // Mᵀ, its rows in chol_b's ordering (RelabeledTranspose), its values
+  // gathered from M's per prediction: no transposition.
+  RelabeledTranspose Mt;
   // Ŝ on F's layout (chordal->layout), and
-  // Y_b = Mᵀ Ŝ M's upper triangle on its pattern (with F's), once chol_b
-  // holds the analysis of that pattern (b_analyzed).
+  // Y_b = Mᵀ Ŝ M's lower triangle on its pattern (with F's) in chol_b's
+  // ordering b_perm (b_inv its inverse), once chol_b holds the analysis of
+  // that pattern (b_analyzed).
   SpMat S, Yb;
+  std::vector<int> b_perm, b_inv;
   bool b_analyzed = false;
   std::vector<int> f_in_b;  // entry p of F at f_in_b[p] in the selected inverse of chol_b's factor
   // When Y is the last prediction's output: its completion, P = the
@@ -757,13 +810,6 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
     symmetric_layout(chordal->F, chordal->layout, chordal->lo, chordal->up);
     c.S = chordal->layout;
     c.chordal = std::move(chordal);
-    {
-      SpMat Mi = M;  // values: their own positions (exact in a double)
-      for (Eigen::Index q = 0; q < Mi.nonZeros(); ++q) Mi.valuePtr()[q] = static_cast<double>(q);
-      c.Mt = Mi.transpose();
-      c.mt_src.resize(static_cast<size_t>(c.Mt.nonZeros()));
-      for (Eigen::Index q = 0; q < c.Mt.nonZeros(); ++q) c.mt_src[static_cast<size_t>(q)] = static_cast<int>(c.Mt.valuePtr()[q]);
-    }
     ++summary_.pattern_rebuilds;
     summary_.pattern_seconds += seconds_since(tp);
   }
@@ -800,25 +846,34 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
     const std::vector<double> SF = factor_product_on(F, ch.super, ghat);
     scatter_symmetric(SF, ch.lo, ch.up, c.S);
   }
-  for (size_t q = 0; q < c.mt_src.size(); ++q) c.Mt.valuePtr()[q] = M.valuePtr()[c.mt_src[q]];
-  // 3. The exact prediction of that Gaussian, Y_b = Mᵀ Ŝ M, formed
-  // (congruence_upper: the upper triangle, which CHOLMOD permutes in one
-  // transposition, the lower in two) and factored by CHOLMOD. Its ordering
-  // is the cheapest to factor of COLAMD on X (Y_b = X Xᵀ, X = Mᵀ Ĝ), two
-  // nested dissections of Y_b's pattern and, where COLAMD's is heavy, METIS
-  // on X (analyze_gram), analyzed once per pattern. Ĝ's pattern is added to X's, and F's to
-  // Y_b's, as explicit zeros, so that the factor holds F whatever M's
-  // diagonal: the selected inversion below must cover F.
+  // 3. The exact prediction of that Gaussian, Y_b = Mᵀ Ŝ M, formed and
+  // factored by CHOLMOD. Its ordering is the cheapest to factor of COLAMD
+  // on X (Y_b = X Xᵀ, X = Mᵀ Ĝ), two nested dissections of Y_b's pattern
+  // and, where COLAMD's is heavy, METIS on X (analyze_gram), analyzed once
+  // per pattern; Y_b is then formed in that ordering, lower triangle
+  // (congruence_lower), which CHOLMOD's factorization reads as it is
+  // (analyze_permuted: no permutation and transposition of Y_b per
+  // prediction, 4 % of the default run). Ĝ's pattern is added to X's, and
+  // F's to Y_b's, as explicit zeros, so that the factor holds F whatever
+  // M's diagonal: the selected inversion below must cover F.
   if (!c.b_analyzed) {
     const SpMat Ghat = factor_matrix(F, ghat);
-    const SpMat X = c.Mt * Ghat + 0.0 * Ghat;
-    congruence_upper(M, c.Mt, c.S, &c.S, c.Yb, true);  // pattern and values
-    c.chol_b.analyze_gram(X, &c.Yb, detail::Triangle::kUpper);
+    const SpMat Mt = M.transpose();
+    const SpMat X = Mt * Ghat + 0.0 * Ghat;
+    congruence_lower(M, RelabeledTranspose(M, nullptr), c.S, &c.S, c.Yb, true);  // pattern and values, original ordering
+    c.chol_b.analyze_gram(X, &c.Yb, detail::Triangle::kLower);
+    c.b_perm = c.chol_b.ordering();
+    c.b_inv.assign(c.b_perm.size(), 0);
+    for (size_t k = 0; k < c.b_perm.size(); ++k) c.b_inv[static_cast<size_t>(c.b_perm[k])] = static_cast<int>(k);
+    c.Mt = RelabeledTranspose(M, &c.b_inv);
+    congruence_lower(M, c.Mt, c.S, &c.S, c.Yb, true, &c.b_perm, &c.b_inv);
+    c.chol_b.analyze_permuted(c.Yb, c.b_perm);
     c.b_analyzed = true;
   } else {
-    congruence_upper(M, c.Mt, c.S, nullptr, c.Yb, false);
+    c.Mt.gather(M);
+    congruence_lower(M, c.Mt, c.S, nullptr, c.Yb, false, &c.b_perm, &c.b_inv);
   }
-  c.chol_b.factorize_analyzed(c.Yb, "information filter predict: factorization of Mᵀ S M", detail::Triangle::kUpper);
+  c.chol_b.factorize_analyzed(c.Yb, "information filter predict: factorization of Mᵀ S M", detail::Triangle::kLower);
   summary_.factor_flops = c.chol_b.flops();
   const detail::SelectedInverse& Pb = c.chol_b.selected_inverse();
   summary_.factor_nonzeros = static_cast<long>(Pb.values.size());
