@@ -116,6 +116,52 @@ TEST(SelectedInversion, MatchesTheDenseInverse) {
   EXPECT_NEAR(chol.log_det(), logdet, 1e-10 * std::abs(logdet));
 }
 
+// A matrix given already permuted by its analysis' ordering, lower
+// triangle, and analyzed with CHOLMOD's natural ordering (which its
+// factorization reads as it is): the same factor — flops, entries and the
+// selected inverse, to the last bit — as the usual path, the selected
+// inverse and solve in the original labels against the dense inverse.
+TEST(SelectedInversion, PermutedInputGivesTheSameFactor) {
+  const SpMat A = random_spd(700, 4);
+  const int n = static_cast<int>(A.rows());
+  detail::SparseCholesky usual;
+  usual.factorize(A, "test: usual");
+  const std::vector<int> p = usual.ordering();
+  std::vector<int> inv(p.size());
+  for (size_t k = 0; k < p.size(); ++k) inv[static_cast<size_t>(p[k])] = static_cast<int>(k);
+  bool identity = true;
+  for (int k = 0; k < n; ++k) identity = identity && p[static_cast<size_t>(k)] == k;
+  ASSERT_FALSE(identity) << "CHOLMOD kept the natural ordering: the test would not permute";
+  std::vector<Eigen::Triplet<double>> t;  // lower triangle of P A Pᵀ: row k is row p[k] of A
+  for (int c = 0; c < n; ++c)
+    for (SpMat::InnerIterator it(A, c); it; ++it) {
+      const int a = inv[static_cast<size_t>(it.row())], b = inv[static_cast<size_t>(c)];
+      if (a >= b) t.emplace_back(a, b, it.value());
+    }
+  SpMat Ap(n, n);
+  Ap.setFromTriplets(t.begin(), t.end());
+  detail::SparseCholesky permuted;
+  permuted.analyze_permuted(Ap, p);
+  permuted.factorize_analyzed(Ap, "test: permuted", detail::Triangle::kLower);
+  EXPECT_EQ(permuted.ordering(), p);
+  EXPECT_EQ(permuted.flops(), usual.flops());
+  const detail::SelectedInverse& Zu = usual.selected_inverse();
+  const detail::SelectedInverse& Zp = permuted.selected_inverse();
+  EXPECT_EQ(Zp.perm, Zu.perm);
+  EXPECT_EQ(Zp.colptr, Zu.colptr);
+  EXPECT_EQ(Zp.rowind, Zu.rowind);
+  EXPECT_EQ(Zp.values, Zu.values);
+  const Eigen::MatrixXd Ainv = Eigen::MatrixXd(A).inverse();
+  double worst = 0;
+  for (int c = 0; c < n; ++c)
+    for (SpMat::InnerIterator it(A, c); it; ++it)
+      worst = std::max(worst, std::abs(Zp.at(static_cast<int>(it.row()), c) - Ainv(it.row(), c)) / std::abs(Ainv(it.row(), c)));
+  EXPECT_LT(worst, 1e-10);
+  const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, -1.0, 2.0);
+  EXPECT_LT((permuted.solve(b) - Ainv * b).norm(), 1e-10 * (Ainv * b).norm());
+  EXPECT_NEAR(permuted.log_det(), usual.log_det(), 1e-12 * std::abs(usual.log_det()));
+}
+
 TEST(SelectedInversion, IndefiniteMatrixNamesTheColumn) {
   SpMat A = random_spd(50, 2);
   A.coeffRef(20, 20) = -100;
