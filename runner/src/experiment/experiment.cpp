@@ -442,7 +442,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
         if (now < due) std::this_thread::sleep_until(due);
         else max_lateness = std::max(max_lateness, std::chrono::duration<double>(now - due).count());
       }
-      log_row(t, false, !dense, control.pipeline);
+      log_row(t, false, !dense, control.pipeline && belief->size() >= control.overlap_rows_from);
       if (progress && t - last_progress >= 5) {
         flush_row();  // the line shows this step's errors
         last_progress = t;

@@ -263,8 +263,9 @@ bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
 }
 
 // The model's next step computed on a second thread while the filter
-// predicts (RunControl::pipeline, the default) gives the serial order's
-// numbers, bit for bit.
+// predicts, and each step's row computed from a snapshot of the belief
+// while the next step is predicted (RunControl::pipeline, the default),
+// give the serial order's numbers, bit for bit.
 TEST(Run, PipelinedStepsEqualTheSerialOrder) {
   const fs::path dir = fs::temp_directory_path() / ("fieldsense_pipeline_test_" + std::to_string(::getpid()));
   fs::remove_all(dir);
@@ -274,8 +275,10 @@ TEST(Run, PipelinedStepsEqualTheSerialOrder) {
   const auto truth = scenario_ground_truth(config, log, true);
   RunControl serial;
   serial.pipeline = false;
+  RunControl pipelined;
+  pipelined.overlap_rows_from = 0;  // every row overlapped (the small state is below the default)
   const RunSummary a = run_experiment(config, (dir / "serial").string(), truth, {}, {}, serial);
-  const RunSummary b = run_experiment(config, (dir / "pipelined").string(), truth);
+  const RunSummary b = run_experiment(config, (dir / "pipelined").string(), truth, {}, {}, pipelined);
   ASSERT_TRUE(a.complete && b.complete);
   EXPECT_GT(a.steps, 150);
   EXPECT_GT(a.captures, 3);

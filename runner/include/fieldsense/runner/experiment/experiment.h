@@ -56,9 +56,15 @@ struct RunControl {
   /// the directory resumable from its last checkpoint.
   double until = 0;
   /// Compute the model's next step (the mean by CVODE, M and W) on a second
-  /// thread while the filter predicts and the row is logged. The numbers
-  /// are those of the serial order (false), which a test checks.
+  /// thread while the filter predicts and the row is logged, and a step's
+  /// metrics row from a snapshot of the belief while the next step is
+  /// predicted. The numbers are those of the serial order (false), which a
+  /// test checks.
   bool pipeline = true;
+  /// With `pipeline`: rows overlap the next prediction from this many state
+  /// variables on (below, a prediction's completion costs less than
+  /// starting the thread: the small scenario's run took 15 % longer).
+  int overlap_rows_from = 1000;
 };
 
 /// Runs the experiment into `directory` (created). `progress(t, t_end,
