@@ -63,7 +63,7 @@ struct RunControl {
   bool pipeline = true;
   /// With `pipeline`: rows overlap the next prediction from this many state
   /// variables on (below, a prediction's completion costs less than
-  /// starting the thread: the small scenario's run took 15 % longer).
+  /// starting a thread per step).
   int overlap_rows_from = 1000;
 };
 
