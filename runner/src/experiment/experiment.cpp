@@ -390,6 +390,16 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   const auto flush_row = [&] {
     if (pending_row.valid()) commit_row(pending_row.get());
   };
+  // A run that fails after a step still writes that step's row.
+  struct RowGuard {
+    const decltype(flush_row)& flush;
+    ~RowGuard() {
+      try {
+        flush();
+      } catch (...) {  // the row's own failure: the run's error is already on its way
+      }
+    }
+  } row_guard{flush_row};
   const auto log_row = [&](double t, bool measured, bool with_nees, bool overlap = false) {
     flush_row();
     const std::vector<int>& ids = state_ids;
