@@ -464,16 +464,19 @@ struct RelabeledTranspose {
 // result row perm[k] of Mᵀ S M, inv its inverse; none: the identity),
 // column by column with dense accumulators: t = S M(:,j), j = perm[k], then
 // the rows of Mᵀ t that land at or below k (Mt = Mᵀ relabeled by inv, its
-// rows descending: each column is read until its rows fall above). With `build`,
-// `out`'s pattern is made first: the structural pattern with `extra`'s
-// (original ordering) added; without, `out` keeps its pattern (from a build
-// with the same patterns of M and S and the same permutation) and its
-// values are overwritten. A few flops per entry of the result — CHOLMOD
+// rows descending: each column is read until its rows fall above). `form`:
+// kValues overwrites `out`'s values on its pattern (from a build with the
+// same patterns of M and S and the same permutation); kPattern makes `out`'s
+// pattern — the structural pattern with `extra`'s (original ordering)
+// added — with zero values, kPatternAndValues both. A few flops per entry of the result — CHOLMOD
 // assembling the Gram matrix X Xᵀ (X = Mᵀ Ĝ) inside its factorization had
 // been 40 % of a prediction at 1k; given in its factor's ordering, lower
 // triangle, CHOLMOD factors the result as it is (analyze_permuted).
-void congruence_lower(const SpMat& M, const RelabeledTranspose& Mt, const SpMat& S, const SpMat* extra, SpMat& out, bool build,
+enum class Form { kValues, kPattern, kPatternAndValues };
+void congruence_lower(const SpMat& M, const RelabeledTranspose& Mt, const SpMat& S, const SpMat* extra, SpMat& out, Form form,
                       const std::vector<int>* perm = nullptr, const std::vector<int>* inv = nullptr) {
+  const bool build = form != Form::kValues;
+  const int last_pass = form == Form::kPattern ? 1 : 2;
   const int n = static_cast<int>(M.rows());  // column a of Mt (= Mᵀ): row a of M
   const auto col_of = [perm](int k) { return perm ? (*perm)[static_cast<size_t>(k)] : k; };
   const auto row_to = [inv](Eigen::Index i) { return inv ? (*inv)[static_cast<size_t>(i)] : static_cast<int>(i); };
@@ -482,17 +485,19 @@ void congruence_lower(const SpMat& M, const RelabeledTranspose& Mt, const SpMat&
   const double* tv = Mt.val.data();
   std::vector<std::vector<int>> rows(build ? static_cast<size_t>(n) : 0);
   // Pass 1 (build): the pattern; pass 2: the values.
-  for (int pass = build ? 1 : 2; pass <= 2; ++pass) {
-    if (pass == 2 && build) {
-      std::vector<int> outer(static_cast<size_t>(n) + 1, 0);
-      for (int j = 0; j < n; ++j) outer[static_cast<size_t>(j) + 1] = outer[static_cast<size_t>(j)] + static_cast<int>(rows[static_cast<size_t>(j)].size());
-      out = SpMat(n, n);
-      out.resizeNonZeros(outer[static_cast<size_t>(n)]);
-      std::copy(outer.begin(), outer.end(), out.outerIndexPtr());
-      for (int j = 0; j < n; ++j) std::copy(rows[static_cast<size_t>(j)].begin(), rows[static_cast<size_t>(j)].end(), out.innerIndexPtr() + outer[static_cast<size_t>(j)]);
-      std::fill(out.valuePtr(), out.valuePtr() + outer[static_cast<size_t>(n)], 0.0);
-      rows.clear();
-    }
+  // `out` on the pattern gathered by pass 1, zero values.
+  const auto make_pattern = [&] {
+    std::vector<int> outer(static_cast<size_t>(n) + 1, 0);
+    for (int j = 0; j < n; ++j) outer[static_cast<size_t>(j) + 1] = outer[static_cast<size_t>(j)] + static_cast<int>(rows[static_cast<size_t>(j)].size());
+    out = SpMat(n, n);
+    out.resizeNonZeros(outer[static_cast<size_t>(n)]);
+    std::copy(outer.begin(), outer.end(), out.outerIndexPtr());
+    for (int j = 0; j < n; ++j) std::copy(rows[static_cast<size_t>(j)].begin(), rows[static_cast<size_t>(j)].end(), out.innerIndexPtr() + outer[static_cast<size_t>(j)]);
+    std::fill(out.valuePtr(), out.valuePtr() + outer[static_cast<size_t>(n)], 0.0);
+    rows.clear();
+  };
+  for (int pass = build ? 1 : 2; pass <= last_pass; ++pass) {
+    if (pass == 2 && build) make_pattern();
 #pragma omp parallel
     {
       std::vector<double> tw(static_cast<size_t>(n), 0.0), yw(pass == 2 ? static_cast<size_t>(n) : 0, 0.0);
@@ -534,6 +539,7 @@ void congruence_lower(const SpMat& M, const RelabeledTranspose& Mt, const SpMat&
       }
     }
   }
+  if (form == Form::kPattern) make_pattern();
 }
 
 // Where each entry p of F's layout lies in Z's layout (both lower
@@ -860,18 +866,18 @@ void InformationFilter::predict_maxdet(const SpMat& M, const Eigen::VectorXd& W)
     const SpMat Ghat = factor_matrix(F, ghat);
     const SpMat Mt = M.transpose();
     const SpMat X = Mt * Ghat + 0.0 * Ghat;
-    congruence_lower(M, RelabeledTranspose(M, nullptr), c.S, &c.S, c.Yb, true);  // pattern and values, original ordering
+    congruence_lower(M, RelabeledTranspose(M, nullptr), c.S, &c.S, c.Yb, Form::kPattern);  // original ordering: for the analysis
     c.chol_b.analyze_gram(X, &c.Yb, detail::Triangle::kLower);
     c.b_perm = c.chol_b.ordering();
     c.b_inv.assign(c.b_perm.size(), 0);
     for (size_t k = 0; k < c.b_perm.size(); ++k) c.b_inv[static_cast<size_t>(c.b_perm[k])] = static_cast<int>(k);
     c.Mt = RelabeledTranspose(M, &c.b_inv);
-    congruence_lower(M, c.Mt, c.S, &c.S, c.Yb, true, &c.b_perm, &c.b_inv);
+    congruence_lower(M, c.Mt, c.S, &c.S, c.Yb, Form::kPatternAndValues, &c.b_perm, &c.b_inv);
     c.chol_b.analyze_permuted(c.Yb, c.b_perm);
     c.b_analyzed = true;
   } else {
     c.Mt.gather(M);
-    congruence_lower(M, c.Mt, c.S, nullptr, c.Yb, false, &c.b_perm, &c.b_inv);
+    congruence_lower(M, c.Mt, c.S, nullptr, c.Yb, Form::kValues, &c.b_perm, &c.b_inv);
   }
   c.chol_b.factorize_analyzed(c.Yb, "information filter predict: factorization of Mᵀ S M", detail::Triangle::kLower);
   summary_.factor_flops = c.chol_b.flops();
