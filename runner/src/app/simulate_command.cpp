@@ -12,6 +12,7 @@
 #include "fieldsense/runner/process/ground_truth.h"
 #include "fieldsense/runner/process/voxel_simulator.h"
 #include "fieldsense/runner/process/vtk_import.h"
+#include "experiment/scenario_part.h"
 
 namespace fieldsense::runner {
 
@@ -49,22 +50,24 @@ void add_simulate_command(CLI::App& app, CommandContext& ctx) {
     std::vector<std::string> set;
     double until = 0;
     bool resume = false, quiet = false;
-    // Domains besides the AM part (the process section still gives the
-    // material, the source's shape and the numerics).
-    std::string domain = "am_part", mesh;
+    // Domains besides the scenario's own part (the process section still
+    // gives the material, the source's shape and the numerics).
+    std::string domain = "part", mesh;
     std::vector<double> box_min, box_max, from, to;
     double mesh_scale = 1.0, cell = 0, duration = 0, power = 0, speed = 0;
   };
   auto args = std::make_shared<Args>();
-  CLI::App* cmd = app.add_subcommand("simulate", "Simulate the ground-truth process (the scenario's AM part, a box or a closed mesh) into an HDF5 table");
+  CLI::App* cmd = app.add_subcommand("simulate", "Simulate the ground-truth process (the scenario's part, a box or a closed mesh) into an HDF5 table");
   cmd->add_option("CONFIG", args->config, "Scenario YAML (default: the embedded default scenario)");
   cmd->add_option("--set", args->set, "Override a config key: key.path=value (repeatable)");
   cmd->add_option("-o,--output", args->out, "The HDF5 table to write (default truth.h5)");
   cmd->add_option("--until", args->until, "Stop at this simulated time (s); the table stays resumable");
   cmd->add_flag("--resume", args->resume, "Continue an interrupted table from its last frame (its stored config is used)");
   cmd->add_flag("-q,--quiet", args->quiet, "No progress lines");
-  cmd->add_option("--domain", args->domain, "am_part (the scenario's part), box (a block) or mesh (a closed mesh, voxelized)")
-      ->check(CLI::IsMember({"am_part", "box", "mesh"}))
+  cmd->add_option("--domain", args->domain,
+                  "part (the scenario's own: its AM part, or its mesh for part.kind = mesh; am_part is the same), "
+                  "box (a block) or mesh (a closed mesh given here, voxelized)")
+      ->check(CLI::IsMember({"part", "am_part", "box", "mesh"}))
       ->capture_default_str();
   cmd->add_option("--box-min", args->box_min, "box: lower corner x,y,z (m)")->delimiter(',')->expected(3);
   cmd->add_option("--box-max", args->box_max, "box: upper corner x,y,z (m)")->delimiter(',')->expected(3);
@@ -79,8 +82,9 @@ void add_simulate_command(CLI::App& app, CommandContext& ctx) {
   cmd->callback([&ctx, args] {
     ctx.action = [&ctx, args] {
       const Args& a = *args;
-      if (a.domain != "am_part") {
-        if (a.resume) throw InputError("simulate --resume: supported for the AM part only (--domain am_part)");
+      const bool own_part = a.domain == "part" || a.domain == "am_part";
+      if (!own_part) {
+        if (a.resume) throw InputError("simulate --resume: supported for the scenario's own part only (--domain part)");
         if (!(a.duration > 0)) throw InputError("simulate --domain " + a.domain + ": --duration must be > 0 s");
         if (a.power < 0 || a.speed < 0) throw InputError("simulate: --power and --speed must be ≥ 0");
       }
@@ -96,7 +100,8 @@ void add_simulate_command(CLI::App& app, CommandContext& ctx) {
         if (yaml.empty())
           throw InputError(a.out + ": holds no fieldsense config (an imported table?): --resume continues only tables written by simulate");
         if (yaml.rfind("# domain:", 0) == 0)
-          throw InputError(a.out + ": a " + yaml.substr(10, yaml.find('\n') - 10) + " table: --resume continues AM-part tables only");
+          throw InputError(a.out + ": a " + yaml.substr(10, yaml.find('\n') - 10) +
+                           " table: --resume continues only tables of a scenario's own part");
         config = parse_scenario(yaml, a.out + ":/config");
         if (!a.config.empty() || !a.set.empty())
           ctx.err << "fieldsense: warning: --resume uses the config stored in " << a.out << "; CONFIG and --set are ignored\n";
@@ -122,7 +127,7 @@ void add_simulate_command(CLI::App& app, CommandContext& ctx) {
         scenario = process::mesh_scenario(mesh, h, a.duration, a.power, a.speed);
         domain_note = "mesh " + a.mesh;
       } else {
-        scenario = process::am_part_scenario(geometry::make_am_part(config.part), config.process);
+        scenario = scenario_process(config);
       }
       process::VoxelSimulator sim(std::move(scenario), config.process);
       if (!writer) {

@@ -169,7 +169,7 @@ std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const Scenario
     }
   }
   if (!complete) {
-    process::VoxelSimulator sim(make_scenario_part(config)->process_scenario(), config.process);
+    process::VoxelSimulator sim(scenario_process(config), config.process);
     std::unique_ptr<process::TableWriter> writer;
     process::ProcessFrame checkpoint;
     bool resume = false;

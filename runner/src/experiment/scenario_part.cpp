@@ -26,9 +26,6 @@ class AmScenarioPart final : public ScenarioPart {
   std::unique_ptr<model::HeatModel> make_model() const override {
     return std::make_unique<model::DepositionHeatModel>(part_, config_.model);
   }
-  process::ProcessScenario process_scenario() const override {
-    return process::am_part_scenario(*part_, config_.process);
-  }
   double end_time() const override { return part_->path.end_time(); }
   double init_end() const override { return init_end_; }
   bool present(int id, double t) const override { return part_->deposited(id, t); }
@@ -89,10 +86,6 @@ class MeshScenarioPart final : public ScenarioPart {
     o.cvode = m.cvode;
     return std::make_unique<model::MeshHeatModel>(part_, spot_, o);
   }
-  process::ProcessScenario process_scenario() const override {
-    return process::mesh_scenario(part_->mesh, config_.process.voxel, config_.mesh.duration,
-                                  config_.part.power, config_.part.torch_speed);
-  }
   double end_time() const override { return end_time_; }
   double init_end() const override { return 0; }
   bool present(int, double) const override { return true; }
@@ -125,6 +118,13 @@ geometry::TriangleMesh scenario_mesh(const MeshPartConfig& m) {
   if (m.subdivisions > 0)
     mesh = geometry::subdivide(mesh, m.subdivisions, geometry::SubdivisionScheme::kLoop);
   return mesh;
+}
+
+process::ProcessScenario scenario_process(const ScenarioConfig& config) {
+  if (config.part_kind == "mesh")
+    return process::mesh_scenario(scenario_mesh(config.mesh), config.process.voxel, config.mesh.duration,
+                                  config.part.power, config.part.torch_speed);
+  return process::am_part_scenario(geometry::make_am_part(config.part), config.process);
 }
 
 std::unique_ptr<ScenarioPart> make_scenario_part(const ScenarioConfig& config) {

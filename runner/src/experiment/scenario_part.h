@@ -3,6 +3,7 @@
 // (part.kind = mesh, e.g. the bunny). It gives the control points, the
 // estimator's heat model, the ground-truth scenario, and the geometry the
 // camera, the visibility and the robot's keep-out need at time t.
+// (The ground truth's scenario: scenario_process below.)
 #pragma once
 
 #include <Eigen/Geometry>
@@ -22,8 +23,6 @@ class ScenarioPart {
   virtual ~ScenarioPart() = default;
   virtual const geometry::ControlPointSet& points() const = 0;
   virtual std::unique_ptr<model::HeatModel> make_model() const = 0;
-  /// What the ground truth simulates (`fieldsense simulate`).
-  virtual process::ProcessScenario process_scenario() const = 0;
   /// s: when the scenario ends (the tool path, or the mesh's duration).
   virtual double end_time() const = 0;
   /// s: the end of the initialization period (AM: the first active_layers
@@ -48,6 +47,10 @@ class ScenarioPart {
 };
 
 std::unique_ptr<ScenarioPart> make_scenario_part(const ScenarioConfig& config);
+
+/// What the ground truth simulates for a scenario (`fieldsense simulate`,
+/// the run's cached truth): the AM part, or the config's mesh.
+process::ProcessScenario scenario_process(const ScenarioConfig& config);
 
 /// The mesh of a mesh part as the scenario uses it: read, scaled, its up
 /// axis turned to +z, centred on the origin in x and y, standing on z = 0,

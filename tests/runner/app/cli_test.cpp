@@ -4,7 +4,13 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <sstream>
+#include <unistd.h>
+
+#include "fieldsense/runner/experiment/experiment.h"
+#include "fieldsense/runner/experiment/scenario_config.h"
+#include "fieldsense/runner/process/ground_truth.h"
 
 namespace fieldsense::runner {
 namespace {
@@ -49,6 +55,37 @@ TEST(Cli, RunResumeNamesWhatIsWrong) {
   r = run({"run", "--resume", "/tmp", "--set", "run.seed=2"});
   EXPECT_EQ(r.code, kExitError);
   EXPECT_NE(r.err.find("not allowed"), std::string::npos) << r.err;
+}
+
+TEST(Cli, SimulateAMeshConfigWritesTheTableItsRunCaches) {
+  // `fieldsense simulate CONFIG` of a mesh scenario simulates its mesh (it
+  // used to build the AM part from the config's AM keys and fail on them):
+  // the table is the one `fieldsense run` simulates and caches.
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("fieldsense_cli_simulate_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string config_file = std::string(FIELDSENSE_SOURCE_DIR) + "/configs/bunny.yaml";
+  const std::vector<std::string> sets = {"part.control_point_spacing=0.024", "process.voxel=0.012", "part.duration=1.2",
+                                         "ground_truth.cache_dir=" + (dir / "cache").string()};
+  std::vector<std::string> args = {"simulate", config_file, "--quiet", "-o", (dir / "truth.h5").string()};
+  for (const std::string& kv : sets) args.insert(args.end(), {"--set", kv});
+  fs::create_directories(dir);
+  const Result r = run(args);
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  EXPECT_NE(r.out.find("simulate: bunny,"), std::string::npos) << r.out;
+  std::ostringstream log;
+  const auto cached = scenario_ground_truth(load_scenario(config_file, sets), log, true);
+  const process::TableGroundTruth table((dir / "truth.h5").string());
+  const auto& cache = dynamic_cast<const process::TableGroundTruth&>(*cached);
+  ASSERT_EQ(table.nodes().rows(), cache.nodes().rows());
+  EXPECT_EQ(table.nodes(), cache.nodes());
+  EXPECT_EQ(table.times(), cache.times());
+  EXPECT_GT(table.nodes().col(2).maxCoeff(), 0.1);  // the bunny's ≈ 0.15 m, not the AM part's 18 mm
+  const Eigen::VectorXd a = table.temperatures(table.nodes(), table.end_time()),
+                        b = cache.temperatures(cache.nodes(), cache.end_time());
+  EXPECT_EQ(a, b);
+  EXPECT_GT(a.maxCoeff(), 300.5);  // the spot heated it
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
 }  // namespace
