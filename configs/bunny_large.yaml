@@ -2,8 +2,10 @@
 # subdivision, 117,570 vertices), ≈ 100,000 control points (11,532 on the
 # surface, 88,546 inside, 1.9 mm apart), the same spot as configs/bunny.yaml;
 # ground truth on 2 mm cells. Keys not given take their defaults
-# (docs/config.md). Not runnable in useful time yet: docs/filter.md gives the
-# sparse filter's cost on the bunny's graph.
+# (docs/config.md). The state is the estimated region around the spot's path
+# (model.active_radius, docs/model.md "The estimated region": ≈ 1,000–2,100
+# of the 100,000 points at a time); the whole part in the state would not run
+# in useful time (docs/filter.md, "On a 3-D graph").
 name: bunny_large
 part:
   kind: mesh
@@ -19,6 +21,8 @@ model:
   heat_input_efficiency: 0.8
   heat_input_radius: 0.003     # m
   torch_noise_radius: 0.003    # m
+  active_radius: 0.012         # m: the points within 12 mm of the spot's path ...
+  active_hold: 5               # s: ... over the last 5 s and the next update's
 process:
   voxel: 0.002                 # m
 camera:

@@ -88,6 +88,9 @@ void visit_estimator(V& v, C& c) {
   v.field("radiation", m.radiation);
   static const std::set<std::string> kEntering = {"bead", "deposition"};
   v.field("entering", m.entering, kEntering);
+  v.field("active_radius", c.mesh.active_radius, 0.0, 10.0);
+  v.field("active_hold", c.mesh.active_hold, 0.0, 1e6);
+  v.field("active_update", c.mesh.active_update, 0.0, 1e6, true);
   v.begin_section("cvode");
   v.field("relative_tolerance", m.cvode.relative_tolerance, 0.0, 1.0, true);
   v.field("absolute_tolerance", m.cvode.absolute_tolerance, 0.0, kInf, true);
@@ -238,6 +241,9 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
       c.filter_prediction == "truncate" ? filter::SparsePrediction::kTruncate : filter::SparsePrediction::kMaxDet;
   if (c.part_kind == "mesh" && c.mesh.file.empty())
     throw InputError(source + ": part.mesh_file is needed with part.kind = mesh (a closed OBJ/PLY/STL mesh)");
+  if (c.part_kind == "am" && c.mesh.active_radius != 0)
+    throw InputError(source + ": model.active_radius = " + std::to_string(c.mesh.active_radius) +
+                     ": for mesh parts only (part.kind = mesh); the AM part's state is its newest model.active_layers layers");
   if (c.part_kind == "am") c.part.validate();  // cross-field checks of the AM part
   c.model.validate();
   c.filter.validate();

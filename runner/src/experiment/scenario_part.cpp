@@ -83,6 +83,9 @@ class MeshScenarioPart final : public ScenarioPart {
     o.absorbed_fraction = m.heat_input_efficiency;
     o.spot_radius = m.heat_input_radius;
     o.radiation = m.radiation;
+    o.active_radius = config_.mesh.active_radius;
+    o.active_hold = config_.mesh.active_hold;
+    o.active_update = config_.mesh.active_update;
     o.cvode = m.cvode;
     return std::make_unique<model::MeshHeatModel>(part_, spot_, o);
   }

@@ -435,5 +435,58 @@ TEST(Run, BunnyMeshPartEndToEnd) {
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
+// The estimated region on the coarse bunny (model.active_radius): the state
+// follows the spot, the outputs carry NaN outside it, and a run stopped and
+// resumed equals the uninterrupted one (the checkpoint holds the points'
+// last estimates outside the state).
+TEST(Run, BunnyRegionFollowsTheSpotAndResumes) {
+  const fs::path dir = fs::temp_directory_path() / ("fieldsense_bunny_region_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const ScenarioConfig config =
+      load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/bunny.yaml",
+                    {std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, "part.control_point_spacing=0.012",
+                     "process.voxel=0.006", "part.duration=14", "run.end_time=14", "model.active_radius=0.03",
+                     "model.active_hold=3", "run.checkpoint_every=1"});
+  std::ostringstream log;
+  const auto truth = scenario_ground_truth(config, log, true);
+  const fs::path full = dir / "full", part = dir / "part";
+  const RunSummary a = run_experiment(config, full.string(), truth);
+  ASSERT_TRUE(a.complete);
+  ASSERT_GE(a.captures, 3);
+  const int points = static_cast<int>(h5_doubles(full / "belief.h5", "/control_points").size() / 3);
+  const Csv m = read_csv(full / "metrics.csv");
+  int lo = points, hi = 0;
+  for (size_t r = 0; r < m.rows.size(); ++r) {
+    const int n = static_cast<int>(m.at(r, "n_active"));
+    lo = std::min(lo, n), hi = std::max(hi, n);
+    if (n > 0) {
+      EXPECT_TRUE(std::isfinite(m.at(r, "mean_abs_err_ext_K")) && std::isfinite(m.at(r, "nees"))) << r;
+    }
+  }
+  std::printf("bunny region: %d to %d of %d points in the state, %ld captures\n", lo, hi, points, a.captures);
+  EXPECT_GT(lo, 0);
+  EXPECT_LT(hi, points / 2);
+  EXPECT_LT(lo, hi);  // it moves with the spot
+  // belief.h5: NaN outside the state, numbers inside.
+  const std::vector<double> mean = h5_doubles(full / "belief.h5", "/mean");
+  ASSERT_EQ(static_cast<long>(mean.size()), a.captures * points);
+  long finite = 0;
+  for (double v : mean) finite += std::isfinite(v);
+  EXPECT_GT(finite, 0);
+  EXPECT_LT(finite, static_cast<long>(mean.size()) / 2);
+  // Stopped after the second capture's checkpoint, resumed.
+  const RunSummary stopped = run_experiment(config, part.string(), truth, {}, {}, RunControl{false, 9.0});
+  ASSERT_FALSE(stopped.complete);
+  ASSERT_GE(stopped.captures, 1);
+  const RunSummary b = run_experiment(load_scenario((part / "config.yaml").string()), part.string(), truth, {}, {},
+                                      RunControl{true, 0});
+  ASSERT_TRUE(b.complete);
+  EXPECT_EQ(b.captures, a.captures);
+  EXPECT_EQ(file_text(part / "metrics.csv"), file_text(full / "metrics.csv"));
+  EXPECT_EQ(file_text(part / "views.csv"), file_text(full / "views.csv"));
+  EXPECT_TRUE(same_bits(h5_doubles(part / "belief.h5", "/mean"), mean));
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace fieldsense::runner

@@ -88,6 +88,16 @@ TEST(ScenarioConfig, ShippedBunnyConfigsLoadWithTheirMeshResolved) {
   }
   // A mesh part needs its mesh.
   EXPECT_THROW(parse_scenario("part:\n  kind: mesh\n", "x.yaml"), InputError);
+  // The estimated region is a mesh part's: on the AM part it is refused,
+  // naming the key (its state is the newest active_layers layers).
+  try {
+    parse_scenario("model:\n  active_radius: 0.01\n", "x.yaml");
+    ADD_FAILURE() << "model.active_radius accepted on the AM part";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("x.yaml: model.active_radius = 0.01"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(parse_scenario("model:\n  active_update: 0\n", "x.yaml"), InputError);
+  EXPECT_THROW(parse_scenario("model:\n  active_hold: -1\n", "x.yaml"), InputError);
 }
 
 TEST(ScenarioConfig, ShippedDefaultConfigEqualsTheDefaults) {

@@ -1,13 +1,16 @@
-// The estimator's heat model on a mesh part (geometry/mesh_part.h): every
-// control point in the state from t = 0, a lumped thermal network over the
-// part's links (conduction k·factor, convection and radiation from the
-// surface points' areas), heated by a spot moving along a tool path, the
-// mean integrated by CVODE (docs/model.md, "Mesh parts").
+// The estimator's heat model on a mesh part (geometry/mesh_part.h): a
+// lumped thermal network over the part's links (conduction k·factor,
+// convection and radiation from the surface points' areas), heated by a spot
+// moving along a tool path, the mean integrated by CVODE (docs/model.md,
+// "Mesh parts"). The state holds every control point from t = 0, or — with
+// an active radius — only the points near the spot's recent and coming path
+// (the mesh analogue of the AM part's active layers).
 #pragma once
 
 #include <memory>
 
 #include "fieldsense/geometry/mesh_part.h"
+#include "fieldsense/geometry/point_index.h"
 #include "fieldsense/geometry/tool_path.h"
 #include "fieldsense/model/heat_model.h"
 
@@ -24,6 +27,15 @@ struct MeshHeatModelOptions {
   double absorbed_fraction = 0.8;    ///< share of the spot's power the model puts into the part (0: none)
   double spot_radius = 0.003;        ///< m, Gaussian radius of the model's heat input over surface points
   bool radiation = true;
+  /// m, 0: every point in the state from t = 0. Otherwise the state holds the
+  /// points within this distance of the spot's path over [t − active_hold,
+  /// t + active_update] (while the spot is on), recomputed every
+  /// active_update seconds (at multiples of it); a point that leaves keeps its
+  /// last estimate as the fixed temperature its state neighbours couple to,
+  /// and re-enters from it. At least 2.5 spot_radius (the heated points).
+  double active_radius = 0;
+  double active_hold = 10;    ///< s, ≥ 0
+  double active_update = 1;   ///< s, > 0
   CvodeOptions cvode;
   void validate() const;  ///< "model.<key> = v: must be ..."
 };
@@ -36,23 +48,38 @@ class MeshHeatModel final : public HeatModel {
                 const MeshHeatModelOptions& options);
   int num_points() const override { return part_->size(); }
   const std::vector<int>& active() const override { return active_; }
-  /// The first step brings every point into the state (entering) with the
-  /// initial prior; later steps keep the state.
+  /// The first step brings the state's points in (entering) with the
+  /// initial prior; later steps keep the state, or with an active radius
+  /// change it at the update times (leaving, entering).
   ModelStep step(double t0, double t1, const Eigen::VectorXd& mean) override;
-  Checkpoint checkpoint() const override { return {active_, 0, -1, Eigen::VectorXd()}; }
+  /// `next`: the update epoch (round(t / active_update) of the last update,
+  /// −1 before the first step); `boundary_T`: every point's last estimate
+  /// (empty without an active radius).
+  Checkpoint checkpoint() const override { return {active_, epoch_, -1, boundary_T_}; }
   void restore(const Checkpoint& c) override;
+  /// Global ids of the points the state holds from the update at time t
+  /// (ascending; every point without an active radius).
+  std::vector<int> region(double t) const;
 
   const geometry::MeshPart& part() const { return *part_; }
   const MeshHeatModelOptions& options() const { return options_; }
-  /// The network with the spot's input averaged at the interval's midpoint.
+  /// The network over every point with the spot's input at the interval's
+  /// midpoint.
   ThermalNetwork network(double ta, double tb) const;
 
  private:
   std::shared_ptr<const geometry::MeshPart> part_;
   geometry::ToolPath spot_;
   MeshHeatModelOptions options_;
+  // The state's sub-network (`net_` restricted to active_, links to points
+  // outside as fixed couplings to their boundary_T_) for the active set.
+  void build_state_network();
+  std::shared_ptr<const geometry::PointIndex> index_;  // the control points (active radius only)
+  ThermalNetwork full_;               // every point, no source
   std::vector<int> active_;
-  ThermalNetwork net_;
+  long epoch_ = -1;                   // update epoch of active_ (−1: before the first step)
+  Eigen::VectorXd boundary_T_;        // last estimate of every point (active radius only)
+  ThermalNetwork net_;                // the state's network, read by the integrator
   std::unique_ptr<NetworkIntegrator> integrator_;
 };
 

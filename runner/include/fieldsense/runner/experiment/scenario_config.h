@@ -63,6 +63,10 @@ struct MeshPartConfig {
   std::string up = "z";     ///< the file's up axis: z, or y (rotated to z)
   int subdivisions = 0;     ///< Loop subdivision levels before the control points are picked
   double duration = 60;     ///< s, the scenario's length (the spot's path and then cooling)
+  // The estimated region (config keys model.active_*, MeshHeatModelOptions).
+  double active_radius = 0;  ///< m, 0: every control point in the state
+  double active_hold = 10;   ///< s
+  double active_update = 1;  ///< s
 };
 
 struct ScenarioConfig {
