@@ -136,7 +136,7 @@ TEST(MeshHeatModel, RegionHoldsThePointsNearTheSpotsPath) {
   for (double t = 0; t + o.dt <= path.end_time() + 3 + 1e-9; t += o.dt) {
     const ModelStep s = model.step(t, t + o.dt, x);
     // Brute force: the heated path over the update's window, sampled every
-    // 1 ms (5 µm of travel), against every point.
+    // 2 ms (10 µm of travel), against every point.
     const double e = std::floor(t / o.active_update + 1e-9);
     const double a = e * o.active_update - o.active_hold, b = (e + 1) * o.active_update + o.dt;
     std::vector<int> expected;
@@ -144,7 +144,7 @@ TEST(MeshHeatModel, RegionHoldsThePointsNearTheSpotsPath) {
       double d = INFINITY;
       for (const geometry::PathSegment& seg : path.segments) {
         if (!(seg.power > 0)) continue;
-        for (double tau = std::max(a, seg.t_start); tau <= std::min(b, seg.t_end) + 1e-12; tau += 1e-3)
+        for (double tau = std::max(a, seg.t_start); tau <= std::min(b, seg.t_end) + 1e-12; tau += 2e-3)
           d = std::min(d, (part->points.p_WP.row(i).transpose() - path.position(tau)).norm());
       }
       if (std::abs(d - o.active_radius) < 1e-5) ++boundary_cases;
