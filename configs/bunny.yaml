@@ -2,7 +2,9 @@
 # ≈ 9,500 control points (1,987 on the surface, 7,528 inside, 4.2 mm apart),
 # heated by a 400 W spot travelling over its back at 5 mm/s; ground truth
 # from the voxelized bunny (3 mm cells). Keys not given take their defaults
-# (docs/config.md).
+# (docs/config.md). Every point is in the state (≈ 1 h on this 2-core host);
+# --set model.active_radius=0.012 --set model.active_hold=5 keeps it to the
+# region around the spot's path (57–156 points, ≈ 2 s; docs/model.md).
 name: bunny
 part:
   kind: mesh
