@@ -244,6 +244,12 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
   if (c.part_kind == "am" && c.mesh.active_radius != 0)
     throw InputError(source + ": model.active_radius = " + std::to_string(c.mesh.active_radius) +
                      ": for mesh parts only (part.kind = mesh); the AM part's state is its newest model.active_layers layers");
+  // Checked here as well as by the model (MeshHeatModelOptions), so that the
+  // run fails before its ground truth is simulated, naming the config's keys.
+  if (c.part_kind == "mesh" && c.mesh.active_radius != 0 && c.mesh.active_radius < 2.5 * c.model.heat_input_radius)
+    throw InputError(source + ": model.active_radius = " + std::to_string(c.mesh.active_radius) +
+                     ": must be 0 (every point) or ≥ 2.5 × model.heat_input_radius (" +
+                     std::to_string(2.5 * c.model.heat_input_radius) + " m: the points the spot heats)");
   if (c.part_kind == "am") c.part.validate();  // cross-field checks of the AM part
   c.model.validate();
   c.filter.validate();

@@ -96,6 +96,16 @@ TEST(ScenarioConfig, ShippedBunnyConfigsLoadWithTheirMeshResolved) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("x.yaml: model.active_radius = 0.01"), std::string::npos) << e.what();
   }
+  // On a mesh part: at least the heated points' reach, refused at load (before any truth is simulated).
+  try {
+    parse_scenario("part:\n  kind: mesh\n  mesh_file: m.obj\nmodel:\n  active_radius: 0.005\n  heat_input_radius: 0.003\n", "x.yaml");
+    ADD_FAILURE() << "model.active_radius 0.005 accepted with heat_input_radius 0.003";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("x.yaml: model.active_radius = 0.005"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("2.5 × model.heat_input_radius (0.0075"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(parse_scenario("part:\n  kind: mesh\n  mesh_file: m.obj\nmodel:\n  active_radius: 0.0075\n", "x.yaml").mesh.active_radius,
+            0.0075);
   EXPECT_THROW(parse_scenario("model:\n  active_update: 0\n", "x.yaml"), InputError);
   EXPECT_THROW(parse_scenario("model:\n  active_hold: -1\n", "x.yaml"), InputError);
 }
