@@ -47,6 +47,7 @@ find_package(tinyobjloader REQUIRED CONFIG)
 
 if(FIELDSENSE_BUILD_RUNNER)
   find_package(CLI11 REQUIRED CONFIG)
+  find_package(spdlog REQUIRED CONFIG)
   find_package(yaml-cpp REQUIRED CONFIG)
   find_package(nlohmann_json 3.10 REQUIRED CONFIG)
   find_package(HDF5 REQUIRED COMPONENTS C)

@@ -17,7 +17,7 @@ packages=(
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # runner
-  libcli11-dev libyaml-cpp-dev nlohmann-json3-dev libpugixml-dev zlib1g-dev
+  libcli11-dev libyaml-cpp-dev nlohmann-json3-dev libpugixml-dev zlib1g-dev libspdlog-dev
   # the benchmark report (bench/report.py, standard library only)
   python3
 )

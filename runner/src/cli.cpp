@@ -7,7 +7,10 @@
 #include <ostream>
 #include <sstream>
 
+#include <spdlog/logger.h>
+
 #include "app/commands.h"
+#include "app/log.h"
 #include "fieldsense/blas.h"
 #include "fieldsense/error.h"
 #include "fieldsense/version.h"
@@ -33,7 +36,7 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   app.require_subcommand(0, 1);
   bool show_version = false;
   app.add_flag("--version", show_version, "Print version, git commit, BLAS in use and OpenMP threads");
-  CommandContext ctx{out, err, {}};
+  CommandContext ctx{out, err, {}, make_cli_logger(err)};
   add_inspect_command(app, ctx);
   add_simulate_command(app, ctx);
   add_import_command(app, ctx);
@@ -66,10 +69,10 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
     out << app.help();
     return kExitOk;
   } catch (const fieldsense::Error& e) {
-    err << "fieldsense: error: " << e.what() << "\n";
+    ctx.log->error(e.what());
     return kExitError;
   } catch (const std::filesystem::filesystem_error& e) {
-    err << "fieldsense: error: " << e.what() << "\n";
+    ctx.log->error(e.what());
     return kExitError;
   }
 }

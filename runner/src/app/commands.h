@@ -5,14 +5,20 @@
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <iosfwd>
+#include <memory>
 #include <string>
+
+namespace spdlog {
+class logger;
+}
 
 namespace fieldsense::runner {
 
 struct CommandContext {
   std::ostream& out;
-  std::ostream& err;
-  std::function<int()> action;  ///< set by the chosen subcommand's callback
+  std::ostream& err;                     ///< the progress bar on a terminal; log records go through `log`
+  std::function<int()> action;           ///< set by the chosen subcommand's callback
+  std::shared_ptr<spdlog::logger> log;   ///< spdlog on `err` (app/log.h): "fieldsense: [warning: ]message"
 };
 
 /// "20261215T061923Z": the UTC time that names a run or comparison directory.

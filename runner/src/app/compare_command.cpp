@@ -24,7 +24,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <spdlog/logger.h>
+
 #include "commands.h"
+#include "log.h"
 #include "fieldsense/error.h"
 #include "fieldsense/runner/cli.h"
 #include "fieldsense/runner/experiment/experiment.h"
@@ -176,7 +179,10 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       // Validates the config and the overrides once, before any run starts,
       // and makes sure the ground truth exists (the runs then share its cache).
       const ScenarioConfig config = load_scenario(a->config, a->set);
-      scenario_ground_truth(config, ctx.err, a->quiet);
+      {
+        LogStream log(ctx.log);
+        scenario_ground_truth(config, log, a->quiet);
+      }
       fs::path dir = a->out;
       if (dir.empty()) dir = fs::path("runs") / (utc_stamp() + "-compare-" + config.name);
       fs::create_directories(dir / "logs");
@@ -202,10 +208,13 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       for (const auto& j : jobs) todo += j.reused ? 0 : 1, resumed += j.resume ? 1 : 0;
       const int parallel = std::max(1, std::min(a->jobs > 0 ? a->jobs : procs, std::max(1, todo)));
       const int threads = std::max(1, procs / parallel);
-      ctx.err << "fieldsense: compare " << policies.size() << " policies × " << a->seeds << " seeds into " << dir.string() << " ("
-              << todo << " to run (" << resumed << " resumed), " << jobs.size() - static_cast<size_t>(todo) << " reused; " << parallel << " at once, "
-              << threads << " thread" << (threads > 1 ? "s" : "") << " each)\n";
-      ctx.err.flush();
+      {
+        std::ostringstream m;
+        m << "compare " << policies.size() << " policies × " << a->seeds << " seeds into " << dir.string() << " (" << todo << " to run ("
+          << resumed << " resumed), " << jobs.size() - static_cast<size_t>(todo) << " reused; " << parallel << " at once, " << threads
+          << " thread" << (threads > 1 ? "s" : "") << " each)";
+        ctx.log->info(m.str());
+      }
 
       const std::string exe = self_executable();
       std::map<pid_t, size_t> running;
@@ -245,16 +254,17 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
         if (!a->quiet) {
           const double w = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
           char b[300];
-          std::snprintf(b, sizeof b, "fieldsense: compare [%d/%d] %s seed %d %s after %.0f s wall", done, todo, j.policy.c_str(), j.seed,
+          std::snprintf(b, sizeof b, "compare [%d/%d] %s seed %d %s after %.0f s wall", done, todo, j.policy.c_str(), j.seed,
                         j.status == 0 ? "done" : "FAILED", w);
-          ctx.err << b;
+          std::ostringstream m;
+          m << b;
           if (j.status == 0)
-            ctx.err << " (mean abs error " << field(j.summary, "mean_abs_err_ext_K") << " K ext, " << field(j.summary, "mean_abs_err_int_K")
-                    << " K int)";
+            m << " (mean abs error " << field(j.summary, "mean_abs_err_ext_K") << " K ext, " << field(j.summary, "mean_abs_err_int_K")
+              << " K int)";
           else
-            ctx.err << " (exit " << j.status << ", log " << j.log.string() << ")";
-          ctx.err << "\n";
-          ctx.err.flush();
+            m << " (exit " << j.status << ", log " << j.log.string() << ")";
+          if (j.status == 0) ctx.log->info(m.str());
+          else ctx.log->error(m.str());
         }
       }
 
@@ -359,11 +369,11 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
         FILE* g = ::popen("gnuplot", "w");
         if (!g) throw Error("compare: cannot start gnuplot");
         std::fputs(gp.str().c_str(), g);
-        if (::pclose(g) != 0) ctx.err << "fieldsense: compare: gnuplot failed drawing compare." << fmt << "\n";
+        if (::pclose(g) != 0) ctx.log->warn("compare: gnuplot failed drawing compare." + std::string(fmt));
       }
       ctx.out << (dir / "compare.md").string() << ", " << (dir / "compare.csv").string() << ", " << (dir / "compare.png").string() << "\n";
       if (failed) {
-        ctx.err << "fieldsense: compare: " << failed << " run(s) failed (logs in " << (dir / "logs").string() << ")\n";
+        ctx.log->error("compare: " + std::to_string(failed) + " run(s) failed (logs in " + (dir / "logs").string() + ")");
         return kExitError;
       }
       return kExitOk;

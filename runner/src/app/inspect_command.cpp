@@ -5,7 +5,10 @@
 #include <filesystem>
 #include <ostream>
 
+#include <spdlog/logger.h>
+
 #include "commands.h"
+#include "log.h"
 #include "fieldsense/error.h"
 #include "fieldsense/geometry/am_part.h"
 #include "fieldsense/geometry/control_points.h"
@@ -66,12 +69,12 @@ struct MeshArgs {
     cmd->add_option("--scale", scale, "Scale factor applied after the unit conversion");
     cmd->add_option("--units", units, "Units of the mesh file")->check(CLI::IsMember({"m", "cm", "mm", "um", "in"}));
   }
-  geometry::MeshReadResult read(std::ostream& err) const {
+  geometry::MeshReadResult read(spdlog::logger& log) const {
     geometry::MeshReadOptions ro;
     ro.scale = scale;
     ro.units = units;
     geometry::MeshReadResult r = geometry::read_mesh(mesh, ro);
-    for (const auto& w : r.report.warnings) err << "fieldsense: warning: " << w << "\n";
+    for (const auto& w : r.report.warnings) log.warn(w);
     return r;
   }
 };
@@ -106,7 +109,7 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
   cp->callback([&ctx, cp_args] {
     ctx.action = [&ctx, cp_args] {
       const CpArgs& a = *cp_args;
-      const geometry::MeshReadResult r = a.read(ctx.err);
+      const geometry::MeshReadResult r = a.read(*ctx.log);
       geometry::BoundingBoxSelectionOptions so;
       so.target_count = a.count;
       so.spacing = a.spacing;
@@ -169,7 +172,7 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
   view->callback([&ctx, view_args] {
     ctx.action = [&ctx, view_args] {
       const ViewArgs& a = *view_args;
-      const geometry::MeshReadResult r = a.read(ctx.err);
+      const geometry::MeshReadResult r = a.read(*ctx.log);
       geometry::BoundingBoxSelectionOptions so;
       so.target_count = a.count > 0 ? a.count : std::max(1, std::min(300, r.mesh.num_vertices() / 3));
       const geometry::ControlPointSet points = geometry::select_bounding_box(r.mesh, so);
@@ -308,7 +311,7 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
   refine->callback([&ctx, ref_args] {
     ctx.action = [&ctx, ref_args] {
       const RefineArgs& a = *ref_args;
-      const geometry::MeshReadResult r = a.read(ctx.err);
+      const geometry::MeshReadResult r = a.read(*ctx.log);
       const geometry::TriangleMesh m = geometry::subdivide(
           r.mesh, a.levels, a.scheme == "loop" ? geometry::SubdivisionScheme::kLoop : geometry::SubdivisionScheme::kMidpoint);
       geometry::write_mesh(a.out, m);

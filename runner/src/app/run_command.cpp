@@ -11,7 +11,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <spdlog/logger.h>
+
 #include "commands.h"
+#include "log.h"
 #include "fieldsense/error.h"
 #include "fieldsense/runner/experiment/experiment.h"
 
@@ -58,10 +61,12 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
       const ScenarioConfig config = load_scenario(a.resume.empty() ? a.config : (std::filesystem::path(a.resume) / "config.yaml").string(), a.set);
       std::string dir = a.resume.empty() ? a.out : a.resume;
       if (dir.empty()) dir = "runs/" + utc_stamp() + "-" + config.name;
-      const auto truth = scenario_ground_truth(config, ctx.err, a.quiet);
-      ctx.err << "fieldsense: " << (a.resume.empty() ? "running " : "resuming ") << config.name << " (policy " << config.run.policy << ", filter " << config.filter_kind
-              << ") into " << dir << "\n";
-      ctx.err.flush();
+      const auto truth = [&] {
+        LogStream log(ctx.log);
+        return scenario_ground_truth(config, log, a.quiet);
+      }();
+      ctx.log->info(std::string(a.resume.empty() ? "running " : "resuming ") + config.name + " (policy " + config.run.policy +
+                    ", filter " + config.filter_kind + ") into " + dir);
       // On a terminal: one line redrawn in place with a bar; otherwise (a log
       // file, CI) plain lines every 5 simulated seconds.
       const bool tty = &ctx.err == &std::cerr && ::isatty(2);
@@ -73,10 +78,10 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
           ctx.err << "\r\033[K[" << std::string(static_cast<size_t>(done), '#') << std::string(static_cast<size_t>(width - done), '.')
                   << "] " << line;
           drew = true;
+          ctx.err.flush();
         } else {
-          ctx.err << "fieldsense: " << line << "\n";
+          ctx.log->info(line);
         }
-        ctx.err.flush();
       }, RunPacing{a.realtime}, RunControl{!a.resume.empty(), a.until});
       if (drew) ctx.err << "\n";
       if (!s.complete) {
@@ -104,7 +109,10 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
   calibrate->callback([&ctx, cal] {
     ctx.action = [&ctx, cal] {
       const ScenarioConfig config = load_scenario(cal->config, cal->set);
-      const auto truth = scenario_ground_truth(config, ctx.err, cal->quiet);
+      const auto truth = [&] {
+        LogStream log(ctx.log);
+        return scenario_ground_truth(config, log, cal->quiet);
+      }();
       const NoiseCalibration c = calibrate_noise(config, *truth);
       nlohmann::json j = {{"steps", c.steps},
                           {"residuals", c.residuals},

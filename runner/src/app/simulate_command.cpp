@@ -5,7 +5,10 @@
 #include <cstdio>
 #include <ostream>
 
+#include <spdlog/logger.h>
+
 #include "commands.h"
+#include "log.h"
 #include "fieldsense/error.h"
 #include "fieldsense/geometry/mesh_io.h"
 #include "fieldsense/runner/experiment/scenario_config.h"
@@ -104,7 +107,7 @@ void add_simulate_command(CLI::App& app, CommandContext& ctx) {
                            " table: --resume continues only tables of a scenario's own part");
         config = parse_scenario(yaml, a.out + ":/config");
         if (!a.config.empty() || !a.set.empty())
-          ctx.err << "fieldsense: warning: --resume uses the config stored in " << a.out << "; CONFIG and --set are ignored\n";
+          ctx.log->warn("--resume uses the config stored in " + a.out + "; CONFIG and --set are ignored");
       } else {
         config = load_scenario(a.config, a.set);
       }
@@ -154,10 +157,9 @@ void add_simulate_command(CLI::App& app, CommandContext& ctx) {
         const double done = (t - start) / std::max(1e-9, t_end - start);
         const double eta = done > 0 ? wall * (1 - done) / done : 0;
         char buf[160];
-        std::snprintf(buf, sizeof buf, "simulate: %.1f / %.1f s simulated (%.0f%%), wall %s, ETA %s\n", t, t_end, 100 * done,
+        std::snprintf(buf, sizeof buf, "simulate: %.1f / %.1f s simulated (%.0f%%), wall %s, ETA %s", t, t_end, 100 * done,
                       format_duration(wall).c_str(), format_duration(eta).c_str());
-        ctx.err << buf;
-        ctx.err.flush();
+        ctx.log->info(buf);
       };
       const process::ProcessSummary s =
           sim.run([&](const process::ProcessFrame& f) { writer->append(f); }, a.resume ? &checkpoint : nullptr, a.until, progress);

@@ -187,7 +187,7 @@ std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const Scenario
       writer = std::make_unique<process::TableWriter>(file, sim.node_positions(), sim.node_activation(), &grid,
                                                       process::table_parameters(config.process), to_yaml(config));
     }
-    log << "fieldsense: ground truth " << (resume ? "resuming" : "simulating") << " into " << file << " ("
+    log << "ground truth " << (resume ? "resuming" : "simulating") << " into " << file << " ("
         << sim.node_cells().size() << " nodes, " << sim.scenario().end_time << " s)\n";
     log.flush();
     const auto t0 = std::chrono::steady_clock::now();
@@ -198,14 +198,14 @@ std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const Scenario
                                                 if (quiet || w - last < 10) return;
                                                 last = w;
                                                 char buf[120];
-                                                std::snprintf(buf, sizeof buf, "fieldsense: ground truth %.0f / %.0f s simulated, wall %.0f s\n", t, te, w);
+                                                std::snprintf(buf, sizeof buf, "ground truth %.0f / %.0f s simulated, wall %.0f s\n", t, te, w);
                                                 log << buf;
                                                 log.flush();
                                               });
     writer->finish(s);
     writer.reset();
     char buf[200];
-    std::snprintf(buf, sizeof buf, "fieldsense: ground truth done: peak %.0f K, energy balance %.1e, %ld CVODE steps\n",
+    std::snprintf(buf, sizeof buf, "ground truth done: peak %.0f K, energy balance %.1e, %ld CVODE steps\n",
                   s.peak_temperature, s.balance_error(), s.steps);
     log << buf;
   }

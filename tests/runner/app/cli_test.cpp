@@ -88,5 +88,35 @@ TEST(Cli, SimulateAMeshConfigWritesTheTableItsRunCaches) {
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
+TEST(Cli, RunLogsThroughSpdlogOneRecordPerLine) {
+  // Every line on stderr is one spdlog record ("fieldsense: <message>",
+  // "fieldsense: <level>: <message>"), flushed as written: the ground
+  // truth's progress (a library function's ostream, through LogStream), the
+  // run's start and its periodic progress lines off a terminal, and errors.
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("fieldsense_cli_log_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const Result r = run({"run", std::string(FIELDSENSE_SOURCE_DIR) + "/configs/bunny.yaml", "-o", (dir / "run").string(), "--set",
+                        "part.control_point_spacing=0.024", "--set", "process.voxel=0.012", "--set", "part.duration=10.5", "--set",
+                        "ground_truth.cache_dir=" + (dir / "cache").string()});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  std::istringstream lines(r.err);
+  int n = 0, truth = 0, progress = 0;
+  for (std::string line; std::getline(lines, line); ++n) {
+    EXPECT_EQ(line.rfind("fieldsense: ", 0), 0u) << line;
+    truth += line.rfind("fieldsense: ground truth ", 0) == 0;
+    progress += line.rfind("fieldsense: t = ", 0) == 0;
+  }
+  EXPECT_GE(truth, 2) << r.err;     // simulating into …, done
+  EXPECT_GE(progress, 3) << r.err;  // the first step, then every 5 simulated s (the spot's path takes 25.8 s)
+  EXPECT_NE(r.err.find("fieldsense: running bunny (policy max_information, filter sparse) into "), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.back(), '\n');
+  // An error is one record at level error.
+  const Result e = run({"run", "--resume", (dir / "nothing").string()});
+  EXPECT_EQ(e.code, kExitError);
+  EXPECT_EQ(e.err, "fieldsense: error: run --resume " + (dir / "nothing").string() + ": no config.yaml there (not a run directory)\n");
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace fieldsense::runner
