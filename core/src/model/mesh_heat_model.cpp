@@ -203,13 +203,13 @@ ModelStep MeshHeatModel::step(double t0, double t1, const Eigen::VectorXd& mean)
       st.entering_mean[k] = regional ? boundary_T_[st.entering[static_cast<size_t>(k)]] : options_.initial_temperature;
     st.entering_var = Eigen::VectorXd::Constant(ne, options_.initial_std * options_.initial_std);
     x.segment(m, ne) = st.entering_mean;
-    if (!st.leaving.empty() || ne > 0) integrator_.reset();
+    if (!st.leaving.empty() || ne > 0) integrator_.reset(), net_stale_ = true;
     survivors.insert(survivors.end(), st.entering.begin(), st.entering.end());
     active_ = std::move(survivors);
     x0 = std::move(x);
     epoch_ = e;
   }
-  if (!integrator_) build_state_network();
+  if (net_stale_) build_state_network(), net_stale_ = false;
   const int m = static_cast<int>(active_.size());
   const double dt = t1 - t0;
   // The integrator reads net_ through a reference: its source changes per
@@ -261,6 +261,7 @@ void MeshHeatModel::restore(const Checkpoint& c) {
   }
   active_ = c.active;
   integrator_.reset();
+  net_stale_ = true;
 }
 
 }  // namespace fieldsense::model

@@ -80,6 +80,7 @@ class MeshHeatModel final : public HeatModel {
   long epoch_ = -1;                   // update epoch of active_ (−1: before the first step)
   Eigen::VectorXd boundary_T_;        // last estimate of every point (active radius only)
   ThermalNetwork net_;                // the state's network, read by the integrator
+  bool net_stale_ = true;             // net_ not built for active_ yet (a state change, a restore)
   std::unique_ptr<NetworkIntegrator> integrator_;
 };
 
