@@ -10,8 +10,8 @@ option(FIELDSENSE_WERROR "Treat warnings in project code as errors" OFF)
 option(FIELDSENSE_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(FIELDSENSE_SHARED_CORE "Build libfieldsense_core as a shared library" ON)
 option(FIELDSENSE_USE_CCACHE "Use ccache when it is installed" ON)
-# The shared data the project is given (the bunny): beside the checkout.
-set(FIELDSENSE_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH "Folder holding data/bunny.obj")
+# The data the tests and benchmarks read (the bunny mesh): data/ in the repository.
+set(FIELDSENSE_DATA_DIR "${PROJECT_SOURCE_DIR}/data")
 
 list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
 set(CMAKE_CXX_STANDARD 20)

@@ -8,7 +8,7 @@ function(fieldsense_add_bench name)
   fieldsense_target_flags(${name})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # support/
-  target_compile_definitions(${name} PRIVATE FIELDSENSE_SHARED_DATA_DIR="${FIELDSENSE_SHARED_DIR}/data")
+  target_compile_definitions(${name} PRIVATE FIELDSENSE_DATA_DIR="${FIELDSENSE_DATA_DIR}")
 endfunction()
 
 fieldsense_add_bench(geometry_bench SOURCES geometry_bench.cpp LIBS fieldsense::core)

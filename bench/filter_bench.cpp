@@ -126,7 +126,7 @@ void BM_SparsePredictBunny(benchmark::State& state) {
   geometry::MeshReadOptions ro;
   ro.scale = 0.015;
   const geometry::TriangleMesh mesh =
-      geometry::subdivide(geometry::read_mesh(std::string(FIELDSENSE_SHARED_DATA_DIR) + "/bunny.obj", ro).mesh, 1);
+      geometry::subdivide(geometry::read_mesh(std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj", ro).mesh, 1);
   geometry::MeshPartOptions po;
   po.spacing = static_cast<double>(state.range(0)) * 1e-6;
   auto part = std::make_shared<const geometry::MeshPart>(geometry::make_mesh_part(mesh, po));

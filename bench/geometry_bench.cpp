@@ -18,7 +18,7 @@ namespace {
 using namespace fieldsense::geometry;
 
 const TriangleMesh& bunny(int levels) {
-  static const TriangleMesh base = read_mesh(std::string(FIELDSENSE_SHARED_DATA_DIR) + "/bunny.obj").mesh;
+  static const TriangleMesh base = read_mesh(std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj").mesh;
   static TriangleMesh refined[4];
   if (refined[levels].num_vertices() == 0) refined[levels] = subdivide(base, levels);
   return refined[levels];

@@ -104,7 +104,7 @@ const geometry::TriangleMesh& refined_bunny() {
   static const geometry::TriangleMesh m = [] {
     geometry::MeshReadOptions o;
     o.scale = 0.01;  // ≈ 0.15 m across
-    return geometry::subdivide(geometry::read_mesh(std::string(FIELDSENSE_SHARED_DATA_DIR) + "/bunny.obj", o).mesh, 3);
+    return geometry::subdivide(geometry::read_mesh(std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj", o).mesh, 3);
   }();
   return m;
 }

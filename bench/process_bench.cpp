@@ -92,7 +92,7 @@ BENCHMARK(BM_SimulateDefaultPart)->ArgName("sim_s")->Arg(2)->Arg(30)->Unit(bench
 void BM_SimulateBunny(benchmark::State& state) {
   geometry::MeshReadOptions mo;
   mo.scale = 0.01;
-  const geometry::TriangleMesh mesh = geometry::read_mesh(std::string(FIELDSENSE_SHARED_DATA_DIR) + "/bunny.obj", mo).mesh;
+  const geometry::TriangleMesh mesh = geometry::read_mesh(std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj", mo).mesh;
   const double h = static_cast<double>(state.range(0)) * 1e-6;
   const runner::process::ProcessOptions o;
   runner::process::ProcessSummary s;

@@ -9,7 +9,7 @@
 name: bunny_large
 part:
   kind: mesh
-  mesh_file: ../../shared/data/bunny.obj   # relative to this file's folder
+  mesh_file: ../data/bunny.obj   # relative to this file's folder
   mesh_scale: 0.015            # m per file unit: ≈ 0.15 m tall
   mesh_up: y
   mesh_subdivisions: 3

@@ -18,7 +18,7 @@ function(fieldsense_add_test name)
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     FIELDSENSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    FIELDSENSE_SHARED_DATA_DIR="${FIELDSENSE_SHARED_DIR}/data"
+    FIELDSENSE_DATA_DIR="${FIELDSENSE_DATA_DIR}"
     FIELDSENSE_EXPECTED_VERSION="${PROJECT_VERSION}")
   # Tests that share a cached ground truth hold a lock on it (one at a time).
   set(lock)

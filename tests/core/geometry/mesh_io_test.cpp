@@ -1,5 +1,5 @@
 // References: the bunny's published counts (1,839 vertices, 3,674 faces,
-// shared/data), exact round trips through each writer, and hand-written
+// data/bunny.obj), exact round trips through each writer, and hand-written
 // files in every format variant; every bad-input case checks its message.
 #include "fieldsense/geometry/mesh_io.h"
 

@@ -59,6 +59,6 @@ inline TriangleMesh icosphere(int levels) {
   return s;
 }
 
-inline std::string bunny_path() { return std::string(FIELDSENSE_SHARED_DATA_DIR) + "/bunny.obj"; }
+inline std::string bunny_path() { return std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj"; }
 
 }  // namespace fieldsense::geometry::testing

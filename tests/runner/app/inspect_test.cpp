@@ -16,7 +16,7 @@ namespace {
 using testing::run;
 using Result = testing::CliResult;
 
-const std::string kBunny = std::string(FIELDSENSE_SHARED_DATA_DIR) + "/bunny.obj";
+const std::string kBunny = std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj";
 
 TEST(InspectCommand, ControlPointsJsonOnTheBunny) {
   const Result r = run({"inspect", "controlpoints", kBunny, "--count", "300", "--json"});

@@ -202,7 +202,7 @@ TEST(SimulateCommand, BoxAndMeshDomains) {
   EXPECT_GT(*std::max_element(last.temperature.begin(), last.temperature.end()), 400.0f);  // the source heated it
 
   const std::string mfile = temp("fs_bunny.h5");
-  const auto m = testing::run({"simulate", "--domain", "mesh", "--mesh", std::string(FIELDSENSE_SHARED_DATA_DIR) + "/bunny.obj",
+  const auto m = testing::run({"simulate", "--domain", "mesh", "--mesh", std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj",
                                "--mesh-scale", "0.002", "--cell", "0.001", "--duration", "0.6", "--power", "300", "--speed", "0.01",
                                "-q", "-o", mfile});
   ASSERT_EQ(m.code, 0) << m.err;
@@ -211,7 +211,7 @@ TEST(SimulateCommand, BoxAndMeshDomains) {
   // theorem) to within the surface layer's half cells.
   geometry::MeshReadOptions mo;
   mo.scale = 0.002;
-  const geometry::TriangleMesh mesh = geometry::read_mesh(std::string(FIELDSENSE_SHARED_DATA_DIR) + "/bunny.obj", mo).mesh;
+  const geometry::TriangleMesh mesh = geometry::read_mesh(std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj", mo).mesh;
   double volume = 0;
   for (int f = 0; f < mesh.num_faces(); ++f) {
     const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)), c = mesh.V.row(mesh.F(f, 2));
