@@ -25,13 +25,14 @@ model:
     convection: 15.0           # W/(m²·K)
     ambient_temperature: 300.0 # K
     deposition_temperature: 1700.0  # K, prior mean of a new point
-    substrate_temperature: 300.0    # K
+    substrate_temperature: 300.0    # K, the plate at t = 0
   active_layers: 4
   dt: 0.15                     # s
   deposition_std: 50.0         # K
   process_noise: 1300.0        # K²/s (calibrated: docs/model.md)
   torch_noise: 820000.0        # K²/s, extra at the torch (calibrated)
   torch_noise_radius: 0.0015   # m (calibrated)
+  substrate_spacing: 0.004     # m, the substrate plate's lattice in the model
   heat_input_efficiency: 0.0   # torch power into the model (0: none)
   heat_input_radius: 0.003     # m
   radiation: true

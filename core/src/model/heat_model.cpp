@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
-#include <numbers>
 #include <limits>
 #include <numeric>
 
@@ -40,6 +39,7 @@ void HeatModelOptions::validate() const {
   in_range("model.process_noise", process_noise, 0, 1e8, "K²/s");
   in_range("model.torch_noise", torch_noise, 0, 1e8, "K²/s");
   in_range("model.torch_noise_radius", torch_noise_radius, 1e-6, 10, "m");
+  in_range("model.substrate_spacing", substrate_spacing, 1e-4, 1, "m");
   in_range("model.heat_input_efficiency", heat_input_efficiency, 0, 1, "");
   in_range("model.heat_input_radius", heat_input_radius, 1e-5, 1, "m");
   if (entering != "bead" && entering != "deposition")
@@ -72,7 +72,27 @@ DepositionHeatModel::DepositionHeatModel(std::shared_ptr<const geometry::AmPart>
     if (enter_time_[ia] != enter_time_[ib]) return enter_time_[ia] < enter_time_[ib];
     return p.deposition_time[ia] < p.deposition_time[ib];
   });
-  boundary_T_ = Eigen::VectorXd::Constant(n, std::nan(""));
+  // The substrate plate's lattice, and which plate node each first-layer
+  // point stands on.
+  const geometry::AmPartOptions& po = p.options;
+  const double hs = options_.substrate_spacing;
+  plate_.nx = std::max(1, static_cast<int>(std::lround(po.substrate_length / hs)));
+  plate_.ny = std::max(1, static_cast<int>(std::lround(po.substrate_width / hs)));
+  plate_.nz = std::max(2, static_cast<int>(std::lround(po.substrate_thickness / hs)));
+  plate_.h = Eigen::Vector3d(po.substrate_length / plate_.nx, po.substrate_width / plate_.ny, po.substrate_thickness / plate_.nz);
+  plate_.lo = Eigen::Vector3d(-0.5 * po.substrate_length, -0.5 * po.substrate_width, -po.substrate_thickness);
+  plate_below_.assign(static_cast<size_t>(n), -1);
+  plate_cover_.assign(static_cast<size_t>(plate_.nx * plate_.ny), {});
+  for (int i = 0; i < n; ++i) {
+    if (p.layer[static_cast<size_t>(i)] != 0) continue;
+    const Eigen::Vector3d q = p.points.p_WP.row(i).transpose();
+    const int a = std::clamp(static_cast<int>(std::floor((q.x() - plate_.lo.x()) / plate_.h.x())), 0, plate_.nx - 1);
+    const int b = std::clamp(static_cast<int>(std::floor((q.y() - plate_.lo.y()) / plate_.h.y())), 0, plate_.ny - 1);
+    plate_below_[static_cast<size_t>(i)] = n + plate_.node(a, b, 0);
+    plate_cover_[static_cast<size_t>(plate_.node(a, b, 0))].push_back(i);
+  }
+  node_T_ = Eigen::VectorXd::Constant(n + plate_.count(), std::nan(""));
+  node_T_.tail(plate_.count()).setConstant(options_.material.substrate_temperature);
   std::map<std::array<int, 3>, int> index;
   for (int i = 0; i < n; ++i) index[p.ijk[static_cast<size_t>(i)]] = i;
   nb_.assign(static_cast<size_t>(n), {-1, -1, -1, -1, -1, -1});
@@ -95,6 +115,12 @@ ThermalNetwork DepositionHeatModel::network_at(const std::vector<int>& ids, doub
   const MaterialOptions& mat = options_.material;
   const Eigen::Vector3d h = p.lattice_spacing;
   const double face[3] = {h.y() * h.z(), h.x() * h.z(), h.x() * h.y()};  // face normal to x, y, z
+  const Eigen::Vector3d& hp = plate_.h;
+  const double plate_face[3] = {hp.y() * hp.z(), hp.x() * hp.z(), hp.x() * hp.y()};
+  // A first-layer point and the plate node under it: half a layer and half
+  // a plate cell in series, over the point's footprint.
+  const double G_down = mat.conductivity * face[2] / (0.5 * h.z() + 0.5 * hp.z());
+  const int n_points = p.points.size();
   ThermalNetwork net;
   net.ambient = mat.ambient_temperature;
   net.convection = mat.convection;
@@ -107,14 +133,62 @@ ThermalNetwork DepositionHeatModel::network_at(const std::vector<int>& ids, doub
   // links carry G = 0, so the link list — the Jacobian's pattern — is the
   // same at every t for the same ids.
   auto deposited = [&](int g) { return p.deposited(g, deposited_by); };
+  // The conductance G from local node k to node q: a link when q is in
+  // `ids` (added once: from the lower local index, or from the point's side
+  // for a point–plate link), else a coupling to q's current temperature
+  // (several such neighbours: fixed_T is their conductance-weighted mean).
+  Eigen::VectorXd fixed_heat = Eigen::VectorXd::Zero(n);
+  const auto couple = [&](int k, int q, double G, bool from_point_to_plate) {
+    const auto lq = local.find(q);
+    if (lq != local.end()) {
+      if (from_point_to_plate || lq->second > k)
+        net.links.push_back({std::min(k, lq->second), std::max(k, lq->second), G});
+    } else if (G > 0 && std::isfinite(node_T_[q])) {
+      net.fixed_G[k] += G;
+      fixed_heat[k] += G * node_T_[q];
+    }
+  };
   for (int k = 0; k < n; ++k) {
     const int g = ids[static_cast<size_t>(k)];
+    if (g >= n_points) {
+      // A plate node: conduction to its lattice neighbours; its sides and
+      // bottom exposed, its top exposed where no deposited point stands on it.
+      const int s = g - n_points;
+      const int i = s % plate_.nx, j = (s / plate_.nx) % plate_.ny, l = s / (plate_.nx * plate_.ny);
+      net.capacity[k] = mat.density * mat.specific_heat * hp.prod();
+      const int idx[3] = {i, j, l}, lim[3] = {plate_.nx, plate_.ny, plate_.nz};
+      for (int a = 0; a < 3; ++a)
+        for (int sgn : {-1, 1}) {
+          int c[3] = {i, j, l};
+          c[a] += sgn;
+          if (c[a] < 0 || c[a] >= lim[a]) {
+            if (!(a == 2 && sgn < 0)) net.exposed_area[k] += plate_face[a];  // level 0's top: below
+            continue;
+          }
+          couple(k, n_points + plate_.node(c[0], c[1], c[2]), mat.conductivity * plate_face[a] / hp[a], false);
+        }
+      if (idx[2] == 0) {
+        double top = plate_face[2];
+        for (int q : plate_cover_[static_cast<size_t>(s)]) {
+          if (!deposited(q)) continue;
+          top -= face[2];
+          if (!local.count(q)) couple(k, q, G_down, false);  // a first-layer point outside `ids` (in it: linked from its side)
+        }
+        net.exposed_area[k] += std::max(0.0, top);
+      }
+      continue;
+    }
     net.capacity[k] = mat.density * mat.specific_heat * h.prod();
     const bool here = deposited(g);
     for (int a = 0; a < 3; ++a)
       for (int s = 0; s < 2; ++s) {
         const int q = nb_[static_cast<size_t>(g)][static_cast<size_t>(2 * a + s)];
         const bool down = a == 2 && s == 1;
+        if (down && q < 0) {
+          // The first layer stands on the plate.
+          couple(k, plate_below_[static_cast<size_t>(g)], here ? G_down : 0.0, true);
+          continue;
+        }
         const auto lq = q >= 0 ? local.find(q) : local.end();
         if (lq != local.end()) {
           const bool both = here && deposited(q);
@@ -122,56 +196,77 @@ ThermalNetwork DepositionHeatModel::network_at(const std::vector<int>& ids, doub
           if (here && !both) net.exposed_area[k] += face[a];  // toward material not laid yet
         } else if (!here) {
           continue;
-        } else if (down) {
-          // Below: the retired layer's last estimate, or the substrate.
-          if (q >= 0 && std::isfinite(boundary_T_[q])) {
-            net.fixed_G[k] += mat.conductivity * face[2] / h[2];
-            net.fixed_T[k] = boundary_T_[q];
-          } else if (q < 0) {
-            // The substrate as a semi-infinite solid at its initial
-            // temperature under a surface held at T since the deposition:
-            // flux k (T − T_s) / √(π α τ), τ the time since the point was
-            // laid (the classic conduction solution), capped at the
-            // half-cell conductance for small τ.
-            const double alpha = mat.conductivity / (mat.density * mat.specific_heat);
-            const double tau = std::max(0.0, t - p.deposition_time[static_cast<size_t>(g)]);
-            const double depth = std::max(0.5 * h[2], std::sqrt(std::numbers::pi * alpha * tau));
-            net.fixed_G[k] += mat.conductivity * face[2] / depth;
-            net.fixed_T[k] = mat.substrate_temperature;
-          }
+        } else if (q >= 0 && deposited(q) && std::isfinite(node_T_[q])) {
+          // Laid, outside `ids`: the retired layer below the state, the
+          // state's lowest layer above the background.
+          couple(k, q, mat.conductivity * face[a] / h[a], false);
         } else if (q < 0 || !p.deposited(q, t)) {
           // Outside the part, or a neighbour outside the state not laid yet.
           net.exposed_area[k] += face[a];
         }
       }
   }
+  for (int k = 0; k < n; ++k)
+    if (net.fixed_G[k] > 0) net.fixed_T[k] = fixed_heat[k] / net.fixed_G[k];
   return net;
 }
 
-void DepositionHeatModel::add_heat_input(ThermalNetwork& net, const std::vector<int>& ids, double ta, double tb) const {
+std::vector<std::pair<int, double>> DepositionHeatModel::heat_input(double ta, double tb) const {
   // The torch at the interval's midpoint; its power from the tool path.
   const geometry::AmPart& p = *part_;
+  std::vector<std::pair<int, double>> q;
   const double tm = 0.5 * (ta + tb);
   const int seg = p.path.segment_at(tm);
-  if (seg < 0 || tm < p.path.segments[static_cast<size_t>(seg)].t_start || tm > p.path.segments[static_cast<size_t>(seg)].t_end) return;
+  if (seg < 0 || tm < p.path.segments[static_cast<size_t>(seg)].t_start || tm > p.path.segments[static_cast<size_t>(seg)].t_end) return q;
   const double power = options_.heat_input_efficiency * p.path.segments[static_cast<size_t>(seg)].power;
-  if (!(power > 0)) return;
+  if (!(power > 0)) return q;
   const Eigen::Vector3d torch = p.path.position(tm);
   const double r2 = options_.heat_input_radius * options_.heat_input_radius;
   double total = 0;
-  for (size_t k = 0; k < ids.size(); ++k) {
-    const int g = ids[k];
+  for (int g = 0; g < p.points.size(); ++g) {
     if (!p.deposited(g, ta)) continue;
     const double d2 = (p.points.p_WP.row(g).transpose() - torch).squaredNorm();
     if (d2 > 6.25 * r2) continue;
     const double w = std::exp(-d2 / r2);
-    net.source[static_cast<Eigen::Index>(k)] = w;
+    q.emplace_back(g, w);
     total += w;
   }
   // All of it into the deposited points within 2.5 radii of the torch (the
   // metal under the arc takes the heat); none there (nothing laid yet under
   // the torch): no input.
-  if (total > 0) net.source *= power / total;
+  for (auto& [g, w] : q) w *= power / total;
+  return q;
+}
+
+void DepositionHeatModel::add_heat_input(ThermalNetwork& net, const std::vector<int>& ids, double ta, double tb) const {
+  const auto q = heat_input(ta, tb);
+  if (q.empty()) return;
+  std::vector<int> local(static_cast<size_t>(part_->points.size()), -1);
+  for (size_t k = 0; k < ids.size(); ++k)
+    if (ids[k] < part_->points.size()) local[static_cast<size_t>(ids[k])] = static_cast<int>(k);
+  for (const auto& [g, w] : q)
+    if (local[static_cast<size_t>(g)] >= 0) net.source[local[static_cast<size_t>(g)]] += w;
+}
+
+Eigen::VectorXd DepositionHeatModel::step_background(double t0, double t1, int lowest) {
+  // The retired points and the plate, from their temperatures at t0, the
+  // state's lowest layer (at its mean at t0) a fixed coupling. Returns their
+  // temperatures at t1 in bg_ids_' order; node_T_ is not touched.
+  const geometry::AmPart& p = *part_;
+  const int n_points = p.points.size();
+  if (bg_lowest_ != lowest || bg_ids_.empty()) {
+    bg_lowest_ = lowest;
+    bg_ids_.clear();
+    for (int g : order_)
+      if (p.layer[static_cast<size_t>(g)] < lowest) bg_ids_.push_back(g);
+    for (int s = 0; s < plate_.count(); ++s) bg_ids_.push_back(n_points + s);
+  }
+  ThermalNetwork net = network_at(bg_ids_, t0, t1);
+  if (options_.heat_input_efficiency > 0) add_heat_input(net, bg_ids_, t0, t1);
+  Eigen::VectorXd T(static_cast<Eigen::Index>(bg_ids_.size()));
+  for (size_t k = 0; k < bg_ids_.size(); ++k) T[static_cast<Eigen::Index>(k)] = node_T_[bg_ids_[k]];
+  bg_stepper_.step(net, T, t1 - t0);
+  return T;
 }
 
 ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd& mean) {
@@ -190,8 +285,9 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
     entering.push_back(order_[next_++]);
   int new_top = top_layer_;
   for (int g : entering) new_top = std::max(new_top, p.layer[static_cast<size_t>(g)]);
-  // Leaving: layers below the window once a new layer starts. Their last
-  // estimate becomes the boundary temperature of the layer above.
+  // Leaving: layers below the window once a new layer starts. The model
+  // goes on integrating their temperature from their last estimate (the
+  // background), and the layer above couples to it.
   const int lowest = new_top - options_.active_layers + 1;
   std::vector<int> survivors;
   Eigen::VectorXd x0(static_cast<Eigen::Index>(active_.size() + entering.size()));
@@ -200,7 +296,7 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
     const int g = active_[k];
     if (p.layer[static_cast<size_t>(g)] < lowest) {
       st.leaving.push_back(static_cast<int>(k));
-      boundary_T_[g] = mean[static_cast<Eigen::Index>(k)];
+      node_T_[g] = mean[static_cast<Eigen::Index>(k)];
     } else {
       // Held in the state before it was laid, laid in (t0, t1]: reset.
       const double td = p.deposition_time[static_cast<size_t>(g)];
@@ -211,10 +307,10 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
     }
   }
   // Entering points of layers already below the window (possible only with
-  // very coarse steps) go straight to the boundary.
+  // very coarse steps) go straight to the background.
   for (int g : entering) {
     if (p.layer[static_cast<size_t>(g)] < lowest) {
-      boundary_T_[g] = options_.material.deposition_temperature;
+      node_T_[g] = options_.material.deposition_temperature;
       continue;
     }
     st.entering.push_back(g);
@@ -223,6 +319,7 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
   }
   x0.conservativeResize(m);
   active_ = std::move(survivors);
+  for (Eigen::Index k = 0; k < m; ++k) node_T_[active_[static_cast<size_t>(k)]] = x0[k];
   top_layer_ = new_top;
   const auto ne = static_cast<Eigen::Index>(st.entering.size());
   st.entering_mean = Eigen::VectorXd::Constant(ne, options_.material.deposition_temperature);
@@ -262,9 +359,13 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
   stops.erase(std::unique(stops.begin(), stops.end()), stops.end());
   stops.push_back(t1);
   // The integration set: every point of the active layers and of the layer
-  // after them. It changes only when a layer starts, so its network pattern,
-  // CVODE memory and KLU analysis persist across steps; points not yet
-  // deposited are frozen at the deposition temperature until their time.
+  // after them. It changes only when a layer starts, so its network
+  // pattern, CVODE memory and KLU analysis persist across steps; points not
+  // yet deposited are frozen at the deposition temperature until their time.
+  // Below it, the background (retired points and the plate): CVODE sees it
+  // at t0, and it is stepped after, coupled to the state's points at their
+  // mean over the step ((t0 + t1)/2 by the trapezoid), so that the heat one
+  // side gives is what the other gets, to O(dt) of the background's change.
   const int hi_layer = new_top + 1;
   if (!integrator_ || integ_lo_ != lowest || integ_hi_ != hi_layer) {
     integ_lo_ = lowest;
@@ -294,29 +395,35 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
   }
   st.mean.resize(m);
   for (Eigen::Index k = 0; k < m; ++k) st.mean[k] = y[integ_index_[static_cast<size_t>(active_[static_cast<size_t>(k)])]];
+  for (Eigen::Index k = 0; k < m; ++k) node_T_[active_[static_cast<size_t>(k)]] = 0.5 * (x0[k] + st.mean[k]);
+  const Eigen::VectorXd bg_T1 = step_background(t0, t1, lowest);
+  for (size_t k = 0; k < bg_ids_.size(); ++k) node_T_[bg_ids_[k]] = bg_T1[static_cast<Eigen::Index>(k)];
+  for (Eigen::Index k = 0; k < m; ++k) node_T_[active_[static_cast<size_t>(k)]] = x0[k];
   st.cvode = integrator_->stats();
   st.cvode -= before;
   return st;
 }
 
 DepositionHeatModel::Checkpoint DepositionHeatModel::checkpoint() const {
-  return {active_, static_cast<long>(next_), top_layer_, boundary_T_};
+  return {active_, static_cast<long>(next_), top_layer_, node_T_};
 }
 
 void DepositionHeatModel::restore(const Checkpoint& c) {
   const int n = part_->points.size();
-  if (c.boundary_T.size() != n || c.next < 0 || c.next > n || c.top_layer < -1 || c.top_layer >= part_->options.layers)
-    throw InputError("DepositionHeatModel::restore: the checkpoint (" + std::to_string(c.boundary_T.size()) + " points, next " +
+  if (c.boundary_T.size() != n + plate_.count() || c.next < 0 || c.next > n || c.top_layer < -1 || c.top_layer >= part_->options.layers)
+    throw InputError("DepositionHeatModel::restore: the checkpoint (" + std::to_string(c.boundary_T.size()) + " nodes, next " +
                      std::to_string(c.next) + ", top layer " + std::to_string(c.top_layer) + ") does not fit this part (" +
-                     std::to_string(n) + " points, " + std::to_string(part_->options.layers) + " layers)");
+                     std::to_string(n) + " points and " + std::to_string(plate_.count()) + " plate nodes, " +
+                     std::to_string(part_->options.layers) + " layers)");
   for (int g : c.active)
     if (g < 0 || g >= n) throw InputError("DepositionHeatModel::restore: point " + std::to_string(g) + " outside the part");
   active_ = c.active;
   next_ = static_cast<size_t>(c.next);
   top_layer_ = c.top_layer;
-  boundary_T_ = c.boundary_T;
+  node_T_ = c.boundary_T;
   integrator_.reset();
   integ_lo_ = 0, integ_hi_ = -1;
+  bg_lowest_ = -1;
 }
 
 }  // namespace fieldsense::model

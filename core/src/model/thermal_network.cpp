@@ -90,6 +90,67 @@ Eigen::VectorXd implicit_step(const ThermalNetwork& net, const Eigen::VectorXd& 
   return lu.solve(b);
 }
 
+struct NetworkStepper::Impl {
+  // The structure the factor was computed for.
+  Eigen::VectorXd capacity, fixed_G, exposed_area, L;
+  std::vector<ThermalNetwork::Link> links;
+  double dt = 0, convection = 0, emissivity = 0, ambient = 0;
+  Eigen::SimplicialLLT<Eigen::SparseMatrix<double>> llt;
+  bool valid = false;
+
+  bool same(const ThermalNetwork& net, double h) const {
+    if (!valid || h != dt || net.convection != convection || net.emissivity != emissivity || net.ambient != ambient) return false;
+    if (net.links.size() != links.size() || net.capacity != capacity || net.fixed_G != fixed_G || net.exposed_area != exposed_area)
+      return false;
+    for (size_t k = 0; k < links.size(); ++k)
+      if (net.links[k].i != links[k].i || net.links[k].j != links[k].j || net.links[k].G != links[k].G) return false;
+    return true;
+  }
+};
+
+NetworkStepper::NetworkStepper() : impl_(std::make_unique<Impl>()) {}
+NetworkStepper::~NetworkStepper() = default;
+NetworkStepper::NetworkStepper(NetworkStepper&&) noexcept = default;
+NetworkStepper& NetworkStepper::operator=(NetworkStepper&&) noexcept = default;
+
+void NetworkStepper::step(const ThermalNetwork& net, Eigen::VectorXd& T, double dt) {
+  const int n = net.size();
+  if (T.size() != n) throw InputError("NetworkStepper::step: T has " + std::to_string(T.size()) + " entries, the network " + std::to_string(n));
+  if (n == 0) return;
+  Impl& m = *impl_;
+  if (!m.same(net, dt)) {
+    m.capacity = net.capacity, m.fixed_G = net.fixed_G, m.exposed_area = net.exposed_area, m.links = net.links;
+    m.dt = dt, m.convection = net.convection, m.emissivity = net.emissivity, m.ambient = net.ambient;
+    // The losses linearized at ambient: a matrix of the structure alone, so
+    // that a step does not depend on when the factor was computed (resuming
+    // a run gives the same numbers); the radiation's rest is explicit.
+    m.L = net.exposed_area * (net.convection + 4 * net.emissivity * kStefanBoltzmann * std::pow(net.ambient, 3));
+    Eigen::VectorXd diag = net.capacity + dt * (net.fixed_G + m.L);
+    std::vector<Eigen::Triplet<double>> t;
+    t.reserve(static_cast<size_t>(n) + 2 * net.links.size());
+    for (const auto& l : net.links) {
+      diag[l.i] += dt * l.G, diag[l.j] += dt * l.G;
+      t.emplace_back(l.i, l.j, -dt * l.G);
+      t.emplace_back(l.j, l.i, -dt * l.G);
+    }
+    for (int i = 0; i < n; ++i) t.emplace_back(i, i, diag[i]);
+    Eigen::SparseMatrix<double> A(n, n);
+    A.setFromTriplets(t.begin(), t.end());
+    m.llt.compute(A);
+    if (m.llt.info() != Eigen::Success) throw NumericalError("NetworkStepper: Cholesky of C + dt·(K + Gf + L) failed");
+    m.valid = true;
+    ++factorizations_;
+  }
+  // The losses at T, less their linearization (its lag).
+  Eigen::VectorXd loss = net.convection * net.exposed_area.cwiseProduct((T.array() - net.ambient).matrix());
+  if (net.emissivity > 0)
+    loss += (net.emissivity * kStefanBoltzmann) * net.exposed_area.cwiseProduct((T.array().pow(4) - std::pow(net.ambient, 4)).matrix());
+  Eigen::VectorXd b = net.capacity.cwiseProduct(T) + dt * (net.fixed_G.cwiseProduct(net.fixed_T) - loss + m.L.cwiseProduct(T));
+  if (net.source.size() == n) b += dt * net.source;
+  T = m.llt.solve(b);
+  if (m.llt.info() != Eigen::Success || !T.allFinite()) throw NumericalError("NetworkStepper: the step's solve failed (non-finite temperatures)");
+}
+
 void CvodeOptions::validate() const {
   if (!(relative_tolerance > 0 && relative_tolerance < 1))
     throw InputError("model.cvode.relative_tolerance = " + std::to_string(relative_tolerance) + ": must be in (0, 1)");

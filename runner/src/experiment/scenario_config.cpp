@@ -83,6 +83,7 @@ void visit_estimator(V& v, C& c) {
   v.field("process_noise", m.process_noise, 0.0, 1e8);
   v.field("torch_noise", m.torch_noise, 0.0, 1e8);
   v.field("torch_noise_radius", m.torch_noise_radius, 1e-6, 10.0);
+  v.field("substrate_spacing", m.substrate_spacing, 1e-4, 1.0);
   v.field("heat_input_efficiency", m.heat_input_efficiency, 0.0, 1.0);
   v.field("heat_input_radius", m.heat_input_radius, 1e-5, 1.0);
   v.field("radiation", m.radiation);

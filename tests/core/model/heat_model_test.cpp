@@ -319,6 +319,115 @@ TEST(DepositionHeatModel, BeadEnteringEqualsDepositionOnTheLaidPoints) {
   EXPECT_GT(pattern_changes_dep, 10 * pattern_changes_bead);
 }
 
+// Reference: CVODE at reltol 1e-10 on the same network (radiation on,
+// couplings to fixed temperatures); the linearly implicit step converges
+// at first order in dt, and conserves Σ C T exactly when adiabatic.
+TEST(NetworkStepper, ConvergesAtFirstOrderAndConservesEnergy) {
+  ThermalNetwork net = two_layer_network(true);
+  net.fixed_G.head(40).setConstant(0.02);
+  net.fixed_T.head(40).setConstant(500);
+  const Eigen::VectorXd T0 = random_temperatures(net.size(), 4);
+  Eigen::VectorXd ref = T0;
+  CvodeOptions tight;
+  tight.relative_tolerance = 1e-10;
+  tight.absolute_tolerance = 1e-8;
+  NetworkIntegrator integ(net, tight);
+  integ.integrate(ref, 0, 3.0);
+  std::vector<double> err;
+  for (double dt : {0.3, 0.15, 0.075}) {
+    NetworkStepper s;
+    Eigen::VectorXd T = T0;
+    for (int k = 0; k < static_cast<int>(std::lround(3.0 / dt)); ++k) s.step(net, T, dt);
+    EXPECT_EQ(s.factorizations(), 1);  // the structure did not change
+    err.push_back((T - ref).cwiseAbs().maxCoeff());
+  }
+  for (size_t k = 1; k < err.size(); ++k) EXPECT_NEAR(std::log2(err[k - 1] / err[k]), 1.0, 0.2) << err[k - 1] << " → " << err[k];
+  EXPECT_LT(err.back(), 10.0);  // K, from 400–1700 K over 3 s
+  ThermalNetwork adiabatic = two_layer_network(false);
+  adiabatic.convection = 0;
+  adiabatic.fixed_G.setZero();
+  Eigen::VectorXd T = T0;
+  NetworkStepper s;
+  for (int k = 0; k < 200; ++k) s.step(adiabatic, T, 0.15);
+  EXPECT_NEAR(adiabatic.energy(T) / adiabatic.energy(T0), 1.0, 1e-12);
+}
+
+// Reference: the same part with every layer in the window (CVODE over the
+// whole deposited part; the plate beside it). With two active layers the
+// retired ones go on in the background and the window couples to their
+// temperatures: the means of the points both hold agree to a small part of
+// the temperature rise, and with no losses Σ C T of points and plate is
+// the entering energy to 1 % (the two sides are coupled across the step,
+// not solved together).
+TEST(DepositionHeatModel, BackgroundFollowsTheWholeWindow) {
+  geometry::AmPartOptions po;
+  po.outer_length = 0.024, po.outer_width = 0.016, po.beads_per_layer = 1, po.layers = 6;
+  po.substrate_length = 0.04, po.substrate_width = 0.03, po.substrate_thickness = 0.006;
+  auto part = std::make_shared<const geometry::AmPart>(geometry::make_am_part(po));
+  HeatModelOptions all, two;
+  all.entering = two.entering = "deposition";
+  all.active_layers = po.layers;
+  two.active_layers = 2;
+  DepositionHeatModel a(part, all), b(part, two);
+  EXPECT_EQ(a.plate_nodes(), 10 * 8 * 2);  // 4 mm in plane, two levels through 6 mm
+  Eigen::VectorXd ma(0), mb(0);
+  const double dt = 0.15;
+  double worst = 0, t = 0;
+  for (; t + dt <= part->path.end_time() + 10; t += dt) {
+    const ModelStep sa = a.step(t, t + dt, ma), sb = b.step(t, t + dt, mb);
+    ma = sa.mean, mb = sb.mean;
+    std::vector<int> where(static_cast<size_t>(part->points.size()), -1);
+    for (size_t k = 0; k < a.active().size(); ++k) where[static_cast<size_t>(a.active()[k])] = static_cast<int>(k);
+    for (size_t k = 0; k < b.active().size(); ++k)
+      worst = std::max(worst, std::abs(mb[static_cast<Eigen::Index>(k)] - ma[where[static_cast<size_t>(b.active()[k])]]));
+  }
+  // Every retired point of b against a's state.
+  const Eigen::VectorXd& bg = b.node_temperatures();
+  double worst_bg = 0;
+  for (size_t k = 0; k < a.active().size(); ++k) {
+    const int g = a.active()[k];
+    if (part->layer[static_cast<size_t>(g)] < po.layers - 2) worst_bg = std::max(worst_bg, std::abs(bg[g] - ma[static_cast<Eigen::Index>(k)]));
+  }
+  std::cout << "window of 2 layers against all 6: worst |Δ| " << worst << " K in the window, " << worst_bg << " K retired at t = " << t << "\n";
+  const double rise = all.material.deposition_temperature - all.material.ambient_temperature;
+  EXPECT_LT(worst, 0.02 * rise);
+  EXPECT_LT(worst_bg, 0.02 * rise);
+  // Energy with no losses.
+  HeatModelOptions lossless = two;
+  lossless.material.convection = 0, lossless.radiation = false;
+  DepositionHeatModel c(part, lossless);
+  Eigen::VectorXd mc(0);
+  const auto energy = [&](const DepositionHeatModel& m, const Eigen::VectorXd& x) {
+    const double cp = m.options().material.density * m.options().material.specific_heat;
+    const Eigen::VectorXd& T = m.node_temperatures();
+    double e = 0;
+    for (int g = 0; g < part->points.size(); ++g)
+      if (std::isfinite(T[g])) e += cp * part->lattice_spacing.prod() * T[g];
+    e += cp * po.substrate_length * po.substrate_width * po.substrate_thickness / m.plate_nodes() * T.tail(m.plate_nodes()).sum();
+    (void)x;
+    return e;
+  };
+  const double cp = lossless.material.density * lossless.material.specific_heat;
+  const double e0 = energy(c, mc);
+  double entered = 0;
+  for (double tc = 0; tc + dt <= part->path.end_time(); tc += dt) {
+    const ModelStep s = c.step(tc, tc + dt, mc);
+    entered += static_cast<double>(s.entering.size()) * cp * part->lattice_spacing.prod() * lossless.material.deposition_temperature;
+    mc = s.mean;
+  }
+  // node_temperatures() holds the state's points at the last step's start: refresh with the mean.
+  Eigen::VectorXd T = c.node_temperatures();
+  for (size_t k = 0; k < c.active().size(); ++k) T[c.active()[k]] = mc[static_cast<Eigen::Index>(k)];
+  double e1 = cp * po.substrate_length * po.substrate_width * po.substrate_thickness / c.plate_nodes() * T.tail(c.plate_nodes()).sum();
+  for (int g = 0; g < part->points.size(); ++g)
+    if (std::isfinite(T[g])) e1 += cp * part->lattice_spacing.prod() * T[g];
+  std::cout << "lossless: energy " << e1 << " J against " << e0 + entered << " J entered\n";
+  // Measured +0.56 %: the trapezoid over-states what the fresh first layer
+  // gives the plate while it cools fast (its mean over the step is below
+  // the average of its ends).
+  EXPECT_NEAR(e1 / (e0 + entered), 1.0, 1e-2);
+}
+
 TEST(DepositionHeatModel, BadOptionsNameTheKey) {
   HeatModelOptions o;
   o.material.density = -1;

@@ -52,11 +52,13 @@ class HeatModel {
 
   /// What a model carries from step to step besides CVODE's history: the
   /// state's points, how far the deposition order has been consumed, the top
-  /// layer and the boundary temperatures of retired points (a model without
-  /// deposition uses only `active`). restore() puts it back (for resuming a
-  /// run) and starts CVODE afresh at the next step, which is what a step
-  /// after a measurement update does anyway (the mean it is given differs
-  /// from CVODE's last output).
+  /// layer and the temperatures of the nodes outside the state (retired
+  /// points and the substrate plate on the AM part, the last estimate of
+  /// points that left the region on a mesh part; a model without deposition
+  /// uses only `active`). restore() puts it back (for resuming a run) and
+  /// starts CVODE afresh at the next step, which is what a step after a
+  /// measurement update does anyway (the mean it is given differs from
+  /// CVODE's last output).
   struct Checkpoint {
     std::vector<int> active;
     long next = 0;
@@ -77,7 +79,7 @@ struct MaterialOptions {
   double convection = 15;         ///< h, W/(m²·K)
   double ambient_temperature = 300;     ///< T_amb, K
   double deposition_temperature = 1700; ///< prior mean of a new point, K
-  double substrate_temperature = 300;   ///< fixed temperature the first layer couples to, K
+  double substrate_temperature = 300;   ///< the substrate plate's initial temperature, K
   void validate() const;          ///< "model.material.<key> = v: must be ..."
 };
 
@@ -91,6 +93,11 @@ struct HeatModelOptions {
   double process_noise = 1300;
   double torch_noise = 820000;    ///< extra intensity at the torch, K²/s (calibrated)
   double torch_noise_radius = 0.0015;  ///< m, Gaussian radius of the extra noise (calibrated)
+  /// In-plane spacing of the substrate plate's lattice (m): the plate under
+  /// the AM part is part of the model's mean (not of the filter's state),
+  /// with its convective and radiating faces; through its thickness the
+  /// lattice has max(2, round(thickness / spacing)) levels.
+  double substrate_spacing = 0.004;
   bool radiation = true;          ///< include ε σ (T⁴ − T_amb⁴)
   /// The torch's known heat input: efficiency × the tool path's power,
   /// spread over the deposited points within 2.5 radii of the torch with a
@@ -111,11 +118,14 @@ struct HeatModelOptions {
 /// The AM part's model: lattice control points of the part, capacities
 /// ρ c_p V, conductances k·(face area / spacing) between deposited
 /// neighbours, convection and radiation on exposed faces (walls, the faces
-/// toward not-yet-deposited neighbours, the top), the first layer coupled to
-/// the substrate and the lowest active layer to the retired layer below
-/// (its last estimate, fixed). A point enters when the deposit covers it,
-/// or with its bead (`HeatModelOptions::entering`); when a new layer
-/// starts, the oldest active layer leaves.
+/// toward not-yet-deposited neighbours, the top), and the substrate plate
+/// as a coarser lattice under it. A point enters when the deposit covers
+/// it, or with its bead (`HeatModelOptions::entering`); when a new layer
+/// starts, the oldest active layer leaves the state. The mean is integrated
+/// over the whole deposited part and the plate: the retired layers and the
+/// plate go on exchanging heat (their temperatures are the model's, not
+/// estimated), and the lowest active layer couples to the retired layer's
+/// current temperature (docs/model.md "The background").
 class DepositionHeatModel final : public HeatModel {
  public:
   DepositionHeatModel(std::shared_ptr<const geometry::AmPart> part, const HeatModelOptions& options);
@@ -123,20 +133,32 @@ class DepositionHeatModel final : public HeatModel {
   int num_points() const override { return part_->points.size(); }
   const std::vector<int>& active() const override { return active_; }
   ModelStep step(double t0, double t1, const Eigen::VectorXd& mean) override;
+  /// Nodes of the substrate plate's lattice (ids num_points() … + this − 1
+  /// in network()).
+  int plate_nodes() const { return plate_.count(); }
+  /// The model's current temperature of every node (points, then the
+  /// plate): the last integrated value outside the state, NaN for points
+  /// not yet laid.
+  const Eigen::VectorXd& node_temperatures() const { return node_T_; }
 
   const HeatModelOptions& options() const { return options_; }
   const geometry::AmPart& part() const { return *part_; }
   /// Highest layer with a point in the state (-1 before the first deposit).
   int top_layer() const { return top_layer_; }
-  /// The network over `ids` at time t: points deposited by t take part, the
-  /// others are frozen (their links carry G = 0, so the pattern does not
-  /// depend on t); with `as_deposited`, every id takes part (the
-  /// linearization of a step).
+  /// The network over `ids` (point ids, and plate nodes from num_points())
+  /// at time t: points deposited by t take part, the others are frozen
+  /// (their links carry G = 0, so the pattern does not depend on t); with
+  /// `as_deposited`, every id takes part (the linearization of a step).
+  /// Neighbours outside `ids` are fixed temperatures (their current
+  /// node_temperatures()).
   ThermalNetwork network(const std::vector<int>& ids, double t, bool as_deposited) const;
 
   Checkpoint checkpoint() const override;
   void restore(const Checkpoint& c) override;
-  /// The torch's heat input over [ta, tb] into `net` (points `ids`).
+  /// The torch's heat input over [ta, tb]: the deposited points it heats
+  /// and their share (W), summing to efficiency × the path's power.
+  std::vector<std::pair<int, double>> heat_input(double ta, double tb) const;
+  /// Adds heat_input(ta, tb) at the nodes of `net` (ids `ids`) that get some.
   void add_heat_input(ThermalNetwork& net, const std::vector<int>& ids, double ta, double tb) const;
   /// s: when point `id` enters the state (its deposition, or its bead's start).
   double enter_time(int id) const { return enter_time_[static_cast<size_t>(id)]; }
@@ -144,6 +166,17 @@ class DepositionHeatModel final : public HeatModel {
  private:
   // `network` with the points deposited by `deposited_by` taking part.
   ThermalNetwork network_at(const std::vector<int>& ids, double t, double deposited_by) const;
+  // The substrate plate: a box lattice nx × ny × nz (level 0 at the top)
+  // over the plate, cell sizes h.
+  struct Plate {
+    int nx = 0, ny = 0, nz = 0;
+    Eigen::Vector3d h = Eigen::Vector3d::Zero(), lo = Eigen::Vector3d::Zero();
+    int count() const { return nx * ny * nz; }
+    int node(int i, int j, int k) const { return i + nx * (j + ny * k); }
+  };
+  Plate plate_;
+  std::vector<int> plate_below_;        // per point: the plate node under a first-layer point, -1 otherwise
+  std::vector<std::vector<int>> plate_cover_;  // per top plate node: the first-layer points over it
   std::shared_ptr<const geometry::AmPart> part_;
   HeatModelOptions options_;
   std::vector<int> active_;
@@ -151,14 +184,19 @@ class DepositionHeatModel final : public HeatModel {
   std::vector<double> enter_time_;    // per point
   size_t next_ = 0;                   // next entry of order_ to enter
   int top_layer_ = -1;
-  Eigen::VectorXd boundary_T_;        // last estimate of retired points (NaN otherwise)
+  Eigen::VectorXd node_T_;            // points then plate nodes: the model's temperature outside the state (NaN: not laid)
   std::vector<std::array<int, 6>> nb_;  // lattice neighbours ±x, ±y, ±z (-1: none)
-  // The mean's integration set (active layers + the next one) and its CVODE.
+  // The mean's integration set (the active layers and the next one) and its CVODE.
   int integ_lo_ = 0, integ_hi_ = -1;
   std::vector<int> integ_ids_, integ_index_;
   ThermalNetwork integ_net_;
   size_t integ_links_ = 0;
   std::unique_ptr<NetworkIntegrator> integrator_;
+  // The background (retired points and the plate), stepped beside it.
+  int bg_lowest_ = -1;
+  std::vector<int> bg_ids_;
+  NetworkStepper bg_stepper_;
+  Eigen::VectorXd step_background(double t0, double t1, int lowest);
 };
 
 }  // namespace fieldsense::model

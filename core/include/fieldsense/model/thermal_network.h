@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
+#include <memory>
 #include <vector>
 
 namespace fieldsense::model {
@@ -52,6 +53,33 @@ Eigen::SparseMatrix<double> implicit_step_matrix(const Eigen::SparseMatrix<doubl
 /// positive definite when C is uniform, so Eigen's sparse Cholesky (LDLᵀ) is used,
 /// with a sparse LU fallback otherwise.
 Eigen::VectorXd implicit_step(const ThermalNetwork& net, const Eigen::VectorXd& T, double dt);
+
+/// Linearly implicit Euler steps of a network whose conductances,
+/// couplings and areas stay the same over many steps (the deposition
+/// model's background: retired layers and the substrate plate). Each step
+/// solves (C + dt·(K + Gf + L)) T₁ = C T₀ + dt·(Gf Tf + Q − loss(T₀) + L T₀),
+/// L the convection and the radiation linearized at ambient: first order,
+/// unconditionally stable for the conduction and the couplings, the rest of
+/// the radiation explicit (stable while dt ≪ C/(4εσA T³), ≈ 30 s for a
+/// 2 mm steel cell at 1,200 K). The sparse
+/// Cholesky factor is reused while the network's structure (capacities,
+/// links, Gf, areas) and dt are unchanged; Tf and Q may change every step.
+class NetworkStepper {
+ public:
+  NetworkStepper();
+  ~NetworkStepper();
+  NetworkStepper(NetworkStepper&&) noexcept;
+  NetworkStepper& operator=(NetworkStepper&&) noexcept;
+  /// Advances T (size net.size()) by dt.
+  void step(const ThermalNetwork& net, Eigen::VectorXd& T, double dt);
+  /// Factorizations so far.
+  long factorizations() const { return factorizations_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  long factorizations_ = 0;
+};
 
 struct CvodeOptions {
   double relative_tolerance = 1e-4;  ///< CVODE reltol (0.1 K at 1000 K: far below the model's error)
