@@ -29,14 +29,21 @@ model:
   active_layers: 4
   dt: 0.15                     # s
   deposition_std: 50.0         # K
+  deposition_temperature_std: 300.0  # K, the deposition temperature estimated from the captures (0: known)
   process_noise: 1300.0        # K²/s (calibrated: docs/model.md)
   torch_noise: 820000.0        # K²/s, extra at the torch (calibrated)
   torch_noise_radius: 0.0015   # m (calibrated)
   substrate_spacing: 0.004     # m, the substrate plate's lattice in the model
-  heat_input_efficiency: 0.0   # torch power into the model (0: none)
+  heat_input_efficiency: 0.0   # torch power into the model (0: none); the prior mean of its estimate
+  heat_input_efficiency_std: 0.2  # its prior standard deviation (0: known, not estimated)
   heat_input_radius: 0.003     # m
   radiation: true
   entering: bead               # bead | deposition: when a point enters the state
+  adaptive: true               # learn the noise scales and the measurement variance from the innovations
+  adaptive_forgetting: 0.9
+  adaptive_max_change: 2.0
+  adaptive_measurement: true
+  adaptive_measurement_variance: 0.0  # K²
   cvode:
     relative_tolerance: 0.0001
     absolute_tolerance: 0.01   # K

@@ -21,6 +21,9 @@ add_library(fieldsense_core ${_fs_core_type}
   src/filter/cholmod_cholesky.cpp
   src/filter/dense_kalman_filter.cpp
   src/filter/information_filter.cpp
+  src/filter/innovation.cpp
+  src/filter/noise_adaptation.cpp
+  src/filter/parameter_filter.cpp
   src/geometry/am_part.cpp
   src/geometry/control_points.cpp
   src/geometry/inside.cpp

@@ -13,6 +13,8 @@ add_library(fieldsense_runner STATIC
   src/cli.cpp
   src/experiment/config_reader.cpp
   src/experiment/experiment.cpp
+  src/experiment/run_statistics.cpp
+  src/experiment/run_report.cpp
   src/experiment/run_checkpoint.cpp
   src/experiment/scenario_part.cpp
   src/experiment/scenario_config.cpp

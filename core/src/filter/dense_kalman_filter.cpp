@@ -39,7 +39,7 @@ double normal_quantile(double p) {
 double chi_squared_quantile(int dof, double p) {
   if (dof < 1) throw InputError("chi_squared_quantile: dof = " + std::to_string(dof) + " must be ≥ 1");
   const double k = dof, z = normal_quantile(p), h = 2.0 / (9.0 * k);
-  const double t = 1 - h + z * std::sqrt(h);
+  const double t = std::max(0.0, 1 - h + z * std::sqrt(h));  // the approximation's lower tail goes below 0 for dof ≤ 2
   return k * t * t * t;
 }
 
@@ -56,6 +56,16 @@ void check_measurement(const Eigen::SparseMatrix<double>& C, const Eigen::Vector
       throw InputError("measurement " + std::to_string(i) + ": variance V = " + std::to_string(V[i]) +
                        " must be finite and > 0");
   }
+}
+
+Eigen::MatrixXd DenseKalmanFilter::covariance_times(const Eigen::MatrixXd& R) const {
+  if (R.rows() != size()) throw InputError("covariance_times: R has " + std::to_string(R.rows()) + " rows, the state " + std::to_string(size()));
+  return P_ * R;
+}
+
+void DenseKalmanFilter::shift_mean(const Eigen::VectorXd& delta) {
+  if (delta.size() != size()) throw InputError("shift_mean: delta has " + std::to_string(delta.size()) + " entries, the state " + std::to_string(size()));
+  x_ += delta;
 }
 
 void DenseKalmanFilter::restore(const Eigen::VectorXd& mean, const Eigen::MatrixXd& P) {

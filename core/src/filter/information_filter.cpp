@@ -1088,6 +1088,18 @@ std::unique_ptr<Filter> InformationFilter::clone() const {
 
 double InformationFilter::log_det_information() const { return factor().chol.log_det(); }
 
+Eigen::MatrixXd InformationFilter::covariance_times(const Eigen::MatrixXd& R) const {
+  if (R.rows() != size()) throw InputError("covariance_times: R has " + std::to_string(R.rows()) + " rows, the state " + std::to_string(size()));
+  if (R.cols() == 0 || size() == 0) return Eigen::MatrixXd::Zero(R.rows(), R.cols());
+  const fieldsense::detail::ThreadScope threads(size() < fieldsense::detail::kSerialBelow);
+  return factor().chol.solve(R);
+}
+
+void InformationFilter::shift_mean(const Eigen::VectorXd& delta) {
+  if (delta.size() != size()) throw InputError("shift_mean: delta has " + std::to_string(delta.size()) + " entries, the state " + std::to_string(size()));
+  x_ += delta;
+}
+
 double InformationFilter::nees(const Eigen::VectorXd& x_true) const {
   return information_nees(x_, x_true, y_pending_ ? maxdet_->comp.get() : nullptr, [this]() -> const SpMat& { return Y(); });
 }

@@ -42,14 +42,24 @@ void HeatModelOptions::validate() const {
   in_range("model.substrate_spacing", substrate_spacing, 1e-4, 1, "m");
   in_range("model.heat_input_efficiency", heat_input_efficiency, 0, 1, "");
   in_range("model.heat_input_radius", heat_input_radius, 1e-5, 1, "m");
+  in_range("model.deposition_temperature_std", deposition_temperature_std, 0, 1e4, "K");
+  in_range("model.heat_input_efficiency_std", heat_input_efficiency_std, 0, 10, "");
   if (entering != "bead" && entering != "deposition")
     throw InputError("model.entering = " + entering + ": must be bead or deposition");
   cvode.validate();
 }
 
+void HeatModel::set_parameters(const Eigen::VectorXd& theta) {
+  if (theta.size() != static_cast<Eigen::Index>(parameters().size()))
+    throw InputError("HeatModel::set_parameters: " + std::to_string(theta.size()) + " values for " +
+                     std::to_string(parameters().size()) + " parameters");
+}
+
 DepositionHeatModel::DepositionHeatModel(std::shared_ptr<const geometry::AmPart> part, const HeatModelOptions& options)
     : part_(std::move(part)), options_(options) {
   options_.validate();
+  T_dep_ = options_.material.deposition_temperature;
+  efficiency_ = options_.heat_input_efficiency;
   const geometry::AmPart& p = *part_;
   const int n = p.points.size();
   // Enter times: the deposition, or the earliest deposition in the bead.
@@ -211,15 +221,32 @@ ThermalNetwork DepositionHeatModel::network_at(const std::vector<int>& ids, doub
   return net;
 }
 
-std::vector<std::pair<int, double>> DepositionHeatModel::heat_input(double ta, double tb) const {
+std::vector<ModelParameter> DepositionHeatModel::parameters() const {
+  std::vector<ModelParameter> p;
+  if (options_.deposition_temperature_std > 0)
+    p.push_back({"model.material.deposition_temperature", "K", options_.material.deposition_temperature, options_.deposition_temperature_std});
+  if (options_.heat_input_efficiency_std > 0)
+    p.push_back({"model.heat_input_efficiency", "", options_.heat_input_efficiency, options_.heat_input_efficiency_std});
+  return p;
+}
+
+void DepositionHeatModel::set_parameters(const Eigen::VectorXd& theta) {
+  HeatModel::set_parameters(theta);
+  if (!theta.allFinite()) throw InputError("DepositionHeatModel::set_parameters: a non-finite value");
+  Eigen::Index k = 0;
+  if (options_.deposition_temperature_std > 0) T_dep_ = theta[k++];
+  if (options_.heat_input_efficiency_std > 0) efficiency_ = theta[k++];
+}
+
+std::vector<std::pair<int, double>> DepositionHeatModel::heat_input(double ta, double tb, double efficiency) const {
   // The torch at the interval's midpoint; its power from the tool path.
   const geometry::AmPart& p = *part_;
   std::vector<std::pair<int, double>> q;
   const double tm = 0.5 * (ta + tb);
   const int seg = p.path.segment_at(tm);
   if (seg < 0 || tm < p.path.segments[static_cast<size_t>(seg)].t_start || tm > p.path.segments[static_cast<size_t>(seg)].t_end) return q;
-  const double power = options_.heat_input_efficiency * p.path.segments[static_cast<size_t>(seg)].power;
-  if (!(power > 0)) return q;
+  const double power = efficiency * p.path.segments[static_cast<size_t>(seg)].power;
+  if (power == 0 || !std::isfinite(power)) return q;
   const Eigen::Vector3d torch = p.path.position(tm);
   const double r2 = options_.heat_input_radius * options_.heat_input_radius;
   double total = 0;
@@ -233,13 +260,14 @@ std::vector<std::pair<int, double>> DepositionHeatModel::heat_input(double ta, d
   }
   // All of it into the deposited points within 2.5 radii of the torch (the
   // metal under the arc takes the heat); none there (nothing laid yet under
-  // the torch): no input.
+  // the torch): no input. An estimated efficiency may go below 0: the
+  // input is then a correction, not a physical source.
   for (auto& [g, w] : q) w *= power / total;
   return q;
 }
 
 void DepositionHeatModel::add_heat_input(ThermalNetwork& net, const std::vector<int>& ids, double ta, double tb) const {
-  const auto q = heat_input(ta, tb);
+  const auto q = heat_input(ta, tb, efficiency_);
   if (q.empty()) return;
   std::vector<int> local(static_cast<size_t>(part_->points.size()), -1);
   for (size_t k = 0; k < ids.size(); ++k)
@@ -262,7 +290,7 @@ Eigen::VectorXd DepositionHeatModel::step_background(double t0, double t1, int l
     for (int s = 0; s < plate_.count(); ++s) bg_ids_.push_back(n_points + s);
   }
   ThermalNetwork net = network_at(bg_ids_, t0, t1);
-  if (options_.heat_input_efficiency > 0) add_heat_input(net, bg_ids_, t0, t1);
+  add_heat_input(net, bg_ids_, t0, t1);
   Eigen::VectorXd T(static_cast<Eigen::Index>(bg_ids_.size()));
   for (size_t k = 0; k < bg_ids_.size(); ++k) T[static_cast<Eigen::Index>(k)] = node_T_[bg_ids_[k]];
   bg_stepper_.step(net, T, t1 - t0);
@@ -303,30 +331,52 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
       const bool laid_now = td > t0 && td <= t1;
       if (laid_now) st.reset.push_back(static_cast<int>(m));
       survivors.push_back(g);
-      x0[m++] = laid_now ? options_.material.deposition_temperature : mean[static_cast<Eigen::Index>(k)];
+      x0[m++] = laid_now ? T_dep_ : mean[static_cast<Eigen::Index>(k)];
     }
   }
   // Entering points of layers already below the window (possible only with
   // very coarse steps) go straight to the background.
   for (int g : entering) {
     if (p.layer[static_cast<size_t>(g)] < lowest) {
-      node_T_[g] = options_.material.deposition_temperature;
+      node_T_[g] = T_dep_;
       continue;
     }
     st.entering.push_back(g);
     survivors.push_back(g);
-    x0[m++] = options_.material.deposition_temperature;
+    x0[m++] = T_dep_;
   }
   x0.conservativeResize(m);
   active_ = std::move(survivors);
   for (Eigen::Index k = 0; k < m; ++k) node_T_[active_[static_cast<size_t>(k)]] = x0[k];
   top_layer_ = new_top;
   const auto ne = static_cast<Eigen::Index>(st.entering.size());
-  st.entering_mean = Eigen::VectorXd::Constant(ne, options_.material.deposition_temperature);
+  st.entering_mean = Eigen::VectorXd::Constant(ne, T_dep_);
   st.entering_var = Eigen::VectorXd::Constant(ne, options_.deposition_std * options_.deposition_std);
   const auto nr = static_cast<Eigen::Index>(st.reset.size());
-  st.reset_mean = Eigen::VectorXd::Constant(nr, options_.material.deposition_temperature);
+  st.reset_mean = Eigen::VectorXd::Constant(nr, T_dep_);
   st.reset_var = Eigen::VectorXd::Constant(nr, options_.deposition_std * options_.deposition_std);
+  // The sensitivities to the estimated parameters: an entering or reset
+  // point's mean is the deposition temperature; the efficiency scales the
+  // heat input, dt·Q/C per unit (at the step's midpoint torch).
+  const auto np = static_cast<Eigen::Index>(parameters().size());
+  if (np > 0) {
+    st.entering_sensitivity = Eigen::MatrixXd::Zero(ne, np);
+    st.reset_sensitivity = Eigen::MatrixXd::Zero(nr, np);
+    st.input_sensitivity = Eigen::MatrixXd::Zero(m, np);
+    Eigen::Index col = 0;
+    if (options_.deposition_temperature_std > 0) {
+      st.entering_sensitivity.col(col).setOnes();
+      st.reset_sensitivity.col(col).setOnes();
+      ++col;
+    }
+    if (options_.heat_input_efficiency_std > 0) {
+      std::vector<int> where(static_cast<size_t>(p.points.size()), -1);
+      for (Eigen::Index k = 0; k < m; ++k) where[static_cast<size_t>(active_[static_cast<size_t>(k)])] = static_cast<int>(k);
+      const double cap = options_.material.density * options_.material.specific_heat * p.lattice_spacing.prod();
+      for (const auto& [g, w] : heat_input(t0, t1, 1.0))
+        if (where[static_cast<size_t>(g)] >= 0) st.input_sensitivity(where[static_cast<size_t>(g)], col) = (t1 - t0) * w / cap;
+    }
+  }
 
   // The linearization at the mean at t0, every point laid by t1 taking
   // part; points held for later are frozen and uncoupled (identity rows and
@@ -337,15 +387,17 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
     st.M = implicit_step_matrix(net.jacobian(x0), dt);
   }
   // Process noise: white, optionally larger near the torch.
-  st.W = Eigen::VectorXd::Constant(m, options_.process_noise * dt);
+  st.W_components = Eigen::MatrixXd::Zero(m, 2);
+  st.W_components.col(0).setConstant(options_.process_noise * dt);
   if (options_.torch_noise > 0) {
     const Eigen::Vector3d torch = p.path.position(t0);
     const double r2 = options_.torch_noise_radius * options_.torch_noise_radius;
     for (Eigen::Index k = 0; k < m; ++k) {
       const double d2 = (p.points.p_WP.row(active_[static_cast<size_t>(k)]).transpose() - torch).squaredNorm();
-      st.W[k] += options_.torch_noise * dt * std::exp(-d2 / r2);
+      st.W_components(k, 1) = options_.torch_noise * dt * std::exp(-d2 / r2);
     }
   }
+  st.W = st.W_components.rowwise().sum();
   // The mean through the nonlinear model: CVODE between deposition events.
   // A point not yet deposited holds its deposition temperature until its time.
   std::vector<double> stops;
@@ -380,8 +432,7 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
     integ_links_ = integ_net_.links.size();
     integrator_ = std::make_unique<NetworkIntegrator>(integ_net_, options_.cvode);
   }
-  Eigen::VectorXd y = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(integ_ids_.size()),
-                                                options_.material.deposition_temperature);
+  Eigen::VectorXd y = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(integ_ids_.size()), T_dep_);
   for (Eigen::Index k = 0; k < m; ++k) y[integ_index_[static_cast<size_t>(active_[static_cast<size_t>(k)])]] = x0[k];
   const CvodeStats before = integrator_->stats();
   double ta = t0;
@@ -389,7 +440,7 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
     if (!(tb > ta)) continue;
     integ_net_ = network(integ_ids_, ta, false);
     FIELDSENSE_DEMAND(integ_net_.links.size() == integ_links_);
-    if (options_.heat_input_efficiency > 0) add_heat_input(integ_net_, integ_ids_, ta, tb);
+    add_heat_input(integ_net_, integ_ids_, ta, tb);
     integrator_->integrate(y, ta, tb);
     ta = tb;
   }

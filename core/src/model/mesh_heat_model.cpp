@@ -26,6 +26,7 @@ void MeshHeatModelOptions::validate() const {
           "> 0 (m)");
   require(absorbed_fraction >= 0 && absorbed_fraction <= 1, "absorbed_fraction", absorbed_fraction,
           "in [0, 1]");
+  require(absorbed_fraction_std >= 0 && absorbed_fraction_std <= 10, "heat_input_efficiency_std", absorbed_fraction_std, "in [0, 10]");
   require(std::isfinite(spot_radius) && spot_radius > 0, "spot_radius", spot_radius, "> 0 (m)");
   require(std::isfinite(active_radius) && (active_radius == 0 || active_radius >= 2.5 * spot_radius),
           "active_radius", active_radius,
@@ -40,6 +41,7 @@ MeshHeatModel::MeshHeatModel(std::shared_ptr<const geometry::MeshPart> part, geo
                              const MeshHeatModelOptions& options)
     : part_(std::move(part)), spot_(std::move(spot)), options_(options) {
   options_.validate();
+  absorbed_ = options_.absorbed_fraction;
   if (!part_ || part_->size() == 0) throw InputError("MeshHeatModel: the part has no control points");
   const geometry::MeshPart& p = *part_;
   const MaterialOptions& mat = options_.material;
@@ -63,11 +65,11 @@ namespace {
 // The absorbed power per point over [ta, tb] (its midpoint): the surface
 // points within 2.5 radii of the spot, Gaussian in distance.
 Eigen::VectorXd spot_source(const geometry::MeshPart& part, const geometry::ToolPath& spot,
-                            const MeshHeatModelOptions& o, double ta, double tb) {
+                            const MeshHeatModelOptions& o, double absorbed, double ta, double tb) {
   Eigen::VectorXd q = Eigen::VectorXd::Zero(part.size());
   const double tm = 0.5 * (ta + tb);
   const int seg = spot.segment_at(tm);
-  if (seg < 0 || o.absorbed_fraction <= 0) return q;
+  if (seg < 0 || absorbed == 0) return q;
   const geometry::PathSegment& s = spot.segments[static_cast<size_t>(seg)];
   if (tm < s.t_start || tm > s.t_end || !(s.power > 0)) return q;
   const Eigen::Vector3d c = spot.position(tm);
@@ -79,16 +81,27 @@ Eigen::VectorXd spot_source(const geometry::MeshPart& part, const geometry::Tool
     q[i] = std::exp(-d2 / r2);
     total += q[i];
   }
-  if (total > 0) q *= o.absorbed_fraction * s.power / total;
+  if (total > 0) q *= absorbed * s.power / total;
   return q;
 }
 
 long epoch_of(double t, double update) { return static_cast<long>(std::floor(t / update + 1e-9)); }
 }  // namespace
 
+std::vector<ModelParameter> MeshHeatModel::parameters() const {
+  if (!(options_.absorbed_fraction_std > 0)) return {};
+  return {{"model.heat_input_efficiency", "", options_.absorbed_fraction, options_.absorbed_fraction_std}};
+}
+
+void MeshHeatModel::set_parameters(const Eigen::VectorXd& theta) {
+  HeatModel::set_parameters(theta);
+  if (!theta.allFinite()) throw InputError("MeshHeatModel::set_parameters: a non-finite value");
+  if (theta.size() > 0) absorbed_ = theta[0];
+}
+
 ThermalNetwork MeshHeatModel::network(double ta, double tb) const {
   ThermalNetwork net = full_;
-  net.source = spot_source(*part_, spot_, options_, ta, tb);
+  net.source = spot_source(*part_, spot_, options_, absorbed_, ta, tb);
   return net;
 }
 
@@ -214,17 +227,28 @@ ModelStep MeshHeatModel::step(double t0, double t1, const Eigen::VectorXd& mean)
   const double dt = t1 - t0;
   // The integrator reads net_ through a reference: its source changes per
   // step, its links only with the state.
-  const Eigen::VectorXd q = spot_source(*part_, spot_, options_, t0, t1);
+  const Eigen::VectorXd q = spot_source(*part_, spot_, options_, absorbed_, t0, t1);
   for (int k = 0; k < m; ++k) net_.source[k] = q[active_[static_cast<size_t>(k)]];
+  if (options_.absorbed_fraction_std > 0) {
+    // ∂(dt·Q/C)/∂(absorbed fraction); entering points start from their last
+    // estimate, which does not depend on it.
+    const Eigen::VectorXd q1 = spot_source(*part_, spot_, options_, 1.0, t0, t1);
+    st.input_sensitivity = Eigen::MatrixXd::Zero(m, 1);
+    for (int k = 0; k < m; ++k) st.input_sensitivity(k, 0) = dt * q1[active_[static_cast<size_t>(k)]] / net_.capacity[k];
+    st.entering_sensitivity = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(st.entering.size()), 1);
+    st.reset_sensitivity = Eigen::MatrixXd::Zero(0, 1);
+  }
   st.M = implicit_step_matrix(net_.jacobian(x0), dt);
-  st.W = Eigen::VectorXd::Constant(m, options_.process_noise * dt);
+  st.W_components = Eigen::MatrixXd::Zero(m, 2);
+  st.W_components.col(0).setConstant(options_.process_noise * dt);
   if (options_.spot_noise > 0 && spot_.segment_at(t0) >= 0) {
     const Eigen::Vector3d spot = spot_.position(t0);
     const double r2 = options_.spot_noise_radius * options_.spot_noise_radius;
     for (int k = 0; k < m; ++k)
-      st.W[k] += options_.spot_noise * dt *
-                 std::exp(-(part_->points.p_WP.row(active_[static_cast<size_t>(k)]).transpose() - spot).squaredNorm() / r2);
+      st.W_components(k, 1) = options_.spot_noise * dt *
+                              std::exp(-(part_->points.p_WP.row(active_[static_cast<size_t>(k)]).transpose() - spot).squaredNorm() / r2);
   }
+  st.W = st.W_components.rowwise().sum();
   st.mean = x0;
   if (m == 0) return st;  // nothing near the spot: an empty state
   if (!integrator_) integrator_ = std::make_unique<NetworkIntegrator>(net_, options_.cvode);

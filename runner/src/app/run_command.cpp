@@ -89,6 +89,14 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
         std::snprintf(buf, sizeof buf, "%s: stopped at %.2f s simulated (%ld captures); continue with: fieldsense run --resume %s\n",
                       s.directory.c_str(), s.simulated_seconds, s.captures, s.directory.c_str());
         ctx.out << buf;
+      const RunConsistency& c = s.consistency;
+      if (std::isfinite(c.nees_per_dof) || std::isfinite(c.nis_per_dof)) {
+        std::snprintf(buf, sizeof buf, "consistency after initialization: NEES/dof %.2f (median %.2f) against the truth, NIS/dof %.2f over %ld captures (%.2f–%.2f when consistent)\n",
+                      c.nees_per_dof, c.nees_per_dof_median, c.nis_per_dof, c.nis_captures, c.nis_band_low, c.nis_band_high);
+        ctx.out << buf;
+      }
+      const std::string w = consistency_warning(c);
+      if (!w.empty()) ctx.log->warn(w);
         return 0;
       }
       char buf[400];

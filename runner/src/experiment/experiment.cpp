@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <limits>
 #include <map>
 #include <optional>
 #include <thread>
@@ -19,10 +20,13 @@
 
 #include "fieldsense/error.h"
 #include "fieldsense/estimator.h"
+#include "fieldsense/filter/innovation.h"
+#include "fieldsense/filter/noise_adaptation.h"
 #include "fieldsense/geometry/am_part.h"
 #include "fieldsense/model/heat_model.h"
 #include "fieldsense/planning/planner.h"
 #include "fieldsense/runner/camera/thermal_camera.h"
+#include "fieldsense/runner/experiment/run_statistics.h"
 #include "fieldsense/runner/io/vtk_writer.h"
 #include "fieldsense/runner/process/voxel_simulator.h"
 #include "fieldsense/runner/robot/robot_driver.h"
@@ -235,10 +239,24 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   const std::unique_ptr<model::HeatModel> model_owner = part->make_model();
   model::HeatModel& model = *model_owner;
   const geometry::ControlPointSet& points = part->points();
-  std::unique_ptr<filter::Filter> belief;
-  if (config.filter_kind == "dense") belief = std::make_unique<filter::DenseKalmanFilter>();
-  else belief = std::make_unique<filter::InformationFilter>(config.filter);
+  // The belief: the state (sparse or dense) and the model's estimated
+  // parameters beside it (none unless their *_std keys are set).
+  const std::vector<model::ModelParameter> params = model.parameters();
+  const auto np = static_cast<Eigen::Index>(params.size());
+  Eigen::VectorXd theta0(np);
+  Eigen::MatrixXd P_theta0 = Eigen::MatrixXd::Zero(np, np);
+  for (Eigen::Index k = 0; k < np; ++k)
+    theta0[k] = params[static_cast<size_t>(k)].prior_mean, P_theta0(k, k) = std::pow(params[static_cast<size_t>(k)].prior_std, 2);
+  std::unique_ptr<filter::Filter> state_filter;
+  if (config.filter_kind == "dense") state_filter = std::make_unique<filter::DenseKalmanFilter>();
+  else state_filter = std::make_unique<filter::InformationFilter>(config.filter);
+  const auto belief = std::make_unique<filter::ParameterFilter>(std::move(state_filter), theta0, P_theta0);
   const bool dense = config.filter_kind == "dense";
+  filter::NoiseAdaptation adaptation(config.adaptation);
+  // Each noise component's W summed per point since the last capture: the
+  // component that dominates a measured point's prior is the one whose
+  // scale its innovation informs.
+  Eigen::MatrixXd noise_since = Eigen::MatrixXd::Zero(part->points().size(), adaptation.components());
   const double dt = config.model.dt;
   const double t_end = config.run.end_time > 0 ? std::min(config.run.end_time, part->end_time()) : part->end_time();
   // The initialization period (AM: until the first `active_layers` layers are laid).
@@ -286,20 +304,34 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   std::mt19937_64 rng(static_cast<uint64_t>(config.run.seed) * 7919u + 1);
 
   // Outputs (resuming: cut back to the checkpoint, then appended to).
-  std::ofstream metrics, views;
+  std::ofstream metrics, views, param_csv;
   std::unique_ptr<BeliefFile> bfile;
   if (resume_from) {
     keep_lines((dir / "metrics.csv").string(), 1 + resume_from->metrics_rows);
     keep_lines((dir / "views.csv").string(), 1 + resume_from->captures);
+    if (np > 0) keep_lines((dir / "parameters.csv").string(), 1 + resume_from->captures);
     metrics.open(dir / "metrics.csv", std::ios::app);
     views.open(dir / "views.csv", std::ios::app);
+    if (np > 0) param_csv.open(dir / "parameters.csv", std::ios::app);
     bfile = std::make_unique<BeliefFile>((dir / "belief.h5").string(), points.size(), static_cast<hsize_t>(resume_from->captures));
   } else {
     metrics.open(dir / "metrics.csv");
     views.open(dir / "views.csv");
     metrics << "time_s,n_active,max_abs_err_ext_K,mean_abs_err_ext_K,max_abs_err_int_K,mean_abs_err_int_K,mean_var_K2,nees,nees_dof,measured\n";
-    views << "capture,time_s,policy,x_m,y_m,z_m,rx,ry,rz,q1,q2,q3,q4,q5,q6,travel_time_s,waited_s,predicted_ig,points_observed,points_measured,points_saturated\n";
+    views << "capture,time_s,policy,x_m,y_m,z_m,rx,ry,rz,q1,q2,q3,q4,q5,q6,travel_time_s,waited_s,predicted_ig,points_observed,points_measured,points_saturated,"
+             "nis,nis_dof,innovation_mean_K,innovation_rms_K,predicted_rms_K,noise_scale,torch_noise_scale,measurement_variance_K2,"
+             "measurement_error_mean_K,measurement_error_rms_K\n";
     bfile = std::make_unique<BeliefFile>((dir / "belief.h5").string(), points.p_WP);
+    if (np > 0) {
+      // The estimated parameters after each capture: value and standard deviation.
+      param_csv.open(dir / "parameters.csv");
+      param_csv << "capture,time_s";
+      for (const auto& p : params) {
+        const std::string key = p.name.substr(p.name.rfind('.') + 1) + (p.unit.empty() ? "" : "_" + p.unit);
+        param_csv << "," << key << "," << key << "_std";
+      }
+      param_csv << "\n";
+    }
   }
   std::vector<std::pair<double, std::string>> pvd;
   long metrics_rows = 0;
@@ -326,10 +358,15 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   struct Row {
     Err e;
     bool counts = false;  // after initialization, with both kinds of points: into the time averages
+    ErrorBudget budget;   // this row's points, by class
     std::string line;
   };
+  // When each point was last measured (−inf: never), and the latest capture.
+  std::vector<double> last_measured(static_cast<size_t>(points.size()), -std::numeric_limits<double>::infinity());
+  double last_capture = -std::numeric_limits<double>::infinity();
+  ErrorBudget budget;  // the rows after initialization
   const auto compute_row = [&](const auto& b, const std::vector<int>& ids, const Eigen::VectorXd& T_at, double t,
-                               bool measured, bool with_nees) {
+                               bool measured, bool with_nees, const std::vector<double>& measured_at, double capture_at) {
     const int n = static_cast<int>(ids.size());
     Row row;
     Err& e = row.e;
@@ -355,14 +392,17 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
         if (!std::isfinite(T[k])) continue;  // no truth here: the NEES marginalizes it out
         ++n_truth;
         const double err = std::abs(x[k] - T[k]);
-        if (part->exterior(ids[static_cast<size_t>(k)], t)) se += err, me = std::max(me, err), ++ne;
+        const bool ext = part->exterior(ids[static_cast<size_t>(k)], t);
+        if (ext) se += err, me = std::max(me, err), ++ne;
         else si += err, mi = std::max(mi, err), ++ni;
+        row.budget.add(ErrorBudget::age_of(t, measured_at[static_cast<size_t>(k)], capture_at), ext, x[k] - T[k], var[k]);
       }
       if (ne) e.max_ext = me, e.mean_ext = se / ne;
       if (ni) e.max_int = mi, e.mean_int = si / ni;
       if (n_present) e.mean_var = var_sum / n_present;
       if (with_nees && n_truth > 0) nees = b.nees(T);
       row.counts = t > init_end && ne && ni;
+      row.budget.rows = 1;
     }
     char buf[300];
     std::snprintf(buf, sizeof buf, "%.4f,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%d\n", t, n_present, e.max_ext, e.mean_ext, e.max_int, e.mean_int,
@@ -376,6 +416,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       const Err& e = row.e;
       sums[0] += e.mean_ext, sums[1] += e.mean_int, sums[2] += e.max_ext, sums[3] += e.max_int, sums[4] += e.mean_var;
       ++sum_rows;
+      budget += row.budget;
     }
     metrics << row.line;
     metrics.flush();
@@ -404,12 +445,15 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     flush_row();
     const std::vector<int>& ids = state_ids;
     const Eigen::VectorXd T = ids.empty() ? Eigen::VectorXd() : truth->temperatures(active_positions(), t);
+    std::vector<double> measured_at(ids.size());
+    for (size_t k = 0; k < ids.size(); ++k) measured_at[k] = last_measured[static_cast<size_t>(ids[k])];
     if (overlap) {
-      pending_row = std::async(std::launch::async, [&compute_row, snap = belief->snapshot(), ids, T, t, measured, with_nees] {
-        return compute_row(*snap, ids, T, t, measured, with_nees);
+      pending_row = std::async(std::launch::async, [&compute_row, snap = belief->snapshot(), ids, T, t, measured, with_nees,
+                                                    measured_at = std::move(measured_at), capture_at = last_capture] {
+        return compute_row(*snap, ids, T, t, measured, with_nees, measured_at, capture_at);
       });
     } else {
-      commit_row(compute_row(*belief, ids, T, t, measured, with_nees));
+      commit_row(compute_row(*belief, ids, T, t, measured, with_nees, measured_at, last_capture));
     }
   };
 
@@ -434,14 +478,19 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     const auto will_step = [&](double t0) {
       return t0 + dt <= target + 1e-9 && t0 + dt <= t_end + 1e-9 && !(control.until > 0 && t0 + 1e-9 >= control.until);
     };
+    if (np > 0) model.set_parameters(belief->parameters());  // they change only at captures
     while (t + dt <= target + 1e-9 && t + dt <= t_end + 1e-9) {
       const model::ModelStep s = ahead.valid() ? ahead.get() : model.step(t, t + dt, belief->mean());
       state_ids = model.active();
       if (control.pipeline && will_step(t + dt)) {
         ahead = std::async(std::launch::async, [&model, mean = s.mean, t1 = t + dt, dt] { return model.step(t1, t1 + dt, mean); });
       }
-      apply_step(*belief, s);
-      last_M = s.M, last_W = s.W;
+      apply_step(*belief, s, &adaptation);
+      last_M = s.M, last_W = step_noise(s, &adaptation);
+      if (s.W_components.cols() == noise_since.cols())
+        for (size_t k = 0; k < state_ids.size(); ++k)
+          for (int j = 0; j < adaptation.components(); ++j)
+            noise_since(state_ids[k], j) += adaptation.scale(j) * s.W_components(static_cast<Eigen::Index>(k), j);
       t += dt;
       ++steps;
       if (pacing.realtime_rate > 0) {
@@ -485,13 +534,27 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     const RunCheckpoint& c = *resume_from;
     t = t_start = c.t;
     steps = c.steps, captures = c.captures, metrics_rows = c.metrics_rows;
+    if (!c.budget.empty()) {
+      budget = ErrorBudget::unflatten(c.budget);
+      if (c.last_measured.size() != last_measured.size())
+        throw InputError(directory + "/checkpoint.h5: last_measured has " + std::to_string(c.last_measured.size()) + " entries for " +
+                         std::to_string(last_measured.size()) + " points");
+      last_measured = c.last_measured, last_capture = c.last_capture;
+    }
     std::copy(c.sums.begin(), c.sums.end(), sums);
     sum_rows = c.sum_rows, max_lateness = c.max_lateness, horizon = c.horizon, wall_before = c.wall_seconds;
     last_M = c.last_M, last_W = c.last_W;
     model.restore(c.model);
     state_ids = model.active();
-    if (dense) static_cast<filter::DenseKalmanFilter&>(*belief).restore(c.mean, c.covariance);
-    else static_cast<filter::InformationFilter&>(*belief).restore(c.mean, c.information);
+    if (dense) static_cast<filter::DenseKalmanFilter&>(belief->inner()).restore(c.mean, c.covariance);
+    else static_cast<filter::InformationFilter&>(belief->inner()).restore(c.mean, c.information);
+    if (np > 0) {
+      belief->restore_parameters(c.parameters, c.parameter_covariance, c.sensitivity);
+      model.set_parameters(c.parameters);
+    } else {
+      belief->restore_parameters(Eigen::VectorXd(0), Eigen::MatrixXd(0, 0), Eigen::MatrixXd(c.mean.size(), 0));
+    }
+    adaptation.restore(c.noise);
     cam.set_noise_state(c.camera_noise);
     std::istringstream(c.policy_rng) >> rng;
     ur.set_joints(c.joints);
@@ -509,6 +572,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     flush_row();
     RunCheckpoint c;
     c.t = t, c.steps = steps, c.captures = captures, c.metrics_rows = metrics_rows;
+    c.budget = budget.flatten(), c.last_measured = last_measured, c.last_capture = last_capture;
     std::copy(sums, sums + 5, c.sums.begin());
     c.sum_rows = sum_rows, c.max_lateness = max_lateness, c.horizon = horizon;
     c.wall_seconds = wall_elapsed();
@@ -517,8 +581,10 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     c.model = model.checkpoint();
     c.filter_kind = config.filter_kind;
     c.mean = belief->mean();
-    if (dense) c.covariance = static_cast<const filter::DenseKalmanFilter&>(*belief).covariance();
-    else c.information = static_cast<const filter::InformationFilter&>(*belief).information();
+    if (dense) c.covariance = static_cast<const filter::DenseKalmanFilter&>(belief->inner()).covariance();
+    else c.information = static_cast<const filter::InformationFilter&>(belief->inner()).information();
+    c.parameters = belief->parameters(), c.parameter_covariance = belief->parameter_covariance(), c.sensitivity = belief->sensitivity();
+    c.noise = adaptation.state();
     c.camera_noise = cam.noise_state();
     std::ostringstream r;
     r << rng;
@@ -668,19 +734,70 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     for (size_t r = 0; r < meas.indices.size(); ++r) trip.emplace_back(static_cast<int>(r), meas.indices[r], 1.0);
     SpMat C(static_cast<Eigen::Index>(meas.indices.size()), n2);
     C.setFromTriplets(trip.begin(), trip.end());
-    belief->update(C, meas.variance, meas.z);
+    // The measurement variance: the sensor's and the learned rest. The
+    // innovation before the update gives the NIS (consistency without the
+    // truth) and the adaptation's step.
+    const Eigen::VectorXd V = meas.variance.array() + adaptation.measurement_variance();
+    // What the emulation alone can tell: the measurement's error against
+    // the truth at the control points it is mapped to (the surface a pixel
+    // sees is not the point's temperature).
+    double meas_err_mean = NAN, meas_err_rms = NAN;
+    if (!meas.indices.empty()) {
+      const Eigen::VectorXd Tm = truth->temperatures(Pv(meas.indices, Eigen::all), t);
+      double s1 = 0, s2 = 0;
+      int cnt = 0;
+      for (Eigen::Index r = 0; r < Tm.size(); ++r)
+        if (std::isfinite(Tm[r])) s1 += meas.z[r] - Tm[r], s2 += std::pow(meas.z[r] - Tm[r], 2), ++cnt;
+      if (cnt) meas_err_mean = s1 / cnt, meas_err_rms = std::sqrt(s2 / cnt);
+    }
+    filter::Innovation innov;
+    if (!meas.indices.empty()) {
+      innov = filter::innovation(*belief, C, V, meas.z);
+      std::vector<int> group(meas.indices.size(), 0);
+      for (size_t r = 0; r < meas.indices.size(); ++r) noise_since.row(ids2[static_cast<size_t>(meas.indices[r])]).maxCoeff(&group[r]);
+      adaptation.observe(innov, group);
+      noise_since.setZero();
+    }
+    belief->update(C, V, meas.z);
+    if (!meas.indices.empty()) {
+      last_capture = t;
+      for (int k : meas.indices) last_measured[static_cast<size_t>(ids2[static_cast<size_t>(k)])] = t;
+    }
+    if (innov.dof()) adaptation.observe_update(innov, meas.z - C * belief->mean());
+    if (std::getenv("FS_DEBUG_CAPTURES") && innov.dof()) {  // DEBUG
+      const Eigen::VectorXd Tm = truth->temperatures(Pv(meas.indices, Eigen::all), t);
+      for (size_t r = 0; r < meas.indices.size(); ++r) {
+        const int k = meas.indices[r];
+        std::fprintf(stderr, "CAP %.2f id %d z %.4f prior %.1f z %.1f truth %.1f post %.1f sd %.1f\n", t, ids2[static_cast<size_t>(k)], Pv(k, 2),
+                     meas.z[static_cast<Eigen::Index>(r)] - innov.nu[static_cast<Eigen::Index>(r)], meas.z[static_cast<Eigen::Index>(r)],
+                     Tm[static_cast<Eigen::Index>(r)], belief->mean()[k], std::sqrt(innov.D(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(r))));
+      }
+    }
     ++captures;
     log_row(t, true, true);
     // views.csv
     const Eigen::Vector3d rv = robot::rotation_vector(frame.X_WC.linear());
     const robot::Joints q = ur.joints();
     char buf[512];
-    std::snprintf(buf, sizeof buf, "%ld,%.4f,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f,%.6g,%zu,%zu,%d\n", captures, t,
+    std::snprintf(buf, sizeof buf, "%ld,%.4f,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f,%.6g,%zu,%zu,%d,%.6g,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", captures, t,
                   pol.c_str(), frame.X_WC.translation().x(), frame.X_WC.translation().y(), frame.X_WC.translation().z(), rv.x(), rv.y(),
                   rv.z(), q[0], q[1], q[2], q[3], q[4], q[5], move.duration, waited, predicted_ig, seen.indices.size(), meas.indices.size(),
-                  meas.saturated);
+                  meas.saturated, innov.dof() ? innov.nis : NAN, innov.dof(), innov.dof() ? innov.nu.mean() : NAN,
+                  innov.dof() ? std::sqrt(innov.nu.squaredNorm() / innov.dof()) : NAN,
+                  innov.dof() ? std::sqrt((innov.D.diagonal() + innov.V).mean()) : NAN, adaptation.scale(0), adaptation.scale(1),
+                  adaptation.measurement_variance(), meas_err_mean, meas_err_rms);
     views << buf;
     views.flush();
+    if (np > 0) {
+      param_csv << captures << "," << t;
+      for (Eigen::Index k = 0; k < np; ++k) {
+        char v[64];
+        std::snprintf(v, sizeof v, ",%.8g,%.6g", belief->parameters()[k], std::sqrt(belief->parameter_covariance()(k, k)));
+        param_csv << v;
+      }
+      param_csv << "\n";
+      param_csv.flush();
+    }
     waited = 0;
     // belief.h5 and the VTK series, over every control point.
     const int Np = points.size();
@@ -753,6 +870,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   nlohmann::json j;
   j["fieldsense_version"] = version();
   j["git_commit"] = git_commit();
+  j["scenario"] = config.name;
   j["policy"] = config.run.policy;
   j["filter"] = config.filter_kind;
   j["simulated_s"] = s.simulated_seconds;
@@ -767,8 +885,58 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   j["after_initialization"] = {{"mean_abs_err_ext_K", num(s.mean_abs_err_ext)}, {"mean_abs_err_int_K", num(s.mean_abs_err_int)},
                                {"max_abs_err_ext_K", num(s.max_abs_err_ext)},   {"max_abs_err_int_K", num(s.max_abs_err_int)},
                                {"mean_var_K2", num(s.mean_var)},               {"rows", sum_rows}};
-  std::ofstream(dir / "summary.json") << j.dump(2) << "\n";
+  // Consistency and the error budget, after initialization.
   metrics.close();
+  views.close();
+  const RunConsistency& rc = s.consistency = run_consistency(directory, init_end);
+  j["consistency"] = {{"nees_per_dof", num(rc.nees_per_dof)},
+                      {"nees_per_dof_median", num(rc.nees_per_dof_median)},
+                      {"nees_rows", rc.nees_rows},
+                      {"nees_outside_band", num(rc.nees_outside)},
+                      {"nis_per_dof", num(rc.nis_per_dof)},
+                      {"nis_per_dof_median", num(rc.nis_per_dof_median)},
+                      {"nis_band_95", {num(rc.nis_band_low), num(rc.nis_band_high)}},
+                      {"nis_captures", rc.nis_captures},
+                      {"nis_outside_band", num(rc.nis_outside)},
+                      {"innovation_mean_K", num(rc.innovation_mean)},
+                      {"noise_scale", num(rc.noise_scale)},
+                      {"torch_noise_scale", num(rc.torch_noise_scale)},
+                      {"measurement_variance_K2", num(rc.measurement_variance)},
+                      {"warning", consistency_warning(rc)}};
+  nlohmann::json eb = nlohmann::json::array();
+  double total_points = 0;
+  for (const auto& row : budget.cells)
+    for (const auto& c : row) total_points += c.points;
+  for (int a = 0; a < ErrorBudget::kAges; ++a)
+    for (int e = 1; e >= 0; --e) {
+      const ErrorBudget::Cell& c = budget.cells[static_cast<size_t>(a)][static_cast<size_t>(e)];
+      if (!(c.points > 0)) continue;
+      eb.push_back({{"last_measured", ErrorBudget::age_name(a)},
+                    {"points", e ? "exterior" : "interior"},
+                    {"share", c.points / total_points},
+                    {"mean_abs_err_K", c.abs_err / c.points},
+                    {"mean_err_K", c.err / c.points},
+                    {"mean_z2", c.z2 / c.points},
+                    {"share_of_abs_err", 0.0}});
+    }
+  double total_abs = 0;
+  for (const auto& row : budget.cells)
+    for (const auto& c : row) total_abs += c.abs_err;
+  for (auto& cell : eb)
+    cell["share_of_abs_err"] = total_abs > 0 ? cell["mean_abs_err_K"].get<double>() * cell["share"].get<double>() * total_points / total_abs : 0.0;
+  j["error_budget"] = eb;
+  if (np > 0) {
+    nlohmann::json pj = nlohmann::json::array();
+    for (Eigen::Index k = 0; k < np; ++k)
+      pj.push_back({{"name", params[static_cast<size_t>(k)].name},
+                    {"unit", params[static_cast<size_t>(k)].unit},
+                    {"prior_mean", params[static_cast<size_t>(k)].prior_mean},
+                    {"prior_std", params[static_cast<size_t>(k)].prior_std},
+                    {"estimate", belief->parameters()[k]},
+                    {"std", std::sqrt(belief->parameter_covariance()(k, k))}});
+    j["parameters"] = pj;
+  }
+  std::ofstream(dir / "summary.json") << j.dump(2) << "\n";
   fs::remove(dir / "checkpoint.h5");  // complete: nothing to resume
   write_report(directory);
   return s;
@@ -880,51 +1048,6 @@ NoiseCalibration calibrate_noise(const ScenarioConfig& config, const process::Gr
     c.deposition_std = std::sqrt(std::max(0.0, dsum2 / c.entering - c.deposition_mean * c.deposition_mean));
   }
   return c;
-}
-
-void write_report(const std::string& directory) {
-  const fs::path dir(directory);
-  if (!fs::exists(dir / "metrics.csv")) throw InputError(directory + ": no metrics.csv (not a run directory)");
-  double init_end = 0;
-  nlohmann::json summary;
-  if (fs::exists(dir / "summary.json")) {
-    std::ifstream in(dir / "summary.json");
-    summary = nlohmann::json::parse(in, nullptr, false);
-    if (summary.is_object() && summary.contains("initialization_end_s")) init_end = summary["initialization_end_s"].get<double>();
-  }
-  // The paper's figure: errors at exterior and interior active points (top),
-  // mean variance (bottom), the initialization period shaded.
-  const std::string script = (dir / "figure.gp").string();
-  {
-    std::ofstream g(script);
-    g << "set datafile separator ','\nset datafile missing 'nan'\nset key top right\nset grid\n"
-      << "init = " << init_end << "\n"
-      << "do for [fmt in 'png svg'] {\n"
-      << "  if (fmt eq 'png') { set terminal pngcairo size 1000,800 } else { set terminal svg size 1000,800 }\n"
-      << "  set output 'figure.'.fmt\n"
-      << "  set multiplot layout 2,1\n"
-      << "  set ylabel 'absolute error [K]'\n  unset xlabel\n"
-      << "  set object 1 rect from graph 0, graph 0 to first init, graph 1 fc rgb '#dddddd' fs solid 0.5 behind\n"
-      << "  plot 'metrics.csv' every ::1 using 1:3 with lines lw 1 title 'max, exterior', "
-         "'' every ::1 using 1:4 with lines lw 2 title 'mean, exterior', "
-         "'' every ::1 using 1:5 with lines lw 1 title 'max, interior', "
-         "'' every ::1 using 1:6 with lines lw 2 title 'mean, interior'\n"
-      << "  set ylabel 'mean variance [K^2]'\n  set xlabel 'time [s]'\n  set logscale y\n"
-      << "  plot 'metrics.csv' every ::1 using 1:7 with lines lw 2 title 'mean variance over active points'\n"
-      << "  unset logscale y\n  unset object 1\n  unset multiplot\n}\n";
-  }
-  const std::string cmd = "cd '" + dir.string() + "' && gnuplot figure.gp 2> figure.log";
-  if (std::system(cmd.c_str()) != 0)
-    throw InputError(directory + ": gnuplot failed (see figure.log; scripts/setup.sh installs gnuplot-nox)");
-  std::ofstream md(dir / "report.md");
-  md << "# Run report\n\n![errors and variance](figure.png)\n\n";
-  if (summary.is_object()) {
-    md << "| quantity | value |\n|---|---|\n";
-    for (const char* k : {"policy", "filter", "simulated_s", "wall_s", "real_time_factor", "steps", "captures", "initialization_end_s"})
-      if (summary.contains(k)) md << "| " << k << " | " << summary[k].dump() << " |\n";
-    if (summary.contains("after_initialization"))
-      for (auto& [k, v] : summary["after_initialization"].items()) md << "| " << k << " (time average after initialization) | " << v.dump() << " |\n";
-  }
 }
 
 }  // namespace fieldsense::runner

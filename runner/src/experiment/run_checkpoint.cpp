@@ -139,6 +139,9 @@ void write_run_checkpoint(const std::string& path, const RunCheckpoint& c) {
     write_sparse(f, "last_M", c.last_M);
     write_doubles(f, "last_W", as_vector(c.last_W.data(), c.last_W.size()));
     write_doubles(f, "capture_times", c.capture_times);
+    write_doubles(f, "error_budget", c.budget);
+    write_doubles(f, "last_measured", c.last_measured);
+    write_scalar(f, "last_capture", c.last_capture);
     write_ints(f, "model_active", c.model.active);
     write_scalar(f, "model_next", static_cast<double>(c.model.next));
     write_scalar(f, "model_top_layer", c.model.top_layer);
@@ -149,6 +152,10 @@ void write_run_checkpoint(const std::string& path, const RunCheckpoint& c) {
       write_doubles(f, "covariance", as_vector(c.covariance.data(), c.covariance.size()));
     else
       write_sparse(f, "information", c.information);
+    write_doubles(f, "parameters", as_vector(c.parameters.data(), c.parameters.size()));
+    write_doubles(f, "parameter_covariance", as_vector(c.parameter_covariance.data(), c.parameter_covariance.size()));
+    write_doubles(f, "sensitivity", as_vector(c.sensitivity.data(), c.sensitivity.size()));
+    write_doubles(f, "noise_adaptation", as_vector(c.noise.data(), c.noise.size()));
     write_string(f, "camera_noise", c.camera_noise);
     write_string(f, "policy_rng", c.policy_rng);
     write_doubles(f, "joints", std::vector<double>(c.joints.begin(), c.joints.end()));
@@ -181,6 +188,11 @@ RunCheckpoint read_run_checkpoint(const std::string& path) {
   c.last_M = r.sparse("last_M");
   c.last_W = to_eigen(r.doubles("last_W"));
   c.capture_times = r.doubles("capture_times");
+  if (r.has("error_budget")) {
+    c.budget = r.doubles("error_budget");
+    c.last_measured = r.doubles("last_measured");
+    c.last_capture = r.scalar("last_capture");
+  }
   c.model.active = r.ints("model_active");
   c.model.next = static_cast<long>(r.scalar("model_next"));
   c.model.top_layer = static_cast<int>(r.scalar("model_top_layer"));
@@ -202,6 +214,17 @@ RunCheckpoint read_run_checkpoint(const std::string& path) {
   } else {
     throw InputError(path + ": filter_kind = " + c.filter_kind + ", expected sparse or dense");
   }
+  if (r.has("parameters")) {
+    c.parameters = to_eigen(r.doubles("parameters"));
+    const auto p = c.parameters.size();
+    const std::vector<double> P = r.doubles("parameter_covariance"), U = r.doubles("sensitivity");
+    if (static_cast<Eigen::Index>(P.size()) != p * p || static_cast<Eigen::Index>(U.size()) != p * n)
+      throw InputError(path + ": parameter_covariance (" + std::to_string(P.size()) + ") or sensitivity (" + std::to_string(U.size()) +
+                       ") entries do not fit " + std::to_string(p) + " parameters and " + std::to_string(n) + " state variables");
+    c.parameter_covariance = Eigen::Map<const Eigen::MatrixXd>(P.data(), p, p);
+    c.sensitivity = Eigen::Map<const Eigen::MatrixXd>(U.data(), n, p);
+  }
+  if (r.has("noise_adaptation")) c.noise = to_eigen(r.doubles("noise_adaptation"));
   c.camera_noise = r.string("camera_noise");
   c.policy_rng = r.string("policy_rng");
   const std::vector<double> q = r.doubles("joints");

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "fieldsense/filter/noise_adaptation.h"
 #include "fieldsense/model/heat_model.h"
 
 namespace fieldsense::runner {
@@ -28,12 +29,19 @@ struct RunCheckpoint {
   Eigen::SparseMatrix<double> last_M;  ///< the last step's linearization (planning's prediction to arrival)
   Eigen::VectorXd last_W;
   std::vector<double> capture_times;  ///< s, one per capture (the VTK series' index)
+  std::vector<double> budget;         ///< the error budget's sums (ErrorBudget::flatten)
+  std::vector<double> last_measured;  ///< s, per point (−inf: never)
+  double last_capture = -1e300;       ///< s, the latest capture with measurements
   // The estimator.
   model::HeatModel::Checkpoint model;
   std::string filter_kind;  ///< sparse | dense
   Eigen::VectorXd mean;
   Eigen::SparseMatrix<double> information;  ///< sparse: Y as stored
   Eigen::MatrixXd covariance;               ///< dense: P
+  Eigen::VectorXd noise;                    ///< the noise adaptation's state (NoiseAdaptation::state())
+  Eigen::VectorXd parameters;               ///< the model parameters' estimate θ̂ (may be empty)
+  Eigen::MatrixXd parameter_covariance;     ///< Pθ
+  Eigen::MatrixXd sensitivity;              ///< U = ∂x̂/∂θ, state × parameters
   // The emulated world.
   std::string camera_noise, policy_rng;  ///< generator states (text form)
   std::array<double, 6> joints{};

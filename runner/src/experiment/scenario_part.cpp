@@ -81,6 +81,7 @@ class MeshScenarioPart final : public ScenarioPart {
     o.spot_noise = m.torch_noise;
     o.spot_noise_radius = m.torch_noise_radius;
     o.absorbed_fraction = m.heat_input_efficiency;
+    o.absorbed_fraction_std = m.heat_input_efficiency_std;
     o.spot_radius = m.heat_input_radius;
     o.radiation = m.radiation;
     o.active_radius = config_.mesh.active_radius;

@@ -68,6 +68,12 @@ class Filter {
   /// marginal belief of the finite entries, whose count is its degrees of
   /// freedom. Throws InputError on a size mismatch or no finite entry.
   virtual double nees(const Eigen::VectorXd& x_true) const = 0;
+  /// P R (n × r): the covariance applied to a few columns (the sparse filter
+  /// solves with its information matrix's factor).
+  virtual Eigen::MatrixXd covariance_times(const Eigen::MatrixXd& R) const = 0;
+  /// Moves the mean by `delta`, the covariance unchanged (e.g. a parameter
+  /// estimate's correction along the state's sensitivity).
+  virtual void shift_mean(const Eigen::VectorXd& delta) = 0;
 
   /// An independent copy of the belief (e.g. to predict it to the time a
   /// camera will arrive and score views on it, leaving this one as it is).
@@ -103,6 +109,8 @@ class DenseKalmanFilter final : public Filter {
   Eigen::MatrixXd covariance_block(const std::vector<int>& indices) const override;
   double log_det_information() const override;
   double nees(const Eigen::VectorXd& x_true) const override;
+  Eigen::MatrixXd covariance_times(const Eigen::MatrixXd& R) const override;
+  void shift_mean(const Eigen::VectorXd& delta) override;
   std::unique_ptr<Filter> clone() const override { return std::make_unique<DenseKalmanFilter>(*this); }
   const Eigen::MatrixXd& covariance() const { return P_; }
   /// Sets the belief to N(mean, P) (e.g. from a checkpoint); P symmetric
@@ -185,6 +193,8 @@ class InformationFilter final : public Filter {
   Eigen::MatrixXd covariance_block(const std::vector<int>& indices) const override;
   double log_det_information() const override;
   double nees(const Eigen::VectorXd& x_true) const override;
+  Eigen::MatrixXd covariance_times(const Eigen::MatrixXd& R) const override;
+  void shift_mean(const Eigen::VectorXd& delta) override;
   /// The mean, Y and the options, with the prediction's chordal pattern and
   /// symbolic analyses: a prediction of the copy with the same model pattern
   /// (e.g. the planner's look-ahead) reuses them.

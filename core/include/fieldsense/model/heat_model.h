@@ -35,7 +35,27 @@ struct ModelStep {
   Eigen::VectorXd mean;            ///< the mean at t1 through the nonlinear model (CVODE), new state order
   Eigen::SparseMatrix<double> M;   ///< implicit-step matrix, the linearization at the mean at t0
   Eigen::VectorXd W;               ///< diagonal process-noise covariance, K²
+  /// W's components (m × 2): the white part q·dt and the torch's (spot's)
+  /// part; W is their sum. An adaptive filter scales each by its own factor
+  /// (filter::NoiseAdaptation).
+  Eigen::MatrixXd W_components;
   CvodeStats cvode;                ///< CVODE work of this step
+  // The step's dependence on the model's estimated parameters θ
+  // (HeatModel::parameters(), p columns; empty when p = 0), at their values
+  // set by set_parameters():
+  Eigen::MatrixXd entering_sensitivity;  ///< ∂entering_mean/∂θ
+  Eigen::MatrixXd reset_sensitivity;     ///< ∂reset_mean/∂θ
+  /// ∂(right-hand side of M x(t1) = x(t0) + w + dt·b)/∂θ: the state's
+  /// sensitivity moves as U ← M⁻¹(U + input_sensitivity).
+  Eigen::MatrixXd input_sensitivity;
+};
+
+/// A model parameter the filter may estimate beside the state
+/// (filter::ParameterFilter; docs/model.md "Parameters").
+struct ModelParameter {
+  std::string name;  ///< the config key it starts from, e.g. "model.heat_input_efficiency"
+  std::string unit;
+  double prior_mean = 0, prior_std = 0;
 };
 
 /// A process model the filters can run. Implementations for other PDEs or
@@ -49,6 +69,11 @@ class HeatModel {
   virtual const std::vector<int>& active() const = 0;
   /// Advances from t0 to t1 given the current state mean (size active()).
   virtual ModelStep step(double t0, double t1, const Eigen::VectorXd& mean) = 0;
+  /// The parameters whose values the steps depend on and that are to be
+  /// estimated (their prior); none by default.
+  virtual std::vector<ModelParameter> parameters() const { return {}; }
+  /// Their values for the following steps (size parameters().size()).
+  virtual void set_parameters(const Eigen::VectorXd& theta);
 
   /// What a model carries from step to step besides CVODE's history: the
   /// state's points, how far the deposition order has been consumed, the top
@@ -88,6 +113,12 @@ struct HeatModelOptions {
   int active_layers = 4;          ///< newest layers in the state
   double dt = 0.15;               ///< s, filter step
   double deposition_std = 50;     ///< prior standard deviation of a new point, K
+  /// Prior standard deviation of the deposition temperature as a parameter
+  /// the filter estimates (K; 0: known, not estimated).
+  double deposition_temperature_std = 300;
+  /// Prior standard deviation of heat_input_efficiency as an estimated
+  /// parameter (0: known, not estimated).
+  double heat_input_efficiency_std = 0.2;
   /// Process-noise intensity q (K²/s): W_k = q·dt per point (calibrated
   /// against the ground truth: docs/model.md "Calibration").
   double process_noise = 1300;
@@ -133,6 +164,13 @@ class DepositionHeatModel final : public HeatModel {
   int num_points() const override { return part_->points.size(); }
   const std::vector<int>& active() const override { return active_; }
   ModelStep step(double t0, double t1, const Eigen::VectorXd& mean) override;
+  /// model.material.deposition_temperature (if its std > 0), then
+  /// model.heat_input_efficiency (if its std > 0).
+  std::vector<ModelParameter> parameters() const override;
+  void set_parameters(const Eigen::VectorXd& theta) override;
+  /// The deposition temperature and efficiency the steps use now.
+  double deposition_temperature() const { return T_dep_; }
+  double heat_input_efficiency() const { return efficiency_; }
   /// Nodes of the substrate plate's lattice (ids num_points() … + this − 1
   /// in network()).
   int plate_nodes() const { return plate_.count(); }
@@ -156,8 +194,8 @@ class DepositionHeatModel final : public HeatModel {
   Checkpoint checkpoint() const override;
   void restore(const Checkpoint& c) override;
   /// The torch's heat input over [ta, tb]: the deposited points it heats
-  /// and their share (W), summing to efficiency × the path's power.
-  std::vector<std::pair<int, double>> heat_input(double ta, double tb) const;
+  /// and their share (W), summing to `efficiency` × the path's power.
+  std::vector<std::pair<int, double>> heat_input(double ta, double tb, double efficiency) const;
   /// Adds heat_input(ta, tb) at the nodes of `net` (ids `ids`) that get some.
   void add_heat_input(ThermalNetwork& net, const std::vector<int>& ids, double ta, double tb) const;
   /// s: when point `id` enters the state (its deposition, or its bead's start).
@@ -179,6 +217,7 @@ class DepositionHeatModel final : public HeatModel {
   std::vector<std::vector<int>> plate_cover_;  // per top plate node: the first-layer points over it
   std::shared_ptr<const geometry::AmPart> part_;
   HeatModelOptions options_;
+  double T_dep_ = 0, efficiency_ = 0;  // the parameters' current values
   std::vector<int> active_;
   std::vector<int> order_;            // global ids sorted by enter time, then deposition time
   std::vector<double> enter_time_;    // per point

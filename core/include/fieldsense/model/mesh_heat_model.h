@@ -25,6 +25,9 @@ struct MeshHeatModelOptions {
   double spot_noise = 0;             ///< K²/s extra at the spot, Gaussian in distance
   double spot_noise_radius = 0.003;  ///< m
   double absorbed_fraction = 0.8;    ///< share of the spot's power the model puts into the part (0: none)
+  /// Prior standard deviation of absorbed_fraction as a parameter the filter
+  /// estimates (0: known, not estimated).
+  double absorbed_fraction_std = 0;
   double spot_radius = 0.003;        ///< m, Gaussian radius of the model's heat input over surface points
   bool radiation = true;
   /// m, 0: every point in the state from t = 0. Otherwise the state holds the
@@ -56,6 +59,10 @@ class MeshHeatModel final : public HeatModel {
   /// −1 before the first step); `boundary_T`: every point's last estimate
   /// (empty without an active radius).
   Checkpoint checkpoint() const override { return {active_, epoch_, -1, boundary_T_}; }
+  /// model.heat_input_efficiency (the absorbed fraction), if its std > 0.
+  std::vector<ModelParameter> parameters() const override;
+  void set_parameters(const Eigen::VectorXd& theta) override;
+  double absorbed_fraction() const { return absorbed_; }
   void restore(const Checkpoint& c) override;
   /// Global ids of the points the state holds from the update at time t
   /// (ascending; every point without an active radius).
@@ -71,6 +78,7 @@ class MeshHeatModel final : public HeatModel {
   std::shared_ptr<const geometry::MeshPart> part_;
   geometry::ToolPath spot_;
   MeshHeatModelOptions options_;
+  double absorbed_ = 0;  // the absorbed fraction the steps use now
   // The state's sub-network (`net_` restricted to active_, links to points
   // outside as fixed couplings to their boundary_T_) for the active set.
   void build_state_network();

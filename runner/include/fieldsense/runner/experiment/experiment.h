@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "fieldsense/runner/experiment/run_statistics.h"
 #include "fieldsense/runner/experiment/scenario_config.h"
 #include "fieldsense/runner/process/ground_truth.h"
 
@@ -23,6 +24,7 @@ struct RunSummary {
   double mean_abs_err_ext = 0, mean_abs_err_int = 0, max_abs_err_ext = 0, max_abs_err_int = 0, mean_var = 0;
   std::string directory;
   double max_lateness = 0;  ///< s, with pacing: the largest wall-clock lag behind the paced schedule
+  RunConsistency consistency;  ///< after initialization (run_statistics.h)
   bool complete = true;     ///< false: stopped at RunControl::until (resumable)
 };
 

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "fieldsense/filter/filter.h"
+#include "fieldsense/filter/noise_adaptation.h"
 #include "fieldsense/geometry/am_part.h"
 #include "fieldsense/model/heat_model.h"
 #include "fieldsense/runner/process/voxel_simulator.h"
@@ -78,6 +79,7 @@ struct ScenarioConfig {
   std::string filter_kind = "sparse";  ///< sparse | dense
   std::string filter_prediction = "maxdet";  ///< maxdet | truncate (sets filter.prediction)
   filter::InformationFilterOptions filter;
+  filter::NoiseAdaptationOptions adaptation;  ///< model.adaptive*: the process noise's scale learned online
   process::ProcessOptions process;  ///< the ground-truth simulation (`fieldsense simulate`)
   RunConfig run;
   RobotConfig robot;

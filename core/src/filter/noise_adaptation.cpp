@@ -1,0 +1,99 @@
+#include "fieldsense/filter/noise_adaptation.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "fieldsense/error.h"
+
+namespace fieldsense::filter {
+
+void NoiseAdaptationOptions::validate() const {
+  const auto bad = [](const std::string& key, double v, const std::string& what) {
+    throw InputError("model." + key + " = " + std::to_string(v) + ": must be " + what);
+  };
+  if (!(forgetting > 0 && forgetting <= 1)) bad("adaptive_forgetting", forgetting, "in (0, 1]");
+  if (!(max_change > 1 && std::isfinite(max_change))) bad("adaptive_max_change", max_change, "finite and > 1");
+  if (!(min_scale > 0 && min_scale <= 1)) bad("adaptive_min_scale", min_scale, "in (0, 1]");
+  if (!(max_scale >= 1 && std::isfinite(max_scale))) bad("adaptive_max_scale", max_scale, "finite and ≥ 1");
+  if (!(initial_measurement >= 0 && std::isfinite(initial_measurement)))
+    bad("adaptive_measurement_variance", initial_measurement, "finite and ≥ 0 (K²)");
+}
+
+NoiseAdaptation::NoiseAdaptation(const NoiseAdaptationOptions& options, int components) : options_(options) {
+  options_.validate();
+  if (components < 1) throw InputError("NoiseAdaptation: " + std::to_string(components) + " noise components; at least 1");
+  log_scale_.assign(static_cast<size_t>(components), 0.0);
+  J_.assign(static_cast<size_t>(components), 0.0);
+  r_ = options_.initial_measurement;
+}
+
+Eigen::VectorXd NoiseAdaptation::noise(const Eigen::MatrixXd& W) const {
+  if (W.cols() != components())
+    throw InputError("NoiseAdaptation::noise: " + std::to_string(W.cols()) + " noise components, expected " + std::to_string(components()));
+  Eigen::VectorXd a(components());
+  for (int j = 0; j < components(); ++j) a[j] = scale(j);
+  return W * a;
+}
+
+void NoiseAdaptation::observe(const Innovation& in, const std::vector<int>& group) {
+  const Eigen::Index m = in.nu.size();
+  if (static_cast<Eigen::Index>(group.size()) != m)
+    throw InputError("NoiseAdaptation::observe: " + std::to_string(group.size()) + " groups for " + std::to_string(m) + " measurements");
+  ++captures_;
+  if (m == 0 || !options_.enabled) return;
+  for (int j = 0; j < components(); ++j) {
+    std::vector<int> idx;
+    for (Eigen::Index i = 0; i < m; ++i)
+      if (group[static_cast<size_t>(i)] == j) idx.push_back(static_cast<int>(i));
+    if (idx.empty()) continue;
+    const Eigen::MatrixXd D = in.D(idx, idx);
+    Eigen::MatrixXd S = D;
+    S.diagonal() += in.V(idx);
+    const Eigen::LLT<Eigen::MatrixXd> llt(S);
+    if (llt.info() != Eigen::Success) throw NumericalError("NoiseAdaptation: S is not positive definite");
+    const Eigen::VectorXd u = llt.solve(Eigen::VectorXd(in.nu(idx)));
+    const Eigen::MatrixXd SiD = llt.solve(D);
+    const double g = 0.5 * (u.dot(D * u) - SiD.trace());
+    const double I = 0.5 * SiD.cwiseProduct(SiD.transpose()).sum();  // ½ tr(S⁻¹D S⁻¹D)
+    if (!(I > 0) || !std::isfinite(g)) continue;
+    double& J = J_[static_cast<size_t>(j)];
+    J = options_.forgetting * J + I;
+    const double limit = std::log(options_.max_change);
+    double& ls = log_scale_[static_cast<size_t>(j)];
+    ls = std::clamp(ls + std::clamp(g / J, -limit, limit), std::log(options_.min_scale), std::log(options_.max_scale));
+  }
+}
+
+void NoiseAdaptation::observe_update(const Innovation& in, const Eigen::VectorXd& residual_after) {
+  const Eigen::Index m = in.nu.size();
+  if (m == 0 || !options_.enabled || !options_.measurement) return;
+  if (residual_after.size() != m)
+    throw InputError("NoiseAdaptation::observe_update: " + std::to_string(residual_after.size()) + " residuals for " +
+                     std::to_string(m) + " measurements");
+  const double r_k = residual_after.dot(in.nu) / static_cast<double>(m) - (in.V.mean() - r_);
+  if (!std::isfinite(r_k)) return;
+  const double w = options_.forgetting * r_weight_;
+  r_weight_ = w + static_cast<double>(m);
+  r_ = std::max(0.0, (w * r_ + static_cast<double>(m) * r_k) / r_weight_);
+}
+
+Eigen::VectorXd NoiseAdaptation::state() const {
+  const int K = components();
+  Eigen::VectorXd s(2 * K + 3);
+  for (int j = 0; j < K; ++j) s[j] = log_scale_[static_cast<size_t>(j)], s[K + j] = J_[static_cast<size_t>(j)];
+  s[2 * K] = r_, s[2 * K + 1] = r_weight_, s[2 * K + 2] = static_cast<double>(captures_);
+  return s;
+}
+
+void NoiseAdaptation::restore(const Eigen::VectorXd& s) {
+  const int K = components();
+  if (s.size() != 2 * K + 3 || !s.allFinite() || s[2 * K] < 0 || s[2 * K + 1] < 0 || s[2 * K + 2] < 0)
+    throw InputError("NoiseAdaptation::restore: the state (" + std::to_string(s.size()) + " entries) does not fit " + std::to_string(K) +
+                     " noise components");
+  for (int j = 0; j < K; ++j) log_scale_[static_cast<size_t>(j)] = s[j], J_[static_cast<size_t>(j)] = s[K + j];
+  r_ = s[2 * K], r_weight_ = s[2 * K + 1], captures_ = static_cast<long>(s[2 * K + 2]);
+}
+
+}  // namespace fieldsense::filter
