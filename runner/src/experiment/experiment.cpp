@@ -153,7 +153,8 @@ geometry::TriangleMesh box_mesh(const Eigen::AlignedBox3d& b) { return geometry:
 }  // namespace
 
 std::string ground_truth_cache_file(const ScenarioConfig& config) {
-  return (fs::path(config.ground_truth.cache_dir) / ("truth-" + hex_hash(ground_truth_yaml(config)) + ".h5")).string();
+  const std::string key = "truth model " + std::to_string(process::kTruthModelVersion) + "\n" + ground_truth_yaml(config);
+  return (fs::path(config.ground_truth.cache_dir) / ("truth-" + hex_hash(key) + ".h5")).string();
 }
 
 std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const ScenarioConfig& config, std::ostream& log, bool quiet) {

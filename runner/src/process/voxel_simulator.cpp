@@ -386,8 +386,14 @@ struct VoxelSimulator::Impl {
       if (s.depositing() && t >= s.t_start && t <= s.t_end) {
         power = s.power;
         ps = sc.source_path.position(t);
+        // The ellipsoid's front axis: the travel direction in the surface's
+        // tangent plane (a path climbing a slope moves the source along the
+        // surface; its lateral extent must not depend on the slope).
+        const Eigen::Vector3d& nrm0 = sc.source_normal;
         const Eigen::Vector3d dir = s.p_end - s.p_start;
-        if (dir.norm() > 0) u = dir.normalized();
+        const Eigen::Vector3d tangent = dir - dir.dot(nrm0) * nrm0;
+        if (tangent.norm() > 1e-12 * std::max(1e-300, dir.norm())) u = tangent.normalized();
+        else u = nrm0.unitOrthogonal();  // straight down the normal: any tangent
       }
     }
     const Eigen::Vector3d nrm = sc.source_normal;

@@ -104,6 +104,26 @@ TEST(VoxelSimulator, MovingSourceMatchesRosenthal) {
   EXPECT_LT(worst, 0.05);
 }
 
+// Reference: the source's own normalization, η P over the time it is on.
+// A path that dives into the block at 63° moves the source along the
+// surface's normal as much as along its tangent: the ellipsoid's axes must
+// still be the tangent travel direction and the across direction (unit), or
+// its lateral extent grows as 1/cos of the slope (2.2× the energy here).
+TEST(VoxelSimulator, SourceOnASteepPathDeliversItsPower) {
+  ProcessOptions o = constant_properties();
+  o.material.convection = 0;
+  o.material.emissivity = 0;
+  o.output_interval = 0.6;
+  o.birth_interval = 0.1;
+  const double P = 400, v = 0.005;
+  const Eigen::Vector3d from(-0.005, 0, -0.004), to(0.005, 0, -0.024);
+  const double on = (to - from).norm() / v;
+  VoxelSimulator sim(box_scenario({-0.02, -0.02, -0.04}, {0.02, 0.02, 0}, 0.002, on, P, from, to, v), o);
+  const ProcessSummary s = sim.run([](const ProcessFrame&) {});
+  std::cout << "steep path: " << s.energy_in << " J in over " << on << " s, η P t = " << o.source.efficiency * P * on << " J\n";
+  EXPECT_NEAR(s.energy_in / (o.source.efficiency * P * on), 1.0, 0.02);
+}
+
 geometry::AmPart small_part() {
   geometry::AmPartOptions p;
   p.outer_length = 0.030;

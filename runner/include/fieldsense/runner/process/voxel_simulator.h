@@ -42,6 +42,12 @@ struct ProcessMaterial {
   void validate() const;
 };
 
+/// The simulator's physics, as a number in the ground-truth cache's key: a
+/// change of what it computes for the same inputs bumps it, so that cached
+/// tables made by an earlier version are simulated again (2: the source's
+/// axes follow the path's tangent on slopes).
+inline constexpr int kTruthModelVersion = 2;
+
 /// Goldak double ellipsoid: q = 6√3 f η P / (a b c π√π) exp(−3ξ²/a² − 3η²/b² − 3ζ²/c²),
 /// (a, f) = (a_front, f_front) ahead of the source (ξ ≥ 0), (a_rear, f_rear)
 /// behind, only below the surface point (ζ ≤ 0): integrates to η P.
@@ -51,7 +57,8 @@ struct GoldakSource {
   double b = 0.002;          ///< m, half-width (bead width / 2)
   double c = 0.0015;         ///< m, depth (one layer)
   double f_front = 0.6, f_rear = 1.4;
-  /// W/m³ at offset d from the source point, travel direction u, surface normal n.
+  /// W/m³ at offset d from the source point; u the unit travel direction in
+  /// the surface's tangent plane (⊥ n), n the unit surface normal.
   double density(const Eigen::Vector3d& d, const Eigen::Vector3d& u, const Eigen::Vector3d& n, double power) const;
   void validate() const;
 };
