@@ -45,7 +45,7 @@ fieldsense_add_test(core_geometry_test
   LIBS fieldsense::core)
 
 fieldsense_add_test(core_filter_test
-  SOURCES core/filter/filter_test.cpp core/filter/parameter_filter_test.cpp
+  SOURCES core/filter/filter_test.cpp core/filter/parameter_filter_test.cpp core/filter/noise_adaptation_test.cpp
   LIBS fieldsense::core SuiteSparse::CHOLMOD)
 # White-box tests of core/src details (the CHOLMOD wrapper).
 target_include_directories(core_filter_test PRIVATE ${PROJECT_SOURCE_DIR}/core/src)

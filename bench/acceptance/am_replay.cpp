@@ -8,6 +8,9 @@
 #include <random>
 
 #include "fieldsense/error.h"
+#include "fieldsense/estimator.h"
+#include "fieldsense/filter/innovation.h"
+#include "fieldsense/filter/noise_adaptation.h"
 
 namespace fieldsense::acceptance {
 namespace {
@@ -48,6 +51,8 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
   Eigen::VectorXd nominal(0), truth(0);  // the model's own trajectory (linearization point), the truth
   AmReplayResult r;
   double t = 0;
+  filter::NoiseAdaptation adaptation(filter::NoiseAdaptationOptions{}, 2);
+  Eigen::MatrixXd noise_since = Eigen::MatrixXd::Zero(part->points.size(), 2);
   for (int k = 1; k <= total_steps; ++k) {
     model::ModelStep s = model.step(t, t + dt, nominal);
     t += dt;
@@ -87,16 +92,24 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
     const Eigen::VectorXd u = s.M * s.mean - nominal;
     nominal = s.mean;
     Eigen::VectorXd w(n);
-    for (int i = 0; i < n; ++i) w[i] = std::sqrt(s.W[i]) * normal(rng);
+    for (int i = 0; i < n; ++i) {
+      const double var = o.adaptive ? o.true_white * s.W_components(i, 0) + o.true_torch * s.W_components(i, 1) : s.W[i];
+      w[i] = std::sqrt(var) * normal(rng);
+    }
     truth = lu.solve(Eigen::VectorXd(truth + u + w)).eval();
+    // The filters' noise: the model's, or the same learned sequence for both.
+    const Eigen::VectorXd W = o.adaptive ? step_noise(s, &adaptation) : s.W;
+    if (o.adaptive)
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < 2; ++j) noise_since(model.active()[static_cast<size_t>(i)], j) += adaptation.scale(j) * s.W_components(i, j);
     const auto t2 = Clock::now();
-    sparse.predict(s.M, s.W, lu.solve(Eigen::VectorXd(sparse.mean() + u)).eval());
+    sparse.predict(s.M, W, lu.solve(Eigen::VectorXd(sparse.mean() + u)).eval());
     const double tsp = since(t2);
     r.sparse_predict_seconds += tsp;
     r.sparse_seconds += ts + tsp;
     if (o.run_dense) {
       const auto t3 = Clock::now();
-      dense.predict(s.M, s.W, lu.solve(Eigen::VectorXd(dense.mean() + u)).eval());
+      dense.predict(s.M, W, lu.solve(Eigen::VectorXd(dense.mean() + u)).eval());
       td += since(t3);
     }
     r.max_n = std::max(r.max_n, n);
@@ -132,9 +145,20 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
       }
       SpMat C(static_cast<Eigen::Index>(c.size()), n);
       C.setFromTriplets(c.begin(), c.end());
-      const Eigen::VectorXd V = Eigen::VectorXd::Constant(C.rows(), o.noise_std * o.noise_std);
+      const Eigen::VectorXd V = Eigen::VectorXd::Constant(C.rows(), o.noise_std * o.noise_std + (o.adaptive ? adaptation.measurement_variance() : 0.0));
       Eigen::VectorXd z = C * truth;
       for (Eigen::Index i = 0; i < z.size(); ++i) z[i] += o.noise_std * normal(rng);
+      // The adaptation learns from the reference filter's innovation.
+      filter::Innovation innov;
+      const filter::Filter& reference = o.run_dense ? static_cast<const filter::Filter&>(dense) : sparse;
+      if (o.adaptive && C.rows() > 0) {
+        innov = filter::innovation(reference, C, V, z);
+        std::vector<int> group(static_cast<size_t>(C.rows()));
+        for (int k2 = 0; k2 < C.outerSize(); ++k2)
+          for (SpMat::InnerIterator it(C, k2); it; ++it) noise_since.row(ids[static_cast<size_t>(k2)]).maxCoeff(&group[static_cast<size_t>(it.row())]);
+        adaptation.observe(innov, group);
+        noise_since.setZero();
+      }
       const auto t4 = Clock::now();
       sparse.update(C, V, z);
       const double tsu = since(t4);
@@ -174,6 +198,7 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
         r.nees_in_band_dense += rec.nees_dense >= rec.nees_lo && rec.nees_dense <= rec.nees_hi;
       }
       r.nees_in_band_sparse += rec.nees_sparse >= rec.nees_lo && rec.nees_sparse <= rec.nees_hi;
+      if (o.adaptive && innov.dof() > 0) adaptation.observe_update(innov, z - C * reference.mean());
       r.cycles.push_back(rec);
     }
     r.dense_seconds += td;
@@ -181,6 +206,7 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
   r.steps = total_steps;
   r.simulated_seconds = t;
   r.sparse_summary = sparse.summary();
+  r.learned_white = adaptation.scale(0), r.learned_torch = adaptation.scale(1);
   return r;
 }
 

@@ -25,6 +25,12 @@ struct AmReplayOptions {
   double noise_std = 3.0;         ///< K, measurement noise
   unsigned seed = 1;
   bool run_dense = true;          ///< false: sparse only (speed at sizes the dense filter cannot reach)
+  /// With adaptation: the truth's process noise scales (white, torch) differ
+  /// from the model's W; the filters' noise is learned from the reference
+  /// filter's innovations (filter::NoiseAdaptation), and both filters get
+  /// the same noise sequence and the same measurement variance.
+  bool adaptive = false;
+  double true_white = 1, true_torch = 1;
 };
 
 /// One capture: after its update, sparse against dense.
@@ -46,6 +52,7 @@ struct AmReplayResult {
   double worst_mean_rel = 0, worst_max_rel = 0, worst_min_ratio = 1, worst_mean_err = 0;
   int nees_in_band_sparse = 0, nees_in_band_dense = 0;
   filter::InformationFilterSummary sparse_summary;  ///< at the end
+  double learned_white = 1, learned_torch = 1;     ///< the adaptation's scales at the end
 };
 
 AmReplayResult run_am_replay(const AmReplayOptions& options);

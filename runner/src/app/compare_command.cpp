@@ -137,11 +137,19 @@ double field(const nlohmann::json& summary, const char* key) {
   return a.contains(key) && a[key].is_number() ? a[key].get<double>() : NAN;
 }
 
+// mean ± std over the seeds (the mean alone for one seed).
 std::string pm(const Stat& s, int digits = 2) {
-  if (s.n == 0) return "–";
+  if (s.n == 0 || !std::isfinite(s.mean)) return "–";
   char b[64];
-  std::snprintf(b, sizeof b, "%.*f ± %.*f", digits, s.mean, digits, s.std);
+  if (s.n == 1) std::snprintf(b, sizeof b, "%.*f", digits, s.mean);
+  else std::snprintf(b, sizeof b, "%.*f ± %.*f", digits, s.mean, digits, s.std);
   return b;
+}
+
+double consistency(const nlohmann::json& summary, const char* key) {
+  if (!summary.contains("consistency")) return NAN;
+  const auto& c = summary["consistency"];
+  return c.contains(key) && c[key].is_number() ? c[key].get<double>() : NAN;
 }
 
 }  // namespace
@@ -271,33 +279,37 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       // compare.csv: one row per run.
       {
         std::ofstream csv(dir / "compare.csv");
-        csv << "policy,seed,status,mean_abs_err_ext_K,mean_abs_err_int_K,max_abs_err_ext_K,max_abs_err_int_K,mean_var_K2,captures,wall_s,"
-               "real_time_factor,run_dir\n";
+        csv << "policy,seed,status,mean_abs_err_ext_K,mean_abs_err_int_K,max_abs_err_ext_K,max_abs_err_int_K,mean_var_K2,"
+               "nees_per_dof,nees_per_dof_median,nis_per_dof,captures,wall_s,real_time_factor,run_dir\n";
         for (const auto& j : jobs) {
           const auto num = [&](const char* k) {
             return j.summary.contains(k) && j.summary[k].is_number() ? j.summary[k].get<double>() : NAN;
           };
           csv << j.policy << "," << j.seed << "," << (j.status == 0 ? "ok" : "failed") << "," << field(j.summary, "mean_abs_err_ext_K")
               << "," << field(j.summary, "mean_abs_err_int_K") << "," << field(j.summary, "max_abs_err_ext_K") << ","
-              << field(j.summary, "max_abs_err_int_K") << "," << field(j.summary, "mean_var_K2") << "," << num("captures") << ","
+              << field(j.summary, "max_abs_err_int_K") << "," << field(j.summary, "mean_var_K2") << ","
+              << consistency(j.summary, "nees_per_dof") << "," << consistency(j.summary, "nees_per_dof_median") << ","
+              << consistency(j.summary, "nis_per_dof") << "," << num("captures") << ","
               << num("wall_s") << "," << num("real_time_factor") << "," << j.dir.filename().string() << "\n";
         }
       }
       // compare.md and the plot's data: mean ± std over seeds per policy.
       struct PolicyStats {
-        Stat ext, in, var, captures;
+        Stat ext, in, var, captures, nees, nis;
       };
       std::map<std::string, PolicyStats> st;
       for (const auto& p : policies) {
-        std::vector<double> e, i, v, c;
+        std::vector<double> e, i, v, c, ne, ni;
         for (const auto& j : jobs)
           if (j.policy == p && j.status == 0) {
             e.push_back(field(j.summary, "mean_abs_err_ext_K"));
             i.push_back(field(j.summary, "mean_abs_err_int_K"));
             v.push_back(field(j.summary, "mean_var_K2"));
             c.push_back(j.summary.value("captures", NAN));
+            ne.push_back(consistency(j.summary, "nees_per_dof"));
+            ni.push_back(consistency(j.summary, "nis_per_dof"));
           }
-        st[p] = {stat(e), stat(i), stat(v), stat(c)};
+        st[p] = {stat(e), stat(i), stat(v), stat(c), stat(ne), stat(ni)};
       }
       std::ostringstream md;
       md << "# Policy comparison: " << config.name << "\n\n"
@@ -307,15 +319,16 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       md << "`: every run on the same ground truth; seeds 1.." << a->seeds
          << " seed the camera noise and the random policy. Time averages after the initialization period (the first "
          << config.model.active_layers << " layers), mean ± standard deviation over the seeds.\n\n"
-         << "| policy | runs | mean abs error, exterior (K) | mean abs error, interior (K) | mean variance (K²) | captures |\n"
-         << "|---|---|---|---|---|---|\n";
+         << "| policy | runs | mean abs error, exterior (K) | mean abs error, interior (K) | mean variance (K²) | NEES/dof | NIS/dof | captures |\n"
+         << "|---|---|---|---|---|---|---|---|\n";
       for (const auto& p : policies) {
         const PolicyStats& s = st[p];
-        md << "| " << p << " | " << s.ext.n << " | " << pm(s.ext) << " | " << pm(s.in) << " | " << pm(s.var, 1) << " | " << pm(s.captures, 1)
-           << " |\n";
+        md << "| " << p << " | " << s.ext.n << " | " << pm(s.ext) << " | " << pm(s.in) << " | " << pm(s.var, 1) << " | " << pm(s.nees) << " | "
+           << pm(s.nis) << " | " << pm(s.captures, 1) << " |\n";
       }
-      // The goal of issue 9: the information policies against the paper's
-      // max_uncertainty (≥ 20%) and against fixed (≥ 50%).
+      md << "\nNEES/dof against the truth and NIS/dof at the captures are 1 for a consistent belief (`docs/outputs.md`).\n";
+      // The information policies against the paper's max_uncertainty and
+      // against the fixed camera.
       const auto reduction = [&](const std::string& p, const std::string& base, bool ext) -> double {
         if (!st.count(p) || !st.count(base)) return NAN;
         const double x = ext ? st[p].ext.mean : st[p].in.mean, b = ext ? st[base].ext.mean : st[base].in.mean;
@@ -325,19 +338,17 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       std::ostringstream red;
       for (const std::string p : {"max_information", "information_rate"}) {
         if (!st.count(p)) continue;
-        for (const auto& [base, goal] : std::vector<std::pair<std::string, double>>{{"max_uncertainty", 20}, {"fixed", 50}}) {
+        for (const std::string base : {"max_uncertainty", "fixed"}) {
           if (!st.count(base)) continue;
           any = true;
           const double re = reduction(p, base, true), ri = reduction(p, base, false);
           char b[300];
-          std::snprintf(b, sizeof b, "| %s | %s | %.1f%% | %.1f%% | ≥ %.0f%% | %s |\n", p.c_str(), base.c_str(), re, ri, goal,
-                        (re >= goal && ri >= goal) ? "**met**" : "not met");
+          std::snprintf(b, sizeof b, "| %s | %s | %.1f%% | %.1f%% |\n", p.c_str(), base.c_str(), re, ri);
           red << b;
         }
       }
       if (any)
-        md << "\n## Reduction of the mean error (issue 9's goal)\n\n| policy | against | exterior | interior | goal | |\n|---|---|---|---|---|---|\n"
-           << red.str();
+        md << "\n## Reduction of the mean error\n\n| policy | against | exterior | interior |\n|---|---|---|---|\n" << red.str();
       int failed = 0;
       for (const auto& j : jobs) failed += j.status == 0 ? 0 : 1;
       if (failed) {

@@ -35,5 +35,39 @@ TEST(AmScenario, SparseFilterMatchesTheExactFilter) {
   EXPECT_GE(r.nees_in_band_dense, 45);
 }
 
+// The same bars with the noise learned online: the truth moves with 3× the
+// model's white noise and a quarter of its torch noise; the adaptation,
+// driven by the exact filter's innovations, gives both filters the same
+// noise sequence (issue 11: the sparse filter's accuracy holds with
+// adaptation on).
+TEST(AmScenario, SparseFilterMatchesTheExactFilterWithAdaptiveNoise) {
+  AmReplayOptions o;
+  o.part.outer_length = 0.030;
+  o.part.outer_width = 0.020;
+  o.part.beads_per_layer = 1;
+  o.part.layers = 10;
+  o.capture_interval = 1.5;
+  o.cycles = 50;
+  o.view_radius = 0.01;
+  o.adaptive = true;
+  o.true_white = 3, o.true_torch = 0.25;
+  const AmReplayResult r = run_am_replay(o);
+  ASSERT_EQ(r.cycles.size(), 50u);
+  std::cout << "adaptive: learned white × " << r.learned_white << " (3), torch × " << r.learned_torch << " (0.25); worst: mean |σs/σe − 1| = "
+            << r.worst_mean_rel << ", max = " << r.worst_max_rel << ", min σs/σe = " << r.worst_min_ratio << ", mean |Δx̂|/σe = " << r.worst_mean_err
+            << "; NEES in band: sparse " << r.nees_in_band_sparse << ", dense " << r.nees_in_band_dense << " of 50\n";
+  EXPECT_LE(r.worst_mean_rel, 0.01);
+  EXPECT_LE(r.worst_max_rel, 0.05);
+  EXPECT_GE(r.worst_min_ratio, 0.98);
+  EXPECT_LE(r.worst_mean_err, 0.05);
+  // Both filters equally consistent; fewer captures in the band than with
+  // the right noise from the start (the first ones are learned from).
+  EXPECT_NEAR(r.nees_in_band_sparse, r.nees_in_band_dense, 2);
+  EXPECT_GE(r.nees_in_band_dense, 30);
+  // The learning moved toward the truth's scales.
+  EXPECT_GT(r.learned_white, 1.5);
+  EXPECT_LT(r.learned_torch, 0.7);
+}
+
 }  // namespace
 }  // namespace fieldsense::acceptance

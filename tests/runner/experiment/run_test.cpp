@@ -81,6 +81,29 @@ void SmallRun::writes_the_run_directory() {
   EXPECT_EQ(j["captures"].get<long>(), summary_->captures);
   EXPECT_GT(j["real_time_factor"].get<double>(), 0);
   EXPECT_TRUE(j["after_initialization"]["mean_abs_err_ext_K"].is_number());
+  // Consistency with the shipped settings (adaptive noise, estimated
+  // parameters), against the truth and against its own captures: the
+  // issue's band for the time average, and the error bar it asks for.
+  const auto& c = j["consistency"];
+  std::cout << "small.yaml: NEES/dof " << c["nees_per_dof"] << " (median " << c["nees_per_dof_median"] << "), NIS/dof " << c["nis_per_dof"]
+            << ", mean abs error " << j["after_initialization"]["mean_abs_err_ext_K"] << " K exterior\n";
+  EXPECT_GE(c["nees_per_dof"].get<double>(), 0.5);
+  EXPECT_LE(c["nees_per_dof"].get<double>(), 2.0);
+  EXPECT_GE(c["nis_per_dof"].get<double>(), 0.5);
+  EXPECT_LE(c["nis_per_dof"].get<double>(), 2.0);
+  EXPECT_LE(j["after_initialization"]["mean_abs_err_ext_K"].get<double>(), 70.0);
+  EXPECT_EQ(c["warning"].get<std::string>(), "");
+  ASSERT_TRUE(j["error_budget"].is_array());
+  double share = 0;
+  for (const auto& b : j["error_budget"]) share += b["share"].get<double>();
+  EXPECT_NEAR(share, 1.0, 1e-9);
+  ASSERT_EQ(j["parameters"].size(), 2u);  // the deposition temperature and the heat input's efficiency
+  EXPECT_LT(j["parameters"][0]["std"].get<double>(), j["parameters"][0]["prior_std"].get<double>());
+  std::ifstream md(run / "report.md");
+  const std::string report((std::istreambuf_iterator<char>(md)), {});
+  for (const char* section : {"## Consistency", "## Error budget", "## Estimated model parameters"})
+    EXPECT_NE(report.find(section), std::string::npos) << section;
+  EXPECT_EQ(report.find("\"max_information\""), std::string::npos);  // no quoted JSON strings
 }
 
 void SmallRun::metrics_columns_time_dimension_and_errors() {
