@@ -44,6 +44,7 @@ model:
   adaptive_max_change: 2.0
   adaptive_measurement: true
   adaptive_measurement_variance: 0.0  # K²
+  robust_dof: 5.0              # per-measurement variances by variational Bayes (0: off)
   cvode:
     relative_tolerance: 0.0001
     absolute_tolerance: 0.01   # K

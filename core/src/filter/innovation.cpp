@@ -44,6 +44,23 @@ Innovation innovation(const Filter& belief, const Eigen::SparseMatrix<double>& C
   return in;
 }
 
+Eigen::VectorXd robust_measurement_variances(const Innovation& in, double dof, int iterations) {
+  if (!(dof > 0)) throw InputError("robust_measurement_variances: dof = " + std::to_string(dof) + " must be > 0");
+  const Eigen::Index m = in.nu.size();
+  Eigen::VectorXd V = in.V;
+  for (int it = 0; it < iterations && m > 0; ++it) {
+    Eigen::MatrixXd S = in.D;
+    S.diagonal() += V;
+    const Eigen::LLT<Eigen::MatrixXd> llt(S);
+    if (llt.info() != Eigen::Success) throw NumericalError("robust_measurement_variances: S is not positive definite");
+    const Eigen::MatrixXd G = llt.solve(in.D).transpose();  // D S⁻¹ (S, D symmetric)
+    const Eigen::VectorXd e = in.nu - G * in.nu;
+    const Eigen::VectorXd p = (in.D - G * in.D).diagonal();
+    V = (dof * in.V.array() + e.array().square() + p.array().max(0.0)) / (dof + 1);
+  }
+  return V;
+}
+
 std::pair<double, double> chi_squared_band(int dof, double p) {
   if (!(p > 0 && p < 1)) throw InputError("chi_squared_band: p = " + std::to_string(p) + " must be in (0, 1)");
   return {chi_squared_quantile(dof, 0.5 * (1 - p)), chi_squared_quantile(dof, 0.5 * (1 + p))};

@@ -17,6 +17,7 @@ void NoiseAdaptationOptions::validate() const {
   if (!(max_change > 1 && std::isfinite(max_change))) bad("adaptive_max_change", max_change, "finite and > 1");
   if (!(min_scale > 0 && min_scale <= 1)) bad("adaptive_min_scale", min_scale, "in (0, 1]");
   if (!(max_scale >= 1 && std::isfinite(max_scale))) bad("adaptive_max_scale", max_scale, "finite and ≥ 1");
+  if (!(robust_dof >= 0 && std::isfinite(robust_dof))) bad("robust_dof", robust_dof, "finite and ≥ 0 (0: off)");
   if (!(initial_measurement >= 0 && std::isfinite(initial_measurement)))
     bad("adaptive_measurement_variance", initial_measurement, "finite and ≥ 0 (K²)");
 }
@@ -55,8 +56,8 @@ void NoiseAdaptation::observe(const Innovation& in, const std::vector<int>& grou
     if (llt.info() != Eigen::Success) throw NumericalError("NoiseAdaptation: S is not positive definite");
     const Eigen::VectorXd u = llt.solve(Eigen::VectorXd(in.nu(idx)));
     const Eigen::MatrixXd SiD = llt.solve(D);
-    const double g = 0.5 * (u.dot(D * u) - SiD.trace());
     const double I = 0.5 * SiD.cwiseProduct(SiD.transpose()).sum();  // ½ tr(S⁻¹D S⁻¹D)
+    const double g = 0.5 * (u.dot(D * u) - SiD.trace());
     if (!(I > 0) || !std::isfinite(g)) continue;
     double& J = J_[static_cast<size_t>(j)];
     J = options_.forgetting * J + I;

@@ -751,29 +751,27 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
         if (std::isfinite(Tm[r])) s1 += meas.z[r] - Tm[r], s2 += std::pow(meas.z[r] - Tm[r], 2), ++cnt;
       if (cnt) meas_err_mean = s1 / cnt, meas_err_rms = std::sqrt(s2 / cnt);
     }
+    // The innovation with the nominal variances gives the NIS; with
+    // model.robust_dof the update and the noise scales use per-measurement
+    // variances (a pixel far off what the belief and the sensor expect gets
+    // a larger one).
     filter::Innovation innov;
+    Eigen::VectorXd V_used = V;
     if (!meas.indices.empty()) {
       innov = filter::innovation(*belief, C, V, meas.z);
+      filter::Innovation robust = innov;
+      if (config.adaptation.robust_dof > 0) robust.V = V_used = filter::robust_measurement_variances(innov, config.adaptation.robust_dof);
       std::vector<int> group(meas.indices.size(), 0);
       for (size_t r = 0; r < meas.indices.size(); ++r) noise_since.row(ids2[static_cast<size_t>(meas.indices[r])]).maxCoeff(&group[r]);
-      adaptation.observe(innov, group);
+      adaptation.observe(robust, group);
       noise_since.setZero();
     }
-    belief->update(C, V, meas.z);
+    belief->update(C, V_used, meas.z);
     if (!meas.indices.empty()) {
       last_capture = t;
       for (int k : meas.indices) last_measured[static_cast<size_t>(ids2[static_cast<size_t>(k)])] = t;
     }
     if (innov.dof()) adaptation.observe_update(innov, meas.z - C * belief->mean());
-    if (std::getenv("FS_DEBUG_CAPTURES") && innov.dof()) {  // DEBUG
-      const Eigen::VectorXd Tm = truth->temperatures(Pv(meas.indices, Eigen::all), t);
-      for (size_t r = 0; r < meas.indices.size(); ++r) {
-        const int k = meas.indices[r];
-        std::fprintf(stderr, "CAP %.2f id %d z %.4f prior %.1f z %.1f truth %.1f post %.1f sd %.1f\n", t, ids2[static_cast<size_t>(k)], Pv(k, 2),
-                     meas.z[static_cast<Eigen::Index>(r)] - innov.nu[static_cast<Eigen::Index>(r)], meas.z[static_cast<Eigen::Index>(r)],
-                     Tm[static_cast<Eigen::Index>(r)], belief->mean()[k], std::sqrt(innov.D(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(r))));
-      }
-    }
     ++captures;
     log_row(t, true, true);
     // views.csv

@@ -96,6 +96,7 @@ void visit_estimator(V& v, C& c) {
   v.field("adaptive_max_change", c.adaptation.max_change, 1.0, 1e3, true);
   v.field("adaptive_measurement", c.adaptation.measurement);
   v.field("adaptive_measurement_variance", c.adaptation.initial_measurement, 0.0, 1e8);
+  v.field("robust_dof", c.adaptation.robust_dof, 0.0, 1e6);
   v.field("active_radius", c.mesh.active_radius, 0.0, 10.0);
   v.field("active_hold", c.mesh.active_hold, 0.0, 1e6);
   v.field("active_update", c.mesh.active_update, 0.0, 1e6, true);

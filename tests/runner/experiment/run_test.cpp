@@ -416,14 +416,22 @@ TEST(Run, BunnyMeshPartEndToEnd) {
   const int n = static_cast<int>(m.at(0, "n_active"));
   EXPECT_GT(n, 200);
   for (size_t r = 0; r < m.rows.size(); ++r) EXPECT_EQ(static_cast<int>(m.at(r, "n_active")), n) << r;
-  // Errors finite everywhere; each capture's update lowers the exterior
-  // error (the row before is the prediction to the same time).
+  // Errors finite everywhere. A capture pulls the points it measures
+  // towards the camera's values: the exterior error after it (the row
+  // before is the prediction to the same time) is no worse than before by
+  // more than the measurements' own error, which for a prior already
+  // within a kelvin or two of the truth can be larger than the prior's.
+  const Csv v = read_csv(dir / "views.csv");
   int captures = 0;
   for (size_t r = 1; r < m.rows.size(); ++r) {
     EXPECT_TRUE(std::isfinite(m.at(r, "mean_abs_err_ext_K")) && std::isfinite(m.at(r, "mean_abs_err_int_K"))) << r;
     if (m.at(r, "measured") == 1) {
+      ASSERT_LT(static_cast<size_t>(captures), v.rows.size());
+      const double measurement_rms = v.at(static_cast<size_t>(captures), "measurement_error_rms_K");
       ++captures;
-      EXPECT_LT(m.at(r, "mean_abs_err_ext_K"), m.at(r - 1, "mean_abs_err_ext_K")) << "capture at row " << r;
+      EXPECT_LT(measurement_rms, 5.0) << "capture " << captures;
+      EXPECT_LE(m.at(r, "mean_abs_err_ext_K"), m.at(r - 1, "mean_abs_err_ext_K") + measurement_rms)
+          << "capture at row " << r;
     }
   }
   EXPECT_EQ(captures, s.captures);
@@ -442,14 +450,13 @@ TEST(Run, BunnyMeshPartEndToEnd) {
   const std::vector<double> tr = h5_doubles(dir / "belief.h5", "/truth");
   ASSERT_EQ(static_cast<long>(tr.size()), s.captures * n);
   long finite = 0;
-  for (double v : tr) finite += std::isfinite(v) ? 1 : 0;
+  for (double t : tr) finite += std::isfinite(t) ? 1 : 0;
   EXPECT_GT(static_cast<double>(finite), 0.95 * static_cast<double>(tr.size()));
   const nlohmann::json j = nlohmann::json::parse(std::ifstream(dir / "summary.json"));
   std::printf("bunny (coarse): %d points, %ld captures, mean abs error %.2f K ext / %.2f K int, max %.1f / %.1f K\n", n, s.captures,
               j["after_initialization"]["mean_abs_err_ext_K"].get<double>(), j["after_initialization"]["mean_abs_err_int_K"].get<double>(),
               j["after_initialization"]["max_abs_err_ext_K"].get<double>(), j["after_initialization"]["max_abs_err_int_K"].get<double>());
   EXPECT_LT(j["after_initialization"]["mean_abs_err_ext_K"].get<double>(), 30.0);
-  const Csv v = read_csv(dir / "views.csv");
   for (size_t r = 0; r < v.rows.size(); ++r) {
     EXPECT_GT(v.at(r, "points_measured"), 10) << r;
     EXPECT_EQ(v.at(r, "points_saturated"), 0) << r;  // the bunny's camera range covers it

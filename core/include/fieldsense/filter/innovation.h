@@ -31,6 +31,17 @@ struct Innovation {
 /// bad z or V, NumericalError when S is not positive definite.
 Innovation innovation(const Filter& belief, const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z);
 
+/// Per-measurement variances for one capture by variational Bayes
+/// (Särkkä & Nummenmaa, IEEE TAC 2009): each measurement's variance σᵢ² is
+/// inverse-gamma with `dof` degrees of freedom about its nominal value in.V,
+/// and the fixed point of x̂⁺(σ²) ↔ σ²(x̂⁺) is iterated in the measurement
+/// space (D = C P Cᵀ is all it needs): σᵢ² = (dof·Vᵢ + eᵢ² + pᵢ) / (dof + 1),
+/// e = z − C x̂⁺, p = diag(C P⁺ Cᵀ). A consistent measurement keeps about its
+/// nominal variance (E[e² + p] = V); one far from what the belief and the
+/// sensor expect (a pixel over a steep gradient at the torch) gets a larger
+/// one instead of dragging the state. dof → ∞ gives in.V.
+Eigen::VectorXd robust_measurement_variances(const Innovation& in, double dof, int iterations = 5);
+
 /// The two-sided band of NIS (or NEES) for `dof` degrees of freedom at
 /// probability `p` (e.g. 0.95): [χ²_{(1−p)/2}, χ²_{(1+p)/2}].
 std::pair<double, double> chi_squared_band(int dof, double p);

@@ -27,6 +27,10 @@ struct NoiseAdaptationOptions {
   double min_scale = 1e-3;        ///< bounds of each α, 0 < min ≤ 1 ≤ max
   double max_scale = 1e4;
   double initial_measurement = 0; ///< r at the start, K²
+  /// > 0: each capture's measurement variances by variational Bayes
+  /// (robust_measurement_variances) with this many degrees of freedom about
+  /// their nominal values; 0: the nominal values.
+  double robust_dof = 5;
   void validate() const;          ///< "model.adaptive_forgetting = 0: must be in (0, 1]"
 };
 
