@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/SparseLU>
 #include <iostream>
 #include <random>
@@ -139,6 +140,67 @@ TEST(NoiseAdaptation, OffLeavesTheNoiseAsConfigured) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("model.adaptive_forgetting = 0"), std::string::npos) << e.what();
   }
+}
+
+// The robust variances against independent references: (1) a scalar
+// capture's fixed point, found by bisection on
+// σ² = (ν_dof·v + e(σ²)² + p(σ²)) / (ν_dof + 1) with e = ν σ²/(d + σ²),
+// p = d σ²/(d + σ²); (2) consistent data keep their nominal variance on
+// average (one iteration: E[e² + p] = V exactly); (3) an outlier among
+// consistent measurements gets a variance of the order of its squared
+// residual, the others about theirs; (4) dof → ∞ gives the nominal V.
+TEST(RobustMeasurementVariances, MatchTheirFixedPointAndKeepConsistentDataNominal) {
+  {
+    const double d = 40, v = 4, nu = 30, dof = 5;
+    Innovation in;
+    in.nu = Eigen::VectorXd::Constant(1, nu);
+    in.D = Eigen::MatrixXd::Constant(1, 1, d);
+    in.V = Eigen::VectorXd::Constant(1, v);
+    const auto f = [&](double s2) {
+      const double e = nu * s2 / (d + s2), p = d * s2 / (d + s2);
+      return (dof * v + e * e + p) / (dof + 1) - s2;
+    };
+    double lo = v * dof / (dof + 1), hi = 1e6;
+    ASSERT_GT(f(lo), 0);
+    ASSERT_LT(f(hi), 0);
+    for (int i = 0; i < 200; ++i) (f(0.5 * (lo + hi)) > 0 ? lo : hi) = 0.5 * (lo + hi);
+    const double root = 0.5 * (lo + hi);
+    EXPECT_NEAR(robust_measurement_variances(in, dof, 500)[0] / root, 1.0, 1e-9) << root;
+    EXPECT_GT(root, 3 * v);  // 30 K against sqrt(44) ≈ 6.6 K expected
+  }
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g;
+  const int m = 40;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Random(m, m);
+  Innovation in;
+  in.D = A * A.transpose() / m * 30.0;
+  in.V = Eigen::VectorXd::LinSpaced(m, 2.0, 9.0);
+  Eigen::MatrixXd S = in.D;
+  S.diagonal() += in.V;
+  const Eigen::MatrixXd L = S.llt().matrixL();
+  Eigen::VectorXd sum = Eigen::VectorXd::Zero(m);
+  const int draws = 4000;
+  for (int k = 0; k < draws; ++k) {
+    Eigen::VectorXd w(m);
+    for (int i = 0; i < m; ++i) w[i] = g(rng);
+    in.nu = L * w;
+    sum += robust_measurement_variances(in, 5, 1);
+  }
+  const Eigen::ArrayXd ratio = (sum / draws).array() / in.V.array();
+  EXPECT_NEAR(ratio.mean(), 1.0, 0.02);
+  EXPECT_LT((ratio - 1).abs().maxCoeff(), 0.08);
+  // One outlier of 60 K at measurement 3 among consistent ones.
+  Eigen::VectorXd w(m);
+  for (int i = 0; i < m; ++i) w[i] = g(rng);
+  in.nu = L * w;
+  in.nu[3] += 60;
+  const Eigen::VectorXd r = robust_measurement_variances(in, 5);
+  EXPECT_GT(r[3], 20 * in.V[3]) << r[3];
+  Eigen::ArrayXd others = r.array() / in.V.array();
+  others[3] = 1;
+  EXPECT_LT(others.maxCoeff(), 4.0);
+  EXPECT_LT((robust_measurement_variances(in, 1e12) - in.V).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_THROW(robust_measurement_variances(in, 0), InputError);
 }
 
 // Points enter the chain over time with a prior at T_prior, their truth at
