@@ -1,4 +1,4 @@
-# The large-mesh experiment (issue 9): the Stanford bunny scaled to ≈ 0.15 m,
+# The large-mesh experiment: the Stanford bunny scaled to ≈ 0.15 m,
 # ≈ 9,500 control points (1,987 on the surface, 7,528 inside, 4.2 mm apart),
 # heated by a 400 W spot travelling over its back at 5 mm/s; ground truth
 # from the voxelized bunny (3 mm cells). Keys not given take their defaults

@@ -1,4 +1,4 @@
-# The largest experiment (issue 9): the bunny refined three times (Loop
+# The largest experiment: the bunny refined three times (Loop
 # subdivision, 117,570 vertices), ≈ 100,000 control points (11,532 on the
 # surface, 88,546 inside, 1.9 mm apart), the same spot as configs/bunny.yaml;
 # ground truth on 2 mm cells. Keys not given take their defaults

@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <filesystem>
 #include <ostream>
+#include <set>
 #include <sstream>
 
 #include <spdlog/logger.h>
@@ -13,6 +14,7 @@
 #include "app/log.h"
 #include "fieldsense/blas.h"
 #include "fieldsense/error.h"
+#include "fieldsense/runner/experiment/config_reader.h"
 #include "fieldsense/version.h"
 
 namespace fieldsense::runner {
@@ -43,6 +45,20 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   add_robot_command(app, ctx);
   add_run_command(app, ctx);
   add_compare_command(app, ctx);
+
+  // A first word that is not an option must be a command.
+  if (args.size() > 1 && !args[1].empty() && args[1][0] != '-') {
+    std::set<std::string> names;
+    for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) names.insert(sub->get_name());
+    if (!names.count(args[1])) {
+      const std::string near = closest_name(args[1], names);
+      std::string list;
+      for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+      err << "fieldsense: unknown command '" << args[1] << "'" << (near.empty() ? "" : " (did you mean '" + near + "'?)")
+          << "; the commands: " << list << "\nRun 'fieldsense --help' for the commands and options.\n";
+      return kExitUsage;
+    }
+  }
 
   std::vector<const char*> argv;
   argv.reserve(args.size());

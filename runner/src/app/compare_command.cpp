@@ -1,4 +1,4 @@
-// `fieldsense compare [CONFIG] --policies ... --seeds N` (issue 9): every
+// `fieldsense compare [CONFIG] --policies ... --seeds N`: every
 // policy × seed as its own `fieldsense run` on the same ground truth — child
 // processes, as many at once as there are cores (--jobs), each with its share
 // of the OpenMP threads — then compare.csv, compare.md and compare.png/.svg.

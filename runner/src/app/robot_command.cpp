@@ -1,10 +1,14 @@
 // `fieldsense robot fk|ik`: check a cell's poses against the controller
 // (Base frame, metres, rotation vectors as the UR controller reports them).
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include <ostream>
 
+#include <spdlog/logger.h>
+
 #include "commands.h"
+#include "fieldsense/runner/cli.h"
 #include "fieldsense/error.h"
 #include "fieldsense/runner/robot/ur_kinematics.h"
 
@@ -25,6 +29,9 @@ void add_robot_command(CLI::App& app, CommandContext& ctx) {
   fk->callback([&ctx, args] {
     ctx.action = [&ctx, args] {
       const robot::UrModel m = robot::UrModel::by_name(args->model);
+      for (size_t i = 0; i < args->q.size(); ++i)
+        if (!std::isfinite(args->q[i]))
+          throw InputError("robot fk: --q[" + std::to_string(i) + "] = " + std::to_string(args->q[i]) + ": expected a finite angle");
       robot::Joints q;
       std::copy(args->q.begin(), args->q.end(), q.begin());
       const Eigen::Isometry3d X = robot::forward_kinematics(m, q);
@@ -48,6 +55,12 @@ void add_robot_command(CLI::App& app, CommandContext& ctx) {
   ik->callback([&ctx, args] {
     ctx.action = [&ctx, args] {
       const robot::UrModel m = robot::UrModel::by_name(args->model);
+      for (size_t i = 0; i < args->pose.size(); ++i)
+        if (!std::isfinite(args->pose[i]))
+          throw InputError("robot ik: --pose[" + std::to_string(i) + "] = " + std::to_string(args->pose[i]) + ": expected a finite number");
+      for (size_t i = 0; i < args->near.size(); ++i)
+        if (!std::isfinite(args->near[i]))
+          throw InputError("robot ik: --near[" + std::to_string(i) + "] = " + std::to_string(args->near[i]) + ": expected a finite angle");
       Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
       X.translation() << args->pose[0], args->pose[1], args->pose[2];
       X.linear() = robot::from_rotation_vector(Eigen::Vector3d(args->pose[3], args->pose[4], args->pose[5]));
@@ -58,6 +71,27 @@ void add_robot_command(CLI::App& app, CommandContext& ctx) {
       nlohmann::json j;
       j["solutions"] = nlohmann::json::array();
       for (const auto& q : sols) j["solutions"].push_back(std::vector<double>(q.begin(), q.end()));
+      if (sols.empty()) {
+        // Why: the wrist centre (d6 behind the flange along its z) must be
+        // at least d4 from the base's z axis (the shoulder offset), and the
+        // shoulder-to-wrist distance within what the two links span.
+        const Eigen::Vector3d p5 = X.translation() - m.d6 * X.linear().col(2);
+        const double radial = p5.head<2>().norm();
+        const double span = std::abs(m.a2) + std::abs(m.a3) + m.d5;
+        const double dist = (p5 - Eigen::Vector3d(0, 0, m.d1)).norm();
+        char why[256];
+        if (radial < m.d4)
+          std::snprintf(why, sizeof why, "its wrist centre is %.3f m from the base's z axis, inside the shoulder offset d4 = %.3f m",
+                        radial, m.d4);
+        else if (dist > span)
+          std::snprintf(why, sizeof why, "its wrist centre is %.3f m from the shoulder, beyond the arm's %.3f m", dist, span);
+        else
+          std::snprintf(why, sizeof why, "the elbow cannot place the wrist there with this orientation");
+        j["reason"] = why;
+        ctx.out << j.dump() << "\n";
+        ctx.log->error("robot ik: no " + args->model + " joint solution for the pose: " + std::string(why));
+        return kExitError;
+      }
       ctx.out << j.dump() << "\n";
       return 0;
     };

@@ -43,10 +43,12 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
   run->add_option("-o,--output", args->out, "Run directory (default runs/<UTC time>-<name>)");
   run->add_flag("-q,--quiet", args->quiet, "No progress lines");
   run->add_option("--realtime", args->realtime,
-                  "Pace virtual time to the wall clock at this rate (1 = real time, for hardware in the loop; default: as fast as possible)")
+                  "Pace virtual time to the wall clock at RATE simulated s per wall s (alone: 1, real time, for hardware in the loop). "
+                  "Without it: as fast as possible")
       ->check(CLI::PositiveNumber)
       ->expected(0, 1)
-      ->default_str("1");
+      ->default_str("1")
+      ->option_text("[RATE]");
   run->add_option("--resume", args->resume,
                   "Continue the interrupted run in DIR from its last checkpoint, with its config.yaml (no CONFIG, --set or -o)");
   run->add_option("--until", args->until, "Stop at this virtual time (s) as if interrupted; the run directory stays resumable")

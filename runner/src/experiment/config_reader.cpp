@@ -1,5 +1,6 @@
 #include "fieldsense/runner/experiment/config_reader.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -23,12 +24,50 @@ std::string show(double v) {
 
 std::string scalar_text(const YAML::Node& n) { return n.IsScalar() ? n.Scalar() : "<not a scalar>"; }
 
+// Levenshtein distance (insertions, deletions, substitutions).
+size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diag = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
 }  // namespace
 
-ConfigReader::ConfigReader(YAML::Node root, std::string file) : file_(std::move(file)) {
+std::string closest_name(const std::string& name, const std::set<std::string>& candidates) {
+  std::string best;
+  size_t best_d = std::max<size_t>(2, name.size() / 3) + 1;
+  for (const auto& c : candidates) {
+    const size_t d = edit_distance(name, c);
+    if (d < best_d) best_d = d, best = c;
+  }
+  return best;
+}
+
+ConfigReader::ConfigReader(YAML::Node root, std::string file, std::map<std::string, std::string> overrides)
+    : file_(std::move(file)), overrides_(std::move(overrides)) {
   if (root && !root.IsNull() && !root.IsMap())
     throw InputError(where(file_, root) + ": the config must be a mapping of keys to values");
   stack_.push_back({root, "", {}});
+}
+
+std::string ConfigReader::origin(const std::string& full_path, const YAML::Node& n) const {
+  // The key itself, or a section the command line created (--set a.b=1 makes a).
+  for (const auto& [key, text] : overrides_)
+    if (key == full_path || key.rfind(full_path + ".", 0) == 0) return "--set '" + text + "'";
+  return where(file_, n);
+}
+
+std::string ConfigReader::at(const std::string& key, const YAML::Node& n) const {
+  return origin(path(key), n) + ": " + path(key);
 }
 
 std::string ConfigReader::path(const std::string& key) const {
@@ -52,11 +91,11 @@ void ConfigReader::field(const std::string& key, double& value, double lo, doubl
   try {
     v = n.as<double>();
   } catch (const YAML::Exception&) {
-    throw InputError(where(file_, n) + ": " + path(key) + " = '" + scalar_text(n) + "': expected a number");
+    throw InputError(at(key, n) + " = '" + scalar_text(n) + "': expected a number");
   }
   if (!std::isfinite(v) || v < lo || v > hi || (lo_open && v == lo)) {
     const std::string range = (lo_open ? "(" : "[") + show(lo) + ", " + show(hi) + "]";
-    throw InputError(where(file_, n) + ": " + path(key) + " = " + show(v) + ": must be finite and in " + range);
+    throw InputError(at(key, n) + " = " + show(v) + ": must be finite and in " + range);
   }
   value = v;
 }
@@ -68,10 +107,10 @@ void ConfigReader::field(const std::string& key, int& value, int lo, int hi) {
   try {
     v = n.as<int>();
   } catch (const YAML::Exception&) {
-    throw InputError(where(file_, n) + ": " + path(key) + " = '" + scalar_text(n) + "': expected an integer");
+    throw InputError(at(key, n) + " = '" + scalar_text(n) + "': expected an integer");
   }
   if (v < lo || v > hi)
-    throw InputError(where(file_, n) + ": " + path(key) + " = " + std::to_string(v) + ": must be in [" +
+    throw InputError(at(key, n) + " = " + std::to_string(v) + ": must be in [" +
                      std::to_string(lo) + ", " + std::to_string(hi) + "]");
   value = v;
 }
@@ -82,19 +121,19 @@ void ConfigReader::field(const std::string& key, bool& value) {
   try {
     value = n.as<bool>();
   } catch (const YAML::Exception&) {
-    throw InputError(where(file_, n) + ": " + path(key) + " = '" + scalar_text(n) + "': expected true or false");
+    throw InputError(at(key, n) + " = '" + scalar_text(n) + "': expected true or false");
   }
 }
 
 void ConfigReader::field(const std::string& key, std::string& value, const std::set<std::string>& allowed) {
   const YAML::Node n = get(key);
   if (!n) return;
-  if (!n.IsScalar()) throw InputError(where(file_, n) + ": " + path(key) + ": expected a string");
+  if (!n.IsScalar()) throw InputError(at(key, n) + ": expected a string");
   const std::string v = n.Scalar();
   if (!allowed.empty() && !allowed.count(v)) {
     std::string list;
     for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-    throw InputError(where(file_, n) + ": " + path(key) + " = '" + v + "': must be one of " + list);
+    throw InputError(at(key, n) + " = '" + v + "': must be one of " + list);
   }
   value = v;
 }
@@ -103,19 +142,19 @@ void ConfigReader::field(const std::string& key, std::vector<double>& value, dou
   const YAML::Node n = get(key);
   if (!n) return;
   if (!n.IsSequence() || n.size() == 0)
-    throw InputError(where(file_, n) + ": " + path(key) + ": expected a non-empty list of numbers, e.g. [300, 1700]");
+    throw InputError(at(key, n) + ": expected a non-empty list of numbers, e.g. [300, 1700]");
   std::vector<double> out;
   for (size_t i = 0; i < n.size(); ++i) {
     double v = 0;
     try {
       v = n[i].as<double>();
     } catch (const YAML::Exception&) {
-      throw InputError(where(file_, n[i]) + ": " + path(key) + "[" + std::to_string(i) + "] = '" + scalar_text(n[i]) +
+      throw InputError(at(key, n[i]) + "[" + std::to_string(i) + "] = '" + scalar_text(n[i]) +
                        "': expected a number");
     }
     if (!std::isfinite(v) || v < lo || v > hi || (lo_open && v == lo)) {
       const std::string range = (lo_open ? "(" : "[") + show(lo) + ", " + show(hi) + "]";
-      throw InputError(where(file_, n[i]) + ": " + path(key) + "[" + std::to_string(i) + "] = " + show(v) +
+      throw InputError(at(key, n[i]) + "[" + std::to_string(i) + "] = " + show(v) +
                        ": must be finite and in " + range);
     }
     out.push_back(v);
@@ -126,7 +165,7 @@ void ConfigReader::field(const std::string& key, std::vector<double>& value, dou
 void ConfigReader::begin_section(const std::string& key) {
   const YAML::Node n = get(key);
   if (n && !n.IsNull() && !n.IsMap())
-    throw InputError(where(file_, n) + ": " + path(key) + " must be a mapping of keys to values");
+    throw InputError(at(key, n) + " must be a mapping of keys to values");
   stack_.push_back({n, path(key), {}});
 }
 
@@ -134,9 +173,12 @@ void ConfigReader::check_unknown(const Level& l) const {
   if (!l.node || l.node.IsNull()) return;
   for (const auto& kv : l.node) {
     const std::string k = kv.first.as<std::string>();
-    if (!l.used.count(k))
-      throw InputError(where(file_, kv.first) + ": unknown key '" + (l.path.empty() ? k : l.path + "." + k) +
-                       "' (docs/config.md lists the keys)");
+    if (l.used.count(k)) continue;
+    const std::string full = l.path.empty() ? k : l.path + "." + k;
+    const std::string near = closest_name(k, l.used);
+    throw InputError(origin(full, kv.first) + ": unknown key '" + full + "'" +
+                     (near.empty() ? "" : " (did you mean '" + (l.path.empty() ? near : l.path + "." + near) + "'?)") +
+                     "; docs/config.md lists the keys");
   }
 }
 

@@ -1,6 +1,7 @@
 #include "fieldsense/runner/experiment/scenario_config.h"
 
 #include <filesystem>
+#include <map>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -242,9 +243,13 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
     throw InputError(source + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
   }
   if (!root || root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
-  for (const std::string& o : overrides) apply_override(root, o);
+  std::map<std::string, std::string> set_on_command_line;
+  for (const std::string& o : overrides) {
+    apply_override(root, o);
+    set_on_command_line[o.substr(0, o.find('='))] = o;
+  }
   ScenarioConfig c;
-  ConfigReader reader(root, source);
+  ConfigReader reader(root, source, set_on_command_line);
   visit(reader, c);
   c.filter.prediction =
       c.filter_prediction == "truncate" ? filter::SparsePrediction::kTruncate : filter::SparsePrediction::kMaxDet;

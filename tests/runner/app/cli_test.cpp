@@ -36,7 +36,10 @@ TEST(Cli, HelpExitsZero) {
 TEST(Cli, UnknownSubcommandIsUsageError) {
   const Result r = run({"frobnicate"});
   EXPECT_EQ(r.code, kExitUsage);
-  EXPECT_NE(r.err.find("frobnicate"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("unknown command 'frobnicate'; the commands: calibrate, compare"), std::string::npos) << r.err;
+  const Result typo = run({"rn", "configs/small.yaml"});
+  EXPECT_EQ(typo.code, kExitUsage);
+  EXPECT_NE(typo.err.find("unknown command 'rn' (did you mean 'run'?)"), std::string::npos) << typo.err;
 }
 
 TEST(Cli, UnknownOptionIsUsageError) {

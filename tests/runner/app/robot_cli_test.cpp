@@ -30,5 +30,24 @@ TEST(RobotCommand, FkAndIkRoundTrip) {
   EXPECT_EQ(bad.code, 2);
 }
 
+// No solution is an error that says why (out of reach; inside the shoulder
+// offset), and non-finite joints or poses are refused, naming the element.
+TEST(RobotCommand, UnreachableAndNonFiniteInputSayWhy) {
+  const auto far = testing::run({"robot", "ik", "--model", "ur5", "--pose", "3,0,0.5,0,3.14159,0"});
+  EXPECT_EQ(far.code, 1);
+  EXPECT_EQ(nlohmann::json::parse(far.out)["solutions"].size(), 0u);
+  // UR5: wrist centre at (3, 0, 0.5 + d6) — 3.00 m from the shoulder at d1.
+  EXPECT_NE(far.err.find("beyond the arm's 0.912 m"), std::string::npos) << far.err;
+  const auto axis = testing::run({"robot", "ik", "--model", "ur5", "--pose", "0.01,0,0.5,0,3.14159,0"});
+  EXPECT_EQ(axis.code, 1);
+  EXPECT_NE(axis.err.find("inside the shoulder offset d4 = 0.109 m"), std::string::npos) << axis.err;
+  const auto nan_pose = testing::run({"robot", "ik", "--pose", "nan,0,0,0,0,0"});
+  EXPECT_EQ(nan_pose.code, 1);
+  EXPECT_NE(nan_pose.err.find("--pose[0] = nan"), std::string::npos) << nan_pose.err;
+  const auto inf_q = testing::run({"robot", "fk", "--q", "0,0,inf,0,0,0"});
+  EXPECT_EQ(inf_q.code, 1);
+  EXPECT_NE(inf_q.err.find("--q[2] = inf"), std::string::npos) << inf_q.err;
+}
+
 }  // namespace
 }  // namespace fieldsense::runner

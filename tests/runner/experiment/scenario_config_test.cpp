@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "fieldsense/error.h"
+#include "fieldsense/runner/experiment/config_reader.h"
 
 namespace fieldsense::runner {
 namespace {
@@ -59,6 +60,26 @@ TEST(ScenarioConfig, BadInputNamesTheKeyPath) {
   expect_input_error("", {"part.layers"}, {"expected key.path=value"});
   expect_input_error("", {"part.layers=0"}, {"part.layers = 0", "[1, 10000]"});
   expect_input_error("", {"part.beads_per_layer=6"}, {"leaves no pocket"});
+}
+
+// A value set on the command line is named as such, not as the file's
+// line 1; an unknown key gets the nearest known one in its section.
+TEST(ScenarioConfig, CommandLineValuesAndTyposAreNamed) {
+  expect_input_error("part:\n  layers: 3\n", {"part.bead_width=-1"},
+                     {"--set 'part.bead_width=-1': part.bead_width = -1", "(0, inf]"});
+  expect_input_error("part:\n  layres: 3\n", {}, {"test.yaml:2", "unknown key 'part.layres' (did you mean 'part.layers'?)"});
+  expect_input_error("", {"model.procss_noise=3"},
+                     {"--set 'model.procss_noise=3'", "unknown key 'model.procss_noise' (did you mean 'model.process_noise'?)"});
+  expect_input_error("", {"modl.dt=0.1"}, {"--set 'modl.dt=0.1'", "unknown key 'modl' (did you mean 'model'?)"});
+  // Nothing near: no suggestion.
+  try {
+    parse_scenario("", "t", {"model.zzzzzzzzzzzz=1"});
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()).find("did you mean"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(closest_name("procss_noise", {"process_noise", "dt"}), "process_noise");
+  EXPECT_EQ(closest_name("xyz", {"process_noise", "dt"}), "");
 }
 
 TEST(ScenarioConfig, ResolvedYamlRoundTrips) {

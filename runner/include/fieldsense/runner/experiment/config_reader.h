@@ -8,6 +8,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <limits>
+#include <map>
 #include <set>
 #include <string>
 #include <vector>
@@ -16,11 +17,17 @@ namespace fieldsense::runner {
 
 inline constexpr double kInf = std::numeric_limits<double>::infinity();
 
+/// The candidate nearest to `name` by edit distance, if within
+/// max(2, |name|/3) edits ("did you mean"); empty otherwise.
+std::string closest_name(const std::string& name, const std::set<std::string>& candidates);
+
 class ConfigReader {
  public:
   /// `root` is a mapping (or null: every key keeps its default); `file`
-  /// names the source in messages.
-  ConfigReader(YAML::Node root, std::string file);
+  /// names the source in messages; `overrides` maps a key path set on the
+  /// command line ("model.dt") to its "--set" text, named in its messages
+  /// instead of the file.
+  ConfigReader(YAML::Node root, std::string file, std::map<std::string, std::string> overrides = {});
 
   /// Reads key into `value` if present (the default stays otherwise) and
   /// checks lo ≤ value ≤ hi (lo < value with lo_open).
@@ -45,7 +52,12 @@ class ConfigReader {
   };
   std::vector<Level> stack_;
   std::string file_;
+  std::map<std::string, std::string> overrides_;
   YAML::Node get(const std::string& key);
+  /// "file:line" of n, or "--set 'k=v'" when full_path came from the command line.
+  std::string origin(const std::string& full_path, const YAML::Node& n) const;
+  /// origin + ": " + the key's path.
+  std::string at(const std::string& key, const YAML::Node& n) const;
   std::string path(const std::string& key) const;
   void check_unknown(const Level& level) const;
 };

@@ -76,7 +76,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
                           const std::function<void(double, double, const std::string&)>& progress = {},
                           const RunPacing& pacing = {}, const RunControl& control = {});
 
-/// The estimator model's noise against a ground truth (issue 4's
+/// The estimator model's noise against a ground truth (the offline
 /// calibration): the model stepped from the true state at every dt; the
 /// one-step residuals truth(t + dt) − f(truth(t)) give the process-noise
 /// intensity q = E[r²]/dt, and the truth of points entering the state gives

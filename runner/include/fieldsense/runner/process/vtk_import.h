@@ -1,4 +1,4 @@
-// Ground truth from elsewhere (issue 7): a VTK XML time series — a `.pvd`
+// Ground truth from elsewhere: a VTK XML time series — a `.pvd`
 // collection of `.vtu` unstructured grids (or `.pvtu` pieces), what ParaView
 // and most thermal/AM codes write — converted to the look-up table layout of
 // docs/ground_truth.md. Reads the ascii, binary (base64) and appended (raw or
