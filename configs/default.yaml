@@ -125,4 +125,4 @@ planning:
   predict_to_arrival: true     # score views on the belief predicted to the arrival time
 ground_truth:
   file: ""                     # empty: simulate and cache
-  cache_dir: runs/cache
+  cache_dir: ""                 # empty: $XDG_CACHE_HOME/fieldsense, else ~/.cache/fieldsense

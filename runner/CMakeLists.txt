@@ -21,6 +21,7 @@ add_library(fieldsense_runner STATIC
   src/io/vtk_writer.cpp
   src/process/ground_truth_table.cpp
   src/process/voxel_simulator.cpp
+  src/process/progress.cpp
   src/process/vtk_import.cpp
   src/robot/emulated_ur.cpp
   src/robot/ur_kinematics.cpp)

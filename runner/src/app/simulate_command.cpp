@@ -13,6 +13,7 @@
 #include "fieldsense/geometry/mesh_io.h"
 #include "fieldsense/runner/experiment/scenario_config.h"
 #include "fieldsense/runner/process/ground_truth.h"
+#include "fieldsense/runner/process/progress.h"
 #include "fieldsense/runner/process/voxel_simulator.h"
 #include "fieldsense/runner/process/vtk_import.h"
 #include "experiment/scenario_part.h"
@@ -35,17 +36,7 @@ process::TableGrid table_grid(const VoxelSimulator& sim) {
 
 }  // namespace process
 
-namespace {
-
-std::string format_duration(double s) {
-  char buf[32];
-  if (s < 120) std::snprintf(buf, sizeof buf, "%.0f s", s);
-  else if (s < 7200) std::snprintf(buf, sizeof buf, "%.1f min", s / 60);
-  else std::snprintf(buf, sizeof buf, "%.1f h", s / 3600);
-  return buf;
-}
-
-}  // namespace
+using process::format_duration;
 
 void add_simulate_command(CLI::App& app, CommandContext& ctx) {
   struct Args {
@@ -142,24 +133,21 @@ void add_simulate_command(CLI::App& app, CommandContext& ctx) {
             domain_note.empty() ? to_yaml(config) : "# domain: " + domain_note + " (not resumable)\n" + to_yaml(config));
       }
       const auto& g = sim.scenario().grid;
+      const double start = a.resume ? checkpoint.time : 0.0;
+      const double stop = a.until > 0 ? std::min(a.until, sim.scenario().end_time) : sim.scenario().end_time;
+      const process::SimulationWork work(sim.node_activation());
       ctx.out << "simulate: " << (domain_note.empty() ? config.name : domain_note) << ", " << g.nx() << " × " << g.ny() << " × " << g.nz() << " cells, "
-              << sim.node_cells().size() << " nodes, until " << (a.until > 0 ? std::min(a.until, sim.scenario().end_time) : sim.scenario().end_time)
-              << " s, frames every " << config.process.output_interval << " s → " << a.out << "\n";
+              << sim.node_cells().size() << " nodes, until " << stop << " s, frames every " << config.process.output_interval << " s → " << a.out
+              << " (" << work.estimate(start, stop) << ")\n";
       ctx.out.flush();
       const auto t0 = std::chrono::steady_clock::now();
       double last_print = -1e9;
-      const double start = a.resume ? checkpoint.time : 0.0;
       auto progress = [&](double t, double t_end) {
         if (a.quiet) return;
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         if (wall - last_print < 5 && t < t_end) return;
         last_print = wall;
-        const double done = (t - start) / std::max(1e-9, t_end - start);
-        const double eta = done > 0 ? wall * (1 - done) / done : 0;
-        char buf[160];
-        std::snprintf(buf, sizeof buf, "simulate: %.1f / %.1f s simulated (%.0f%%), wall %s, ETA %s", t, t_end, 100 * done,
-                      format_duration(wall).c_str(), format_duration(eta).c_str());
-        ctx.log->info(buf);
+        ctx.log->info("simulate: " + work.progress(start, t, t_end, wall));
       };
       const process::ProcessSummary s =
           sim.run([&](const process::ProcessFrame& f) { writer->append(f); }, a.resume ? &checkpoint : nullptr, a.until, progress);

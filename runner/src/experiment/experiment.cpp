@@ -28,6 +28,7 @@
 #include "fieldsense/runner/camera/thermal_camera.h"
 #include "fieldsense/runner/experiment/run_statistics.h"
 #include "fieldsense/runner/io/vtk_writer.h"
+#include "fieldsense/runner/process/progress.h"
 #include "fieldsense/runner/process/voxel_simulator.h"
 #include "fieldsense/runner/robot/robot_driver.h"
 #include "fieldsense/sensing/visibility.h"
@@ -152,9 +153,19 @@ geometry::TriangleMesh box_mesh(const Eigen::AlignedBox3d& b) { return geometry:
 
 }  // namespace
 
+std::string ground_truth_cache_dir(const ScenarioConfig& config) {
+  if (!config.ground_truth.cache_dir.empty()) return config.ground_truth.cache_dir;
+  // The XDG base directory rule: $XDG_CACHE_HOME if set and absolute, else ~/.cache.
+  const char* xdg = std::getenv("XDG_CACHE_HOME");
+  if (xdg && *xdg && fs::path(xdg).is_absolute()) return (fs::path(xdg) / "fieldsense").string();
+  const char* home = std::getenv("HOME");
+  if (home && *home) return (fs::path(home) / ".cache" / "fieldsense").string();
+  return (fs::current_path() / "runs" / "cache").string();
+}
+
 std::string ground_truth_cache_file(const ScenarioConfig& config) {
   const std::string key = "truth model " + std::to_string(process::kTruthModelVersion) + "\n" + ground_truth_yaml(config);
-  return (fs::path(config.ground_truth.cache_dir) / ("truth-" + hex_hash(key) + ".h5")).string();
+  return (fs::path(ground_truth_cache_dir(config)) / ("truth-" + hex_hash(key) + ".h5")).string();
 }
 
 std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const ScenarioConfig& config, std::ostream& log, bool quiet) {
@@ -163,7 +174,7 @@ std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const Scenario
       throw InputError("ground_truth.file = " + config.ground_truth.file + ": no such file");
     return std::make_shared<process::TableGroundTruth>(config.ground_truth.file);
   }
-  fs::create_directories(config.ground_truth.cache_dir);
+  fs::create_directories(ground_truth_cache_dir(config));
   const std::string file = ground_truth_cache_file(config);
   bool complete = false;
   if (fs::exists(file)) {
@@ -192,8 +203,11 @@ std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const Scenario
       writer = std::make_unique<process::TableWriter>(file, sim.node_positions(), sim.node_activation(), &grid,
                                                       process::table_parameters(config.process), to_yaml(config));
     }
+    const double start = resume ? checkpoint.time : 0.0;
+    const process::SimulationWork work(sim.node_activation());
     log << "ground truth " << (resume ? "resuming" : "simulating") << " into " << file << " ("
-        << sim.node_cells().size() << " nodes, " << sim.scenario().end_time << " s)\n";
+        << sim.node_cells().size() << " nodes, " << sim.scenario().end_time << " s; " << work.estimate(start, sim.scenario().end_time)
+        << "; once: later runs of the same part and process read it)\n";
     log.flush();
     const auto t0 = std::chrono::steady_clock::now();
     double last = 0;
@@ -202,9 +216,7 @@ std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const Scenario
                                                 const double w = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
                                                 if (quiet || w - last < 10) return;
                                                 last = w;
-                                                char buf[120];
-                                                std::snprintf(buf, sizeof buf, "ground truth %.0f / %.0f s simulated, wall %.0f s\n", t, te, w);
-                                                log << buf;
+                                                log << "ground truth " << work.progress(start, t, te, w) << "\n";
                                                 log.flush();
                                               });
     writer->finish(s);

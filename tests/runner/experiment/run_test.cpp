@@ -9,6 +9,7 @@
 #include <hdf5.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -208,6 +209,30 @@ void SmallRun::belief_file_layout() {
   EXPECT_EQ(dims("/times"), (std::vector<hsize_t>{T}));
   for (const char* name : {"/mean", "/std", "/truth"}) EXPECT_EQ(dims(name), (std::vector<hsize_t>{T, N})) << name;
   H5Fclose(f);
+}
+
+// The ground truth's cache: the key's directory when set, else the XDG
+// user cache (an absolute $XDG_CACHE_HOME, else ~/.cache), whatever the
+// working directory.
+TEST(Run, GroundTruthCacheIsTheUsersByDefault) {
+  const char* xdg0 = std::getenv("XDG_CACHE_HOME");
+  const char* home0 = std::getenv("HOME");
+  const std::string xdg_saved = xdg0 ? xdg0 : "", home_saved = home0 ? home0 : "";
+  ScenarioConfig c;
+  ::setenv("XDG_CACHE_HOME", "/x/cache", 1);
+  ::setenv("HOME", "/home/u", 1);
+  EXPECT_EQ(ground_truth_cache_dir(c), "/x/cache/fieldsense");
+  ::setenv("XDG_CACHE_HOME", "relative/cache", 1);  // the XDG rule: not absolute, ignored
+  EXPECT_EQ(ground_truth_cache_dir(c), "/home/u/.cache/fieldsense");
+  ::unsetenv("XDG_CACHE_HOME");
+  EXPECT_EQ(ground_truth_cache_dir(c), "/home/u/.cache/fieldsense");
+  EXPECT_EQ(fs::path(ground_truth_cache_file(c)).parent_path(), fs::path("/home/u/.cache/fieldsense"));
+  c.ground_truth.cache_dir = "/data/truths";
+  EXPECT_EQ(ground_truth_cache_dir(c), "/data/truths");
+  EXPECT_EQ(fs::path(ground_truth_cache_file(c)).parent_path(), fs::path("/data/truths"));
+  if (xdg0) ::setenv("XDG_CACHE_HOME", xdg_saved.c_str(), 1);
+  else ::unsetenv("XDG_CACHE_HOME");
+  if (home0) ::setenv("HOME", home_saved.c_str(), 1);
 }
 
 TEST(Run, SmallConfigEndToEnd) {

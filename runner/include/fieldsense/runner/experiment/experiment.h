@@ -28,8 +28,12 @@ struct RunSummary {
   bool complete = true;     ///< false: stopped at RunControl::until (resumable)
 };
 
-/// Where the simulated ground truth of a scenario is cached:
-/// `ground_truth.cache_dir`/truth-<hash of the part and process sections>.h5.
+/// Where simulated ground truths are cached: `ground_truth.cache_dir`, or
+/// when it is empty the user's cache, $XDG_CACHE_HOME/fieldsense (absolute
+/// XDG_CACHE_HOME only) else ~/.cache/fieldsense.
+std::string ground_truth_cache_dir(const ScenarioConfig& config);
+/// The scenario's table in it: truth-<hash of the simulator's physics
+/// version and the part and process sections>.h5.
 std::string ground_truth_cache_file(const ScenarioConfig& config);
 /// The ground truth of a scenario: `ground_truth.file` if set, else the
 /// cached simulation for the part and process sections (simulated on first

@@ -53,7 +53,7 @@ struct PlanningConfig {
 };
 struct GroundTruthConfig {
   std::string file;                     ///< an HDF5 table; empty: simulate the scenario and cache it
-  std::string cache_dir = "runs/cache"; ///< where simulated tables are kept, by a hash of their config
+  std::string cache_dir;  ///< where simulated tables are kept, by a hash of their config; empty: $XDG_CACHE_HOME/fieldsense (~/.cache/fieldsense)
 };
 
 /// A part given as a closed mesh (part.kind = mesh), heated by a spot that
