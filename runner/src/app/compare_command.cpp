@@ -159,7 +159,7 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
     std::string config, out, policies = "fixed,random,max_value,max_uncertainty,max_information,information_rate";
     std::vector<std::string> set;
     int seeds = 3, jobs = 0;
-    bool quiet = false;
+    bool quiet = false, allow_short = false;
   };
   auto a = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand("compare", "Run several policies × seeds on the same ground truth and compare their errors");
@@ -170,6 +170,8 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
   cmd->add_option("-o,--output", a->out, "Comparison directory (default runs/<UTC time>-compare-<name>)");
   cmd->add_option("-j,--jobs", a->jobs, "Runs at once (default: one per core, at most the number of runs)")->check(CLI::Range(1, 64));
   cmd->add_flag("-q,--quiet", a->quiet, "No progress lines");
+  cmd->add_flag("--allow-short", a->allow_short,
+                "Rank the policies even when the runs' time after initialization is too short for statistics");
   cmd->callback([&ctx, a] {
     ctx.action = [&ctx, a] {
       std::vector<std::string> policies;
@@ -347,8 +349,19 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
           red << b;
         }
       }
-      if (any)
+      // Runs too short for their averages are not ranked unless asked.
+      std::string short_note;
+      for (const auto& j : jobs)
+        if (j.status == 0 && short_note.empty())
+          short_note = short_run_note(j.summary.value("initialization_end_s", 0.0), j.summary.value("simulated_s", 0.0));
+      if (!short_note.empty() && !a->allow_short) {
+        md << "\n## Not ranked\n\nThe runs are too short to rank the policies: " << short_note
+           << ". `--allow-short` ranks them anyway.\n";
+        ctx.log->warn("compare: not ranked: " + short_note + " (--allow-short ranks them anyway)");
+      } else if (any) {
+        if (!short_note.empty()) md << "\n**Too short** (ranked with --allow-short): " << short_note << ".\n";
         md << "\n## Reduction of the mean error\n\n| policy | against | exterior | interior |\n|---|---|---|---|\n" << red.str();
+      }
       int failed = 0;
       for (const auto& j : jobs) failed += j.status == 0 ? 0 : 1;
       if (failed) {

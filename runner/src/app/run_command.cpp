@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <ctime>
 #include <filesystem>
 #include <iostream>
@@ -91,6 +92,20 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
         std::snprintf(buf, sizeof buf, "%s: stopped at %.2f s simulated (%ld captures); continue with: fieldsense run --resume %s\n",
                       s.directory.c_str(), s.simulated_seconds, s.captures, s.directory.c_str());
         ctx.out << buf;
+        return 0;
+      }
+      char buf[400];
+      if (std::isfinite(s.mean_abs_err_ext) || std::isfinite(s.mean_abs_err_int))
+        std::snprintf(buf, sizeof buf,
+                      "%s: %.1f s simulated in %.1f s wall (%.1f× real time), %ld captures; after initialization: mean abs error "
+                      "%.2f K exterior, %.2f K interior, mean variance %.2f K²\n",
+                      s.directory.c_str(), s.simulated_seconds, s.wall_seconds, s.simulated_seconds / std::max(1e-9, s.wall_seconds),
+                      s.captures, s.mean_abs_err_ext, s.mean_abs_err_int, s.mean_var);
+      else
+        std::snprintf(buf, sizeof buf, "%s: %.1f s simulated in %.1f s wall (%.1f× real time), %ld captures; no averages after initialization\n",
+                      s.directory.c_str(), s.simulated_seconds, s.wall_seconds, s.simulated_seconds / std::max(1e-9, s.wall_seconds),
+                      s.captures);
+      ctx.out << buf;
       const RunConsistency& c = s.consistency;
       if (std::isfinite(c.nees_per_dof) || std::isfinite(c.nis_per_dof)) {
         std::snprintf(buf, sizeof buf, "consistency after initialization: NEES/dof %.2f (median %.2f) against the truth, NIS/dof %.2f over %ld captures (%.2f–%.2f when consistent)\n",
@@ -99,15 +114,8 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
       }
       const std::string w = consistency_warning(c);
       if (!w.empty()) ctx.log->warn(w);
-        return 0;
-      }
-      char buf[400];
-      std::snprintf(buf, sizeof buf,
-                    "%s: %.1f s simulated in %.1f s wall (%.1f× real time), %ld captures; after initialization: mean abs error "
-                    "%.2f K exterior, %.2f K interior, mean variance %.2f K²\n",
-                    s.directory.c_str(), s.simulated_seconds, s.wall_seconds, s.simulated_seconds / std::max(1e-9, s.wall_seconds),
-                    s.captures, s.mean_abs_err_ext, s.mean_abs_err_int, s.mean_var);
-      ctx.out << buf;
+      const std::string short_note = short_run_note(s.init_end_time, s.simulated_seconds);
+      if (!short_note.empty()) ctx.log->warn(short_note);
       return 0;
     };
   });

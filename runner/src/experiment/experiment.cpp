@@ -895,7 +895,9 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   const auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
   j["after_initialization"] = {{"mean_abs_err_ext_K", num(s.mean_abs_err_ext)}, {"mean_abs_err_int_K", num(s.mean_abs_err_int)},
                                {"max_abs_err_ext_K", num(s.max_abs_err_ext)},   {"max_abs_err_int_K", num(s.max_abs_err_int)},
-                               {"mean_var_K2", num(s.mean_var)},               {"rows", sum_rows}};
+                               {"mean_var_K2", num(s.mean_var)},               {"rows", sum_rows},
+                               {"seconds", std::max(0.0, s.simulated_seconds - init_end)},
+                               {"note", short_run_note(init_end, s.simulated_seconds)}};
   // Consistency and the error budget, after initialization.
   metrics.close();
   views.close();

@@ -101,11 +101,10 @@ void write_report(const std::string& directory) {
      << "| initialization ends | " << fmt(init_end, "s") << " |\n";
   const nlohmann::json& a = summary.contains("after_initialization") ? summary["after_initialization"] : nlohmann::json::object();
   const double rows = number(a, "rows", 0);
-  md << "\n## Errors after initialization (time averages over " << rows << " steps)\n\n";
-  if (rows < 20) {
-    md << "Too few steps after the initialization period (" << rows
-       << ") for time averages: run longer (`run.end_time`) than the first active layers take.\n";
-  } else {
+  const std::string short_note = short_run_note(init_end, t_end);
+  md << "\n## Errors after initialization (time averages over " << rows << " steps, " << fmt(std::max(0.0, t_end - init_end), "s") << ")\n\n";
+  if (!short_note.empty()) md << "**Too short:** " << short_note << ".\n";
+  if (rows > 0) {
     md << "| | exterior | interior |\n|---|---|---|\n"
        << "| mean absolute error | " << fmt(number(a, "mean_abs_err_ext_K"), "K") << " | " << fmt(number(a, "mean_abs_err_int_K"), "K") << " |\n"
        << "| max absolute error | " << fmt(number(a, "max_abs_err_ext_K"), "K") << " | " << fmt(number(a, "max_abs_err_int_K"), "K") << " |\n"

@@ -1,5 +1,6 @@
 #include "fieldsense/runner/experiment/run_statistics.h"
 
+#include <cmath>
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
@@ -172,6 +173,23 @@ std::string consistency_warning(const RunConsistency& c) {
     return buf;
   }
   return "";
+}
+
+std::string short_run_note(double init_end, double end) {
+  char buf[400];
+  if (end <= init_end)
+    std::snprintf(buf, sizeof buf,
+                  "the run ended at %.1f s, before the initialization period (the first active layers) ends at %.1f s: no averages "
+                  "after it; run longer (run.end_time ≥ %.0f s)",
+                  end, init_end, std::ceil(init_end + kMinSecondsForStatistics));
+  else if (end - init_end < kMinSecondsForStatistics)
+    std::snprintf(buf, sizeof buf,
+                  "the averages after initialization cover only %.1f s (%.1f to %.1f s), fewer than %.0f s: not statistics of the run; "
+                  "run longer (run.end_time ≥ %.0f s)",
+                  end - init_end, init_end, end, kMinSecondsForStatistics, std::ceil(init_end + kMinSecondsForStatistics));
+  else
+    return "";
+  return buf;
 }
 
 }  // namespace fieldsense::runner

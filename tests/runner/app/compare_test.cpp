@@ -128,6 +128,27 @@ TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
   ASSERT_EQ(changed.code, 0) << changed.output;
   EXPECT_NE(changed.output.find("1 to run (0 resumed), 0 reused"), std::string::npos) << changed.output;
 
+  // Runs too short for their averages (20 s: 3 s after initialization)
+  // are tabled but not ranked, unless --allow-short.
+  const std::string short_cmd = std::string(FIELDSENSE_EXE) + " compare " + FIELDSENSE_SOURCE_DIR +
+                                "/configs/small.yaml --policies fixed,max_information --seeds 1 --set run.end_time=20 --set ground_truth.cache_dir=" +
+                                FIELDSENSE_TRUTH_CACHE + " -q -o " + (dir / "short").string();
+  const Result short_runs = sh(short_cmd);
+  ASSERT_EQ(short_runs.code, 0) << short_runs.output;
+  EXPECT_NE(short_runs.output.find("compare: not ranked: the averages after initialization cover only 3.1 s"), std::string::npos)
+      << short_runs.output;
+  const auto md_text = [](const fs::path& p) {
+    std::ifstream in(p);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  std::string short_md = md_text(dir / "short" / "compare.md");
+  EXPECT_NE(short_md.find("## Not ranked"), std::string::npos) << short_md;
+  EXPECT_EQ(short_md.find("## Reduction of the mean error"), std::string::npos) << short_md;
+  ASSERT_EQ(sh(short_cmd + " --allow-short").code, 0);
+  short_md = md_text(dir / "short" / "compare.md");
+  EXPECT_NE(short_md.find("**Too short** (ranked with --allow-short)"), std::string::npos) << short_md;
+  EXPECT_NE(short_md.find("| max_information | fixed |"), std::string::npos) << short_md;
+
   // A policy that does not exist is named, and nothing runs.
   const Result bad = sh(std::string(FIELDSENSE_EXE) + " compare --policies fixed,greedy -o " + (dir / "bad").string());
   EXPECT_EQ(bad.code, 1) << bad.output;

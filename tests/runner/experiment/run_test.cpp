@@ -22,6 +22,7 @@
 
 #include "fieldsense/error.h"
 #include "fieldsense/geometry/am_part.h"
+#include "fieldsense/runner/cli.h"
 #include "fieldsense/runner/experiment/experiment.h"
 #include "fieldsense/runner/experiment/scenario_config.h"
 
@@ -233,6 +234,48 @@ TEST(Run, GroundTruthCacheIsTheUsersByDefault) {
   if (xdg0) ::setenv("XDG_CACHE_HOME", xdg_saved.c_str(), 1);
   else ::unsetenv("XDG_CACHE_HOME");
   if (home0) ::setenv("HOME", home_saved.c_str(), 1);
+}
+
+// The final lines: the averages and the consistency after initialization;
+// a run that ends before the initialization does, or soon after it, says
+// why its averages are missing or not statistics.
+TEST(Run, CommandEndsWithItsAveragesConsistencyAndShortRunNotes) {
+  struct Result {
+    int code;
+    std::string out, err;
+  };
+  const auto run = [](const std::vector<std::string>& args) {
+    std::vector<std::string> argv{"fieldsense"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    std::ostringstream out, err;
+    const int code = run_cli(argv, out, err);
+    return Result{code, out.str(), err.str()};
+  };
+  const fs::path dir = fs::temp_directory_path() / ("fieldsense_cli_short_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const auto small = [&](const std::string& end, const std::string& name) {
+    return run({"run", std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml", "-q", "-o", (dir / name).string(), "--set",
+                "run.end_time=" + end, "--set", std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE});
+  };
+  const Result full = small("40", "full");
+  ASSERT_EQ(full.code, 0) << full.err;
+  EXPECT_NE(full.out.find("after initialization: mean abs error"), std::string::npos) << full.out;
+  EXPECT_NE(full.out.find("consistency after initialization: NEES/dof"), std::string::npos) << full.out;
+  EXPECT_EQ(full.err.find("not statistics"), std::string::npos) << full.err;
+  const Result early = small("4", "early");
+  ASSERT_EQ(early.code, 0) << early.err;
+  EXPECT_NE(early.out.find("no averages after initialization"), std::string::npos) << early.out;
+  EXPECT_EQ(early.out.find("nan"), std::string::npos) << early.out;
+  EXPECT_NE(early.err.find("before the initialization period (the first active layers) ends at 16.8 s"), std::string::npos) << early.err;
+  const Result brief = small("20", "brief");
+  ASSERT_EQ(brief.code, 0) << brief.err;
+  EXPECT_NE(brief.err.find("cover only 3.1 s (16.8 to 19.9 s), fewer than 20 s: not statistics of the run; run longer (run.end_time ≥ 37 s)"),
+            std::string::npos)
+      << brief.err;
+  std::ifstream md(dir / "brief" / "report.md");
+  const std::string report((std::istreambuf_iterator<char>(md)), {});
+  EXPECT_NE(report.find("**Too short:** the averages after initialization cover only 3.1 s"), std::string::npos) << report;
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
 TEST(Run, SmallConfigEndToEnd) {

@@ -55,4 +55,13 @@ RunConsistency run_consistency(const std::string& directory, double after);
 /// outside [0.5, 2]); empty otherwise.
 std::string consistency_warning(const RunConsistency& c);
 
+/// A run's time averages need this much simulated time after the
+/// initialization period to be statistics of the run; a shorter run says so
+/// (console, summary.json's after_initialization.note, report.md), and
+/// `fieldsense compare` does not rank such runs unless --allow-short.
+inline constexpr double kMinSecondsForStatistics = 20.0;
+/// Empty when [init_end, end] covers kMinSecondsForStatistics; else why the
+/// averages are missing or not to be read as the run's.
+std::string short_run_note(double init_end, double end);
+
 }  // namespace fieldsense::runner
