@@ -2,9 +2,10 @@
 # ≈ 9,500 control points (1,987 on the surface, 7,528 inside, 4.2 mm apart),
 # heated by a 400 W spot travelling over its back at 5 mm/s; ground truth
 # from the voxelized bunny (3 mm cells). Keys not given take their defaults
-# (docs/config.md). Every point is in the state (≈ 1 h on this 2-core host);
-# --set model.active_radius=0.012 --set model.active_hold=5 keeps it to the
-# region around the spot's path (57–156 points, ≈ 2 s; docs/model.md).
+# (docs/config.md). The state is the region around the spot's path
+# (57–156 points, ≈ 11 s for the run; docs/model.md "The estimated region");
+# --set model.active_radius=0 puts every point in the state (≈ 1 h on this
+# 2-core host: one prediction on the bunny's 3-D graph takes ≈ 8 s).
 name: bunny
 part:
   kind: mesh
@@ -18,6 +19,8 @@ part:
   duration: 40                 # s
 model:
   heat_input_efficiency: 0.8   # the model puts the absorbed spot power in (as process.source.efficiency)
+  active_radius: 0.012         # m: the points within 12 mm of the spot's path ...
+  active_hold: 5               # s: ... over the last 5 s and the next update's
   heat_input_radius: 0.003     # m
   torch_noise_radius: 0.003    # m
 process:

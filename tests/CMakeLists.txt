@@ -70,6 +70,7 @@ if(FIELDSENSE_BUILD_RUNNER)
   fieldsense_add_test(runner_cli_test
     SOURCES runner/app/cli_test.cpp runner/app/inspect_test.cpp runner/app/robot_cli_test.cpp
     LIBS fieldsense::runner nlohmann_json::nlohmann_json)
+  target_include_directories(runner_cli_test PRIVATE ${PROJECT_SOURCE_DIR}/runner/src)  # experiment/scenario_part.h
   fieldsense_add_test(runner_experiment_test
     SOURCES runner/experiment/scenario_config_test.cpp runner/io/vtk_writer_test.cpp
     LIBS fieldsense::runner)
@@ -119,6 +120,14 @@ if(FIELDSENSE_BUILD_RUNNER)
   add_test(NAME fieldsense_unknown_option_exits_2
     COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:fieldsense> -DARGS=--no-such-option -DEXPECT=2
             -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+  # A user's clone: every shipped config and the README's quick commands
+  # from a copy of the tracked files with nothing beside it (not under the
+  # sanitizers: bunny_large's 100k control points take minutes there).
+  if(NOT FIELDSENSE_SANITIZE)
+    add_test(NAME clean_checkout_runs_every_config
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/clean_checkout.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:fieldsense>)
+    set_tests_properties(clean_checkout_runs_every_config PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" TIMEOUT 600)
+  endif()
 endif()
 
 # Others plug the core into their own runners: install the package into a

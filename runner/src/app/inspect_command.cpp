@@ -18,6 +18,7 @@
 #include "fieldsense/sensing/visibility.h"
 #include "fieldsense/runner/experiment/scenario_config.h"
 #include "fieldsense/runner/io/vtk_writer.h"
+#include "experiment/scenario_part.h"
 
 namespace fieldsense::runner {
 namespace {
@@ -226,7 +227,7 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
     bool json = false;
   };
   auto part_args = std::make_shared<PartArgs>();
-  CLI::App* part = inspect->add_subcommand("part", "The AM part of the scenario: tool path, deposit, control points");
+  CLI::App* part = inspect->add_subcommand("part", "The scenario's part: the AM tool path, deposit and control points, or a mesh part's mesh and control points");
   part->add_option("CONFIG", part_args->config, "Scenario YAML (default: the embedded default scenario)");
   part->add_option("--set", part_args->set, "Override a config key: key.path=value (repeatable)");
   part->add_option("--time", part_args->time, "Show the part at this time (s); default: finished");
@@ -237,6 +238,34 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
     ctx.action = [&ctx, part_args] {
       const PartArgs& a = *part_args;
       const ScenarioConfig config = load_scenario(a.config, a.set);
+      if (config.part_kind == "mesh") {
+        // A mesh part: its mesh as the scenario places it and its control
+        // points (no deposition, so no layers or tool path to show).
+        if (!a.scan_path.empty())
+          throw InputError("inspect part --scan-path: " + config.name + " is a mesh part (part.kind = mesh): it has no deposition tool path");
+        const std::unique_ptr<ScenarioPart> sp = make_scenario_part(config);
+        const geometry::ControlPointSet& points = sp->points();
+        const double t = a.time >= 0 ? a.time : sp->end_time();
+        int surface = 0;
+        for (auto k : points.kind) surface += k == geometry::PointKind::kSurface;
+        if (!a.out.empty()) write_vtp(a.out, mesh_and_points(scenario_mesh(config.mesh), points));
+        if (a.json) {
+          json j;
+          j["time_s"] = t;
+          j["end_time_s"] = sp->end_time();
+          j["mesh_file"] = config.mesh.file;
+          j["points"] = rows_json(points.p_WP);
+          json kinds = json::array();
+          for (auto k : points.kind) kinds.push_back(geometry::to_string(k));
+          j["kind"] = kinds;
+          ctx.out << j.dump() << "\n";
+        } else {
+          ctx.out << "part '" << config.name << "': mesh " << config.mesh.file << ", " << points.size() << " control points (" << surface
+                  << " surface, " << points.size() - surface << " interior), the spot's path over " << sp->end_time() << " s\n";
+          if (!a.out.empty()) ctx.out << "wrote " << a.out << "\n";
+        }
+        return 0;
+      }
       const geometry::AmPart p = geometry::make_am_part(config.part);
       const double t = a.time >= 0 ? a.time : p.path.end_time();
       if (!a.scan_path.empty()) geometry::write_scan_path(a.scan_path, p.rows, "scenario " + config.name);

@@ -108,9 +108,19 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
       ctx.out << buf;
       const RunConsistency& c = s.consistency;
       if (std::isfinite(c.nees_per_dof) || std::isfinite(c.nis_per_dof)) {
-        std::snprintf(buf, sizeof buf, "consistency after initialization: NEES/dof %.2f (median %.2f) against the truth, NIS/dof %.2f over %ld captures (%.2f–%.2f when consistent)\n",
-                      c.nees_per_dof, c.nees_per_dof_median, c.nis_per_dof, c.nis_captures, c.nis_band_low, c.nis_band_high);
-        ctx.out << buf;
+        std::string line = "consistency after initialization:";
+        if (std::isfinite(c.nees_per_dof)) {
+          std::snprintf(buf, sizeof buf, " NEES/dof %.2f (median %.2f) against the truth", c.nees_per_dof, c.nees_per_dof_median);
+          line += buf;
+        }
+        if (std::isfinite(c.nis_per_dof) && c.nis_captures > 0) {
+          std::snprintf(buf, sizeof buf, "%s NIS/dof %.2f over %ld captures (%.2f–%.2f when consistent)", std::isfinite(c.nees_per_dof) ? "," : "",
+                        c.nis_per_dof, c.nis_captures, c.nis_band_low, c.nis_band_high);
+          line += buf;
+        } else {
+          line += std::string(std::isfinite(c.nees_per_dof) ? "," : "") + " no captures for NIS";
+        }
+        ctx.out << line << "\n";
       }
       const std::string w = consistency_warning(c);
       if (!w.empty()) ctx.log->warn(w);

@@ -9,6 +9,8 @@
 #include "fieldsense/geometry/mesh_io.h"
 #include "cli_runner.h"
 #include "fieldsense/runner/cli.h"
+#include "fieldsense/runner/experiment/scenario_config.h"
+#include "experiment/scenario_part.h"
 
 namespace fieldsense::runner {
 namespace {
@@ -89,6 +91,23 @@ TEST(InspectCommand, PartJsonMatchesTheAnalyticVolume) {
   EXPECT_NEAR(j["deposited_volume_m3"].get<double>(), analytic, 1e-9 * analytic);
   EXPECT_EQ(j["layers"], 12);
   EXPECT_EQ(j["points"].size(), 12u * 456u);
+}
+
+// A mesh config's part is its mesh and control points: the same points
+// the run's scenario builds, no AM-only checks, no tool path.
+TEST(InspectCommand, PartOfAMeshConfigIsItsMeshAndControlPoints) {
+  const std::string config = std::string(FIELDSENSE_SOURCE_DIR) + "/configs/bunny.yaml";
+  const Result r = run({"inspect", "part", config, "--json", "--set", "part.control_point_spacing=0.012"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  const auto part = make_scenario_part(load_scenario(config, {"part.control_point_spacing=0.012"}));
+  ASSERT_EQ(j["points"].size(), static_cast<size_t>(part->points().size()));
+  EXPECT_GT(j["points"].size(), 200u);
+  for (int i = 0; i < part->points().size(); i += 37)
+    for (int c = 0; c < 3; ++c) EXPECT_DOUBLE_EQ(j["points"][static_cast<size_t>(i)][static_cast<size_t>(c)].get<double>(), part->points().p_WP(i, c));
+  const Result scan = run({"inspect", "part", config, "--scan-path", "/tmp/x.txt"});
+  EXPECT_EQ(scan.code, kExitError);
+  EXPECT_NE(scan.err.find("is a mesh part (part.kind = mesh): it has no deposition tool path"), std::string::npos) << scan.err;
 }
 
 TEST(InspectCommand, RefineWritesTheSubdividedMesh) {

@@ -458,16 +458,17 @@ TEST(Run, ResumeEqualsAnUninterruptedRun) {
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
-// Issue 9's large-mesh experiment, coarse: configs/bunny.yaml with 12 mm
-// control points and 6 mm voxels over 14 s — the whole pipeline on a mesh
-// part (mesh ground truth, mesh heat model, surface/interior metrics).
+// The large-mesh experiment, coarse: configs/bunny.yaml with 12 mm control
+// points and 6 mm voxels over 14 s, every point in the state — the whole
+// pipeline on a mesh part (mesh ground truth, mesh heat model,
+// surface/interior metrics).
 TEST(Run, BunnyMeshPartEndToEnd) {
   const fs::path dir = fs::temp_directory_path() / ("fieldsense_bunny_test_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   const ScenarioConfig config =
       load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/bunny.yaml",
                     {std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, "part.control_point_spacing=0.012",
-                     "process.voxel=0.006", "part.duration=14", "run.end_time=14"});
+                     "process.voxel=0.006", "part.duration=14", "run.end_time=14", "model.active_radius=0"});
   ASSERT_EQ(config.part_kind, "mesh");
   ASSERT_TRUE(fs::path(config.mesh.file).is_absolute()) << config.mesh.file;  // resolved against configs/
   std::ostringstream log;
