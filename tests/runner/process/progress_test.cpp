@@ -1,5 +1,6 @@
 // The ground truth's work measure against hand-computed integrals.
 #include "fieldsense/runner/process/progress.h"
+#include "fieldsense/runner/process/voxel_simulator.h"
 
 #include <gtest/gtest.h>
 
@@ -25,6 +26,23 @@ TEST(SimulationWork, NodeSecondsAreTheMaterialPresentOverTime) {
   EXPECT_EQ(format_duration(90), "90 s");
   EXPECT_EQ(format_duration(600), "10.0 min");
   EXPECT_EQ(format_duration(3.0 * 3600), "3.0 h");
+}
+
+}  // namespace
+}  // namespace fieldsense::runner::process
+
+namespace fieldsense::runner::process {
+namespace {
+
+// The energy balance is relative to the largest of input, loss and
+// storage: a run without a source (input 0) reports a finite number.
+TEST(ProcessSummary, EnergyBalanceIsRelativeToTheLargestTerm) {
+  ProcessSummary s;
+  EXPECT_EQ(s.balance_error(), 0.0);  // nothing happened
+  s.energy_in = 0, s.energy_lost = 50, s.energy_stored = -49;  // a hot block cooling, no source
+  EXPECT_DOUBLE_EQ(s.balance_error(), (0 - 50 + 49) / 50.0);
+  s.energy_in = 100, s.energy_lost = 10, s.energy_stored = 89;
+  EXPECT_DOUBLE_EQ(s.balance_error(), 1.0 / 100.0);
 }
 
 }  // namespace

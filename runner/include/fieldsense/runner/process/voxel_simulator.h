@@ -7,6 +7,8 @@
 // and different in structure from, the estimator's model.
 #pragma once
 
+#include <algorithm>
+
 #include <Eigen/Core>
 #include <functional>
 #include <memory>
@@ -135,7 +137,12 @@ struct ProcessSummary {
   double peak_temperature = 0;
   long steps = 0, rhs_evals = 0, newton_iters = 0, linear_setups = 0, linear_iters = 0, restarts = 0;
   long nodes = 0, frames = 0;
-  double balance_error() const { return (energy_in - energy_lost - energy_stored) / std::max(1e-300, std::abs(energy_in)); }
+  /// (in − lost − stored) relative to the largest of the three (the input
+  /// alone is 0 without a source); 0 when all three are below 1 µJ.
+  double balance_error() const {
+    const double scale = std::max({std::abs(energy_in), std::abs(energy_lost), std::abs(energy_stored)});
+    return scale < 1e-6 ? 0.0 : (energy_in - energy_lost - energy_stored) / scale;
+  }
 };
 
 /// One stored frame: the time and the temperature of every node (NaN where
