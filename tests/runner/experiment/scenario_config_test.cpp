@@ -3,8 +3,13 @@
 #include "fieldsense/runner/experiment/scenario_config.h"
 
 #include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
 
 #include <filesystem>
+#include <cstdlib>
+#include <cmath>
+#include <algorithm>
+#include <regex>
 
 #include <fstream>
 #include <sstream>
@@ -95,6 +100,53 @@ TEST(ScenarioConfig, EveryKeyIsDocumented) {
   ASSERT_FALSE(doc.empty());
   for (const std::string& k : scenario_keys())
     EXPECT_NE(doc.find("`" + k + "`"), std::string::npos) << k << " is not documented in docs/config.md";
+}
+
+// docs/config.md's default column is the code's: every row's default,
+// read as the value's type, equals the built-in configuration's value.
+TEST(ScenarioConfig, DocumentedDefaultsAreTheCodes) {
+  const std::string doc = slurp(std::string(FIELDSENSE_SOURCE_DIR) + "/docs/config.md");
+  const YAML::Node defaults = YAML::Load(to_yaml(ScenarioConfig{}));
+  const std::regex row(R"(^\| `([a-z_.]+)` \| [^|]* \| ([^|]*) \|)");
+  int checked = 0;
+  std::istringstream lines(doc);
+  for (std::string line; std::getline(lines, line);) {
+    std::smatch m;
+    if (!std::regex_search(line, m, row)) continue;
+    const std::string key = m[1];
+    std::string text = m[2];
+    text.erase(0, text.find_first_not_of(' '));
+    text.erase(text.find_last_not_of(' ') + 1);
+    if (text.size() >= 2 && text.front() == '`' && text.back() == '`') text = text.substr(1, text.size() - 2);
+    if (text == "\"\"") text.clear();
+    YAML::Node n = YAML::Clone(defaults);
+    std::stringstream path(key);
+    for (std::string part; std::getline(path, part, '.');) n = n[part];
+    ASSERT_TRUE(n.IsDefined()) << key << " is documented but not a key";
+    ++checked;
+    if (n.IsSequence()) {
+      ASSERT_TRUE(text.size() >= 2 && text.front() == '[' && text.back() == ']') << key << ": docs " << text;
+      std::vector<double> doc_values;
+      std::stringstream items(text.substr(1, text.size() - 2));
+      for (std::string item; std::getline(items, item, ',');) doc_values.push_back(std::stod(item));
+      ASSERT_EQ(doc_values.size(), n.size()) << key << ": docs " << text;
+      for (size_t i = 0; i < n.size(); ++i) EXPECT_NEAR(doc_values[i], n[i].as<double>(), 1e-12) << key << "[" << i << "]";
+    } else if (n.Scalar() == "true" || n.Scalar() == "false") {
+      EXPECT_EQ(text, n.Scalar()) << key;
+    } else {
+      char* end = nullptr;
+      std::string digits = text;
+      digits.erase(std::remove(digits.begin(), digits.end(), ','), digits.end());  // 1,300
+      const double doc_value = std::strtod(digits.c_str(), &end);
+      if (!digits.empty() && end && *end == 0) {
+        const double code = n.as<double>();
+        EXPECT_NEAR(doc_value, code, 1e-9 * std::max(1.0, std::abs(code))) << key << ": docs " << text << ", code " << n.Scalar();
+      } else {
+        EXPECT_EQ(text, n.Scalar()) << key;
+      }
+    }
+  }
+  EXPECT_GT(checked, 100);
 }
 
 TEST(ScenarioConfig, ShippedBunnyConfigsLoadWithTheirMeshResolved) {
