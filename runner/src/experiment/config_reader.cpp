@@ -171,8 +171,13 @@ void ConfigReader::begin_section(const std::string& key) {
 
 void ConfigReader::check_unknown(const Level& l) const {
   if (!l.node || l.node.IsNull()) return;
+  std::map<std::string, YAML::Node> seen;
   for (const auto& kv : l.node) {
     const std::string k = kv.first.as<std::string>();
+    const std::string full_key = l.path.empty() ? k : l.path + "." + k;
+    if (seen.count(k))  // YAML forbids it; yaml-cpp would keep the first silently
+      throw InputError(origin(full_key, kv.first) + ": duplicate key '" + full_key + "' (first at " + where(file_, seen[k]) + ")");
+    seen[k] = kv.first;
     if (l.used.count(k)) continue;
     const std::string full = l.path.empty() ? k : l.path + "." + k;
     const std::string near = closest_name(k, l.used);

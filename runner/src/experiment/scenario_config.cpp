@@ -264,6 +264,11 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
     throw InputError(source + ": model.active_radius = " + std::to_string(c.mesh.active_radius) +
                      ": must be 0 (every point) or ≥ 2.5 × model.heat_input_radius (" +
                      std::to_string(2.5 * c.model.heat_input_radius) + " m: the points the spot heats)");
+  // The name becomes a directory name (runs/<time>-<name>): one path component.
+  if (c.name.empty() || c.name == "." || c.name == ".." || c.name.find_first_of("/\\") != std::string::npos ||
+      c.name.find('\0') != std::string::npos)
+    throw InputError((set_on_command_line.count("name") ? "--set '" + set_on_command_line.at("name") + "'" : source) + ": name = '" + c.name +
+                     "': expected a plain name (letters, digits, _ - .), not a path");
   if (c.part_kind == "am") c.part.validate();  // cross-field checks of the AM part
   c.model.validate();
   c.filter.validate();
@@ -273,10 +278,24 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
 
 ScenarioConfig load_scenario(const std::string& path, const std::vector<std::string>& overrides) {
   if (path.empty()) return parse_scenario("", "<defaults>", overrides);
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw InputError(path + ": is a directory, expected a YAML config file");
+  if (!std::filesystem::exists(path, ec)) throw InputError(path + ": no such config file");
   std::ifstream in(path);
   if (!in) throw InputError(path + ": cannot open config file");
   std::stringstream s;
   s << in.rdbuf();
+  {
+    // A file that sets nothing is a mistake, not a way to ask for the defaults.
+    YAML::Node probe;
+    try {
+      probe = YAML::Load(s.str());
+    } catch (const YAML::ParserException&) {
+      // parse_scenario reports it with its line
+    }
+    if (!probe || probe.IsNull())
+      throw InputError(path + ": holds no keys (empty, or only comments); for the built-in scenario give no CONFIG");
+  }
   ScenarioConfig c = parse_scenario(s.str(), path, overrides);
   // A relative mesh path is relative to the config file's folder; the
   // resolved config (a run's config.yaml) carries it absolute.

@@ -13,6 +13,7 @@
 
 #include <fstream>
 #include <sstream>
+#include <unistd.h>
 
 #include "fieldsense/error.h"
 #include "fieldsense/runner/experiment/config_reader.h"
@@ -65,6 +66,37 @@ TEST(ScenarioConfig, BadInputNamesTheKeyPath) {
   expect_input_error("", {"part.layers"}, {"expected key.path=value"});
   expect_input_error("", {"part.layers=0"}, {"part.layers = 0", "[1, 10000]"});
   expect_input_error("", {"part.beads_per_layer=6"}, {"leaves no pocket"});
+}
+
+// Input that used to run something other than what was asked: a directory
+// or an empty file as CONFIG (the defaults ran), a duplicate key (the first
+// won), a name that is a path (the run directory left runs/).
+TEST(ScenarioConfig, AmbiguousInputIsRefusedNamingIt) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("fs_cfg_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir / "folder");
+  const auto refuses = [&](const std::string& path, const std::string& fragment) {
+    try {
+      load_scenario(path);
+      ADD_FAILURE() << path << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+    }
+  };
+  refuses((dir / "folder").string(), "folder: is a directory, expected a YAML config file");
+  refuses((dir / "missing.yaml").string(), "missing.yaml: no such config file");
+  std::ofstream(dir / "empty.yaml") << "";
+  std::ofstream(dir / "comments.yaml") << "# nothing here\n\n# at all\n";
+  refuses((dir / "empty.yaml").string(), "empty.yaml: holds no keys (empty, or only comments)");
+  refuses((dir / "comments.yaml").string(), "comments.yaml: holds no keys");
+  std::ofstream(dir / "scalar.yaml") << "42\n";
+  refuses((dir / "scalar.yaml").string(), "scalar.yaml:1: the config must be a mapping of keys to values");
+  std::filesystem::remove_all(dir);
+  expect_input_error("part:\n  layers: 3\n  layers: 5\n", {}, {"test.yaml:3: duplicate key 'part.layers' (first at test.yaml:2)"});
+  expect_input_error("name: a\nname: b\n", {}, {"duplicate key 'name'"});
+  expect_input_error("name: ../../x\n", {}, {"name = '../../x': expected a plain name"});
+  expect_input_error("", {"name=a/b"}, {"--set 'name=a/b': name = 'a/b'"});
+  expect_input_error("", {"name=.."}, {"name = '..'"});
+  EXPECT_EQ(parse_scenario("", "t", {"name=my-part_2.v1"}).name, "my-part_2.v1");
 }
 
 // A value set on the command line is named as such, not as the file's
