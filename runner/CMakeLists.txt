@@ -16,6 +16,7 @@ add_library(fieldsense_runner STATIC
   src/experiment/run_statistics.cpp
   src/experiment/run_report.cpp
   src/experiment/run_checkpoint.cpp
+  src/experiment/run_directory.cpp
   src/experiment/scenario_part.cpp
   src/experiment/scenario_config.cpp
   src/io/vtk_writer.cpp

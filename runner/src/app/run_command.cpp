@@ -18,6 +18,7 @@
 #include "log.h"
 #include "fieldsense/error.h"
 #include "fieldsense/runner/experiment/experiment.h"
+#include "experiment/run_directory.h"
 
 namespace fieldsense::runner {
 
@@ -32,7 +33,7 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
   struct Args {
     std::string config, out;
     std::vector<std::string> set;
-    bool quiet = false;
+    bool quiet = false, overwrite = false;
     double realtime = 0;
     std::string resume;
     double until = 0;
@@ -52,6 +53,7 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
       ->option_text("[RATE]");
   run->add_option("--resume", args->resume,
                   "Continue the interrupted run in DIR from its last checkpoint, with its config.yaml (no CONFIG, --set or -o)");
+  run->add_flag("--overwrite", args->overwrite, "Replace the run in -o DIR if it holds one (complete or interrupted); without it that is refused");
   run->add_option("--until", args->until, "Stop at this virtual time (s) as if interrupted; the run directory stays resumable")
       ->check(CLI::PositiveNumber);
   run->callback([&ctx, args] {
@@ -64,6 +66,7 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
       const ScenarioConfig config = load_scenario(a.resume.empty() ? a.config : (std::filesystem::path(a.resume) / "config.yaml").string(), a.set);
       std::string dir = a.resume.empty() ? a.out : a.resume;
       if (dir.empty()) dir = "runs/" + utc_stamp() + "-" + config.name;
+      check_run_directory(dir, !a.resume.empty(), a.overwrite);  // before the ground truth, which may take long
       const auto truth = [&] {
         LogStream log(ctx.log);
         return scenario_ground_truth(config, log, a.quiet);
@@ -85,7 +88,7 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
         } else {
           ctx.log->info(line);
         }
-      }, RunPacing{a.realtime}, RunControl{!a.resume.empty(), a.until});
+      }, RunPacing{a.realtime}, RunControl{!a.resume.empty(), a.until, true, 1000, a.overwrite});
       if (drew) ctx.err << "\n";
       if (!s.complete) {
         char buf[300];

@@ -34,6 +34,7 @@
 #include "fieldsense/sensing/visibility.h"
 #include "fieldsense/version.h"
 #include "experiment/run_checkpoint.h"
+#include "experiment/run_directory.h"
 #include "experiment/scenario_part.h"
 
 namespace fieldsense::runner {
@@ -235,6 +236,11 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
                           const RunControl& control) {
   const auto wall0 = std::chrono::steady_clock::now();
   const fs::path dir(directory);
+  // One run per directory, and a new run does not overwrite an old one
+  // unless asked: checked under the lock, before any file is touched.
+  const RunDirectoryLock lock(directory);
+  check_run_directory(directory, control.resume, control.overwrite, true);
+  if (!control.resume && control.overwrite) remove_run_files(directory);
   std::optional<RunCheckpoint> resume_from;
   if (control.resume) {
     if (!fs::is_directory(dir)) throw InputError(directory + ": no such run directory to resume");

@@ -25,6 +25,7 @@
 #include "fieldsense/runner/cli.h"
 #include "fieldsense/runner/experiment/experiment.h"
 #include "fieldsense/runner/experiment/scenario_config.h"
+#include "experiment/run_directory.h"
 
 namespace fs = std::filesystem;
 
@@ -41,6 +42,11 @@ struct Csv {
   }
   double at(size_t r, const std::string& name) const { return std::stod(rows[r][static_cast<size_t>(column(name))]); }
 };
+
+std::string file_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
 
 Csv read_csv(const fs::path& p) {
   Csv c;
@@ -278,6 +284,55 @@ TEST(Run, CommandEndsWithItsAveragesConsistencyAndShortRunNotes) {
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
+// One run per directory: a run into a directory another holds is refused
+// before it touches a file; a directory that holds a run is not
+// overwritten unless asked, and then the old run's files (its VTK series
+// included) go; what is not a run's stays.
+TEST(Run, RunDirectoryBelongsToOneRun) {
+  const fs::path dir = fs::temp_directory_path() / ("fieldsense_rundir_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const ScenarioConfig config = load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml",
+                                              {std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, "run.end_time=20"});
+  std::ostringstream log;
+  const auto truth = scenario_ground_truth(config, log, true);
+  const auto message = [&](const RunControl& control) {
+    try {
+      run_experiment(config, dir.string(), truth, {}, {}, control);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  ASSERT_EQ(message({}), "");
+  const std::string metrics = file_text(dir / "metrics.csv");
+  std::ofstream(dir / "notes.txt") << "mine\n";
+  std::ofstream(dir / "belief_09999.vtp") << "stale\n";
+  EXPECT_NE(message({}).find("holds a complete run (summary.json); choose another -o, or --overwrite to replace it"), std::string::npos);
+  EXPECT_EQ(file_text(dir / "metrics.csv"), metrics);  // untouched
+  {
+    const RunDirectoryLock other(dir.string());  // as if another process were writing there
+    EXPECT_NE(message({}).find("another fieldsense run is writing there (pid "), std::string::npos);
+    RunControl overwrite;
+    overwrite.overwrite = true;
+    EXPECT_NE(message(overwrite).find("another fieldsense run is writing there"), std::string::npos);
+    EXPECT_THROW(check_run_directory(dir.string(), false, true), InputError);
+  }
+  EXPECT_EQ(file_text(dir / "metrics.csv"), metrics);
+  RunControl overwrite;
+  overwrite.overwrite = true;
+  EXPECT_EQ(message(overwrite), "");
+  EXPECT_EQ(file_text(dir / "metrics.csv"), metrics);  // the same run again
+  EXPECT_FALSE(fs::exists(dir / "belief_09999.vtp"));   // the old series is gone
+  EXPECT_EQ(file_text(dir / "notes.txt"), "mine\n");    // not a run's file
+  // An interrupted run is pointed to --resume.
+  RunControl stop;
+  stop.until = 6, stop.overwrite = true;
+  EXPECT_EQ(message(stop), "");
+  check_run_directory(dir.string(), true, false);  // resumable: fine
+  EXPECT_THROW(check_run_directory(dir.string(), false, false), InputError);
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
+}
+
 TEST(Run, SmallConfigEndToEnd) {
   SmallRun r;
   r.dir_ = fs::temp_directory_path() / ("fieldsense_run_test_" + std::to_string(::getpid()));
@@ -329,14 +384,10 @@ TEST(Run, SmallConfigEndToEnd) {
   if (!::testing::Test::HasFailure()) fs::remove_all(r.dir_);
 }
 
-// Issue 9's resume criterion: a run stopped mid-way (here at a virtual time
+// The resume criterion: a run stopped mid-way (here at a virtual time
 // between two checkpoints, with a torn last line as a kill would leave) and
 // resumed writes exactly what the uninterrupted run with the same seed
 // writes — metrics, views and belief.h5 bit for bit, the same summary.
-std::string file_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
 
 std::vector<double> h5_doubles(const fs::path& file, const char* name) {
   const hid_t f = H5Fopen(file.string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);

@@ -71,6 +71,9 @@ struct RunControl {
   /// variables on (below, a prediction's completion costs less than
   /// starting a thread per step).
   int overlap_rows_from = 1000;
+  /// A new run into a directory that holds one (complete or interrupted)
+  /// replaces its files; without it that is refused (run_directory.h).
+  bool overwrite = false;
 };
 
 /// Runs the experiment into `directory` (created). `progress(t, t_end,
