@@ -90,6 +90,12 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   } catch (const std::filesystem::filesystem_error& e) {
     ctx.log->error(e.what());
     return kExitError;
+  } catch (const std::bad_alloc&) {
+    ctx.log->error("out of memory: the problem asked for is larger than this machine's memory (smaller sizes, a coarser spacing or cell)");
+    return kExitError;
+  } catch (const std::exception& e) {
+    ctx.log->error(std::string("internal error: ") + e.what());
+    return kExitError;
   }
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <unordered_map>
@@ -235,10 +236,22 @@ ControlPointSet select_bounding_box(const TriangleMesh& mesh, const BoundingBoxS
 ControlPointSet interior_lattice(const TriangleMesh& mesh, double spacing, double min_surface_distance) {
   if (!(std::isfinite(spacing) && spacing > 0))
     throw InputError("control_points.interior_spacing = " + std::to_string(spacing) + ": must be finite and > 0");
-  const InsideTester tester(mesh, "interior control points");
-  if (min_surface_distance < 0) min_surface_distance = 0.5 * spacing;
   const Eigen::AlignedBox3d box = bounding_box(mesh);
   const Eigen::Vector3d ext = box.sizes();
+  // The lattice's size, checked before anything is allocated.
+  constexpr double kMaxLattice = 5e7;
+  const double lattice = (std::floor(ext.x() / spacing) + 1) * (std::floor(ext.y() / spacing) + 1) * (std::floor(ext.z() / spacing) + 1);
+  if (!(lattice <= kMaxLattice))
+  {
+    char buf[300];
+    std::snprintf(buf, sizeof buf,
+                  "control_points.interior_spacing = %g m: the lattice over the mesh's %.3g × %.3g × %.3g m box would hold %.3g points, "
+                  "more than %.0e: a coarser spacing",
+                  spacing, ext.x(), ext.y(), ext.z(), lattice, kMaxLattice);
+    throw InputError(buf);
+  }
+  const InsideTester tester(mesh, "interior control points");
+  if (min_surface_distance < 0) min_surface_distance = 0.5 * spacing;
   int n[3];
   Eigen::Vector3d origin;
   for (int a = 0; a < 3; ++a) {

@@ -21,6 +21,17 @@ struct CommandContext {
   std::shared_ptr<spdlog::logger> log;   ///< spdlog on `err` (app/log.h): "fieldsense: [warning: ]message"
 };
 
+/// A number option's check that also refuses NaN and ±inf (CLI11's
+/// PositiveNumber lets NaN through): finite and in [lo, hi] (lo excluded
+/// with lo_open), named in the message with the value.
+CLI::Validator finite_in(double lo, double hi, bool lo_open = false);
+/// Finite and > 0.
+inline CLI::Validator finite_positive() { return finite_in(0.0, 1e300, true); }
+/// Finite and ≥ 0.
+inline CLI::Validator finite_non_negative() { return finite_in(0.0, 1e300); }
+/// Any finite number.
+inline CLI::Validator finite_number() { return finite_in(-1e300, 1e300); }
+
 /// "20261215T061923Z": the UTC time that names a run or comparison directory.
 std::string utc_stamp();
 

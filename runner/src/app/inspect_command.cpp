@@ -67,7 +67,7 @@ struct MeshArgs {
   double scale = 1.0;
   void add_to(CLI::App* cmd) {
     cmd->add_option("MESH", mesh, "Mesh file (.obj .ply .stl .off)")->required();
-    cmd->add_option("--scale", scale, "Scale factor applied after the unit conversion");
+    cmd->add_option("--scale", scale, "Scale factor applied after the unit conversion")->check(finite_positive());
     cmd->add_option("--units", units, "Units of the mesh file")->check(CLI::IsMember({"m", "cm", "mm", "um", "in"}));
   }
   geometry::MeshReadResult read(spdlog::logger& log) const {
@@ -96,15 +96,15 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
   auto cp_args = std::make_shared<CpArgs>();
   CLI::App* cp = inspect->add_subcommand("controlpoints", "Select control points on a mesh (Sehr et al. §III-A)");
   cp_args->add_to(cp);
-  auto* count = cp->add_option("--count", cp_args->count, "Target number of surface control points (±10%)");
-  auto* spacing = cp->add_option("--spacing", cp_args->spacing, "Bounding-box grid spacing (m, after scaling)");
+  auto* count = cp->add_option("--count", cp_args->count, "Target number of surface control points (±10%)")->check(CLI::Range(1, 100000000));
+  auto* spacing = cp->add_option("--spacing", cp_args->spacing, "Bounding-box grid spacing (m, after scaling)")->check(finite_positive());
   count->excludes(spacing);
   cp->add_flag("--interior", cp_args->interior, "Add an interior lattice (closed meshes only)");
-  cp->add_option("--interior-spacing", cp_args->interior_spacing, "Interior lattice spacing (m); default: the median surface spacing");
+  cp->add_option("--interior-spacing", cp_args->interior_spacing, "Interior lattice spacing (m); default: the median surface spacing")->check(finite_positive());
   cp->add_option("--merge-fraction", cp_args->merge_fraction,
-                 "Merge radius / grid spacing (0 = the paper exactly; default 0.8)");
+                 "Merge radius / grid spacing (0 = the paper exactly; default 0.8)")->check(finite_in(0.0, 1.0));
   cp->add_option("--manual", cp_args->manual, "CSV of extra points x,y,z[,label] in metres");
-  cp->add_option("--manual-tolerance", cp_args->manual_tolerance, "Distance (m) within which a manual point is on the surface");
+  cp->add_option("--manual-tolerance", cp_args->manual_tolerance, "Distance (m) within which a manual point is on the surface")->check(finite_non_negative());
   cp->add_option("-o,--output", cp_args->out, "Write mesh + points as VTK XML PolyData (.vtp)");
   cp->add_flag("--json", cp_args->json, "Print points, vertex ids, normals, kinds and quality as JSON");
   cp->callback([&ctx, cp_args] {
@@ -160,14 +160,14 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
   auto view_args = std::make_shared<ViewArgs>();
   CLI::App* view = inspect->add_subcommand("view", "The control points a camera at EYE looking at TARGET observes (docs/sensing.md)");
   view_args->add_to(view);
-  view->add_option("--eye", view_args->eye, "Camera position x,y,z (m, after scaling)")->required()->delimiter(',')->expected(3);
-  view->add_option("--target", view_args->target, "Point looked at x,y,z (m)")->required()->delimiter(',')->expected(3);
-  view->add_option("--up", view_args->up, "Image up direction x,y,z (default 0,0,1)")->delimiter(',')->expected(3);
-  view->add_option("--count", view_args->count, "Target number of surface control points (±10%)");
+  view->add_option("--eye", view_args->eye, "Camera position x,y,z (m, after scaling)")->required()->delimiter(',')->expected(3)->check(finite_number());
+  view->add_option("--target", view_args->target, "Point looked at x,y,z (m)")->required()->delimiter(',')->expected(3)->check(finite_number());
+  view->add_option("--up", view_args->up, "Image up direction x,y,z (default 0,0,1)")->delimiter(',')->expected(3)->check(finite_number());
+  view->add_option("--count", view_args->count, "Target number of surface control points (±10%)")->check(CLI::Range(1, 100000000));
   view->add_option("--visibility", view_args->visibility, "raycast (default: frustum, facing, Embree occlusion) or paper (Algorithm 2)")
       ->check(CLI::IsMember({"raycast", "paper"}));
-  view->add_option("--gbar", view_args->gbar, "Paper rule: slice half-width fraction ḡ in (0, 0.5]");
-  view->add_option("--max-incidence", view_args->max_incidence, "Raycast: largest angle between normal and view direction (deg)");
+  view->add_option("--gbar", view_args->gbar, "Paper rule: slice half-width fraction ḡ in (0, 0.5]")->check(finite_in(0.0, 0.5, true));
+  view->add_option("--max-incidence", view_args->max_incidence, "Raycast: largest angle between normal and view direction (deg)")->check(finite_in(0.0, 90.0, true));
   view->add_option("-o,--output", view_args->out, "Write mesh + points with a `visible` flag as VTK XML PolyData (.vtp)");
   view->add_flag("--json", view_args->json, "Print points, normals and the visible indices as JSON");
   view->callback([&ctx, view_args] {
@@ -230,7 +230,7 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
   CLI::App* part = inspect->add_subcommand("part", "The scenario's part: the AM tool path, deposit and control points, or a mesh part's mesh and control points");
   part->add_option("CONFIG", part_args->config, "Scenario YAML (default: the embedded default scenario)");
   part->add_option("--set", part_args->set, "Override a config key: key.path=value (repeatable)");
-  part->add_option("--time", part_args->time, "Show the part at this time (s); default: finished");
+  part->add_option("--time", part_args->time, "Show the part at this time (s); default: finished")->check(finite_non_negative());
   part->add_option("--scan-path", part_args->scan_path, "Write the tool path in the scan-path format");
   part->add_option("-o,--output", part_args->out, "Write deposit + control points as VTK XML PolyData (.vtp)");
   part->add_flag("--json", part_args->json, "Print the part as JSON");

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <iostream>
@@ -21,6 +22,25 @@
 #include "experiment/run_directory.h"
 
 namespace fieldsense::runner {
+
+CLI::Validator finite_in(double lo, double hi, bool lo_open) {
+  const auto show = [](double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%g", v);
+    return std::string(b);
+  };
+  const std::string range = std::string(lo_open ? "(" : "[") + (lo <= -1e300 ? "-inf" : show(lo)) + ", " + (hi >= 1e300 ? "inf" : show(hi)) + "]";
+  return CLI::Validator(
+      [lo, hi, lo_open, range](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        if (text.empty() || !end || *end != 0) return "'" + text + "' is not a number";
+        if (!std::isfinite(v)) return "'" + text + "' is not a finite number";
+        if (v < lo || v > hi || (lo_open && v == lo)) return text + " is outside " + range;
+        return "";
+      },
+      "FINITE in " + range);
+}
 
 std::string utc_stamp() {
   const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
@@ -47,7 +67,7 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
   run->add_option("--realtime", args->realtime,
                   "Pace virtual time to the wall clock at RATE simulated s per wall s (alone: 1, real time, for hardware in the loop). "
                   "Without it: as fast as possible")
-      ->check(CLI::PositiveNumber)
+      ->check(finite_positive())
       ->expected(0, 1)
       ->default_str("1")
       ->option_text("[RATE]");
@@ -55,7 +75,7 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
                   "Continue the interrupted run in DIR from its last checkpoint, with its config.yaml (no CONFIG, --set or -o)");
   run->add_flag("--overwrite", args->overwrite, "Replace the run in -o DIR if it holds one (complete or interrupted); without it that is refused");
   run->add_option("--until", args->until, "Stop at this virtual time (s) as if interrupted; the run directory stays resumable")
-      ->check(CLI::PositiveNumber);
+      ->check(finite_positive());
   run->callback([&ctx, args] {
     ctx.action = [&ctx, args] {
       const Args& a = *args;

@@ -55,7 +55,7 @@ void add_simulate_command(CLI::App& app, CommandContext& ctx) {
   cmd->add_option("CONFIG", args->config, "Scenario YAML (default: the embedded default scenario)");
   cmd->add_option("--set", args->set, "Override a config key: key.path=value (repeatable)");
   cmd->add_option("-o,--output", args->out, "The HDF5 table to write (default truth.h5)");
-  cmd->add_option("--until", args->until, "Stop at this simulated time (s); the table stays resumable");
+  cmd->add_option("--until", args->until, "Stop at this simulated time (s); the table stays resumable")->check(finite_positive());
   cmd->add_flag("--resume", args->resume, "Continue an interrupted table from its last frame (its stored config is used)");
   cmd->add_flag("-q,--quiet", args->quiet, "No progress lines");
   cmd->add_option("--domain", args->domain,
@@ -63,16 +63,16 @@ void add_simulate_command(CLI::App& app, CommandContext& ctx) {
                   "box (a block) or mesh (a closed mesh given here, voxelized)")
       ->check(CLI::IsMember({"part", "am_part", "box", "mesh"}))
       ->capture_default_str();
-  cmd->add_option("--box-min", args->box_min, "box: lower corner x,y,z (m)")->delimiter(',')->expected(3);
-  cmd->add_option("--box-max", args->box_max, "box: upper corner x,y,z (m)")->delimiter(',')->expected(3);
+  cmd->add_option("--box-min", args->box_min, "box: lower corner x,y,z (m)")->delimiter(',')->expected(3)->check(finite_number());
+  cmd->add_option("--box-max", args->box_max, "box: upper corner x,y,z (m)")->delimiter(',')->expected(3)->check(finite_number());
   cmd->add_option("--mesh", args->mesh, "mesh: a closed OBJ/PLY/STL mesh");
-  cmd->add_option("--mesh-scale", args->mesh_scale, "mesh: metres per file unit")->capture_default_str();
-  cmd->add_option("--cell", args->cell, "box/mesh: cell edge (m; default process.voxel)");
-  cmd->add_option("--duration", args->duration, "box/mesh: simulated time (s)");
-  cmd->add_option("--power", args->power, "box/mesh: source power (W; 0: no source, pure cooling)")->capture_default_str();
-  cmd->add_option("--speed", args->speed, "box/mesh: source speed (m/s)")->capture_default_str();
-  cmd->add_option("--from", args->from, "box: source path start x,y,z (m, on the top face)")->delimiter(',')->expected(3);
-  cmd->add_option("--to", args->to, "box: source path end x,y,z (m)")->delimiter(',')->expected(3);
+  cmd->add_option("--mesh-scale", args->mesh_scale, "mesh: metres per file unit")->capture_default_str()->check(finite_positive());
+  cmd->add_option("--cell", args->cell, "box/mesh: cell edge (m; default process.voxel)")->check(finite_positive());
+  cmd->add_option("--duration", args->duration, "box/mesh: simulated time (s)")->check(finite_positive());
+  cmd->add_option("--power", args->power, "box/mesh: source power (W; 0: no source, pure cooling)")->capture_default_str()->check(finite_in(0.0, 1e7));
+  cmd->add_option("--speed", args->speed, "box/mesh: source speed (m/s)")->capture_default_str()->check(finite_in(0.0, 10.0));
+  cmd->add_option("--from", args->from, "box: source path start x,y,z (m, on the top face)")->delimiter(',')->expected(3)->check(finite_number());
+  cmd->add_option("--to", args->to, "box: source path end x,y,z (m)")->delimiter(',')->expected(3)->check(finite_number());
   cmd->callback([&ctx, args] {
     ctx.action = [&ctx, args] {
       const Args& a = *args;
@@ -177,9 +177,9 @@ void add_import_command(CLI::App& app, CommandContext& ctx) {
   cmd->add_option("SERIES", a->pvd, "The .pvd collection")->required();
   cmd->add_option("-o,--output", a->out, "The HDF5 table to write (default truth.h5)");
   cmd->add_option("--array", a->o.array, "Point-data array holding the temperature")->capture_default_str();
-  cmd->add_option("--length-scale", a->o.length_scale, "Metres per input length unit (0.001 for mm)")->capture_default_str();
-  cmd->add_option("--temperature-offset", a->o.temperature_offset, "Added to every value to give K (273.15 for °C)")->capture_default_str();
-  cmd->add_option("--merge-tolerance", a->o.merge_tolerance, "Points closer than this (m) are one node")->capture_default_str();
+  cmd->add_option("--length-scale", a->o.length_scale, "Metres per input length unit (0.001 for mm)")->capture_default_str()->check(finite_positive());
+  cmd->add_option("--temperature-offset", a->o.temperature_offset, "Added to every value to give K (273.15 for °C)")->capture_default_str()->check(finite_number());
+  cmd->add_option("--merge-tolerance", a->o.merge_tolerance, "Points closer than this (m) are one node")->capture_default_str()->check(finite_non_negative());
   cmd->callback([&ctx, a] {
     ctx.action = [&ctx, a] {
       const process::VtkImportSummary s = process::import_vtk_series(a->pvd, a->out, a->o);

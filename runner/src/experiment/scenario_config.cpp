@@ -190,7 +190,7 @@ void visit(V& v, C& c, bool ground_truth_only = false) {
   v.field("layers", p.layers, 1, 10000);
   v.field("torch_speed", p.torch_speed, 0.0, kInf, true);
   v.field("dwell_between_layers", p.dwell_between_layers, 0.0, kInf);
-  v.field("power", p.power, 0.0, kInf, true);
+  v.field("power", p.power, 0.0, 1e6, true);  // W; beyond a MW the simulator's steps collapse
   v.field("substrate_length", p.substrate_length, 0.0, kInf, true);
   v.field("substrate_width", p.substrate_width, 0.0, kInf, true);
   v.field("substrate_thickness", p.substrate_thickness, 0.0, kInf, true);

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 
@@ -28,7 +29,21 @@ void positive(const std::string& key, double v) {
 }
 
 // Edges from a to b in steps of h (rounded to a whole number of cells).
+// Sizes are checked before anything is allocated: a 1 km box at 1 mm would
+// ask for 10⁶ edges per axis and 10¹⁸ cells.
+constexpr double kMaxCellsPerAxis = 4000, kMaxCells = 5e7;
+
+std::string grid_advice() {
+  return "at most " + std::to_string(static_cast<int>(kMaxCellsPerAxis)) + " cells per axis and " + std::to_string(static_cast<long>(kMaxCells)) +
+         " in all fit this simulator: a coarser cell (--cell, process.voxel) or a smaller domain";
+}
+
 void uniform_edges(std::vector<double>& e, double a, double b, double h) {
+  if (!((b - a) / h <= kMaxCellsPerAxis)) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "voxel grid: %g m at cells of %g m is %.3g cells along one axis; ", b - a, h, (b - a) / h);
+    throw InputError(buf + grid_advice());
+  }
   const int n = std::max(1, static_cast<int>(std::lround((b - a) / h)));
   for (int i = 0; i <= n; ++i) e.push_back(a + (b - a) * i / n);
 }
@@ -146,6 +161,12 @@ Eigen::Vector3d RectilinearGrid::center(int i, int j, int k) const {
           0.5 * (z[static_cast<size_t>(k)] + z[static_cast<size_t>(k) + 1])};
 }
 
+static void check_cell_count(const RectilinearGrid& g) {
+  if (static_cast<double>(g.nx()) * g.ny() * g.nz() > kMaxCells)
+    throw InputError("voxel grid: " + std::to_string(g.nx()) + " × " + std::to_string(g.ny()) + " × " + std::to_string(g.nz()) + " = " +
+                     std::to_string(static_cast<long>(g.nx()) * g.ny() * g.nz()) + " cells; " + grid_advice());
+}
+
 ProcessScenario am_part_scenario(const geometry::AmPart& part, const ProcessOptions& o) {
   o.validate();
   const geometry::AmPartOptions& p = part.options;
@@ -165,6 +186,7 @@ ProcessScenario am_part_scenario(const geometry::AmPart& part, const ProcessOpti
   const int layers_cells = std::max(1, static_cast<int>(std::lround(p.layer_height / hz)));
   for (int l = 0; l < p.layers; ++l)
     for (int c = 1; c <= layers_cells; ++c) s.grid.z.push_back((l + static_cast<double>(c) / layers_cells) * p.layer_height);
+  check_cell_count(s.grid);
   s.activation_time.assign(static_cast<size_t>(s.grid.cells()), kInf);
   for (int k = 0; k < s.grid.nz(); ++k)
     for (int j = 0; j < s.grid.ny(); ++j)
@@ -193,6 +215,7 @@ ProcessScenario box_scenario(const Eigen::Vector3d& lo, const Eigen::Vector3d& h
   s.grid.x = graded_edges(lo.x(), hi.x(), f.min().x(), f.max().x(), h, growth);
   s.grid.y = graded_edges(lo.y(), hi.y(), f.min().y(), f.max().y(), h, growth);
   s.grid.z = graded_edges(lo.z(), hi.z(), f.min().z(), f.max().z(), h, growth);
+  check_cell_count(s.grid);
   s.activation_time.assign(static_cast<size_t>(s.grid.cells()), 0.0);
   std::vector<geometry::ScanRow> rows;
   if (power > 0) {
@@ -246,6 +269,7 @@ ProcessScenario mesh_scenario(const geometry::TriangleMesh& mesh, double h, doub
   uniform_edges(s.grid.x, bb.min().x() - h, bb.max().x() + h, h);
   uniform_edges(s.grid.y, bb.min().y() - h, bb.max().y() + h, h);
   uniform_edges(s.grid.z, bb.min().z() - h, bb.max().z() + h, h);
+  check_cell_count(s.grid);
   geometry::Vertices centers(s.grid.cells(), 3);
   for (int k = 0; k < s.grid.nz(); ++k)
     for (int j = 0; j < s.grid.ny(); ++j)

@@ -92,6 +92,46 @@ TEST(Cli, SimulateAMeshConfigWritesTheTableItsRunCaches) {
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
+// Numbers that are not numbers, out of range, or sizes beyond memory are
+// usage errors or clear errors naming the option — never a fallback to the
+// default, a crash or a hang.
+TEST(Cli, HostileNumbersAndSizesAreRefusedNamingThem) {
+  const std::string bunny = std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj";
+  const std::string out = (std::filesystem::temp_directory_path() / ("fs_hostile_" + std::to_string(::getpid()) + ".h5")).string();
+  struct Case {
+    std::vector<std::string> args;
+    int code;
+    std::string fragment;
+  };
+  const std::vector<Case> cases = {
+      {{"simulate", "--cell", "nan", "-o", out}, kExitUsage, "--cell: 'nan' is not a finite number"},
+      {{"simulate", "--cell", "0", "-o", out}, kExitUsage, "--cell: 0 is outside (0, inf]"},
+      {{"simulate", "--until", "-1", "-o", out}, kExitUsage, "--until: -1 is outside (0, inf]"},
+      {{"simulate", "--power", "1e30", "-o", out}, kExitUsage, "--power: 1e30 is outside [0, 1e+07]"},
+      {{"run", "--until", "nan"}, kExitUsage, "--until: 'nan' is not a finite number"},
+      {{"inspect", "controlpoints", bunny, "--spacing", "0"}, kExitUsage, "--spacing: 0 is outside (0, inf]"},
+      {{"inspect", "controlpoints", bunny, "--merge-fraction", "nan"}, kExitUsage, "--merge-fraction: 'nan' is not a finite number"},
+      {{"inspect", "view", bunny, "--eye", "1,1,1", "--target", "0,0,0", "--count", "-1"}, kExitUsage, "--count"},
+      {{"inspect", "view", bunny, "--eye", "inf,1,1", "--target", "0,0,0"}, kExitUsage, "--eye: 'inf' is not a finite number"},
+      {{"inspect", "controlpoints", bunny, "--interior", "--interior-spacing", "1e-6"}, kExitError, "would hold 7.22e+20 points, more than 5e+07"},
+      {{"simulate", "--domain", "box", "--box-min", "0,0,0", "--box-max", "1e6,1e6,1e6", "--cell", "0.001", "--duration", "1", "-o",
+        out},
+       kExitError,
+       "voxel grid: 1e+06 m at cells of 0.001 m is 1e+09 cells along one axis"},
+      {{"simulate", "--domain", "box", "--box-min", "0,0,0", "--box-max", "1,1,1", "--cell", "0.001", "--duration", "1", "-o", out},
+       kExitError,
+       "voxel grid: 1000 × 1000 × 1000 = 1000000000 cells"},
+  };
+  for (const Case& c : cases) {
+    const Result r = run(c.args);
+    std::string line;
+    for (const auto& a : c.args) line += a + " ";
+    EXPECT_EQ(r.code, c.code) << line << "\n" << r.err;
+    EXPECT_NE(r.err.find(c.fragment), std::string::npos) << line << "\n" << r.err;
+  }
+  EXPECT_FALSE(std::filesystem::exists(out));  // nothing written
+}
+
 TEST(Cli, RunLogsThroughSpdlogOneRecordPerLine) {
   // Every line on stderr is one spdlog record ("fieldsense: <message>",
   // "fieldsense: <level>: <message>"), flushed as written: the ground
