@@ -230,6 +230,39 @@ std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const Scenario
   return std::make_shared<process::TableGroundTruth>(file);
 }
 
+void check_truth_fits(const ScenarioConfig& config, const ScenarioPart& part, const process::GroundTruth& truth) {
+  const std::string source =
+      config.ground_truth.file.empty() ? "the cached ground truth " + ground_truth_cache_file(config) : "ground_truth.file = " + config.ground_truth.file;
+  const double run_end = config.run.end_time > 0 ? std::min(config.run.end_time, part.end_time()) : part.end_time();
+  if (truth.end_time() < run_end - 1e-6) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, ": it ends at %.2f s, the run at %.2f s (a table of another scenario, or a simulation stopped early)",
+                  truth.end_time(), run_end);
+    throw InputError(source + buf);
+  }
+  // The points that exist at the table's check time must be inside its
+  // material: a table of another part gives NaN (or nothing) there.
+  const double t = run_end;
+  const geometry::ControlPointSet& pts = part.points();
+  std::vector<int> present;
+  for (int i = 0; i < pts.size(); ++i)
+    if (part.present(i, t)) present.push_back(i);
+  if (present.empty()) return;
+  const Eigen::VectorXd T = truth.temperatures(pts.p_WP(present, Eigen::all), t);
+  long finite = 0;
+  for (Eigen::Index i = 0; i < T.size(); ++i) finite += std::isfinite(T[i]) ? 1 : 0;
+  const double coverage = static_cast<double>(finite) / static_cast<double>(present.size());
+  constexpr double kMinCoverage = 0.8;
+  if (coverage < kMinCoverage) {
+    char buf[300];
+    std::snprintf(buf, sizeof buf,
+                  ": it has a temperature at %ld of the part's %zu control points at t = %.2f s (%.0f %%, at least %.0f %% expected): "
+                  "its nodes do not describe this part (another part's table, other units, or all NaN)",
+                  finite, present.size(), t, 100 * coverage, 100 * kMinCoverage);
+    throw InputError(source + buf);
+  }
+}
+
 RunSummary run_experiment(const ScenarioConfig& config, const std::string& directory,
                           std::shared_ptr<const process::GroundTruth> truth,
                           const std::function<void(double, double, const std::string&)>& progress, const RunPacing& pacing,
@@ -250,14 +283,15 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       throw InputError(directory + "/checkpoint.h5: filter " + resume_from->filter_kind + ", the config says " + config.filter_kind);
   }
   fs::create_directories(directory);
-  if (!resume_from) {
-    std::ofstream c(dir / "config.yaml");
-    c << "# fieldsense " << version() << " (" << git_commit() << "): the fully resolved config of this run\n" << to_yaml(config);
-  }
   const std::unique_ptr<const ScenarioPart> part = make_scenario_part(config);
   const std::unique_ptr<model::HeatModel> model_owner = part->make_model();
   model::HeatModel& model = *model_owner;
   const geometry::ControlPointSet& points = part->points();
+  check_truth_fits(config, *part, *truth);  // before the first output
+  if (!resume_from) {
+    std::ofstream c(dir / "config.yaml");
+    c << "# fieldsense " << version() << " (" << git_commit() << "): the fully resolved config of this run\n" << to_yaml(config);
+  }
   // The belief: the state (sparse or dense) and the model's estimated
   // parameters beside it (none unless their *_std keys are set).
   const std::vector<model::ModelParameter> params = model.parameters();

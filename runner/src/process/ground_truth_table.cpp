@@ -333,6 +333,13 @@ struct TableGroundTruth::Impl {
                               static_cast<int>(c.size()) - 2);
       }
     }
+    /// Within one edge cell of the outermost centres (the material's
+    /// faces are half a cell out): beyond, the table says nothing.
+    bool covers(double v) const {
+      if (c.size() < 2) return true;
+      const double h0 = c[1] - c[0], h1 = c[c.size() - 1] - c[c.size() - 2];
+      return v >= c.front() - h0 && v <= c.back() + h1;
+    }
     void locate(double v, int& i, double& w) const {
       const int n = static_cast<int>(c.size());
       if (n == 1) {
@@ -353,6 +360,7 @@ struct TableGroundTruth::Impl {
 
   double at(const Eigen::Vector3d& p, const float* AB, double wb) const {
     if (has_grid) {
+      if (!ax.covers(p.x()) || !ay.covers(p.y()) || !az.covers(p.z())) return std::numeric_limits<double>::quiet_NaN();
       int i, j, k;
       double wx, wy, wz;
       ax.locate(p.x(), i, wx);

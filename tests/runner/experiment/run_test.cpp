@@ -333,6 +333,39 @@ TEST(Run, RunDirectoryBelongsToOneRun) {
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
+// A ground-truth table that does not describe the scenario is refused
+// before the run writes anything, with the figures: a block's table for the
+// small part (no material at most of its points), a simulation stopped
+// before the run's end.
+TEST(Run, AGroundTruthOfAnotherScenarioIsRefused) {
+  const fs::path dir = fs::temp_directory_path() / ("fieldsense_wrongtruth_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const auto cli = [](const std::vector<std::string>& args) {
+    std::vector<std::string> argv{"fieldsense"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    std::ostringstream out, err;
+    const int code = run_cli(argv, out, err);
+    return std::make_pair(code, err.str());
+  };
+  const std::string small = std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml";
+  ASSERT_EQ(cli({"simulate", "--domain", "box", "--box-min", "0.1,0.1,0", "--box-max", "0.12,0.12,0.01", "--cell", "0.002", "--duration", "60",
+                 "-q", "-o", (dir / "box.h5").string()})
+                .first,
+            0);
+  auto r = cli({"run", small, "--set", "ground_truth.file=" + (dir / "box.h5").string(), "-q", "-o", (dir / "a").string()});
+  EXPECT_EQ(r.first, 1);
+  EXPECT_NE(r.second.find("box.h5: it has a temperature at 0 of the part's"), std::string::npos) << r.second;
+  EXPECT_NE(r.second.find("its nodes do not describe this part"), std::string::npos) << r.second;
+  EXPECT_FALSE(fs::exists(dir / "a" / "config.yaml"));
+  ASSERT_EQ(cli({"simulate", small, "--until", "5", "-q", "-o", (dir / "early.h5").string()}).first, 0);
+  r = cli({"run", small, "--set", "ground_truth.file=" + (dir / "early.h5").string(), "-q", "-o", (dir / "b").string()});
+  EXPECT_EQ(r.first, 1);
+  EXPECT_NE(r.second.find("early.h5: it ends at "), std::string::npos) << r.second;
+  EXPECT_NE(r.second.find(", the run at 51.15 s"), std::string::npos) << r.second;
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
+}
+
 TEST(Run, SmallConfigEndToEnd) {
   SmallRun r;
   r.dir_ = fs::temp_directory_path() / ("fieldsense_run_test_" + std::to_string(::getpid()));

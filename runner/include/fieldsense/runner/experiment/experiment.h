@@ -41,6 +41,12 @@ std::string ground_truth_cache_file(const ScenarioConfig& config);
 std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const ScenarioConfig& config, std::ostream& log,
                                                                   bool quiet);
 
+class ScenarioPart;
+/// Throws InputError, naming the table and the figures, when `truth` does
+/// not describe the scenario: it ends before the run, or has a temperature
+/// at fewer than 80 % of the control points present at the run's end.
+void check_truth_fits(const ScenarioConfig& config, const ScenarioPart& part, const process::GroundTruth& truth);
+
 /// How the loop's virtual time relates to the wall clock.
 struct RunPacing {
   /// 0: virtual time, as fast as the machine allows (the default); r > 0:
