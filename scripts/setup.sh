@@ -51,7 +51,7 @@ for lib in libblas.so.3 liblapack.so.3; do
   name="${lib}-${arch}"
   current=$(update-alternatives --query "$name" 2>/dev/null | awk '/^Value:/{print $2}')
   if [ "$current" != "$target" ]; then
-    echo "setup: selecting $target for $lib"
+    echo "setup: selecting $target for $lib system-wide (undo: update-alternatives --auto $name)"
     $SUDO update-alternatives --set "$name" "$target"
   fi
 done
