@@ -3,6 +3,8 @@
 #include <hdf5.h>
 #include <nlohmann/json.hpp>
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <limits>
@@ -195,8 +197,17 @@ std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const Scenario
         std::string yaml;
         writer = process::TableWriter::reopen(file, checkpoint, yaml);
         resume = true;
-      } catch (const InputError&) {
+      } catch (const InputError& e) {
+        // Unreadable (a crash mid-write, a damaged disk): kept aside, not
+        // overwritten without a word.
         writer.reset();
+        const std::string aside = file + ".unreadable-" + std::to_string(::getpid());
+        std::error_code ec;
+        fs::rename(file, aside, ec);
+        log << "ground truth: the cached table " << file << " cannot be resumed (" << e.what() << "); "
+            << (ec ? "removed" : "moved aside to " + aside) << ", simulating it anew\n";
+        if (ec) fs::remove(file, ec);
+        log.flush();
       }
     }
     if (!writer) {
@@ -281,6 +292,9 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     if (fs::exists(dir / "checkpoint.h5")) resume_from = read_run_checkpoint((dir / "checkpoint.h5").string());
     if (resume_from && resume_from->filter_kind != config.filter_kind)  // before any output is touched
       throw InputError(directory + "/checkpoint.h5: filter " + resume_from->filter_kind + ", the config says " + config.filter_kind);
+    if (resume_from && !resume_from->config_hash.empty() && resume_from->config_hash != hex_hash(to_yaml(config)))
+      throw InputError(directory + "/config.yaml: changed since the checkpoint was written (the run so far ran under another config); "
+                       "restore it to resume, or start a new run");
   }
   fs::create_directories(directory);
   const std::unique_ptr<const ScenarioPart> part = make_scenario_part(config);
@@ -633,6 +647,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     for (const auto& e : pvd) c.capture_times.push_back(e.first);
     c.model = model.checkpoint();
     c.filter_kind = config.filter_kind;
+    c.config_hash = hex_hash(to_yaml(config));
     c.mean = belief->mean();
     if (dense) c.covariance = static_cast<const filter::DenseKalmanFilter&>(belief->inner()).covariance();
     else c.information = static_cast<const filter::InformationFilter&>(belief->inner()).information();

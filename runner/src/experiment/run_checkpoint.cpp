@@ -147,6 +147,7 @@ void write_run_checkpoint(const std::string& path, const RunCheckpoint& c) {
     write_scalar(f, "model_top_layer", c.model.top_layer);
     write_doubles(f, "model_boundary_T", as_vector(c.model.boundary_T.data(), c.model.boundary_T.size()));
     write_string(f, "filter_kind", c.filter_kind);
+    write_string(f, "config_hash", c.config_hash);
     write_doubles(f, "mean", as_vector(c.mean.data(), c.mean.size()));
     if (c.filter_kind == "dense")
       write_doubles(f, "covariance", as_vector(c.covariance.data(), c.covariance.size()));
@@ -198,6 +199,7 @@ RunCheckpoint read_run_checkpoint(const std::string& path) {
   c.model.top_layer = static_cast<int>(r.scalar("model_top_layer"));
   c.model.boundary_T = to_eigen(r.doubles("model_boundary_T"));
   c.filter_kind = r.string("filter_kind");
+  if (r.has("config_hash")) c.config_hash = r.string("config_hash");
   c.mean = to_eigen(r.doubles("mean"));
   const auto n = c.mean.size();
   if (static_cast<Eigen::Index>(c.model.active.size()) != n)

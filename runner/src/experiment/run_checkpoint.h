@@ -35,6 +35,7 @@ struct RunCheckpoint {
   // The estimator.
   model::HeatModel::Checkpoint model;
   std::string filter_kind;  ///< sparse | dense
+  std::string config_hash;  ///< of the resolved config the run ran under (empty in older checkpoints)
   Eigen::VectorXd mean;
   Eigen::SparseMatrix<double> information;  ///< sparse: Y as stored
   Eigen::MatrixXd covariance;               ///< dense: P

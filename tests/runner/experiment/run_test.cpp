@@ -366,6 +366,63 @@ TEST(Run, AGroundTruthOfAnotherScenarioIsRefused) {
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
+// A resume continues only under the config the run ran under: an edited
+// config.yaml is refused (before any output is cut back), the original
+// resumes.
+TEST(Run, ResumeRefusesAnEditedConfig) {
+  const fs::path dir = fs::temp_directory_path() / ("fieldsense_resume_edit_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const auto cli = [](const std::vector<std::string>& args) {
+    std::vector<std::string> argv{"fieldsense"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    std::ostringstream out, err;
+    const int code = run_cli(argv, out, err);
+    return std::make_pair(code, err.str());
+  };
+  ASSERT_EQ(cli({"run", std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml", "--set",
+                 std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, "--set", "run.checkpoint_every=2", "--until", "25",
+                 "-q", "-o", dir.string()})
+                .first,
+            0);
+  ASSERT_TRUE(fs::exists(dir / "checkpoint.h5"));
+  const std::string original = file_text(dir / "config.yaml"), metrics = file_text(dir / "metrics.csv");
+  std::string edited = original;
+  const size_t at = edited.find("seed: 1");
+  ASSERT_NE(at, std::string::npos);
+  edited.replace(at, 7, "seed: 2");
+  std::ofstream(dir / "config.yaml", std::ios::trunc) << edited;
+  const auto refused = cli({"run", "--resume", dir.string(), "-q"});
+  EXPECT_EQ(refused.first, 1);
+  EXPECT_NE(refused.second.find("config.yaml: changed since the checkpoint was written"), std::string::npos) << refused.second;
+  EXPECT_EQ(file_text(dir / "metrics.csv"), metrics);  // nothing cut back
+  std::ofstream(dir / "config.yaml", std::ios::trunc) << original;
+  EXPECT_EQ(cli({"run", "--resume", dir.string(), "-q"}).first, 0);
+  EXPECT_TRUE(fs::exists(dir / "summary.json"));
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
+}
+
+// A cached table that cannot be read is not simulated over in silence: it
+// is moved aside with a message naming why, then simulated anew.
+TEST(Run, AnUnreadableCachedTruthIsMovedAsideAndSaidSo) {
+  const fs::path cache = fs::temp_directory_path() / ("fieldsense_badcache_" + std::to_string(::getpid()));
+  fs::remove_all(cache);
+  const ScenarioConfig config = load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/bunny.yaml",
+                                              {"ground_truth.cache_dir=" + cache.string(), "part.control_point_spacing=0.024",
+                                               "process.voxel=0.012", "part.duration=3"});
+  const std::string file = ground_truth_cache_file(config);
+  fs::create_directories(cache);
+  std::ofstream(file) << "not an HDF5 file\n";
+  std::ostringstream log;
+  const auto truth = scenario_ground_truth(config, log, true);
+  EXPECT_NE(log.str().find("the cached table " + file + " cannot be resumed ("), std::string::npos) << log.str();
+  const std::string aside = file + ".unreadable-" + std::to_string(::getpid());
+  EXPECT_NE(log.str().find("moved aside to " + aside + ", simulating it anew"), std::string::npos) << log.str();
+  EXPECT_EQ(file_text(aside), "not an HDF5 file\n");
+  EXPECT_GE(truth->end_time(), 3.0);  // simulated anew: the spot's whole path (25.8 s here, longer than part.duration)
+  EXPECT_TRUE(process::TableGroundTruth(file).complete());
+  if (!::testing::Test::HasFailure()) fs::remove_all(cache);
+}
+
 TEST(Run, SmallConfigEndToEnd) {
   SmallRun r;
   r.dir_ = fs::temp_directory_path() / ("fieldsense_run_test_" + std::to_string(::getpid()));
