@@ -9,6 +9,8 @@
 
 #include <zlib.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -17,6 +19,8 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <cstdlib>
+#include <cstdio>
 #include <pugixml.hpp>
 #include <sstream>
 #include <unordered_map>
@@ -295,7 +299,18 @@ VtkImportSummary import_vtk_series(const std::string& pvd_file, const std::strin
   for (const pugi::xml_node ds : coll.children("DataSet")) {
     const pugi::xml_attribute t = ds.attribute("timestep"), file = ds.attribute("file");
     if (!t || !file) throw InputError(pvd_file + ": DataSet " + std::to_string(k) + " lacks timestep or file");
-    steps[t.as_double()].push_back(fs::path(pvd_file).parent_path() / file.as_string());
+    const std::string ts = t.as_string();
+    char* end = nullptr;
+    const double time = std::strtod(ts.c_str(), &end);
+    if (ts.empty() || !end || *end != 0 || !std::isfinite(time))
+      throw InputError(pvd_file + ": DataSet " + std::to_string(k) + " (" + file.as_string() + "): timestep = '" + ts +
+                       "': expected a finite number of seconds");
+    const fs::path path = fs::path(pvd_file).parent_path() / file.as_string();
+    std::vector<fs::path>& at = steps[time];
+    if (std::find(at.begin(), at.end(), path) != at.end())
+      throw InputError(pvd_file + ": DataSet " + std::to_string(k) + " lists " + file.as_string() + " at timestep " + ts +
+                       " a second time");
+    at.push_back(path);
     ++k;
   }
   if (steps.empty()) throw InputError(pvd_file + ": the collection holds no DataSet");
@@ -328,15 +343,49 @@ VtkImportSummary import_vtk_series(const std::string& pvd_file, const std::strin
   };
   std::vector<double> times;
   std::vector<std::vector<std::pair<int, float>>> frames;
+  bool extent_checked = false;
   for (const auto& [t, files] : steps) {
     std::vector<PieceData> pieces;
     for (const auto& f : files) read_grid(f, o.array, pvd_file, pieces);
+    if (!extent_checked) {
+      // A tolerance near the series' size merges everything into a few nodes.
+      Eigen::AlignedBox3d box;
+      for (const auto& p : pieces)
+        for (size_t i = 0; i + 2 < p.xyz.size(); i += 3)
+          box.extend(o.length_scale * Eigen::Vector3d(p.xyz[i], p.xyz[i + 1], p.xyz[i + 2]));
+      const double diagonal = box.isEmpty() ? 0.0 : box.diagonal().norm();
+      if (diagonal > 0 && o.merge_tolerance > 0.01 * diagonal) {
+        char buf[300];
+        std::snprintf(buf, sizeof buf,
+                      ": merge tolerance %g m is more than 1 %% of the series' extent (%g m across): its points would merge into a few "
+                      "nodes (the tolerance is for coordinates that agree to rounding, e.g. 1e-9 m)",
+                      o.merge_tolerance, diagonal);
+        throw InputError(pvd_file + buf);
+      }
+      extent_checked = true;
+    }
     std::vector<std::pair<int, float>> fr;
     for (const auto& p : pieces)
       for (size_t i = 0; i < p.value.size(); ++i) {
         const int n = node_of(o.length_scale * p.xyz[3 * i], o.length_scale * p.xyz[3 * i + 1], o.length_scale * p.xyz[3 * i + 2]);
         fr.emplace_back(n, static_cast<float>(p.value[i] + o.temperature_offset));
       }
+    // Pieces of one time step may share points (a partitioned output): the
+    // same value; two DataSets that disagree at a point are an error.
+    {
+      std::vector<std::pair<int, float>> sorted = fr;
+      std::sort(sorted.begin(), sorted.end());
+      for (size_t i = 1; i < sorted.size(); ++i)
+        if (sorted[i].first == sorted[i - 1].first && std::isfinite(sorted[i].second) && std::isfinite(sorted[i - 1].second) &&
+            std::abs(sorted[i].second - sorted[i - 1].second) > 1e-3 + 1e-6 * std::abs(sorted[i].second)) {
+          const double* p = &xyz[3 * static_cast<size_t>(sorted[i].first)];
+          char buf[300];
+          std::snprintf(buf, sizeof buf,
+                        ": at timestep %g the DataSets give the point (%g, %g, %g) m two values, %g and %g: they overlap and disagree",
+                        t, p[0], p[1], p[2], static_cast<double>(sorted[i - 1].second), static_cast<double>(sorted[i].second));
+          throw InputError(pvd_file + buf);
+        }
+    }
     times.push_back(t);
     frames.push_back(std::move(fr));
   }

@@ -247,5 +247,31 @@ TEST(VtkImport, ErrorsNameTheFileAndWhatIsThere) {
   }
 }
 
+// A .pvd whose time steps are not numbers, that lists one file twice at a
+// time, whose DataSets disagree at a shared point, or a merge tolerance
+// near the series' size: refused, naming the DataSet and the values.
+TEST(VtkImport, AmbiguousSeriesAreRefused) {
+  const Series s;
+  const auto refused = [&](const std::string& pvd, const std::string& fragment, VtkImportOptions o = {}) {
+    write(s.dir / "x.pvd", "<VTKFile type=\"Collection\"><Collection>" + pvd + "</Collection></VTKFile>");
+    try {
+      import_vtk_series((s.dir / "x.pvd").string(), (s.dir / "x.h5").string(), o);
+      ADD_FAILURE() << pvd << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+    }
+  };
+  refused("<DataSet timestep=\"abc\" file=\"f0.vtu\"/>", "DataSet 0 (f0.vtu): timestep = 'abc': expected a finite number of seconds");
+  refused("<DataSet timestep=\"0\" file=\"f0.vtu\"/><DataSet timestep=\"nan\" file=\"f1.vtu\"/>", "DataSet 1 (f1.vtu): timestep = 'nan'");
+  refused("<DataSet timestep=\"0\" file=\"f0.vtu\"/><DataSet timestep=\"0\" file=\"f0.vtu\"/>",
+          "DataSet 1 lists f0.vtu at timestep 0 a second time");
+  // f0 and f1 hold the same corners with other temperatures.
+  refused("<DataSet timestep=\"0\" file=\"f0.vtu\"/><DataSet timestep=\"0\" file=\"f1.vtu\"/>", "they overlap and disagree");
+  VtkImportOptions wide;
+  wide.merge_tolerance = 1e9;
+  refused("<DataSet timestep=\"0\" file=\"f0.vtu\"/>", "merge tolerance 1e+09 m is more than 1 % of the series' extent", wide);
+  EXPECT_FALSE(fs::exists(s.dir / "x.h5"));
+}
+
 }  // namespace
 }  // namespace fieldsense::runner::process
