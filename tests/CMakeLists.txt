@@ -128,6 +128,11 @@ if(FIELDSENSE_BUILD_RUNNER)
     add_test(NAME clean_checkout_runs_every_config
       COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/clean_checkout.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:fieldsense>)
     set_tests_properties(clean_checkout_runs_every_config PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" TIMEOUT 600)
+    # A full disk (a file-size limit): exit 1 naming the file, resumable.
+    add_test(NAME full_disk_is_an_error_naming_the_file
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/full_disk.sh $<TARGET_FILE:fieldsense> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/bench_cache)
+    set_tests_properties(full_disk_is_an_error_naming_the_file PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" TIMEOUT 600
+      RESOURCE_LOCK small_truth_cache)
   endif()
 endif()
 

@@ -26,6 +26,13 @@ class NumericalError : public Error {
   using Error::Error;
 };
 
+/// Writing an output failed (a full disk, a file-size limit, no
+/// permission): the message names the file.
+class IoError : public Error {
+ public:
+  using Error::Error;
+};
+
 /// A broken internal invariant: a bug in fieldsense, never bad input.
 class InternalError : public Error {
  public:

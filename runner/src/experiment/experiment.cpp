@@ -12,7 +12,9 @@
 #include <optional>
 #include <thread>
 #include <cmath>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -58,6 +60,12 @@ std::string hex_hash(const std::string& s) {
 }
 
 // belief.h5: the belief at every capture over every control point.
+// A write that failed is an error naming the file (a full disk, a
+// file-size limit), not a silently short output.
+void check_written(const std::ostream& s, const fs::path& p) {
+  if (!s) throw IoError(p.string() + ": write failed (" + std::strerror(errno) + "; a full disk or a file-size limit?)");
+}
+
 class BeliefFile {
  public:
   BeliefFile(const std::string& path, const geometry::Vertices& points) : n_(points.rows()) {
@@ -303,8 +311,21 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   const geometry::ControlPointSet& points = part->points();
   check_truth_fits(config, *part, *truth);  // before the first output
   if (!resume_from) {
-    std::ofstream c(dir / "config.yaml");
-    c << "# fieldsense " << version() << " (" << git_commit() << "): the fully resolved config of this run\n" << to_yaml(config);
+    // Written whole or not at all: a cut config.yaml would resume as
+    // another config (its missing keys at their defaults).
+    {
+      std::ofstream c(dir / "config.yaml.tmp");
+      c << "# fieldsense " << version() << " (" << git_commit() << "): the fully resolved config of this run\n" << to_yaml(config);
+      c.flush();
+      if (!c) {
+        const int e = errno;
+        c.close();
+        std::error_code ec;
+        fs::remove(dir / "config.yaml.tmp", ec);
+        throw IoError((dir / "config.yaml").string() + ": write failed (" + std::strerror(e) + "; a full disk or a file-size limit?)");
+      }
+    }
+    fs::rename(dir / "config.yaml.tmp", dir / "config.yaml");
   }
   // The belief: the state (sparse or dense) and the model's estimated
   // parameters beside it (none unless their *_std keys are set).
@@ -487,6 +508,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     }
     metrics << row.line;
     metrics.flush();
+    check_written(metrics, dir / "metrics.csv");
     ++metrics_rows;
   };
   // A step's row computed on a second thread while the filter predicts the
@@ -854,6 +876,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
                   adaptation.measurement_variance(), meas_err_mean, meas_err_rms);
     views << buf;
     views.flush();
+    check_written(views, dir / "views.csv");
     if (np > 0) {
       param_csv << captures << "," << t;
       for (Eigen::Index k = 0; k < np; ++k) {
@@ -863,6 +886,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       }
       param_csv << "\n";
       param_csv.flush();
+      check_written(param_csv, dir / "parameters.csv");
     }
     waited = 0;
     // belief.h5 and the VTK series, over every control point.
@@ -1004,7 +1028,12 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
                     {"std", std::sqrt(belief->parameter_covariance()(k, k))}});
     j["parameters"] = pj;
   }
-  std::ofstream(dir / "summary.json") << j.dump(2) << "\n";
+  {
+    std::ofstream out(dir / "summary.json");
+    out << j.dump(2) << "\n";
+    out.flush();
+    check_written(out, dir / "summary.json");
+  }
   fs::remove(dir / "checkpoint.h5");  // complete: nothing to resume
   write_report(directory);
   return s;

@@ -30,12 +30,12 @@ void write_sparse(hid_t f, const char* name, SpMat A) {
   A.makeCompressed();
   const hid_t g =
       h5id(H5Gcreate2(f, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), std::string("group ") + name);
+  const H5Closer g_closer(g, H5Gclose);
   attr_double(g, "rows", static_cast<double>(A.rows()));
   attr_double(g, "cols", static_cast<double>(A.cols()));
   write_ints(g, "colptr", std::vector<int>(A.outerIndexPtr(), A.outerIndexPtr() + A.outerSize() + 1));
   write_ints(g, "rowind", std::vector<int>(A.innerIndexPtr(), A.innerIndexPtr() + A.nonZeros()));
   write_doubles(g, "values", as_vector(A.valuePtr(), A.nonZeros()));
-  H5Gclose(g);
 }
 
 class Reader {
@@ -162,12 +162,17 @@ void write_run_checkpoint(const std::string& path, const RunCheckpoint& c) {
     write_doubles(f, "joints", std::vector<double>(c.joints.begin(), c.joints.end()));
     if (c.fixed_pose) write_doubles(f, "fixed_pose", as_vector(c.fixed_pose->data(), 16));
     if (c.current_view) write_doubles(f, "current_view", as_vector(c.current_view->data(), 16));
-  } catch (...) {
+  } catch (const std::exception& e) {
     H5Fclose(f);
-    std::filesystem::remove(tmp);
-    throw;
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw IoError(tmp + ": " + e.what() + " (a full disk or a file-size limit?); the previous checkpoint " + path + " stays");
   }
-  if (H5Fclose(f) < 0) throw InputError(tmp + ": closing failed");
+  if (H5Fclose(f) < 0) {
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw IoError(tmp + ": closing failed (a full disk or a file-size limit?); the previous checkpoint " + path + " stays");
+  }
   std::filesystem::rename(tmp, path);
 }
 

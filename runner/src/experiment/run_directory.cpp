@@ -16,7 +16,7 @@ namespace fieldsense::runner {
 namespace fs = std::filesystem;
 namespace {
 
-const char* const kRunFiles[] = {"config.yaml", "metrics.csv",  "views.csv",  "parameters.csv", "belief.h5",      "belief.pvd",
+const char* const kRunFiles[] = {"config.yaml", "config.yaml.tmp", "metrics.csv",  "views.csv",  "parameters.csv", "belief.h5",      "belief.pvd",
                                  "summary.json", "report.md",   "figure.png", "figure.svg",     "figure.gp",      "figure.log",
                                  "checkpoint.h5", "checkpoint.h5.tmp"};
 

@@ -13,6 +13,23 @@
 
 namespace fieldsense::runner::h5 {
 
+/// Closes an HDF5 handle when it leaves scope — on an exception too: a
+/// handle left open keeps its file open, and the library's own shutdown at
+/// exit then fails on it.
+class H5Closer {
+ public:
+  H5Closer(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
+  ~H5Closer() {
+    if (id_ >= 0) close_(id_);
+  }
+  H5Closer(const H5Closer&) = delete;
+  H5Closer& operator=(const H5Closer&) = delete;
+
+ private:
+  hid_t id_;
+  herr_t (*close_)(hid_t);
+};
+
 inline void h5check(herr_t r, const std::string& what) {
   if (r < 0) throw InputError("HDF5: " + what + " failed");
 }
@@ -57,12 +74,13 @@ inline void write_1d(hid_t loc, const char* name, hid_t file_type, hid_t mem_typ
                      const char* units) {
   const hsize_t dims[1] = {v.size()};
   const hid_t sp = H5Screate_simple(1, dims, nullptr);
+  const H5Closer sp_closer(sp, H5Sclose);
   const hid_t d = h5id(H5Dcreate2(loc, name, file_type, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
                        std::string("dataset ") + name);
+  const H5Closer d_closer(d, H5Dclose);
   if (!v.empty())
     h5check(H5Dwrite(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), std::string("writing ") + name);
   if (units) attr_string(d, "units", units);
-  H5Dclose(d), H5Sclose(sp);
 }
 
 inline void write_scalar(hid_t loc, const char* name, double v) {
