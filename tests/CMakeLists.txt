@@ -95,7 +95,8 @@ if(FIELDSENSE_BUILD_RUNNER)
       SOURCES runner/experiment/run_test.cpp
       LIBS fieldsense::runner HDF5::HDF5 nlohmann_json::nlohmann_json
       LOCK small_truth_cache)
-    target_include_directories(runner_run_test PRIVATE ${PROJECT_SOURCE_DIR}/runner/src)  # experiment/run_directory.h
+    target_include_directories(runner_run_test PRIVATE ${PROJECT_SOURCE_DIR}/runner/src  # experiment/run_directory.h
+                                                       ${CMAKE_CURRENT_SOURCE_DIR}/runner/app)  # cli_runner.h
   endif()
 
   # `fieldsense compare` through the executable (child runs); its ground

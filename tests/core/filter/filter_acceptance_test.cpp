@@ -12,7 +12,8 @@
 namespace fieldsense::acceptance {
 namespace {
 
-TEST(AmScenario, SparseFilterMatchesTheExactFilter) {
+// A one-bead ring of ten layers, a capture every 1.5 s over 50 cycles.
+AmReplayOptions small_ring() {
   AmReplayOptions o;
   o.part.outer_length = 0.030;
   o.part.outer_width = 0.020;
@@ -21,6 +22,11 @@ TEST(AmScenario, SparseFilterMatchesTheExactFilter) {
   o.capture_interval = 1.5;
   o.cycles = 50;
   o.view_radius = 0.01;
+  return o;
+}
+
+TEST(AmScenario, SparseFilterMatchesTheExactFilter) {
+  AmReplayOptions o = small_ring();
   const AmReplayResult r = run_am_replay(o);
   ASSERT_EQ(r.cycles.size(), 50u);
   std::cout << "max active " << r.max_n << ", worst: mean |σs/σe − 1| = " << r.worst_mean_rel << ", max = " << r.worst_max_rel
@@ -38,17 +44,9 @@ TEST(AmScenario, SparseFilterMatchesTheExactFilter) {
 // The same bars with the noise learned online: the truth moves with 3× the
 // model's white noise and a quarter of its torch noise; the adaptation,
 // driven by the exact filter's innovations, gives both filters the same
-// noise sequence (issue 11: the sparse filter's accuracy holds with
-// adaptation on).
+// noise sequence (the sparse filter's accuracy holds with adaptation on).
 TEST(AmScenario, SparseFilterMatchesTheExactFilterWithAdaptiveNoise) {
-  AmReplayOptions o;
-  o.part.outer_length = 0.030;
-  o.part.outer_width = 0.020;
-  o.part.beads_per_layer = 1;
-  o.part.layers = 10;
-  o.capture_interval = 1.5;
-  o.cycles = 50;
-  o.view_radius = 0.01;
+  AmReplayOptions o = small_ring();
   o.adaptive = true;
   o.true_white = 3, o.true_torch = 0.25;
   const AmReplayResult r = run_am_replay(o);

@@ -14,32 +14,15 @@
 
 #include "fieldsense/error.h"
 #include "fieldsense/filter/parameter_filter.h"
+#include "chain_model.h"
 
 namespace fieldsense::filter {
 namespace {
 
 using SpMat = Eigen::SparseMatrix<double>;
 
-SpMat chain(int n, double a) {
-  std::vector<Eigen::Triplet<double>> t;
-  for (int i = 0; i < n; ++i) {
-    double d = 1.02;
-    if (i > 0) t.emplace_back(i, i - 1, -a), d += a;
-    if (i + 1 < n) t.emplace_back(i, i + 1, -a), d += a;
-    t.emplace_back(i, i, d);
-  }
-  SpMat M(n, n);
-  M.setFromTriplets(t.begin(), t.end());
-  return M;
-}
-
-SpMat selection(const std::vector<int>& idx, int n) {
-  std::vector<Eigen::Triplet<double>> t;
-  for (size_t r = 0; r < idx.size(); ++r) t.emplace_back(static_cast<int>(r), idx[r], 1.0);
-  SpMat C(static_cast<Eigen::Index>(idx.size()), n);
-  C.setFromTriplets(t.begin(), t.end());
-  return C;
-}
+using testing::selection;
+SpMat chain(int n, double a) { return testing::chain_step(n, a, 0.02); }
 
 struct Recovered {
   double white, torch, r;

@@ -14,6 +14,7 @@
 #include "fieldsense/error.h"
 #include "fieldsense/filter/innovation.h"
 #include "fieldsense/filter/noise_adaptation.h"
+#include "chain_model.h"
 
 namespace fieldsense::filter {
 namespace {
@@ -22,18 +23,7 @@ using SpMat = Eigen::SparseMatrix<double>;
 
 // A 1-D chain of n cells: M = I + dt·C⁻¹K (row diagonally dominant, like
 // the model's), K with losses at both ends.
-SpMat chain_M(int n, double a) {
-  std::vector<Eigen::Triplet<double>> t;
-  for (int i = 0; i < n; ++i) {
-    double d = 1 + 0.01;
-    if (i > 0) t.emplace_back(i, i - 1, -a), d += a;
-    if (i + 1 < n) t.emplace_back(i, i + 1, -a), d += a;
-    t.emplace_back(i, i, d);
-  }
-  SpMat M(n, n);
-  M.setFromTriplets(t.begin(), t.end());
-  return M;
-}
+SpMat chain_M(int n, double a) { return testing::chain_step(n, a, 0.01); }
 
 // The exact joint belief over [x; θ], kept dense.
 struct Joint {
@@ -88,13 +78,7 @@ struct Joint {
   }
 };
 
-SpMat selection(const std::vector<int>& idx, int n) {
-  std::vector<Eigen::Triplet<double>> t;
-  for (size_t r = 0; r < idx.size(); ++r) t.emplace_back(static_cast<int>(r), idx[r], 1.0);
-  SpMat C(static_cast<Eigen::Index>(idx.size()), n);
-  C.setFromTriplets(t.begin(), t.end());
-  return C;
-}
+using testing::selection;
 
 void run_against_joint(std::unique_ptr<Filter> inner, const char* label) {
   SCOPED_TRACE(label);

@@ -22,7 +22,7 @@
 
 #include "fieldsense/error.h"
 #include "fieldsense/geometry/am_part.h"
-#include "fieldsense/runner/cli.h"
+#include "cli_runner.h"
 #include "fieldsense/runner/experiment/experiment.h"
 #include "fieldsense/runner/experiment/scenario_config.h"
 #include "experiment/run_directory.h"
@@ -246,34 +246,24 @@ TEST(Run, GroundTruthCacheIsTheUsersByDefault) {
 // a run that ends before the initialization does, or soon after it, says
 // why its averages are missing or not statistics.
 TEST(Run, CommandEndsWithItsAveragesConsistencyAndShortRunNotes) {
-  struct Result {
-    int code;
-    std::string out, err;
-  };
-  const auto run = [](const std::vector<std::string>& args) {
-    std::vector<std::string> argv{"fieldsense"};
-    argv.insert(argv.end(), args.begin(), args.end());
-    std::ostringstream out, err;
-    const int code = run_cli(argv, out, err);
-    return Result{code, out.str(), err.str()};
-  };
+  using testing::run;
   const fs::path dir = fs::temp_directory_path() / ("fieldsense_cli_short_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   const auto small = [&](const std::string& end, const std::string& name) {
     return run({"run", std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml", "-q", "-o", (dir / name).string(), "--set",
                 "run.end_time=" + end, "--set", std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE});
   };
-  const Result full = small("40", "full");
+  const testing::CliResult full = small("40", "full");
   ASSERT_EQ(full.code, 0) << full.err;
   EXPECT_NE(full.out.find("after initialization: mean abs error"), std::string::npos) << full.out;
   EXPECT_NE(full.out.find("consistency after initialization: NEES/dof"), std::string::npos) << full.out;
   EXPECT_EQ(full.err.find("not statistics"), std::string::npos) << full.err;
-  const Result early = small("4", "early");
+  const testing::CliResult early = small("4", "early");
   ASSERT_EQ(early.code, 0) << early.err;
   EXPECT_NE(early.out.find("no averages after initialization"), std::string::npos) << early.out;
   EXPECT_EQ(early.out.find("nan"), std::string::npos) << early.out;
   EXPECT_NE(early.err.find("before the initialization period (the first active layers) ends at 16.8 s"), std::string::npos) << early.err;
-  const Result brief = small("20", "brief");
+  const testing::CliResult brief = small("20", "brief");
   ASSERT_EQ(brief.code, 0) << brief.err;
   EXPECT_NE(brief.err.find("cover only 3.1 s (16.8 to 19.9 s), fewer than 20 s: not statistics of the run; run longer (run.end_time ≥ 37 s)"),
             std::string::npos)
@@ -342,11 +332,8 @@ TEST(Run, AGroundTruthOfAnotherScenarioIsRefused) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   const auto cli = [](const std::vector<std::string>& args) {
-    std::vector<std::string> argv{"fieldsense"};
-    argv.insert(argv.end(), args.begin(), args.end());
-    std::ostringstream out, err;
-    const int code = run_cli(argv, out, err);
-    return std::make_pair(code, err.str());
+    const testing::CliResult r = testing::run(args);
+    return std::make_pair(r.code, r.err);
   };
   const std::string small = std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml";
   ASSERT_EQ(cli({"simulate", "--domain", "box", "--box-min", "0.1,0.1,0", "--box-max", "0.12,0.12,0.01", "--cell", "0.002", "--duration", "60",
@@ -373,11 +360,8 @@ TEST(Run, ResumeRefusesAnEditedConfig) {
   const fs::path dir = fs::temp_directory_path() / ("fieldsense_resume_edit_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   const auto cli = [](const std::vector<std::string>& args) {
-    std::vector<std::string> argv{"fieldsense"};
-    argv.insert(argv.end(), args.begin(), args.end());
-    std::ostringstream out, err;
-    const int code = run_cli(argv, out, err);
-    return std::make_pair(code, err.str());
+    const testing::CliResult r = testing::run(args);
+    return std::make_pair(r.code, r.err);
   };
   ASSERT_EQ(cli({"run", std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml", "--set",
                  std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, "--set", "run.checkpoint_every=2", "--until", "25",
