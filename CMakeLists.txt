@@ -10,6 +10,7 @@ option(FIELDSENSE_WERROR "Treat warnings in project code as errors" OFF)
 option(FIELDSENSE_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(FIELDSENSE_SHARED_CORE "Build libfieldsense_core as a shared library" ON)
 option(FIELDSENSE_USE_CCACHE "Use ccache when it is installed" ON)
+option(FIELDSENSE_FUZZ "Build only the libFuzzer targets of the input readers (clang; the fuzz preset)" OFF)
 # The data the tests and benchmarks read (the bunny mesh): data/ in the repository.
 set(FIELDSENSE_DATA_DIR "${PROJECT_SOURCE_DIR}/data")
 
@@ -25,8 +26,12 @@ endif()
 if(FIELDSENSE_USE_CCACHE)
   find_program(FIELDSENSE_CCACHE ccache)
   if(FIELDSENSE_CCACHE)
-    set(CMAKE_C_COMPILER_LAUNCHER "${FIELDSENSE_CCACHE}")
-    set(CMAKE_CXX_COMPILER_LAUNCHER "${FIELDSENSE_CCACHE}")
+    # Paths under the source tree hashed relative to it, the build
+    # directory not hashed: another checkout of the same commit (CI's
+    # fresh clone) is served from the cache.
+    set(_fs_ccache env "CCACHE_BASEDIR=${PROJECT_SOURCE_DIR}" CCACHE_NOHASHDIR=1 "${FIELDSENSE_CCACHE}")
+    set(CMAKE_C_COMPILER_LAUNCHER ${_fs_ccache})
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${_fs_ccache})
   endif()
 endif()
 
@@ -55,9 +60,40 @@ if(FIELDSENSE_BUILD_RUNNER)
   find_package(ZLIB REQUIRED)
 endif()
 
+if(FIELDSENSE_FUZZ)
+  find_package(CLI11 REQUIRED CONFIG)
+  find_package(spdlog REQUIRED CONFIG)
+  find_package(yaml-cpp REQUIRED CONFIG)
+  find_package(nlohmann_json 3.10 REQUIRED CONFIG)
+  find_package(HDF5 REQUIRED COMPONENTS C)
+  find_package(pugixml REQUIRED CONFIG)
+  find_package(ZLIB REQUIRED)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
+
 add_subdirectory(core)
 if(FIELDSENSE_BUILD_RUNNER)
   add_subdirectory(runner)
+endif()
+# The paths the tests and benchmarks use, in one generated file
+# (tests/support/build_paths.h).
+if(FIELDSENSE_BUILD_TESTS OR FIELDSENSE_BUILD_BENCH)
+  set(FS_SOURCE_DIR "${PROJECT_SOURCE_DIR}")
+  set(FS_DATA_DIR "${FIELDSENSE_DATA_DIR}")
+  set(FS_TRUTH_CACHE "${PROJECT_BINARY_DIR}/bench_cache")
+  if(FIELDSENSE_BUILD_RUNNER)
+    set(FS_EXECUTABLE "$<TARGET_FILE:fieldsense>")
+  else()
+    set(FS_EXECUTABLE "")
+  endif()
+  configure_file(tests/support/build_paths.cpp.in "${PROJECT_BINARY_DIR}/generated/build_paths.cpp.gen" @ONLY)
+  file(GENERATE OUTPUT "${PROJECT_BINARY_DIR}/generated/build_paths.cpp"
+       INPUT "${PROJECT_BINARY_DIR}/generated/build_paths.cpp.gen")
+  add_library(fieldsense_build_paths STATIC "${PROJECT_BINARY_DIR}/generated/build_paths.cpp")
+  target_include_directories(fieldsense_build_paths PUBLIC "${PROJECT_SOURCE_DIR}/tests/support")
+  target_compile_features(fieldsense_build_paths PUBLIC cxx_std_20)
 endif()
 if(FIELDSENSE_BUILD_BENCH)  # before tests: the filter acceptance test uses bench/acceptance
   add_subdirectory(bench)

@@ -6,9 +6,8 @@ function(fieldsense_add_bench name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   fieldsense_target_flags(${name})
-  target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark)
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} fieldsense_build_paths benchmark::benchmark)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # support/
-  target_compile_definitions(${name} PRIVATE FIELDSENSE_DATA_DIR="${FIELDSENSE_DATA_DIR}")
 endfunction()
 
 fieldsense_add_bench(geometry_bench SOURCES geometry_bench.cpp LIBS fieldsense::core)
@@ -42,8 +41,6 @@ if(FIELDSENSE_BUILD_RUNNER)
   fieldsense_add_bench(process_bench SOURCES process_bench.cpp LIBS fieldsense::runner)
   fieldsense_add_bench(camera_bench SOURCES camera_bench.cpp LIBS fieldsense::runner)
   fieldsense_add_bench(loop_bench SOURCES loop_bench.cpp LIBS fieldsense::runner)
-  target_compile_definitions(loop_bench PRIVATE FIELDSENSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                                                FIELDSENSE_BENCH_CACHE="${PROJECT_BINARY_DIR}/bench_cache")
 endif()
 
 # The machine's ceilings (compute- and memory-bound, 1 and 2 threads).

@@ -13,6 +13,7 @@
 // Threads: the `threads` argument is the OpenMP team size (omp_set_num_threads,
 // as OMP_NUM_THREADS sets it for a user); 1 is the serial baseline of the
 // same run. Peak RSS per benchmark (bench/run runs each in its own process).
+#include "build_paths.h"
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -126,7 +127,7 @@ void BM_SparsePredictBunny(benchmark::State& state) {
   geometry::MeshReadOptions ro;
   ro.scale = 0.015;
   const geometry::TriangleMesh mesh =
-      geometry::subdivide(geometry::read_mesh(std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj", ro).mesh, 1);
+      geometry::subdivide(geometry::read_mesh(std::string(fieldsense::build_paths::data_dir()) + "/bunny.obj", ro).mesh, 1);
   geometry::MeshPartOptions po;
   po.spacing = static_cast<double>(state.range(0)) * 1e-6;
   auto part = std::make_shared<const geometry::MeshPart>(geometry::make_mesh_part(mesh, po));

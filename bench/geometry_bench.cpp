@@ -1,6 +1,7 @@
 // Geometry speed (issue 3): bounding-box control-point selection for 10k
 // points on the 3× refined bunny (~118k vertices; target < 1 s on one core),
 // the interior lattice, and the neighbourhood graphs.
+#include "build_paths.h"
 #include <benchmark/benchmark.h>
 
 #include "support/rss.h"
@@ -18,7 +19,7 @@ namespace {
 using namespace fieldsense::geometry;
 
 const TriangleMesh& bunny(int levels) {
-  static const TriangleMesh base = read_mesh(std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj").mesh;
+  static const TriangleMesh base = read_mesh(std::string(fieldsense::build_paths::data_dir()) + "/bunny.obj").mesh;
   static TriangleMesh refined[4];
   if (refined[levels].num_vertices() == 0) refined[levels] = subdivide(base, levels);
   return refined[levels];

@@ -5,6 +5,7 @@
 // cache) before timing. Small scenario (configs/small.yaml) at 1 and 2
 // threads; the default scenario only when its ground truth is already
 // cached (simulating it takes tens of minutes: `fieldsense simulate`).
+#include "build_paths.h"
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -57,7 +58,7 @@ void run_loop(benchmark::State& state, const std::string& config_file, std::vect
 
 // sim_s: simulated seconds (run.end_time), threads
 void BM_RunSmall(benchmark::State& state) {
-  run_loop(state, FIELDSENSE_SOURCE_DIR "/configs/small.yaml", {"ground_truth.cache_dir=" FIELDSENSE_BENCH_CACHE}, false);
+  run_loop(state, fieldsense::build_paths::source_dir() + "/configs/small.yaml", {"ground_truth.cache_dir=" + fieldsense::build_paths::truth_cache()}, false);
 }
 BENCHMARK(BM_RunSmall)->ArgNames({"sim_s", "threads"})->ArgsProduct({{15, 60}, {1, 2}})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);

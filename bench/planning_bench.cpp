@@ -4,6 +4,7 @@
 // ≥ 1.8×), split into the covariance block of the union and the per-view
 // scoring; and raycast visibility of one view of the 3× refined bunny
 // (≈ 118k vertices, every vertex a control point), BVH build apart.
+#include "build_paths.h"
 #include <benchmark/benchmark.h>
 
 #include "support/rss.h"
@@ -104,7 +105,7 @@ const geometry::TriangleMesh& refined_bunny() {
   static const geometry::TriangleMesh m = [] {
     geometry::MeshReadOptions o;
     o.scale = 0.01;  // ≈ 0.15 m across
-    return geometry::subdivide(geometry::read_mesh(std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj", o).mesh, 3);
+    return geometry::subdivide(geometry::read_mesh(std::string(fieldsense::build_paths::data_dir()) + "/bunny.obj", o).mesh, 3);
   }();
   return m;
 }

@@ -5,6 +5,7 @@
 // voxels, CVODE BDF + SPGMR) over its first seconds, as simulated seconds per
 // wall second with the voxel count and CVODE's work — the target is the
 // whole part in ≤ 10 min; the report projects the full time from the rate.
+#include "build_paths.h"
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
@@ -92,7 +93,7 @@ BENCHMARK(BM_SimulateDefaultPart)->ArgName("sim_s")->Arg(2)->Arg(30)->Unit(bench
 void BM_SimulateBunny(benchmark::State& state) {
   geometry::MeshReadOptions mo;
   mo.scale = 0.01;
-  const geometry::TriangleMesh mesh = geometry::read_mesh(std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj", mo).mesh;
+  const geometry::TriangleMesh mesh = geometry::read_mesh(std::string(fieldsense::build_paths::data_dir()) + "/bunny.obj", mo).mesh;
   const double h = static_cast<double>(state.range(0)) * 1e-6;
   const runner::process::ProcessOptions o;
   runner::process::ProcessSummary s;

@@ -11,6 +11,7 @@ add_library(fieldsense_runner STATIC
   src/app/simulate_command.cpp
   src/camera/emulated_ir_camera.cpp
   src/cli.cpp
+  src/experiment/belief_file.cpp
   src/experiment/config_reader.cpp
   src/experiment/experiment.cpp
   src/experiment/run_statistics.cpp
@@ -19,6 +20,7 @@ add_library(fieldsense_runner STATIC
   src/experiment/run_directory.cpp
   src/experiment/scenario_part.cpp
   src/experiment/scenario_config.cpp
+  src/experiment/stop_request.cpp
   src/io/vtk_writer.cpp
   src/process/ground_truth_table.cpp
   src/process/voxel_simulator.cpp

@@ -14,8 +14,8 @@ packages=(
   libnanoflann-dev libtinyobjloader-dev
   # BLAS under CHOLMOD: the OpenMP build (the pthreads build hangs under OpenMP)
   libopenblas0-openmp
-  # tests and benchmarks
-  libgtest-dev libgmock-dev libbenchmark-dev
+  # tests and benchmarks; clang with libFuzzer and its OpenMP runtime for the fuzz targets
+  libgtest-dev libgmock-dev libbenchmark-dev clang libclang-rt-dev libomp-dev
   # runner
   libcli11-dev libyaml-cpp-dev nlohmann-json3-dev libpugixml-dev zlib1g-dev libspdlog-dev
   # the benchmark report (bench/report.py, standard library only)

@@ -15,16 +15,12 @@ function(fieldsense_add_test name)
   endif()
   add_executable(${name} ${ARG_SOURCES})
   fieldsense_target_flags(${name})
-  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
-  target_compile_definitions(${name} PRIVATE
-    FIELDSENSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    FIELDSENSE_DATA_DIR="${FIELDSENSE_DATA_DIR}"
-    FIELDSENSE_EXPECTED_VERSION="${PROJECT_VERSION}")
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} fieldsense_build_paths GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE FIELDSENSE_EXPECTED_VERSION="${PROJECT_VERSION}")
   # Tests that share a cached ground truth hold a lock on it (one at a time).
   set(lock)
   if(ARG_LOCK)
     set(lock RESOURCE_LOCK ${ARG_LOCK})
-    target_compile_definitions(${name} PRIVATE FIELDSENSE_TRUTH_CACHE="${PROJECT_BINARY_DIR}/bench_cache")
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=${ARG_THREADS}" ${lock})
@@ -104,9 +100,7 @@ if(FIELDSENSE_BUILD_RUNNER)
   if(NOT FIELDSENSE_SANITIZE)
     add_executable(runner_compare_test runner/app/compare_test.cpp)
     fieldsense_target_flags(runner_compare_test)
-    target_link_libraries(runner_compare_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
-    target_compile_definitions(runner_compare_test PRIVATE FIELDSENSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-      FIELDSENSE_EXE="$<TARGET_FILE:fieldsense>" FIELDSENSE_TRUTH_CACHE="${PROJECT_BINARY_DIR}/bench_cache")
+    target_link_libraries(runner_compare_test PRIVATE nlohmann_json::nlohmann_json fieldsense_build_paths GTest::gtest GTest::gtest_main)
     add_dependencies(runner_compare_test fieldsense)
     gtest_discover_tests(runner_compare_test DISCOVERY_TIMEOUT 60
       PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" RESOURCE_LOCK small_truth_cache)
@@ -133,6 +127,11 @@ if(FIELDSENSE_BUILD_RUNNER)
     add_test(NAME full_disk_is_an_error_naming_the_file
       COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/full_disk.sh $<TARGET_FILE:fieldsense> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/bench_cache)
     set_tests_properties(full_disk_is_an_error_naming_the_file PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" TIMEOUT 600
+      RESOURCE_LOCK small_truth_cache)
+    # SIGINT/SIGTERM: exit 128 + signal, one line, resumable to the uninterrupted result.
+    add_test(NAME stop_signal_leaves_the_run_resumable
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/stop_signal.sh $<TARGET_FILE:fieldsense> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/bench_cache)
+    set_tests_properties(stop_signal_leaves_the_run_resumable PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" TIMEOUT 600
       RESOURCE_LOCK small_truth_cache)
   endif()
 endif()

@@ -18,7 +18,7 @@ for limit in 2 40 80 150; do  # KiB: config.yaml, a VTK file, the checkpoint's d
   err=$(bash -c "ulimit -f $limit; trap '' XFSZ; exec \"\$0\" \"\$@\"" "$exe" run "${common[@]}" -o "$dir" 2>&1 >/dev/null)
   code=$?
   if [ $code -ne 1 ]; then echo "FAILED: limit $limit KiB: exit $code (1 expected): $err"; fail=1; continue; fi
-  if ! echo "$err" | grep -qE "error: $dir/[a-z_0-9.]+(\.tmp)?: .*(write failed|writing|closing failed)"; then
+  if ! echo "$err" | grep -qE "error: $dir/[a-z_0-9.]+(\.tmp)?: .*(a full disk|write failed|writing|closing failed)"; then
     echo "FAILED: limit $limit KiB: the message does not name the file: $err"; fail=1; continue
   fi
   echo "ok: limit $limit KiB: $err"

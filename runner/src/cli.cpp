@@ -15,6 +15,7 @@
 #include "fieldsense/blas.h"
 #include "fieldsense/error.h"
 #include "fieldsense/runner/experiment/config_reader.h"
+#include "fieldsense/runner/experiment/stop_request.h"
 #include "fieldsense/version.h"
 
 namespace fieldsense::runner {
@@ -84,6 +85,9 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
     if (ctx.action) return ctx.action();
     out << app.help();
     return kExitOk;
+  } catch (const StopRequested& e) {
+    ctx.log->warn(e.what());
+    return 128 + e.signal_number();
   } catch (const fieldsense::Error& e) {
     ctx.log->error(e.what());
     return kExitError;

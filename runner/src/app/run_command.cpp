@@ -19,6 +19,7 @@
 #include "log.h"
 #include "fieldsense/error.h"
 #include "fieldsense/runner/experiment/experiment.h"
+#include "fieldsense/runner/experiment/stop_request.h"
 #include "experiment/run_directory.h"
 
 namespace fieldsense::runner {
@@ -87,6 +88,8 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
       std::string dir = a.resume.empty() ? a.out : a.resume;
       if (dir.empty()) dir = "runs/" + utc_stamp() + "-" + config.name;
       check_run_directory(dir, !a.resume.empty(), a.overwrite);  // before the ground truth, which may take long
+      clear_stop_request();
+      install_stop_handlers();  // SIGINT/SIGTERM: stop at the next step, resumable (a second one ends the process)
       const auto truth = [&] {
         LogStream log(ctx.log);
         return scenario_ground_truth(config, log, a.quiet);
@@ -111,7 +114,16 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
       }, RunPacing{a.realtime}, RunControl{!a.resume.empty(), a.until, true, 1000, a.overwrite});
       if (drew) ctx.err << "\n";
       if (!s.complete) {
-        char buf[300];
+        char buf[400];
+        if (s.stop_signal != 0) {
+          std::snprintf(buf, sizeof buf,
+                        "%s: stopped by %s at %.2f s simulated (%ld captures), the rows so far written; a resume continues from %.2f s: "
+                        "fieldsense run --resume %s\n",
+                        s.directory.c_str(), signal_name(s.stop_signal).c_str(), s.simulated_seconds, s.captures, s.checkpoint_time,
+                        s.directory.c_str());
+          ctx.err << buf;
+          return 128 + s.stop_signal;
+        }
         std::snprintf(buf, sizeof buf, "%s: stopped at %.2f s simulated (%ld captures); continue with: fieldsense run --resume %s\n",
                       s.directory.c_str(), s.simulated_seconds, s.captures, s.directory.c_str());
         ctx.out << buf;

@@ -7,6 +7,7 @@
 
 #include <spdlog/logger.h>
 
+#include "fieldsense/runner/experiment/stop_request.h"
 #include "commands.h"
 #include "log.h"
 #include "fieldsense/error.h"
@@ -142,7 +143,13 @@ void add_simulate_command(CLI::App& app, CommandContext& ctx) {
       ctx.out.flush();
       const auto t0 = std::chrono::steady_clock::now();
       double last_print = -1e9;
+      clear_stop_request();
+      install_stop_handlers();
       auto progress = [&](double t, double t_end) {
+        if (const int sig = stop_requested())
+          throw StopRequested(sig, "simulate: stopped by " + signal_name(sig) + " at t = " + std::to_string(t) + " s; " + a.out +
+                                       " holds the frames so far (" + std::to_string(writer->frames()) +
+                                       "); continue it with the same command and --resume");
         if (a.quiet) return;
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         if (wall - last_print < 5 && t < t_end) return;

@@ -37,7 +37,9 @@
 #include "fieldsense/runner/robot/robot_driver.h"
 #include "fieldsense/sensing/visibility.h"
 #include "fieldsense/version.h"
+#include "experiment/belief_file.h"
 #include "experiment/run_checkpoint.h"
+#include "fieldsense/runner/experiment/stop_request.h"
 #include "experiment/run_directory.h"
 #include "experiment/scenario_part.h"
 
@@ -59,88 +61,11 @@ std::string hex_hash(const std::string& s) {
   return buf;
 }
 
-// belief.h5: the belief at every capture over every control point.
 // A write that failed is an error naming the file (a full disk, a
 // file-size limit), not a silently short output.
 void check_written(const std::ostream& s, const fs::path& p) {
   if (!s) throw IoError(p.string() + ": write failed (" + std::strerror(errno) + "; a full disk or a file-size limit?)");
 }
-
-class BeliefFile {
- public:
-  BeliefFile(const std::string& path, const geometry::Vertices& points) : n_(points.rows()) {
-    file_ = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
-    if (file_ < 0) throw InputError(path + ": cannot create");
-    const hsize_t dims[2] = {static_cast<hsize_t>(n_), 3};
-    const hid_t sp = H5Screate_simple(2, dims, nullptr);
-    const hid_t d = H5Dcreate2(file_, "control_points", H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-    H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, points.data());  // row-major N × 3
-    H5Dclose(d), H5Sclose(sp);
-    extendable("times", 1);
-    for (const char* name : {"mean", "std", "truth"}) extendable(name, 2);
-    H5Fflush(file_, H5F_SCOPE_GLOBAL);
-  }
-  // Reopens a run's belief.h5 and cuts it back to its first `rows` captures
-  // (a resumed run: captures after its checkpoint are recomputed).
-  BeliefFile(const std::string& path, Eigen::Index points, hsize_t rows) : n_(points), rows_(rows) {
-    file_ = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
-    if (file_ < 0) throw InputError(path + ": cannot open for resuming");
-    for (const char* name : {"times", "mean", "std", "truth"}) {
-      const hid_t d = H5Dopen2(file_, name, H5P_DEFAULT);
-      if (d < 0) throw InputError(path + ": dataset /" + std::string(name) + " is missing");
-      const hid_t sp = H5Dget_space(d);
-      hsize_t dims[2] = {0, 0};
-      const int rank = H5Sget_simple_extent_dims(sp, dims, nullptr);
-      H5Sclose(sp);
-      if (dims[0] < rows || (rank == 2 && dims[1] != static_cast<hsize_t>(n_))) {
-        H5Dclose(d);
-        throw InputError(path + ": /" + std::string(name) + " has " + std::to_string(dims[0]) + " rows, the checkpoint needs " +
-                         std::to_string(rows) + " of " + std::to_string(n_) + " points");
-      }
-      dims[0] = rows;
-      H5Dset_extent(d, dims);
-      H5Dclose(d);
-    }
-    H5Fflush(file_, H5F_SCOPE_GLOBAL);
-  }
-  ~BeliefFile() {
-    if (file_ >= 0) H5Fclose(file_);
-  }
-  void append(double t, const std::vector<double>& mean, const std::vector<double>& sd, const std::vector<double>& truth) {
-    write_row("times", 1, &t);
-    write_row("mean", 2, mean.data());
-    write_row("std", 2, sd.data());
-    write_row("truth", 2, truth.data());
-    ++rows_;
-    H5Fflush(file_, H5F_SCOPE_GLOBAL);
-  }
-
- private:
-  hid_t file_ = -1;
-  Eigen::Index n_;
-  hsize_t rows_ = 0;
-  void extendable(const char* name, int rank) {
-    const hsize_t dims[2] = {0, static_cast<hsize_t>(n_)}, maxd[2] = {H5S_UNLIMITED, static_cast<hsize_t>(n_)};
-    const hsize_t chunk[2] = {rank == 1 ? 256u : 1u, static_cast<hsize_t>(std::max<Eigen::Index>(1, n_))};
-    const hid_t sp = H5Screate_simple(rank, dims, maxd);
-    const hid_t pl = H5Pcreate(H5P_DATASET_CREATE);
-    H5Pset_chunk(pl, rank, chunk);
-    if (rank == 2) H5Pset_deflate(pl, 4);
-    const hid_t d = H5Dcreate2(file_, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, pl, H5P_DEFAULT);
-    H5Dclose(d), H5Pclose(pl), H5Sclose(sp);
-  }
-  void write_row(const char* name, int rank, const double* v) {
-    const hid_t d = H5Dopen2(file_, name, H5P_DEFAULT);
-    const hsize_t n[2] = {rows_ + 1, static_cast<hsize_t>(n_)};
-    H5Dset_extent(d, n);
-    const hid_t fs = H5Dget_space(d);
-    const hsize_t start[2] = {rows_, 0}, count[2] = {1, static_cast<hsize_t>(n_)};
-    H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
-    const hid_t ms = H5Screate_simple(rank, count, nullptr);
-    if (H5Dwrite(d, H5T_NATIVE_DOUBLE, ms, fs, H5P_DEFAULT, v) < 0) throw InputError(std::string("belief.h5: writing ") + name);
-    H5Sclose(ms), H5Sclose(fs), H5Dclose(d);
-  }
-};
 
 std::string vtp_name(long capture) {
   char name[64];
@@ -148,16 +73,28 @@ std::string vtp_name(long capture) {
   return name;
 }
 
-// Keeps the first `lines` lines of a text file (a resumed run's CSVs).
-void keep_lines(const std::string& path, long lines) {
+// The first `lines` lines of a text file (a resumed run's CSVs), read
+// only: every output is checked before any is cut back.
+std::string first_lines(const std::string& path, long lines) {
   std::ifstream in(path);
   if (!in) throw InputError(path + ": cannot read for resuming");
   std::string text, line;
   long n = 0;
   while (n < lines && std::getline(in, line)) text += line + "\n", ++n;
   if (n < lines) throw InputError(path + ": " + std::to_string(n) + " lines, the checkpoint needs " + std::to_string(lines));
-  in.close();
-  std::ofstream(path, std::ios::trunc) << text;
+  return text;
+}
+
+// Replaces a file's contents whole (a temporary renamed over it).
+void replace_text(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << text;
+    out.close();
+    check_written(out, tmp);
+  }
+  fs::rename(tmp, path);
 }
 
 geometry::TriangleMesh box_mesh(const Eigen::AlignedBox3d& b) { return geometry::union_of_boxes_mesh({b}); }
@@ -233,6 +170,11 @@ std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const Scenario
     double last = 0;
     const process::ProcessSummary s = sim.run([&](const process::ProcessFrame& f) { writer->append(f); }, resume ? &checkpoint : nullptr, 0,
                                               [&](double t, double te) {
+                                                if (const int sig = stop_requested())
+                                                  throw StopRequested(sig, "ground truth: stopped by " + signal_name(sig) + " at t = " +
+                                                                               std::to_string(t) + " s; the frames so far are kept in " +
+                                                                               file + " and the next run of this part and process "
+                                                                               "continues it");
                                                 const double w = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
                                                 if (quiet || w - last < 10) return;
                                                 last = w;
@@ -395,13 +337,17 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   std::ofstream metrics, views, param_csv;
   std::unique_ptr<BeliefFile> bfile;
   if (resume_from) {
-    keep_lines((dir / "metrics.csv").string(), 1 + resume_from->metrics_rows);
-    keep_lines((dir / "views.csv").string(), 1 + resume_from->captures);
-    if (np > 0) keep_lines((dir / "parameters.csv").string(), 1 + resume_from->captures);
+    // Everything checked first; then cut back (a refused resume leaves the files as they were).
+    const std::string metrics_text = first_lines((dir / "metrics.csv").string(), 1 + resume_from->metrics_rows);
+    const std::string views_text = first_lines((dir / "views.csv").string(), 1 + resume_from->captures);
+    const std::string param_text = np > 0 ? first_lines((dir / "parameters.csv").string(), 1 + resume_from->captures) : "";
+    bfile = std::make_unique<BeliefFile>((dir / "belief.h5").string(), points.size(), static_cast<hsize_t>(resume_from->captures));
+    replace_text(dir / "metrics.csv", metrics_text);
+    replace_text(dir / "views.csv", views_text);
+    if (np > 0) replace_text(dir / "parameters.csv", param_text);
     metrics.open(dir / "metrics.csv", std::ios::app);
     views.open(dir / "views.csv", std::ios::app);
     if (np > 0) param_csv.open(dir / "parameters.csv", std::ios::app);
-    bfile = std::make_unique<BeliefFile>((dir / "belief.h5").string(), points.size(), static_cast<hsize_t>(resume_from->captures));
   } else {
     metrics.open(dir / "metrics.csv");
     views.open(dir / "views.csv");
@@ -565,7 +511,8 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   const auto step_to = [&](double target) {
     std::future<model::ModelStep> ahead;
     const auto will_step = [&](double t0) {
-      return t0 + dt <= target + 1e-9 && t0 + dt <= t_end + 1e-9 && !(control.until > 0 && t0 + 1e-9 >= control.until);
+      return t0 + dt <= target + 1e-9 && t0 + dt <= t_end + 1e-9 && !(control.until > 0 && t0 + 1e-9 >= control.until) &&
+             stop_requested() == 0;
     };
     if (np > 0) model.set_parameters(belief->parameters());  // they change only at captures
     while (t + dt <= target + 1e-9 && t + dt <= t_end + 1e-9) {
@@ -603,7 +550,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
                       last_err.mean_ext, last_err.mean_int);
         progress(t, t_end, buf);
       }
-      if (control.until > 0 && t + 1e-9 >= control.until) {
+      if ((control.until > 0 && t + 1e-9 >= control.until) || stop_requested() != 0) {
         flush_row();
         stop = true;
         return;
@@ -948,6 +895,8 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   s.directory = directory;
   if (stop) {  // as if killed: no summary.json, resumable from the last checkpoint
     s.complete = false;
+    s.stop_signal = stop_requested();
+    s.checkpoint_time = fs::exists(dir / "checkpoint.h5") ? read_run_checkpoint((dir / "checkpoint.h5").string()).t : 0.0;
     return s;
   }
   if (sum_rows > 0) {

@@ -29,7 +29,7 @@ void write_string(hid_t f, const char* name, const std::string& s) {
 void write_sparse(hid_t f, const char* name, SpMat A) {
   A.makeCompressed();
   const hid_t g =
-      h5id(H5Gcreate2(f, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), std::string("group ") + name);
+      h5id(H5Gcreate2(f, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), f, std::string("creating group ") + name);
   const H5Closer g_closer(g, H5Gclose);
   attr_double(g, "rows", static_cast<double>(A.rows()));
   attr_double(g, "cols", static_cast<double>(A.cols()));
@@ -43,12 +43,10 @@ class Reader {
   explicit Reader(const std::string& path) : path_(path) {
     if (!std::filesystem::exists(path))
       throw InputError(path + ": no such file (a run writes its checkpoint after its first captures)");
-    H5E_auto2_t fn;
-    void* data;
-    H5Eget_auto2(H5E_DEFAULT, &fn, &data);
-    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-    f_ = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-    H5Eset_auto2(H5E_DEFAULT, fn, data);
+    {
+      const QuietErrors quiet;
+      f_ = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    }
     if (f_ < 0) throw InputError(path + ": not an HDF5 file");
     if (read_attr_string(f_, "format") != kFormat)
       throw InputError(path + ": not a fieldsense run checkpoint (attribute format)");

@@ -30,12 +30,45 @@ class H5Closer {
   herr_t (*close_)(hid_t);
 };
 
-inline void h5check(herr_t r, const std::string& what) {
-  if (r < 0) throw InputError("HDF5: " + what + " failed");
+/// Silences HDF5's own error stack while in scope (the exceptions thrown
+/// say what failed, naming the file).
+class QuietErrors {
+ public:
+  QuietErrors() {
+    H5Eget_auto2(H5E_DEFAULT, &fn_, &data_);
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  }
+  ~QuietErrors() { H5Eset_auto2(H5E_DEFAULT, fn_, data_); }
+  QuietErrors(const QuietErrors&) = delete;
+  QuietErrors& operator=(const QuietErrors&) = delete;
+
+ private:
+  H5E_auto2_t fn_ = nullptr;
+  void* data_ = nullptr;
+};
+
+/// The name of the file that holds `obj` ("an HDF5 file" when unknown).
+inline std::string file_of(hid_t obj) {
+  const ssize_t n = obj >= 0 ? H5Fget_name(obj, nullptr, 0) : -1;
+  if (n <= 0) return "an HDF5 file";
+  std::string name(static_cast<size_t>(n) + 1, '\0');
+  H5Fget_name(obj, name.data(), name.size());
+  name.resize(static_cast<size_t>(n));
+  return name;
 }
-inline hid_t h5id(hid_t id, const std::string& what) {
-  if (id < 0) throw InputError("HDF5: " + what + " failed");
+
+/// Failures name the file of `loc` and the operation; a read that fails in
+/// a file that opened is a damaged or truncated file, a write a full disk
+/// or a file-size limit, most often.
+inline void h5check(herr_t r, hid_t loc, const std::string& what) {
+  if (r < 0) throw InputError(file_of(loc) + ": HDF5 " + what + " failed (a damaged or truncated file?)");
+}
+inline hid_t h5id(hid_t id, hid_t loc, const std::string& what) {
+  if (id < 0) throw InputError(file_of(loc) + ": HDF5 " + what + " failed (a damaged or truncated file?)");
   return id;
+}
+inline void h5write_check(herr_t r, hid_t loc, const std::string& what) {
+  if (r < 0) throw IoError(file_of(loc) + ": HDF5 " + what + " failed (a full disk or a file-size limit?)");
 }
 
 inline void attr_string(hid_t obj, const char* name, const std::string& value) {
@@ -44,8 +77,8 @@ inline void attr_string(hid_t obj, const char* name, const std::string& value) {
   H5Tset_cset(t, H5T_CSET_UTF8);
   const hid_t sp = H5Screate(H5S_SCALAR);
   const hid_t a =
-      h5id(H5Acreate2(obj, name, t, sp, H5P_DEFAULT, H5P_DEFAULT), std::string("attribute ") + name);
-  h5check(H5Awrite(a, t, value.empty() ? " " : value.c_str()), std::string("writing attribute ") + name);
+      h5id(H5Acreate2(obj, name, t, sp, H5P_DEFAULT, H5P_DEFAULT), obj, std::string("creating attribute ") + name);
+  h5write_check(H5Awrite(a, t, value.empty() ? " " : value.c_str()), obj, std::string("writing attribute ") + name);
   H5Aclose(a), H5Sclose(sp), H5Tclose(t);
 }
 
@@ -63,9 +96,9 @@ inline std::string read_attr_string(hid_t obj, const char* name) {
 
 inline void attr_double(hid_t obj, const char* name, double v) {
   const hid_t sp = H5Screate(H5S_SCALAR);
-  const hid_t a = h5id(H5Acreate2(obj, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT),
-                       std::string("attribute ") + name);
-  H5Awrite(a, H5T_NATIVE_DOUBLE, &v);
+  const hid_t a = h5id(H5Acreate2(obj, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT), obj,
+                       std::string("creating attribute ") + name);
+  h5write_check(H5Awrite(a, H5T_NATIVE_DOUBLE, &v), obj, std::string("writing attribute ") + name);
   H5Aclose(a), H5Sclose(sp);
 }
 
@@ -75,11 +108,11 @@ inline void write_1d(hid_t loc, const char* name, hid_t file_type, hid_t mem_typ
   const hsize_t dims[1] = {v.size()};
   const hid_t sp = H5Screate_simple(1, dims, nullptr);
   const H5Closer sp_closer(sp, H5Sclose);
-  const hid_t d = h5id(H5Dcreate2(loc, name, file_type, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-                       std::string("dataset ") + name);
+  const hid_t d = h5id(H5Dcreate2(loc, name, file_type, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), loc,
+                       std::string("creating dataset /") + name);
   const H5Closer d_closer(d, H5Dclose);
   if (!v.empty())
-    h5check(H5Dwrite(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), std::string("writing ") + name);
+    h5write_check(H5Dwrite(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), loc, std::string("writing /") + name);
   if (units) attr_string(d, "units", units);
 }
 
@@ -88,16 +121,16 @@ inline void write_scalar(hid_t loc, const char* name, double v) {
   hid_t d = H5Lexists(loc, name, H5P_DEFAULT) > 0
                 ? H5Dopen2(loc, name, H5P_DEFAULT)
                 : H5Dcreate2(loc, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-  h5id(d, std::string("dataset ") + name);
-  h5check(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, &v), std::string("writing ") + name);
+  h5id(d, loc, std::string("creating dataset /") + name);
+  h5write_check(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, &v), loc, std::string("writing /") + name);
   H5Dclose(d), H5Sclose(sp);
 }
 
 inline double read_scalar(hid_t loc, const char* name) {
-  const hid_t d = h5id(H5Dopen2(loc, name, H5P_DEFAULT), std::string("opening ") + name);
+  const hid_t d = h5id(H5Dopen2(loc, name, H5P_DEFAULT), loc, std::string("opening dataset /") + name);
+  const H5Closer d_closer(d, H5Dclose);
   double v = 0;
-  h5check(H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, &v), std::string("reading ") + name);
-  H5Dclose(d);
+  h5check(H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, &v), loc, std::string("reading /") + name);
   return v;
 }
 
@@ -105,8 +138,10 @@ inline double read_scalar(hid_t loc, const char* name) {
 inline std::vector<hsize_t> extent(hid_t file, const std::string& file_name, const char* name, int rank) {
   if (H5Lexists(file, name, H5P_DEFAULT) <= 0)
     throw InputError(file_name + ": dataset /" + std::string(name) + " is missing (docs/ground_truth.md)");
-  const hid_t d = H5Dopen2(file, name, H5P_DEFAULT);
+  const hid_t d = h5id(H5Dopen2(file, name, H5P_DEFAULT), file, std::string("opening dataset /") + name);
   const hid_t sp = H5Dget_space(d);
+  if (sp < 0) H5Dclose(d);
+  h5id(sp, file, std::string("reading the extent of /") + name);
   const int r = H5Sget_simple_extent_ndims(sp);
   if (r != rank) {
     H5Sclose(sp), H5Dclose(d);
@@ -122,10 +157,9 @@ inline std::vector<hsize_t> extent(hid_t file, const std::string& file_name, con
 template <typename T>
 inline std::vector<T> read_all(hid_t file, const char* name, hid_t mem_type, size_t count) {
   std::vector<T> v(count);
-  const hid_t d = H5Dopen2(file, name, H5P_DEFAULT);
-  if (count)
-    h5check(H5Dread(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), std::string("reading ") + name);
-  H5Dclose(d);
+  const hid_t d = h5id(H5Dopen2(file, name, H5P_DEFAULT), file, std::string("opening dataset /") + name);
+  const H5Closer d_closer(d, H5Dclose);
+  if (count) h5check(H5Dread(d, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), file, std::string("reading /") + name);
   return v;
 }
 

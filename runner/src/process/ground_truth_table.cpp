@@ -73,9 +73,9 @@ TableWriter::TableWriter(const std::string& file, const Eigen::Matrix<double, Ei
   {
     const hsize_t dims[2] = {N, 3};
     const hid_t sp = H5Screate_simple(2, dims, nullptr);
-    const hid_t d = h5id(H5Dcreate2(file_, "nodes", H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "dataset nodes");
+    const hid_t d = h5id(H5Dcreate2(file_, "nodes", H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), file_, "creating dataset /nodes");
     const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> rm = nodes;
-    if (N) h5check(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, rm.data()), "writing nodes");
+    if (N) h5write_check(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, rm.data()), file_, "writing nodes");
     attr_string(d, "units", "m");
     H5Dclose(d), H5Sclose(sp);
   }
@@ -85,7 +85,7 @@ TableWriter::TableWriter(const std::string& file, const Eigen::Matrix<double, Ei
     const hid_t sp = H5Screate_simple(1, dims, maxd);
     const hid_t pl = H5Pcreate(H5P_DATASET_CREATE);
     H5Pset_chunk(pl, 1, chunk);
-    const hid_t d = h5id(H5Dcreate2(file_, "times", H5T_IEEE_F64LE, sp, H5P_DEFAULT, pl, H5P_DEFAULT), "dataset times");
+    const hid_t d = h5id(H5Dcreate2(file_, "times", H5T_IEEE_F64LE, sp, H5P_DEFAULT, pl, H5P_DEFAULT), file_, "creating dataset /times");
     attr_string(d, "units", "s");
     H5Dclose(d), H5Pclose(pl), H5Sclose(sp);
   }
@@ -99,7 +99,7 @@ TableWriter::TableWriter(const std::string& file, const Eigen::Matrix<double, Ei
     H5Pset_deflate(pl, 4);
     const float nan = std::numeric_limits<float>::quiet_NaN();
     H5Pset_fill_value(pl, H5T_NATIVE_FLOAT, &nan);
-    const hid_t d = h5id(H5Dcreate2(file_, "temperature", H5T_IEEE_F32LE, sp, H5P_DEFAULT, pl, H5P_DEFAULT), "dataset temperature");
+    const hid_t d = h5id(H5Dcreate2(file_, "temperature", H5T_IEEE_F32LE, sp, H5P_DEFAULT, pl, H5P_DEFAULT), file_, "creating dataset /temperature");
     attr_string(d, "units", "K");
     attr_string(d, "layout", "times x nodes; NaN before a node is active");
     H5Dclose(d), H5Pclose(pl), H5Sclose(sp);
@@ -144,7 +144,7 @@ TableWriter::TableWriter(const std::string& file, const Eigen::Matrix<double, Ei
     attr_string(d, "fields", fields);
     H5Dclose(d);
   }
-  h5check(H5Fflush(file_, H5F_SCOPE_GLOBAL), "flush");
+  h5write_check(H5Fflush(file_, H5F_SCOPE_GLOBAL), file_, "flush");
 }
 
 std::unique_ptr<TableWriter> TableWriter::reopen(const std::string& file, ProcessFrame& cp, std::string& config_yaml) {
@@ -163,7 +163,7 @@ std::unique_ptr<TableWriter> TableWriter::reopen(const std::string& file, Proces
   const long N = static_cast<long>(extent(w->file_, file, "nodes", 2)[0]);
   cp.enthalpy.resize(static_cast<size_t>(N));
   const hid_t d = H5Dopen2(g, "enthalpy", H5P_DEFAULT);
-  h5check(H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, cp.enthalpy.data()), "reading the checkpoint");
+  h5check(H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, cp.enthalpy.data()), w->file_, "reading the checkpoint");
   H5Dclose(d), H5Gclose(g);
   w->nodes_ = N;
   w->frames_ = cp.index + 1;
@@ -190,30 +190,30 @@ void TableWriter::append(const ProcessFrame& f) {
   {
     const hid_t d = H5Dopen2(file_, "times", H5P_DEFAULT);
     const hsize_t n[1] = {row + 1};
-    h5check(H5Dset_extent(d, n), "extending times");
+    h5write_check(H5Dset_extent(d, n), file_, "extending times");
     const hid_t fs = H5Dget_space(d);
     const hsize_t start[1] = {row}, count[1] = {1};
     H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
     const hid_t ms = H5Screate_simple(1, count, nullptr);
-    h5check(H5Dwrite(d, H5T_NATIVE_DOUBLE, ms, fs, H5P_DEFAULT, &f.time), "writing times");
+    h5write_check(H5Dwrite(d, H5T_NATIVE_DOUBLE, ms, fs, H5P_DEFAULT, &f.time), file_, "writing times");
     H5Sclose(ms), H5Sclose(fs), H5Dclose(d);
   }
   {
     const hid_t d = H5Dopen2(file_, "temperature", H5P_DEFAULT);
     const hsize_t n[2] = {row + 1, static_cast<hsize_t>(nodes_)};
-    h5check(H5Dset_extent(d, n), "extending temperature");
+    h5write_check(H5Dset_extent(d, n), file_, "extending temperature");
     const hid_t fs = H5Dget_space(d);
     const hsize_t start[2] = {row, 0}, count[2] = {1, static_cast<hsize_t>(nodes_)};
     H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
     const hid_t ms = H5Screate_simple(2, count, nullptr);
-    h5check(H5Dwrite(d, H5T_NATIVE_FLOAT, ms, fs, H5P_DEFAULT, f.temperature.data()), "writing temperature");
+    h5write_check(H5Dwrite(d, H5T_NATIVE_FLOAT, ms, fs, H5P_DEFAULT, f.temperature.data()), file_, "writing temperature");
     H5Sclose(ms), H5Sclose(fs), H5Dclose(d);
   }
-  h5check(H5Fflush(file_, H5F_SCOPE_GLOBAL), "flush");
+  h5write_check(H5Fflush(file_, H5F_SCOPE_GLOBAL), file_, "flush");
   {  // the checkpoint, after the frame it belongs to is safely on disk
     const hid_t g = H5Gopen2(file_, "checkpoint", H5P_DEFAULT);
     const hid_t d = H5Dopen2(g, "enthalpy", H5P_DEFAULT);
-    h5check(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f.enthalpy.data()), "writing the checkpoint");
+    h5write_check(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f.enthalpy.data()), file_, "writing the checkpoint");
     H5Dclose(d);
     write_scalar(g, "time", f.time);
     write_scalar(g, "energy_in", f.energy_in);
@@ -221,7 +221,7 @@ void TableWriter::append(const ProcessFrame& f) {
     write_scalar(g, "index", static_cast<double>(f.index));
     H5Gclose(g);
   }
-  h5check(H5Fflush(file_, H5F_SCOPE_GLOBAL), "flush");
+  h5write_check(H5Fflush(file_, H5F_SCOPE_GLOBAL), file_, "flush");
   ++frames_;
 }
 
@@ -239,10 +239,10 @@ void TableWriter::finish(const ProcessSummary& s) {
                                   static_cast<double>(s.restarts),
                                   static_cast<double>(s.nodes)};
   const hid_t d = H5Dopen2(file_, "summary", H5P_DEFAULT);
-  h5check(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), "writing the summary");
+  h5write_check(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), file_, "writing the summary");
   H5Dclose(d);
   write_scalar(file_, "complete", 1);
-  h5check(H5Fflush(file_, H5F_SCOPE_GLOBAL), "flush");
+  h5write_check(H5Fflush(file_, H5F_SCOPE_GLOBAL), file_, "flush");
 }
 
 // ----------------------------------------------------------------------------

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <numbers>
 
@@ -501,8 +502,14 @@ struct VoxelSimulator::Impl {
 
 namespace {
 
+// A non-finite rate is CVODE's recoverable error: it retries with a smaller
+// step, and reports a failure (not a hang) when that does not help.
 int cv_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void* data) {
   static_cast<VoxelSimulator::Impl*>(data)->rhs(t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
+  const double* d = N_VGetArrayPointer(ydot);
+  const sunindextype len = N_VGetLength(ydot);
+  for (sunindextype i = 0; i < len; ++i)
+    if (!std::isfinite(d[i])) return 1;
   return 0;
 }
 int cv_psetup(sunrealtype, N_Vector, N_Vector, sunbooleantype, sunbooleantype* jcur, sunrealtype gamma, void* data) {
@@ -526,6 +533,32 @@ void check(int flag, const char* call, double t) {
                          std::to_string(t) + " s");
 }
 
+template <typename T>
+T* check_ptr(T* p, const char* call) {
+  if (p == nullptr) throw NumericalError(std::string("process simulation: ") + call + " returned NULL (out of memory?)");
+  return p;
+}
+
+// The integrator's handles for one run, freed on every exit.
+struct CvodeRun {
+  N_Vector y = nullptr, atol = nullptr;
+  void* mem = nullptr;
+  SUNLinearSolver LS = nullptr;
+  CvodeRun() = default;
+  CvodeRun(const CvodeRun&) = delete;
+  CvodeRun& operator=(const CvodeRun&) = delete;
+  ~CvodeRun() {
+    if (mem) CVodeFree(&mem);
+    if (LS) SUNLinSolFree(LS);
+    if (y) N_VDestroy(y);
+    if (atol) N_VDestroy(atol);
+  }
+};
+
+// A step that will not pass: name the time, the step and the hottest cell.
+constexpr double kMinStep = 1e-12;         // s; the runs' steps are 1e-6 s and more
+constexpr long kMaxStepsPerWindow = 100000;  // the runs take tens per birth window
+
 }  // namespace
 
 ProcessSummary VoxelSimulator::Impl::run(const std::function<void(const ProcessFrame&)>& sink, const ProcessFrame* resume,
@@ -538,8 +571,9 @@ ProcessSummary VoxelSimulator::Impl::run(const std::function<void(const ProcessF
   ProcessSummary sum;
   sum.nodes = n;
   if (!ctx) check(SUNContext_Create(nullptr, &ctx), "SUNContext_Create", 0);
-  N_Vector y = N_VNew_Serial(n + 2, ctx);
-  N_Vector atol = N_VNew_Serial(n + 2, ctx);
+  CvodeRun cv;
+  N_Vector y = cv.y = check_ptr(N_VNew_Serial(n + 2, ctx), "N_VNew_Serial");
+  N_Vector atol = cv.atol = check_ptr(N_VNew_Serial(n + 2, ctx), "N_VNew_Serial");
   double* yv = N_VGetArrayPointer(y);
   double* av = N_VGetArrayPointer(atol);
   const double atolH = opt.absolute_tolerance * capacity(opt.material.ambient);
@@ -559,15 +593,16 @@ ProcessSummary VoxelSimulator::Impl::run(const std::function<void(const ProcessF
     for (int i = 0; i < n; ++i) yv[i] = h_start[static_cast<size_t>(i)];
     yv[n] = yv[n + 1] = 0;
   }
-  void* mem = CVodeCreate(CV_BDF, ctx);
-  SUNLinearSolver LS = SUNLinSol_SPGMR(y, SUN_PREC_LEFT, 5, ctx);
+  void* mem = cv.mem = check_ptr(CVodeCreate(CV_BDF, ctx), "CVodeCreate");
+  SUNLinearSolver LS = cv.LS = check_ptr(SUNLinSol_SPGMR(y, SUN_PREC_LEFT, 5, ctx), "SUNLinSol_SPGMR");
   const double t0 = static_cast<double>(window0) * bw;
   check(CVodeInit(mem, cv_rhs, t0, y), "CVodeInit", t0);
   check(CVodeSetUserData(mem, this), "CVodeSetUserData", t0);
   check(CVodeSVtolerances(mem, opt.relative_tolerance, atol), "CVodeSVtolerances", t0);
   check(CVodeSetLinearSolver(mem, LS, nullptr), "CVodeSetLinearSolver", t0);
   check(CVodeSetPreconditioner(mem, cv_psetup, cv_psolve), "CVodeSetPreconditioner", t0);
-  check(CVodeSetMaxNumSteps(mem, 1000000), "CVodeSetMaxNumSteps", t0);
+  check(CVodeSetMaxNumSteps(mem, kMaxStepsPerWindow), "CVodeSetMaxNumSteps", t0);
+  check(CVodeSetMinStep(mem, kMinStep), "CVodeSetMinStep", t0);
   double max_step = opt.max_step;
   if (max_step <= 0) {
     double speed = 0;
@@ -618,7 +653,23 @@ ProcessSummary VoxelSimulator::Impl::run(const std::function<void(const ProcessF
       reinit = false;
     }
     check(CVodeSetStopTime(mem, tb), "CVodeSetStopTime", ta);
-    check(CVode(mem, tb, y, &t, CV_NORMAL), "CVode", ta);
+    const int flag = CVode(mem, tb, y, &t, CV_NORMAL);
+    if (flag < 0) {
+      double h = 0, hottest = -kInf;
+      CVodeGetCurrentStep(mem, &h);
+      for (int i = 0; i < n; ++i)
+        if (active[static_cast<size_t>(i)]) hottest = std::max(hottest, temperature(yv[i]));
+      char* name = CVodeGetReturnFlagName(flag);  // malloc'd by SUNDIALS
+      const std::string flag_name = name ? name : "?";
+      std::free(name);
+      char buf[400];
+      std::snprintf(buf, sizeof buf,
+                    "process simulation: CVODE stopped at t = %.6g s (window %.6g–%.6g s) with flag %d (%s), step %.3g s, hottest "
+                    "cell %.6g K: the heat input or the material makes the problem too stiff or not finite "
+                    "(is the power reasonable?)",
+                    t, ta, tb, flag, flag_name.c_str(), h, hottest);
+      throw NumericalError(buf);
+    }
     t = tb;
     if ((w + 1) % out_every == 0 || w + 1 == windows) {
       emit(t, ++frame);
@@ -636,10 +687,6 @@ ProcessSummary VoxelSimulator::Impl::run(const std::function<void(const ProcessF
       sum.peak_temperature = std::max(sum.peak_temperature, temperature(yv[i]));
     }
   sum.frames = frame + 1;
-  CVodeFree(&mem);
-  SUNLinSolFree(LS);
-  N_VDestroy(y);
-  N_VDestroy(atol);
   return sum;
 }
 

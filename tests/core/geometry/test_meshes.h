@@ -2,6 +2,7 @@
 // computations (generalized winding number) to compare against.
 #pragma once
 
+#include "build_paths.h"
 #include <cmath>
 #include <numbers>
 #include <string>
@@ -59,6 +60,6 @@ inline TriangleMesh icosphere(int levels) {
   return s;
 }
 
-inline std::string bunny_path() { return std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj"; }
+inline std::string bunny_path() { return std::string(fieldsense::build_paths::data_dir()) + "/bunny.obj"; }
 
 }  // namespace fieldsense::geometry::testing

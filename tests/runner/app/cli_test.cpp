@@ -1,4 +1,5 @@
 // Reference: the exit-code contract in fieldsense/runner/cli.h.
+#include "build_paths.h"
 #include "cli_runner.h"
 #include "fieldsense/runner/cli.h"
 
@@ -68,7 +69,7 @@ TEST(Cli, SimulateAMeshConfigWritesTheTableItsRunCaches) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / ("fieldsense_cli_simulate_" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  const std::string config_file = std::string(FIELDSENSE_SOURCE_DIR) + "/configs/bunny.yaml";
+  const std::string config_file = std::string(fieldsense::build_paths::source_dir()) + "/configs/bunny.yaml";
   const std::vector<std::string> sets = {"part.control_point_spacing=0.024", "process.voxel=0.012", "part.duration=1.2",
                                          "ground_truth.cache_dir=" + (dir / "cache").string()};
   std::vector<std::string> args = {"simulate", config_file, "--quiet", "-o", (dir / "truth.h5").string()};
@@ -96,7 +97,7 @@ TEST(Cli, SimulateAMeshConfigWritesTheTableItsRunCaches) {
 // usage errors or clear errors naming the option — never a fallback to the
 // default, a crash or a hang.
 TEST(Cli, HostileNumbersAndSizesAreRefusedNamingThem) {
-  const std::string bunny = std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj";
+  const std::string bunny = std::string(fieldsense::build_paths::data_dir()) + "/bunny.obj";
   const std::string out = (std::filesystem::temp_directory_path() / ("fs_hostile_" + std::to_string(::getpid()) + ".h5")).string();
   struct Case {
     std::vector<std::string> args;
@@ -140,7 +141,7 @@ TEST(Cli, RunLogsThroughSpdlogOneRecordPerLine) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / ("fieldsense_cli_log_" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  const Result r = run({"run", std::string(FIELDSENSE_SOURCE_DIR) + "/configs/bunny.yaml", "-o", (dir / "run").string(), "--set",
+  const Result r = run({"run", std::string(fieldsense::build_paths::source_dir()) + "/configs/bunny.yaml", "-o", (dir / "run").string(), "--set",
                         "part.control_point_spacing=0.024", "--set", "process.voxel=0.012", "--set", "part.duration=10.5", "--set",
                         "ground_truth.cache_dir=" + (dir / "cache").string()});
   ASSERT_EQ(r.code, kExitOk) << r.err;

@@ -4,6 +4,7 @@
 // compare.md's mean ± std are recomputed here from those rows; a second
 // call reuses every complete run of the same config (and reruns them for
 // another); a bad policy is named.
+#include "build_paths.h"
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -51,9 +52,9 @@ std::vector<std::vector<std::string>> csv(const fs::path& p) {
 TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
   const fs::path dir = fs::temp_directory_path() / ("fs_compare_" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  const std::string base = std::string(FIELDSENSE_EXE) + " compare " + FIELDSENSE_SOURCE_DIR +
+  const std::string base = std::string(fieldsense::build_paths::executable()) + " compare " + fieldsense::build_paths::source_dir() +
                            "/configs/small.yaml --policies fixed,max_information --seeds 2 --set run.end_time=40 --set run.checkpoint_every=2"
-                           " --set ground_truth.cache_dir=" + FIELDSENSE_TRUTH_CACHE + " -o " + dir.string();
+                           " --set ground_truth.cache_dir=" + fieldsense::build_paths::truth_cache() + " -o " + dir.string();
   const Result first = sh(base);
   ASSERT_EQ(first.code, 0) << first.output;
   EXPECT_NE(first.output.find("4 to run (0 resumed), 0 reused"), std::string::npos) << first.output;
@@ -107,9 +108,9 @@ TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
     return std::string(std::istreambuf_iterator<char>(in), {});
   }();
   fs::remove_all(one);
-  const Result stopped = sh(std::string(FIELDSENSE_EXE) + " run " + FIELDSENSE_SOURCE_DIR +
+  const Result stopped = sh(std::string(fieldsense::build_paths::executable()) + " run " + fieldsense::build_paths::source_dir() +
                             "/configs/small.yaml --set run.end_time=40 --set run.checkpoint_every=2 --set ground_truth.cache_dir=" +
-                            FIELDSENSE_TRUTH_CACHE + " --set run.policy=max_information --set run.seed=1 -q --until 25 -o " + one.string());
+                            fieldsense::build_paths::truth_cache() + " --set run.policy=max_information --set run.seed=1 -q --until 25 -o " + one.string());
   ASSERT_EQ(stopped.code, 0) << stopped.output;
   ASSERT_TRUE(fs::exists(one / "checkpoint.h5"));
   ASSERT_FALSE(fs::exists(one / "summary.json"));
@@ -122,17 +123,17 @@ TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
   }
 
   // Another config in the same directory: not reused.
-  const Result changed = sh(std::string(FIELDSENSE_EXE) + " compare " + FIELDSENSE_SOURCE_DIR +
+  const Result changed = sh(std::string(fieldsense::build_paths::executable()) + " compare " + fieldsense::build_paths::source_dir() +
                             "/configs/small.yaml --policies fixed --seeds 1 --set run.end_time=35 --set ground_truth.cache_dir=" +
-                            FIELDSENSE_TRUTH_CACHE + " -o " + dir.string());
+                            fieldsense::build_paths::truth_cache() + " -o " + dir.string());
   ASSERT_EQ(changed.code, 0) << changed.output;
   EXPECT_NE(changed.output.find("1 to run (0 resumed), 0 reused"), std::string::npos) << changed.output;
 
   // Runs too short for their averages (20 s: 3 s after initialization)
   // are tabled but not ranked, unless --allow-short.
-  const std::string short_cmd = std::string(FIELDSENSE_EXE) + " compare " + FIELDSENSE_SOURCE_DIR +
+  const std::string short_cmd = std::string(fieldsense::build_paths::executable()) + " compare " + fieldsense::build_paths::source_dir() +
                                 "/configs/small.yaml --policies fixed,max_information --seeds 1 --set run.end_time=20 --set ground_truth.cache_dir=" +
-                                FIELDSENSE_TRUTH_CACHE + " -q -o " + (dir / "short").string();
+                                fieldsense::build_paths::truth_cache() + " -q -o " + (dir / "short").string();
   const Result short_runs = sh(short_cmd);
   ASSERT_EQ(short_runs.code, 0) << short_runs.output;
   EXPECT_NE(short_runs.output.find("compare: not ranked: the averages after initialization cover only 3.1 s"), std::string::npos)
@@ -150,7 +151,7 @@ TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
   EXPECT_NE(short_md.find("| max_information | fixed |"), std::string::npos) << short_md;
 
   // A policy that does not exist is named, and nothing runs.
-  const Result bad = sh(std::string(FIELDSENSE_EXE) + " compare --policies fixed,greedy -o " + (dir / "bad").string());
+  const Result bad = sh(std::string(fieldsense::build_paths::executable()) + " compare --policies fixed,greedy -o " + (dir / "bad").string());
   EXPECT_EQ(bad.code, 1) << bad.output;
   EXPECT_NE(bad.output.find("'greedy' is not a policy"), std::string::npos) << bad.output;
   EXPECT_FALSE(fs::exists(dir / "bad"));

@@ -1,5 +1,6 @@
 // References: the geometry library's own results (the CLI must report
 // exactly them), the analytic ring-prism volume, and the exit-code contract.
+#include "build_paths.h"
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -18,7 +19,7 @@ namespace {
 using testing::run;
 using Result = testing::CliResult;
 
-const std::string kBunny = std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj";
+const std::string kBunny = std::string(fieldsense::build_paths::data_dir()) + "/bunny.obj";
 
 TEST(InspectCommand, ControlPointsJsonOnTheBunny) {
   const Result r = run({"inspect", "controlpoints", kBunny, "--count", "300", "--json"});
@@ -96,7 +97,7 @@ TEST(InspectCommand, PartJsonMatchesTheAnalyticVolume) {
 // A mesh config's part is its mesh and control points: the same points
 // the run's scenario builds, no AM-only checks, no tool path.
 TEST(InspectCommand, PartOfAMeshConfigIsItsMeshAndControlPoints) {
-  const std::string config = std::string(FIELDSENSE_SOURCE_DIR) + "/configs/bunny.yaml";
+  const std::string config = std::string(fieldsense::build_paths::source_dir()) + "/configs/bunny.yaml";
   const Result r = run({"inspect", "part", config, "--json", "--set", "part.control_point_spacing=0.012"});
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);

@@ -9,6 +9,7 @@
 #include <hdf5.h>
 
 #include <cmath>
+#include <csignal>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -20,11 +21,13 @@
 #include <unistd.h>
 #include <vector>
 
+#include "build_paths.h"
 #include "fieldsense/error.h"
 #include "fieldsense/geometry/am_part.h"
 #include "cli_runner.h"
 #include "fieldsense/runner/experiment/experiment.h"
 #include "fieldsense/runner/experiment/scenario_config.h"
+#include "fieldsense/runner/experiment/stop_request.h"
 #include "experiment/run_directory.h"
 
 namespace fs = std::filesystem;
@@ -250,8 +253,8 @@ TEST(Run, CommandEndsWithItsAveragesConsistencyAndShortRunNotes) {
   const fs::path dir = fs::temp_directory_path() / ("fieldsense_cli_short_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   const auto small = [&](const std::string& end, const std::string& name) {
-    return run({"run", std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml", "-q", "-o", (dir / name).string(), "--set",
-                "run.end_time=" + end, "--set", std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE});
+    return run({"run", std::string(fieldsense::build_paths::source_dir()) + "/configs/small.yaml", "-q", "-o", (dir / name).string(), "--set",
+                "run.end_time=" + end, "--set", std::string("ground_truth.cache_dir=") + fieldsense::build_paths::truth_cache()});
   };
   const testing::CliResult full = small("40", "full");
   ASSERT_EQ(full.code, 0) << full.err;
@@ -281,8 +284,8 @@ TEST(Run, CommandEndsWithItsAveragesConsistencyAndShortRunNotes) {
 TEST(Run, RunDirectoryBelongsToOneRun) {
   const fs::path dir = fs::temp_directory_path() / ("fieldsense_rundir_test_" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  const ScenarioConfig config = load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml",
-                                              {std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, "run.end_time=20"});
+  const ScenarioConfig config = load_scenario(std::string(fieldsense::build_paths::source_dir()) + "/configs/small.yaml",
+                                              {std::string("ground_truth.cache_dir=") + fieldsense::build_paths::truth_cache(), "run.end_time=20"});
   std::ostringstream log;
   const auto truth = scenario_ground_truth(config, log, true);
   const auto message = [&](const RunControl& control) {
@@ -335,7 +338,7 @@ TEST(Run, AGroundTruthOfAnotherScenarioIsRefused) {
     const testing::CliResult r = testing::run(args);
     return std::make_pair(r.code, r.err);
   };
-  const std::string small = std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml";
+  const std::string small = std::string(fieldsense::build_paths::source_dir()) + "/configs/small.yaml";
   ASSERT_EQ(cli({"simulate", "--domain", "box", "--box-min", "0.1,0.1,0", "--box-max", "0.12,0.12,0.01", "--cell", "0.002", "--duration", "60",
                  "-q", "-o", (dir / "box.h5").string()})
                 .first,
@@ -363,8 +366,8 @@ TEST(Run, ResumeRefusesAnEditedConfig) {
     const testing::CliResult r = testing::run(args);
     return std::make_pair(r.code, r.err);
   };
-  ASSERT_EQ(cli({"run", std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml", "--set",
-                 std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, "--set", "run.checkpoint_every=2", "--until", "25",
+  ASSERT_EQ(cli({"run", std::string(fieldsense::build_paths::source_dir()) + "/configs/small.yaml", "--set",
+                 std::string("ground_truth.cache_dir=") + fieldsense::build_paths::truth_cache(), "--set", "run.checkpoint_every=2", "--until", "25",
                  "-q", "-o", dir.string()})
                 .first,
             0);
@@ -390,7 +393,7 @@ TEST(Run, ResumeRefusesAnEditedConfig) {
 TEST(Run, AnUnreadableCachedTruthIsMovedAsideAndSaidSo) {
   const fs::path cache = fs::temp_directory_path() / ("fieldsense_badcache_" + std::to_string(::getpid()));
   fs::remove_all(cache);
-  const ScenarioConfig config = load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/bunny.yaml",
+  const ScenarioConfig config = load_scenario(std::string(fieldsense::build_paths::source_dir()) + "/configs/bunny.yaml",
                                               {"ground_truth.cache_dir=" + cache.string(), "part.control_point_spacing=0.024",
                                                "process.voxel=0.012", "part.duration=3"});
   const std::string file = ground_truth_cache_file(config);
@@ -412,8 +415,8 @@ TEST(Run, SmallConfigEndToEnd) {
   r.dir_ = fs::temp_directory_path() / ("fieldsense_run_test_" + std::to_string(::getpid()));
   fs::remove_all(r.dir_);
   fs::create_directories(r.dir_);
-  ScenarioConfig config = load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml",
-                                        {std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE});
+  ScenarioConfig config = load_scenario(std::string(fieldsense::build_paths::source_dir()) + "/configs/small.yaml",
+                                        {std::string("ground_truth.cache_dir=") + fieldsense::build_paths::truth_cache()});
   std::ostringstream log;
   const auto truth = scenario_ground_truth(config, log, true);
   RunSummary summary = run_experiment(config, (r.dir_ / "run").string(), truth);
@@ -485,8 +488,8 @@ bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
 TEST(Run, PipelinedStepsEqualTheSerialOrder) {
   const fs::path dir = fs::temp_directory_path() / ("fieldsense_pipeline_test_" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  const ScenarioConfig config = load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml",
-                                              {std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, "run.end_time=30"});
+  const ScenarioConfig config = load_scenario(std::string(fieldsense::build_paths::source_dir()) + "/configs/small.yaml",
+                                              {std::string("ground_truth.cache_dir=") + fieldsense::build_paths::truth_cache(), "run.end_time=30"});
   std::ostringstream log;
   const auto truth = scenario_ground_truth(config, log, true);
   RunControl serial;
@@ -511,8 +514,8 @@ TEST(Run, ResumeEqualsAnUninterruptedRun) {
   for (const auto& [kind, policy] : {std::pair{"sparse", "max_information"}, std::pair{"dense", "random"}}) {
     SCOPED_TRACE(std::string(kind) + " filter, policy " + policy);
     const ScenarioConfig config = load_scenario(
-        std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml",
-        {std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, std::string("filter.kind=") + kind,
+        std::string(fieldsense::build_paths::source_dir()) + "/configs/small.yaml",
+        {std::string("ground_truth.cache_dir=") + fieldsense::build_paths::truth_cache(), std::string("filter.kind=") + kind,
          std::string("run.policy=") + policy, "run.checkpoint_every=4"});
     std::ostringstream log;
     const auto truth = scenario_ground_truth(config, log, true);
@@ -550,8 +553,8 @@ TEST(Run, ResumeEqualsAnUninterruptedRun) {
   }
   // A damaged checkpoint is named, with what is wrong in it; nothing is written.
   {
-    const ScenarioConfig config = load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/small.yaml",
-                                                {std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, "run.checkpoint_every=4"});
+    const ScenarioConfig config = load_scenario(std::string(fieldsense::build_paths::source_dir()) + "/configs/small.yaml",
+                                                {std::string("ground_truth.cache_dir=") + fieldsense::build_paths::truth_cache(), "run.checkpoint_every=4"});
     std::ostringstream log;
     const auto truth = scenario_ground_truth(config, log, true);
     const fs::path bad = dir / "damaged";
@@ -583,6 +586,58 @@ TEST(Run, ResumeEqualsAnUninterruptedRun) {
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
+// SIGINT/SIGTERM reach the loop as a stop request: the run stops at the
+// next step with its rows flushed and resumes to the uninterrupted result
+// (the executable's handlers: tests/stop_signal.sh). A belief.h5 damaged
+// meanwhile is named on resuming.
+TEST(Run, AStopRequestEndsTheRunResumably) {
+  const fs::path dir = fs::temp_directory_path() / ("fieldsense_stop_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const ScenarioConfig config = load_scenario(build_paths::source_dir() + "/configs/small.yaml",
+                                              {"ground_truth.cache_dir=" + build_paths::truth_cache(), "run.checkpoint_every=2"});
+  std::ostringstream log;
+  const auto truth = scenario_ground_truth(config, log, true);
+  const RunSummary full = run_experiment(config, (dir / "full").string(), truth);
+  ASSERT_TRUE(full.complete);
+  clear_stop_request();
+  double asked_at = -1;
+  const RunSummary stopped = run_experiment(config, (dir / "part").string(), truth, [&](double t, double, const std::string&) {
+    if (t >= 30 && asked_at < 0) asked_at = t, request_stop(SIGINT);
+  });
+  clear_stop_request();
+  ASSERT_FALSE(stopped.complete);
+  EXPECT_EQ(stopped.stop_signal, SIGINT);
+  EXPECT_NEAR(stopped.simulated_seconds, asked_at, 1e-9) << "stops at the step the request came in";
+  EXPECT_GT(stopped.checkpoint_time, 0.0);
+  EXPECT_LE(stopped.checkpoint_time, stopped.simulated_seconds);
+  EXPECT_FALSE(fs::exists(dir / "part" / "summary.json"));
+  // The rows up to the stop are on disk, each one whole.
+  const std::string rows = file_text(dir / "part" / "metrics.csv");
+  ASSERT_FALSE(rows.empty());
+  EXPECT_EQ(rows.back(), '\n');
+  EXPECT_EQ(file_text(dir / "full" / "metrics.csv").substr(0, rows.size()), rows);
+  // Resumed, it is the uninterrupted run.
+  fs::copy(dir / "part", dir / "damaged", fs::copy_options::recursive);
+  const RunSummary resumed = run_experiment(load_scenario((dir / "part" / "config.yaml").string()), (dir / "part").string(), truth, {}, {},
+                                            RunControl{true, 0});
+  ASSERT_TRUE(resumed.complete);
+  EXPECT_EQ(resumed.stop_signal, 0);
+  EXPECT_EQ(file_text(dir / "part" / "metrics.csv"), file_text(dir / "full" / "metrics.csv"));
+  EXPECT_EQ(file_text(dir / "part" / "views.csv"), file_text(dir / "full" / "views.csv"));
+  // A belief.h5 cut short in the meantime: named, nothing else touched.
+  const fs::path belief = dir / "damaged" / "belief.h5";
+  fs::resize_file(belief, fs::file_size(belief) / 3);
+  const std::string metrics = file_text(dir / "damaged" / "metrics.csv");
+  try {
+    run_experiment(config, (dir / "damaged").string(), truth, {}, {}, RunControl{true, 0});
+    ADD_FAILURE() << "a damaged belief.h5 was resumed";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find((dir / "damaged" / "belief.h5").string()), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(file_text(dir / "damaged" / "metrics.csv"), metrics);
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
+}
+
 // The large-mesh experiment, coarse: configs/bunny.yaml with 12 mm control
 // points and 6 mm voxels over 14 s, every point in the state — the whole
 // pipeline on a mesh part (mesh ground truth, mesh heat model,
@@ -591,8 +646,8 @@ TEST(Run, BunnyMeshPartEndToEnd) {
   const fs::path dir = fs::temp_directory_path() / ("fieldsense_bunny_test_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   const ScenarioConfig config =
-      load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/bunny.yaml",
-                    {std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, "part.control_point_spacing=0.012",
+      load_scenario(std::string(fieldsense::build_paths::source_dir()) + "/configs/bunny.yaml",
+                    {std::string("ground_truth.cache_dir=") + fieldsense::build_paths::truth_cache(), "part.control_point_spacing=0.012",
                      "process.voxel=0.006", "part.duration=14", "run.end_time=14", "model.active_radius=0"});
   ASSERT_EQ(config.part_kind, "mesh");
   ASSERT_TRUE(fs::path(config.mesh.file).is_absolute()) << config.mesh.file;  // resolved against configs/
@@ -667,8 +722,8 @@ TEST(Run, BunnyRegionFollowsTheSpotAndResumes) {
   const fs::path dir = fs::temp_directory_path() / ("fieldsense_bunny_region_test_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   const ScenarioConfig config =
-      load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/bunny.yaml",
-                    {std::string("ground_truth.cache_dir=") + FIELDSENSE_TRUTH_CACHE, "part.control_point_spacing=0.012",
+      load_scenario(std::string(fieldsense::build_paths::source_dir()) + "/configs/bunny.yaml",
+                    {std::string("ground_truth.cache_dir=") + fieldsense::build_paths::truth_cache(), "part.control_point_spacing=0.012",
                      "process.voxel=0.006", "part.duration=14", "run.end_time=14", "model.active_radius=0.03",
                      "model.active_hold=3", "run.checkpoint_every=1"});
   std::ostringstream log;

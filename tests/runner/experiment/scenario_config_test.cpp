@@ -1,5 +1,6 @@
 // References: the option structs' documented defaults, docs/config.md (every
 // key must be documented) and configs/default.yaml (must equal the defaults).
+#include "build_paths.h"
 #include "fieldsense/runner/experiment/scenario_config.h"
 
 #include <gtest/gtest.h>
@@ -128,7 +129,7 @@ TEST(ScenarioConfig, ResolvedYamlRoundTrips) {
 }
 
 TEST(ScenarioConfig, EveryKeyIsDocumented) {
-  const std::string doc = slurp(std::string(FIELDSENSE_SOURCE_DIR) + "/docs/config.md");
+  const std::string doc = slurp(std::string(fieldsense::build_paths::source_dir()) + "/docs/config.md");
   ASSERT_FALSE(doc.empty());
   for (const std::string& k : scenario_keys())
     EXPECT_NE(doc.find("`" + k + "`"), std::string::npos) << k << " is not documented in docs/config.md";
@@ -137,7 +138,7 @@ TEST(ScenarioConfig, EveryKeyIsDocumented) {
 // docs/config.md's default column is the code's: every row's default,
 // read as the value's type, equals the built-in configuration's value.
 TEST(ScenarioConfig, DocumentedDefaultsAreTheCodes) {
-  const std::string doc = slurp(std::string(FIELDSENSE_SOURCE_DIR) + "/docs/config.md");
+  const std::string doc = slurp(std::string(fieldsense::build_paths::source_dir()) + "/docs/config.md");
   const YAML::Node defaults = YAML::Load(to_yaml(ScenarioConfig{}));
   const std::regex row(R"(^\| `([a-z_.]+)` \| [^|]* \| ([^|]*) \|)");
   int checked = 0;
@@ -183,7 +184,7 @@ TEST(ScenarioConfig, DocumentedDefaultsAreTheCodes) {
 
 TEST(ScenarioConfig, ShippedBunnyConfigsLoadWithTheirMeshResolved) {
   for (const char* name : {"bunny", "bunny_large"}) {
-    const ScenarioConfig c = load_scenario(std::string(FIELDSENSE_SOURCE_DIR) + "/configs/" + name + ".yaml");
+    const ScenarioConfig c = load_scenario(std::string(fieldsense::build_paths::source_dir()) + "/configs/" + name + ".yaml");
     EXPECT_EQ(c.name, name);
     EXPECT_EQ(c.part_kind, "mesh");
     EXPECT_TRUE(std::filesystem::exists(c.mesh.file)) << c.mesh.file;  // the shared bunny, found from configs/
@@ -216,7 +217,7 @@ TEST(ScenarioConfig, ShippedBunnyConfigsLoadWithTheirMeshResolved) {
 }
 
 TEST(ScenarioConfig, ShippedDefaultConfigEqualsTheDefaults) {
-  const std::string path = std::string(FIELDSENSE_SOURCE_DIR) + "/configs/default.yaml";
+  const std::string path = std::string(fieldsense::build_paths::source_dir()) + "/configs/default.yaml";
   EXPECT_EQ(to_yaml(load_scenario(path)), to_yaml(ScenarioConfig{}));
 }
 

@@ -2,6 +2,7 @@
 // interpolation reproduce it exactly), the uninterrupted simulation (an
 // interrupted and resumed one must equal it bit for bit), and the layout
 // rules of docs/ground_truth.md (errors name the dataset).
+#include "build_paths.h"
 #include <gtest/gtest.h>
 #include <hdf5.h>
 
@@ -202,7 +203,7 @@ TEST(SimulateCommand, BoxAndMeshDomains) {
   EXPECT_GT(*std::max_element(last.temperature.begin(), last.temperature.end()), 400.0f);  // the source heated it
 
   const std::string mfile = temp("fs_bunny.h5");
-  const auto m = testing::run({"simulate", "--domain", "mesh", "--mesh", std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj",
+  const auto m = testing::run({"simulate", "--domain", "mesh", "--mesh", std::string(fieldsense::build_paths::data_dir()) + "/bunny.obj",
                                "--mesh-scale", "0.002", "--cell", "0.001", "--duration", "0.6", "--power", "300", "--speed", "0.01",
                                "-q", "-o", mfile});
   ASSERT_EQ(m.code, 0) << m.err;
@@ -211,7 +212,7 @@ TEST(SimulateCommand, BoxAndMeshDomains) {
   // theorem) to within the surface layer's half cells.
   geometry::MeshReadOptions mo;
   mo.scale = 0.002;
-  const geometry::TriangleMesh mesh = geometry::read_mesh(std::string(FIELDSENSE_DATA_DIR) + "/bunny.obj", mo).mesh;
+  const geometry::TriangleMesh mesh = geometry::read_mesh(std::string(fieldsense::build_paths::data_dir()) + "/bunny.obj", mo).mesh;
   double volume = 0;
   for (int f = 0; f < mesh.num_faces(); ++f) {
     const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)), c = mesh.V.row(mesh.F(f, 2));

@@ -167,6 +167,27 @@ TEST(VoxelSimulator, DepositionConservesEnergyAndBirthFollowsTheDeposit) {
   EXPECT_GT(s.peak_temperature, 1700);
 }
 
+// An absurd heat input (1e30 W on a 2 cm block) is too stiff to integrate:
+// CVODE's step collapses, and that ends in an error naming the time, the
+// step and the hottest cell — not in a loop of "t + h = t" warnings.
+TEST(VoxelSimulator, ACollapsingStepIsAnErrorNotAHang) {
+  ProcessOptions o = constant_properties();
+  o.output_interval = 0.5;
+  o.birth_interval = 0.1;
+  VoxelSimulator sim(box_scenario({-0.01, -0.01, -0.004}, {0.01, 0.01, 0}, 0.002, 1.0, 1e30, {-0.005, 0, 0}, {0.005, 0, 0}, 0.01), o);
+  long frames = 0;
+  try {
+    sim.run([&](const ProcessFrame&) { ++frames; });
+    ADD_FAILURE() << "a 1e30 W source integrated without complaint";
+  } catch (const NumericalError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("CVODE stopped at t = "), std::string::npos) << m;
+    EXPECT_NE(m.find(", step "), std::string::npos) << m;
+    EXPECT_NE(m.find("hottest cell"), std::string::npos) << m;
+  }
+  EXPECT_GE(frames, 1);  // the initial frame was delivered before the failure
+}
+
 TEST(VoxelSimulator, BadOptionsNameTheKey) {
   ProcessOptions o;
   o.material.density = -1;

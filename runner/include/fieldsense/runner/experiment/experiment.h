@@ -25,7 +25,9 @@ struct RunSummary {
   std::string directory;
   double max_lateness = 0;  ///< s, with pacing: the largest wall-clock lag behind the paced schedule
   RunConsistency consistency;  ///< after initialization (run_statistics.h)
-  bool complete = true;     ///< false: stopped at RunControl::until (resumable)
+  bool complete = true;     ///< false: stopped at RunControl::until or by a stop request (resumable)
+  int stop_signal = 0;      ///< the signal of the stop request (stop_request.h) that ended it, else 0
+  double checkpoint_time = 0;  ///< incomplete: the virtual time a resume continues from (0: from the start)
 };
 
 /// Where simulated ground truths are cached: `ground_truth.cache_dir`, or

@@ -1,0 +1,6 @@
+name: x
+run:
+  end_time: 5
+  policy: fixed
+filter:
+  kind: dense
