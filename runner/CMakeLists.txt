@@ -21,6 +21,7 @@ add_library(fieldsense_runner STATIC
   src/experiment/scenario_part.cpp
   src/experiment/scenario_config.cpp
   src/experiment/stop_request.cpp
+  src/io/file_lock.cpp
   src/io/vtk_writer.cpp
   src/process/ground_truth_table.cpp
   src/process/voxel_simulator.cpp

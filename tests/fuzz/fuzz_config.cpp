@@ -10,5 +10,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     (void)fieldsense::runner::load_scenario(path);
   } catch (const fieldsense::Error&) {
   }
+  try {  // with an override, as `--set` gives
+    (void)fieldsense::runner::load_scenario(path, {"run.seed=3"});
+  } catch (const fieldsense::Error&) {
+  }
   return 0;
 }

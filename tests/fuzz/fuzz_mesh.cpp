@@ -10,7 +10,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string path = fieldsense::fuzz::write_input(std::string("mesh") + kExtensions[data[0] % 4], data + 1, size - 1);
   try {
     const auto r = fieldsense::geometry::read_mesh(path);
-    (void)r.mesh.vertices.sum();  // the result is read, not only built
+    (void)r.mesh.V.sum();  // the result is read, not only built
+    (void)r.mesh.F.sum();
   } catch (const fieldsense::Error&) {
   }
   return 0;

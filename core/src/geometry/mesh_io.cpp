@@ -544,14 +544,27 @@ MeshReadResult read_mesh(const std::string& path, const MeshReadOptions& options
   options.validate();
   const std::string ext = lower_extension(path);
   const double factor = options.factor();
-  if (ext == ".obj") return read_obj(path, factor);
-  if (ext == ".ply") return read_ply(path, factor);
-  if (ext == ".stl") return read_stl(path, factor);
-  if (ext == ".off") return read_off(path, factor);
-  throw InputError(path + ": unknown mesh extension '" + ext + "'; expected .obj, .ply, .stl or .off");
+  MeshReadResult r;
+  if (ext == ".obj") r = read_obj(path, factor);
+  else if (ext == ".ply") r = read_ply(path, factor);
+  else if (ext == ".stl") r = read_stl(path, factor);
+  else if (ext == ".off") r = read_off(path, factor);
+  else throw InputError(path + ": unknown mesh extension '" + ext + "'; expected .obj, .ply, .stl or .off");
+  // Finite but absurd (or overflowed by the scale): no part is 1000 km across.
+  constexpr double kFar = 1e6;  // m
+  for (Eigen::Index i = 0; i < r.mesh.V.rows(); ++i)
+    if (!(r.mesh.V.row(i).cwiseAbs().maxCoeff() <= kFar)) {
+      std::ostringstream m;
+      m << path << ": vertex " << i << " lies at (" << r.mesh.V(i, 0) << ", " << r.mesh.V(i, 1) << ", " << r.mesh.V(i, 2)
+        << ") m, beyond 1000 km of the origin; expected a part's coordinates (check mesh units and scale)";
+      throw InputError(m.str());
+    }
+  return r;
 }
 
 void write_mesh(const std::string& path, const TriangleMesh& mesh) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) throw InputError(path + ": is a directory; expected a mesh file name ending .obj, .ply, .stl or .off");
   const std::string ext = lower_extension(path);
   if (ext != ".obj" && ext != ".ply" && ext != ".stl" && ext != ".off")
     throw InputError(path + ": unknown mesh extension '" + ext + "'; expected .obj, .ply, .stl or .off");

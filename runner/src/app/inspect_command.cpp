@@ -80,6 +80,14 @@ struct MeshArgs {
   }
 };
 
+// The count when none is given: a third of the vertices, at most 300 — a
+// guide, so any count the grid reaches within a factor of two is taken (a
+// coarse mesh jumps from 1 point to all its corners).
+void set_default_count(geometry::BoundingBoxSelectionOptions& so, const geometry::TriangleMesh& mesh) {
+  so.target_count = std::max(1, std::min(300, mesh.num_vertices() / 3));
+  so.count_tolerance = 0.99;
+}
+
 }  // namespace
 
 void add_inspect_command(CLI::App& app, CommandContext& ctx) {
@@ -114,7 +122,7 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
       geometry::BoundingBoxSelectionOptions so;
       so.target_count = a.count;
       so.spacing = a.spacing;
-      if (a.count == 0 && a.spacing == 0) so.target_count = std::max(1, std::min(300, r.mesh.num_vertices() / 3));
+      if (a.count == 0 && a.spacing == 0) set_default_count(so, r.mesh);
       if (a.merge_fraction >= 0) so.merge_fraction = a.merge_fraction;
       geometry::BoundingBoxSelectionSummary summary;
       geometry::ControlPointSet points = geometry::select_bounding_box(r.mesh, so, &summary);
@@ -175,7 +183,8 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
       const ViewArgs& a = *view_args;
       const geometry::MeshReadResult r = a.read(*ctx.log);
       geometry::BoundingBoxSelectionOptions so;
-      so.target_count = a.count > 0 ? a.count : std::max(1, std::min(300, r.mesh.num_vertices() / 3));
+      if (a.count > 0) so.target_count = a.count;
+      else set_default_count(so, r.mesh);
       const geometry::ControlPointSet points = geometry::select_bounding_box(r.mesh, so);
       const Eigen::Vector3d eye(a.eye[0], a.eye[1], a.eye[2]), target(a.target[0], a.target[1], a.target[2]),
           up(a.up[0], a.up[1], a.up[2]);

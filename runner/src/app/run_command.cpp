@@ -82,6 +82,8 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
       const Args& a = *args;
       if (!a.resume.empty() && (!a.config.empty() || !a.set.empty() || !a.out.empty()))
         throw InputError("run --resume " + a.resume + ": the run's own config.yaml is used; CONFIG, --set and -o are not allowed with it");
+      if (!a.resume.empty() && a.overwrite)
+        throw InputError("run --resume " + a.resume + " --overwrite: a resume continues the run, --overwrite replaces it; give one of them");
       if (!a.resume.empty() && !std::filesystem::exists(std::filesystem::path(a.resume) / "config.yaml"))
         throw InputError("run --resume " + a.resume + ": no config.yaml there (not a run directory)");
       const ScenarioConfig config = load_scenario(a.resume.empty() ? a.config : (std::filesystem::path(a.resume) / "config.yaml").string(), a.set);

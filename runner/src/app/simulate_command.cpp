@@ -21,22 +21,6 @@
 
 namespace fieldsense::runner {
 
-namespace process {
-
-process::TableGrid table_grid(const VoxelSimulator& sim) {
-  const RectilinearGrid& g = sim.scenario().grid;
-  TableGrid t;
-  for (int i = 0; i < g.nx(); ++i) t.x.push_back(0.5 * (g.x[static_cast<size_t>(i)] + g.x[static_cast<size_t>(i) + 1]));
-  for (int j = 0; j < g.ny(); ++j) t.y.push_back(0.5 * (g.y[static_cast<size_t>(j)] + g.y[static_cast<size_t>(j) + 1]));
-  for (int k = 0; k < g.nz(); ++k) t.z.push_back(0.5 * (g.z[static_cast<size_t>(k)] + g.z[static_cast<size_t>(k) + 1]));
-  t.node_of_cell.assign(static_cast<size_t>(g.cells()), -1);
-  const auto& cells = sim.node_cells();
-  for (size_t n = 0; n < cells.size(); ++n) t.node_of_cell[static_cast<size_t>(cells[n])] = static_cast<int>(n);
-  return t;
-}
-
-}  // namespace process
-
 using process::format_duration;
 
 void add_simulate_command(CLI::App& app, CommandContext& ctx) {
@@ -108,6 +92,10 @@ void add_simulate_command(CLI::App& app, CommandContext& ctx) {
       std::string domain_note;
       if (a.domain == "box") {
         const Eigen::Vector3d lo(a.box_min[0], a.box_min[1], a.box_min[2]), hi(a.box_max[0], a.box_max[1], a.box_max[2]);
+        for (int k = 0; k < 3; ++k)
+          if (!(hi[k] > lo[k]))
+            throw InputError("simulate --box-min/--box-max: along " + std::string(1, "xyz"[k]) + " the box runs from " + std::to_string(lo[k]) +
+                             " to " + std::to_string(hi[k]) + " m; --box-max must exceed --box-min on every axis");
         const Eigen::Vector3d from = a.from.size() == 3 ? Eigen::Vector3d(a.from[0], a.from[1], a.from[2]) : Eigen::Vector3d::Zero();
         const Eigen::Vector3d to = a.to.size() == 3 ? Eigen::Vector3d(a.to[0], a.to[1], a.to[2]) : Eigen::Vector3d::Zero();
         if (a.power > 0 && (a.from.size() != 3 || a.to.size() != 3 || !(a.speed > 0)))
@@ -183,7 +171,9 @@ void add_import_command(CLI::App& app, CommandContext& ctx) {
   CLI::App* cmd = app.add_subcommand("import-vtk", "Convert a VTK XML time series (.pvd + .vtu/.pvtu) into a ground-truth table");
   cmd->add_option("SERIES", a->pvd, "The .pvd collection")->required();
   cmd->add_option("-o,--output", a->out, "The HDF5 table to write (default truth.h5)");
-  cmd->add_option("--array", a->o.array, "Point-data array holding the temperature")->capture_default_str();
+  cmd->add_option("--array", a->o.array, "Point-data array holding the temperature")
+      ->capture_default_str()
+      ->check(CLI::Validator([](std::string& v) { return v.empty() ? std::string("an array name is needed") : std::string(); }, "NAME"));
   cmd->add_option("--length-scale", a->o.length_scale, "Metres per input length unit (0.001 for mm)")->capture_default_str()->check(finite_positive());
   cmd->add_option("--temperature-offset", a->o.temperature_offset, "Added to every value to give K (273.15 for °C)")->capture_default_str()->check(finite_number());
   cmd->add_option("--merge-tolerance", a->o.merge_tolerance, "Points closer than this (m) are one node")->capture_default_str()->check(finite_non_negative());

@@ -18,13 +18,17 @@ namespace {
 
 BeliefFile::BeliefFile(const std::string& path, const geometry::Vertices& points) : path_(path), n_(points.rows()) {
   const h5::QuietErrors quiet;
-  file_ = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  file_ = h5::create_file(path);
   if (file_ < 0) throw IoError(path + ": cannot create (no permission, a full disk or a missing directory?)");
   try {
     const hsize_t dims[2] = {static_cast<hsize_t>(n_), 3};
     const hid_t sp = H5Screate_simple(2, dims, nullptr);
     const H5Closer sp_closer(sp, H5Sclose);
-    const hid_t d = H5Dcreate2(file_, "control_points", H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    const hid_t pl = H5Pcreate(H5P_DATASET_CREATE);
+    const H5Closer pl_closer(pl, H5Pclose);
+    const hsize_t chunk[2] = {std::max<hsize_t>(1, std::min<hsize_t>(dims[0], 1 << 16)), 3};
+    if (pl < 0 || (n_ > 0 && h5::set_checked_chunks(pl, 2, chunk) < 0)) write_failed(path, "preparing /control_points");
+    const hid_t d = H5Dcreate2(file_, "control_points", H5T_IEEE_F64LE, sp, H5P_DEFAULT, pl, H5P_DEFAULT);
     const H5Closer d_closer(d, H5Dclose);
     if (sp < 0 || d < 0) write_failed(path, "creating /control_points");
     if (H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, points.data()) < 0)  // row-major N × 3
@@ -103,7 +107,7 @@ void BeliefFile::extendable(const char* name, int rank) {
   const H5Closer sp_closer(sp, H5Sclose);
   const hid_t pl = H5Pcreate(H5P_DATASET_CREATE);
   const H5Closer pl_closer(pl, H5Pclose);
-  if (sp < 0 || pl < 0 || H5Pset_chunk(pl, rank, chunk) < 0 || (rank == 2 && H5Pset_deflate(pl, 4) < 0))
+  if (sp < 0 || pl < 0 || (rank == 2 && H5Pset_deflate(pl, 4) < 0) || h5::set_checked_chunks(pl, rank, chunk) < 0)
     write_failed(path_, "preparing /" + std::string(name));
   const hid_t d = H5Dcreate2(file_, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, pl, H5P_DEFAULT);
   const H5Closer d_closer(d, H5Dclose);

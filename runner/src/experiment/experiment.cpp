@@ -38,6 +38,7 @@
 #include "fieldsense/sensing/visibility.h"
 #include "fieldsense/version.h"
 #include "experiment/belief_file.h"
+#include "io/file_lock.h"
 #include "experiment/run_checkpoint.h"
 #include "fieldsense/runner/experiment/stop_request.h"
 #include "experiment/run_directory.h"
@@ -46,10 +47,6 @@
 namespace fieldsense::runner {
 namespace fs = std::filesystem;
 using SpMat = Eigen::SparseMatrix<double>;
-
-namespace process {
-TableGrid table_grid(const VoxelSimulator& sim);  // simulate_command.cpp
-}
 
 namespace {
 
@@ -124,6 +121,13 @@ std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const Scenario
   }
   fs::create_directories(ground_truth_cache_dir(config));
   const std::string file = ground_truth_cache_file(config);
+  // One simulation per table: a second run of the same part (a parallel
+  // compare, another terminal) waits for it rather than taking the file
+  // for damaged.
+  const FileLock lock(file + ".lock", file, [&](const std::string& holder) {
+    log << "ground truth: another fieldsense" << holder << " is simulating " << file << "; waiting for it\n";
+    log.flush();
+  });
   bool complete = false;
   if (fs::exists(file)) {
     try {

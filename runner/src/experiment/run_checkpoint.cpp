@@ -120,7 +120,7 @@ Eigen::VectorXd to_eigen(const std::vector<double>& v) {
 
 void write_run_checkpoint(const std::string& path, const RunCheckpoint& c) {
   const std::string tmp = path + ".tmp";
-  const hid_t f = H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  const hid_t f = create_file(tmp);
   if (f < 0) throw InputError(tmp + ": cannot create");
   try {
     attr_string(f, "format", kFormat);

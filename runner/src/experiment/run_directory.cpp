@@ -1,8 +1,5 @@
 #include "experiment/run_directory.h"
 
-#include <fcntl.h>
-#include <sys/file.h>
-#include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
@@ -11,6 +8,7 @@
 #include <regex>
 
 #include "fieldsense/error.h"
+#include "io/file_lock.h"
 
 namespace fieldsense::runner {
 namespace fs = std::filesystem;
@@ -27,38 +25,21 @@ bool is_run_file(const fs::path& name) {
   return std::regex_match(name.string(), series);
 }
 
-std::string holder(const fs::path& lock_file) {
-  std::ifstream in(lock_file);
-  std::string pid;
-  std::getline(in, pid);
-  return pid.empty() ? "" : " (pid " + pid + ")";
-}
-
 }  // namespace
 
 RunDirectoryLock::RunDirectoryLock(const std::string& directory) {
   fs::create_directories(directory);
-  const fs::path lock_file = fs::path(directory) / ".lock";
-  fd_ = ::open(lock_file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (fd_ < 0) throw InputError(directory + ": cannot open its lock file .lock: " + std::strerror(errno));
-  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-    const int e = errno;
-    ::close(fd_);
-    fd_ = -1;
-    if (e == EWOULDBLOCK)
-      throw InputError(directory + ": another fieldsense run is writing there" + holder(lock_file) +
-                       "; wait for it to end or choose another -o");
-    throw InputError(directory + ": cannot lock it: " + std::strerror(e));
-  }
-  const std::string pid = std::to_string(::getpid()) + "\n";
-  if (::ftruncate(fd_, 0) == 0 && ::write(fd_, pid.data(), pid.size()) < 0) {
-    // the pid is only for the message above; the lock is what counts
+  try {
+    lock_ = std::make_unique<FileLock>((fs::path(directory) / ".lock").string(), directory);
+  } catch (const InputError& e) {
+    const std::string lock_file = (fs::path(directory) / ".lock").string();
+    if (!FileLock::busy(lock_file)) throw;
+    throw InputError(directory + ": another fieldsense run is writing there" + FileLock::holder(lock_file) +
+                     "; wait for it to end or choose another -o");
   }
 }
 
-RunDirectoryLock::~RunDirectoryLock() {
-  if (fd_ >= 0) ::close(fd_);  // releases the lock
-}
+RunDirectoryLock::~RunDirectoryLock() = default;
 
 void check_run_directory(const std::string& directory, bool resume, bool overwrite, bool ours) {
   const fs::path dir(directory);
@@ -66,16 +47,9 @@ void check_run_directory(const std::string& directory, bool resume, bool overwri
   if (!fs::exists(dir, ec)) return;
   if (!fs::is_directory(dir, ec)) throw InputError(directory + ": exists and is not a directory");
   const fs::path lock_file = dir / ".lock";
-  if (!ours && fs::exists(lock_file, ec)) {
-    const int fd = ::open(lock_file.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd >= 0) {
-      const bool busy = ::flock(fd, LOCK_SH | LOCK_NB) != 0 && errno == EWOULDBLOCK;
-      ::close(fd);
-      if (busy)
-        throw InputError(directory + ": another fieldsense run is writing there" + holder(lock_file) +
-                         "; wait for it to end or choose another -o");
-    }
-  }
+  if (!ours && FileLock::busy(lock_file.string()))
+    throw InputError(directory + ": another fieldsense run is writing there" + FileLock::holder(lock_file.string()) +
+                     "; wait for it to end or choose another -o");
   if (resume || overwrite) return;
   if (fs::exists(dir / "summary.json", ec))
     throw InputError(directory + ": holds a complete run (summary.json); choose another -o, or --overwrite to replace it");

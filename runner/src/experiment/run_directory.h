@@ -7,9 +7,12 @@
 // included).
 #pragma once
 
+#include <memory>
 #include <string>
 
 namespace fieldsense::runner {
+
+class FileLock;
 
 class RunDirectoryLock {
  public:
@@ -21,7 +24,7 @@ class RunDirectoryLock {
   RunDirectoryLock& operator=(const RunDirectoryLock&) = delete;
 
  private:
-  int fd_ = -1;
+  std::unique_ptr<FileLock> lock_;
 };
 
 /// Throws InputError when `directory` cannot take a new run (not

@@ -243,6 +243,9 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
     throw InputError(source + ":" + std::to_string(e.mark.line + 1) + ": YAML syntax error: " + e.msg);
   }
   if (!root || root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  if (!root.IsMap())
+    throw InputError(source + ":" + std::to_string(root.Mark().line + 1) + ": the config must be a mapping of keys to values (name:, part:, model:, ...; docs/config.md), not a " +
+                     (root.IsSequence() ? "list" : "single value"));
   std::map<std::string, std::string> set_on_command_line;
   for (const std::string& o : overrides) {
     apply_override(root, o);
@@ -266,9 +269,10 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
                      std::to_string(2.5 * c.model.heat_input_radius) + " m: the points the spot heats)");
   // The name becomes a directory name (runs/<time>-<name>): one path component.
   if (c.name.empty() || c.name == "." || c.name == ".." || c.name.find_first_of("/\\") != std::string::npos ||
-      c.name.find('\0') != std::string::npos)
-    throw InputError((set_on_command_line.count("name") ? "--set '" + set_on_command_line.at("name") + "'" : source) + ": name = '" + c.name +
-                     "': expected a plain name (letters, digits, _ - .), not a path");
+      c.name.find('\0') != std::string::npos || c.name.size() > 100)
+    throw InputError((set_on_command_line.count("name") ? "--set '" + set_on_command_line.at("name") + "'" : source) + ": name = '" +
+                     (c.name.size() > 100 ? c.name.substr(0, 40) + "…' (" + std::to_string(c.name.size()) + " characters" : c.name + "'") +
+                     ": expected a plain name of at most 100 characters (letters, digits, _ - .), not a path");
   if (c.part_kind == "am") c.part.validate();  // cross-field checks of the AM part
   c.model.validate();
   c.filter.validate();

@@ -71,6 +71,27 @@ inline void h5write_check(herr_t r, hid_t loc, const std::string& what) {
   if (r < 0) throw IoError(file_of(loc) + ": HDF5 " + what + " failed (a full disk or a file-size limit?)");
 }
 
+/// Creates (truncates) `path` in the HDF5 1.10 format, whose metadata
+/// (superblock, object headers, chunk indexes) carries checksums: a damaged
+/// file then fails to read, naming itself, instead of giving wrong numbers.
+/// Returns a negative id on failure, as H5Fcreate does.
+inline hid_t create_file(const std::string& path) {
+  const hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
+  if (fapl < 0) return fapl;
+  H5Pset_libver_bounds(fapl, H5F_LIBVER_V110, H5F_LIBVER_LATEST);
+  const hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+  H5Pclose(fapl);
+  return f;
+}
+
+/// The dataset-creation properties of checked data: chunks of `chunk` and a
+/// Fletcher-32 checksum per chunk (after any compression set before this
+/// call), verified on every read.
+inline herr_t set_checked_chunks(hid_t dcpl, int rank, const hsize_t* chunk) {
+  const herr_t r = H5Pset_chunk(dcpl, rank, chunk);
+  return r < 0 ? r : H5Pset_fletcher32(dcpl);
+}
+
 inline void attr_string(hid_t obj, const char* name, const std::string& value) {
   const hid_t t = H5Tcopy(H5T_C_S1);
   H5Tset_size(t, std::max<size_t>(1, value.size()));
@@ -108,7 +129,11 @@ inline void write_1d(hid_t loc, const char* name, hid_t file_type, hid_t mem_typ
   const hsize_t dims[1] = {v.size()};
   const hid_t sp = H5Screate_simple(1, dims, nullptr);
   const H5Closer sp_closer(sp, H5Sclose);
-  const hid_t d = h5id(H5Dcreate2(loc, name, file_type, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), loc,
+  const hid_t pl = H5Pcreate(H5P_DATASET_CREATE);
+  const H5Closer pl_closer(pl, H5Pclose);
+  const hsize_t chunk[1] = {std::min<hsize_t>(std::max<hsize_t>(1, v.size()), hsize_t{1} << 20)};
+  if (!v.empty()) h5write_check(set_checked_chunks(pl, 1, chunk), loc, std::string("preparing /") + name);
+  const hid_t d = h5id(H5Dcreate2(loc, name, file_type, sp, H5P_DEFAULT, pl, H5P_DEFAULT), loc,
                        std::string("creating dataset /") + name);
   const H5Closer d_closer(d, H5Dclose);
   if (!v.empty())

@@ -64,7 +64,7 @@ TableWriter::TableWriter(const std::string& file, const Eigen::Matrix<double, Ei
                          const std::vector<TableParameter>& parameters, const std::string& config_yaml) {
   const hsize_t N = static_cast<hsize_t>(nodes.rows());
   if (activation.size() != N) throw InputError("ground-truth table: one activation time per node expected");
-  file_ = H5Fcreate(file.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  file_ = create_file(file);
   if (file_ < 0) throw InputError(file + ": cannot create the HDF5 table");
   nodes_ = static_cast<long>(N);
   attr_string(file_, "format", kFormat);
@@ -73,7 +73,11 @@ TableWriter::TableWriter(const std::string& file, const Eigen::Matrix<double, Ei
   {
     const hsize_t dims[2] = {N, 3};
     const hid_t sp = H5Screate_simple(2, dims, nullptr);
-    const hid_t d = h5id(H5Dcreate2(file_, "nodes", H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), file_, "creating dataset /nodes");
+    const hid_t pl = H5Pcreate(H5P_DATASET_CREATE);
+    const H5Closer pl_closer(pl, H5Pclose);
+    const hsize_t chunk[2] = {std::max<hsize_t>(1, std::min<hsize_t>(N, 1 << 16)), 3};
+    if (N) h5write_check(set_checked_chunks(pl, 2, chunk), file_, "preparing /nodes");
+    const hid_t d = h5id(H5Dcreate2(file_, "nodes", H5T_IEEE_F64LE, sp, H5P_DEFAULT, pl, H5P_DEFAULT), file_, "creating dataset /nodes");
     const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> rm = nodes;
     if (N) h5write_check(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, rm.data()), file_, "writing nodes");
     attr_string(d, "units", "m");
@@ -84,7 +88,7 @@ TableWriter::TableWriter(const std::string& file, const Eigen::Matrix<double, Ei
     const hsize_t dims[1] = {0}, maxd[1] = {H5S_UNLIMITED}, chunk[1] = {256};
     const hid_t sp = H5Screate_simple(1, dims, maxd);
     const hid_t pl = H5Pcreate(H5P_DATASET_CREATE);
-    H5Pset_chunk(pl, 1, chunk);
+    h5write_check(set_checked_chunks(pl, 1, chunk), file_, "preparing /times");
     const hid_t d = h5id(H5Dcreate2(file_, "times", H5T_IEEE_F64LE, sp, H5P_DEFAULT, pl, H5P_DEFAULT), file_, "creating dataset /times");
     attr_string(d, "units", "s");
     H5Dclose(d), H5Pclose(pl), H5Sclose(sp);
@@ -94,9 +98,9 @@ TableWriter::TableWriter(const std::string& file, const Eigen::Matrix<double, Ei
     const hsize_t chunk[2] = {1, std::max<hsize_t>(1, std::min<hsize_t>(N, 1 << 18))};
     const hid_t sp = H5Screate_simple(2, dims, maxd);
     const hid_t pl = H5Pcreate(H5P_DATASET_CREATE);
-    H5Pset_chunk(pl, 2, chunk);
     H5Pset_shuffle(pl);
     H5Pset_deflate(pl, 4);
+    h5write_check(set_checked_chunks(pl, 2, chunk), file_, "preparing /temperature");
     const float nan = std::numeric_limits<float>::quiet_NaN();
     H5Pset_fill_value(pl, H5T_NATIVE_FLOAT, &nan);
     const hid_t d = h5id(H5Dcreate2(file_, "temperature", H5T_IEEE_F32LE, sp, H5P_DEFAULT, pl, H5P_DEFAULT), file_, "creating dataset /temperature");
@@ -140,7 +144,10 @@ TableWriter::TableWriter(const std::string& file, const Eigen::Matrix<double, Ei
     write_1d(file_, "summary", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, s, nullptr);
     const hid_t d = H5Dopen2(file_, "summary", H5P_DEFAULT);
     std::string fields;
-    for (const char* f : kSummaryFields) fields += (fields.empty() ? "" : ",") + std::string(f);
+    for (const char* f : kSummaryFields) {
+      if (!fields.empty()) fields += ',';
+      fields += f;
+    }
     attr_string(d, "fields", fields);
     H5Dclose(d);
   }
@@ -154,29 +161,30 @@ std::unique_ptr<TableWriter> TableWriter::reopen(const std::string& file, Proces
   if (read_attr_string(w->file_, "format") != kFormat) throw InputError(file + ": not a fieldsense ground-truth table");
   if (read_scalar(w->file_, "complete") != 0) throw InputError(file + ": the table is complete; nothing to resume");
   config_yaml = read_attr_string(w->file_, "config");
-  const hid_t g = H5Gopen2(w->file_, "checkpoint", H5P_DEFAULT);
-  cp.time = read_scalar(g, "time");
-  cp.index = std::lround(read_scalar(g, "index"));
-  cp.energy_in = read_scalar(g, "energy_in");
-  cp.energy_lost = read_scalar(g, "energy_lost");
-  if (cp.index < 0) throw InputError(file + ": no checkpoint stored yet; start afresh");
-  const long N = static_cast<long>(extent(w->file_, file, "nodes", 2)[0]);
-  cp.enthalpy.resize(static_cast<size_t>(N));
-  const hid_t d = H5Dopen2(g, "enthalpy", H5P_DEFAULT);
-  h5check(H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, cp.enthalpy.data()), w->file_, "reading the checkpoint");
-  H5Dclose(d), H5Gclose(g);
-  w->nodes_ = N;
+  {
+    const hid_t g = h5id(H5Gopen2(w->file_, "checkpoint", H5P_DEFAULT), w->file_, "opening group /checkpoint");
+    const H5Closer g_closer(g, H5Gclose);
+    cp.time = read_scalar(g, "time");
+    cp.index = std::lround(read_scalar(g, "index"));
+    cp.energy_in = read_scalar(g, "energy_in");
+    cp.energy_lost = read_scalar(g, "energy_lost");
+    if (cp.index < 0) throw InputError(file + ": no checkpoint stored yet; start afresh");
+    const long N = static_cast<long>(extent(w->file_, file, "nodes", 2)[0]);
+    cp.enthalpy.resize(static_cast<size_t>(N));
+    const hid_t d = h5id(H5Dopen2(g, "enthalpy", H5P_DEFAULT), w->file_, "opening /checkpoint/enthalpy");
+    const H5Closer d_closer(d, H5Dclose);
+    h5check(H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, cp.enthalpy.data()), w->file_, "reading the checkpoint");
+    w->nodes_ = N;
+  }
   w->frames_ = cp.index + 1;
   // Frames after the checkpoint (if a run died between writing a frame and
   // its checkpoint) are dropped.
-  const hid_t dt = H5Dopen2(w->file_, "times", H5P_DEFAULT);
-  const hsize_t nt[1] = {static_cast<hsize_t>(w->frames_)};
-  H5Dset_extent(dt, nt);
-  H5Dclose(dt);
-  const hid_t dT = H5Dopen2(w->file_, "temperature", H5P_DEFAULT);
-  const hsize_t nT[2] = {static_cast<hsize_t>(w->frames_), static_cast<hsize_t>(N)};
-  H5Dset_extent(dT, nT);
-  H5Dclose(dT);
+  for (const char* name : {"times", "temperature"}) {
+    const hid_t d = h5id(H5Dopen2(w->file_, name, H5P_DEFAULT), w->file_, std::string("opening /") + name);
+    const H5Closer d_closer(d, H5Dclose);
+    const hsize_t n[2] = {static_cast<hsize_t>(w->frames_), static_cast<hsize_t>(w->nodes_)};
+    h5write_check(H5Dset_extent(d, n), w->file_, std::string("cutting /") + name + " back to the checkpoint");
+  }
   return w;
 }
 
@@ -187,39 +195,35 @@ TableWriter::~TableWriter() {
 void TableWriter::append(const ProcessFrame& f) {
   if (static_cast<long>(f.temperature.size()) != nodes_) throw InternalError("table append: frame size differs from the nodes");
   const hsize_t row = static_cast<hsize_t>(frames_);
-  {
-    const hid_t d = H5Dopen2(file_, "times", H5P_DEFAULT);
-    const hsize_t n[1] = {row + 1};
-    h5write_check(H5Dset_extent(d, n), file_, "extending times");
-    const hid_t fs = H5Dget_space(d);
-    const hsize_t start[1] = {row}, count[1] = {1};
-    H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
-    const hid_t ms = H5Screate_simple(1, count, nullptr);
-    h5write_check(H5Dwrite(d, H5T_NATIVE_DOUBLE, ms, fs, H5P_DEFAULT, &f.time), file_, "writing times");
-    H5Sclose(ms), H5Sclose(fs), H5Dclose(d);
-  }
-  {
-    const hid_t d = H5Dopen2(file_, "temperature", H5P_DEFAULT);
+  // One row of an extendable dataset.
+  const auto write_row = [&](const char* name, int rank, hid_t mem_type, const void* values) {
+    const hid_t d = h5id(H5Dopen2(file_, name, H5P_DEFAULT), file_, std::string("opening /") + name);
+    const H5Closer d_closer(d, H5Dclose);
     const hsize_t n[2] = {row + 1, static_cast<hsize_t>(nodes_)};
-    h5write_check(H5Dset_extent(d, n), file_, "extending temperature");
-    const hid_t fs = H5Dget_space(d);
+    h5write_check(H5Dset_extent(d, n), file_, std::string("extending /") + name);
+    const hid_t fs = h5id(H5Dget_space(d), file_, std::string("the extent of /") + name);
+    const H5Closer fs_closer(fs, H5Sclose);
     const hsize_t start[2] = {row, 0}, count[2] = {1, static_cast<hsize_t>(nodes_)};
-    H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
-    const hid_t ms = H5Screate_simple(2, count, nullptr);
-    h5write_check(H5Dwrite(d, H5T_NATIVE_FLOAT, ms, fs, H5P_DEFAULT, f.temperature.data()), file_, "writing temperature");
-    H5Sclose(ms), H5Sclose(fs), H5Dclose(d);
-  }
+    h5write_check(H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr), file_, std::string("selecting a row of /") + name);
+    const hid_t ms = h5id(H5Screate_simple(rank, count, nullptr), file_, "a memory space");
+    const H5Closer ms_closer(ms, H5Sclose);
+    h5write_check(H5Dwrite(d, mem_type, ms, fs, H5P_DEFAULT, values), file_, std::string("writing /") + name);
+  };
+  write_row("times", 1, H5T_NATIVE_DOUBLE, &f.time);
+  write_row("temperature", 2, H5T_NATIVE_FLOAT, f.temperature.data());
   h5write_check(H5Fflush(file_, H5F_SCOPE_GLOBAL), file_, "flush");
   {  // the checkpoint, after the frame it belongs to is safely on disk
-    const hid_t g = H5Gopen2(file_, "checkpoint", H5P_DEFAULT);
-    const hid_t d = H5Dopen2(g, "enthalpy", H5P_DEFAULT);
-    h5write_check(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f.enthalpy.data()), file_, "writing the checkpoint");
-    H5Dclose(d);
+    const hid_t g = h5id(H5Gopen2(file_, "checkpoint", H5P_DEFAULT), file_, "opening group /checkpoint");
+    const H5Closer g_closer(g, H5Gclose);
+    {
+      const hid_t d = h5id(H5Dopen2(g, "enthalpy", H5P_DEFAULT), file_, "opening /checkpoint/enthalpy");
+      const H5Closer d_closer(d, H5Dclose);
+      h5write_check(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, f.enthalpy.data()), file_, "writing the checkpoint");
+    }
     write_scalar(g, "time", f.time);
     write_scalar(g, "energy_in", f.energy_in);
     write_scalar(g, "energy_lost", f.energy_lost);
     write_scalar(g, "index", static_cast<double>(f.index));
-    H5Gclose(g);
   }
   h5write_check(H5Fflush(file_, H5F_SCOPE_GLOBAL), file_, "flush");
   ++frames_;
@@ -238,9 +242,11 @@ void TableWriter::finish(const ProcessSummary& s) {
                                   static_cast<double>(s.linear_iters),
                                   static_cast<double>(s.restarts),
                                   static_cast<double>(s.nodes)};
-  const hid_t d = H5Dopen2(file_, "summary", H5P_DEFAULT);
-  h5write_check(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), file_, "writing the summary");
-  H5Dclose(d);
+  {
+    const hid_t d = h5id(H5Dopen2(file_, "summary", H5P_DEFAULT), file_, "opening /summary");
+    const H5Closer d_closer(d, H5Dclose);
+    h5write_check(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), file_, "writing the summary");
+  }
   write_scalar(file_, "complete", 1);
   h5write_check(H5Fflush(file_, H5F_SCOPE_GLOBAL), file_, "flush");
 }

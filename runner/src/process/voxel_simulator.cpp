@@ -13,6 +13,7 @@
 
 #include "fieldsense/error.h"
 #include "fieldsense/geometry/inside.h"
+#include "fieldsense/runner/process/ground_truth.h"
 #include "fieldsense/sensing/visibility.h"
 
 namespace fieldsense::runner::process {
@@ -715,5 +716,17 @@ ProcessSummary VoxelSimulator::run(const std::function<void(const ProcessFrame&)
 }
 double VoxelSimulator::enthalpy(double T) const { return impl_->enthalpy(T); }
 double VoxelSimulator::temperature(double H) const { return impl_->temperature(H); }
+
+TableGrid table_grid(const VoxelSimulator& sim) {
+  const RectilinearGrid& g = sim.scenario().grid;
+  TableGrid t;
+  for (int i = 0; i < g.nx(); ++i) t.x.push_back(0.5 * (g.x[static_cast<size_t>(i)] + g.x[static_cast<size_t>(i) + 1]));
+  for (int j = 0; j < g.ny(); ++j) t.y.push_back(0.5 * (g.y[static_cast<size_t>(j)] + g.y[static_cast<size_t>(j) + 1]));
+  for (int k = 0; k < g.nz(); ++k) t.z.push_back(0.5 * (g.z[static_cast<size_t>(k)] + g.z[static_cast<size_t>(k) + 1]));
+  t.node_of_cell.assign(static_cast<size_t>(g.cells()), -1);
+  const auto& cells = sim.node_cells();
+  for (size_t n = 0; n < cells.size(); ++n) t.node_of_cell[static_cast<size_t>(cells[n])] = static_cast<int>(n);
+  return t;
+}
 
 }  // namespace fieldsense::runner::process

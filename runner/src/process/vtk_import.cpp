@@ -53,7 +53,7 @@ int b64_value(char c) {
 
 // Decodes `chars` base64 characters (a multiple of 4) from s at pos.
 std::string b64_decode(const std::string& s, size_t pos, size_t chars, const std::string& where) {
-  if (pos + chars > s.size()) throw InputError(where + ": base64 data ends early");
+  if (pos > s.size() || chars > s.size() - pos) throw InputError(where + ": base64 data ends early");
   std::string out;
   out.reserve(chars / 4 * 3);
   for (size_t i = pos; i + 4 <= pos + chars; i += 4) {
@@ -81,6 +81,7 @@ size_t b64_chars(size_t bytes) { return (bytes + 2) / 3 * 4; }
 
 // The next n bytes of a separately base64-encoded unit starting at pos.
 std::string take_base64(const std::string& text, size_t& pos, size_t n, const std::string& where) {
+  if (n > text.size()) throw InputError(where + ": base64 data ends early (" + std::to_string(n) + " bytes declared)");
   const size_t chars = b64_chars(n);
   std::string out = b64_decode(text, pos, chars, where);
   pos += chars;
@@ -90,7 +91,8 @@ std::string take_base64(const std::string& text, size_t& pos, size_t n, const st
 
 // The next n bytes of plain bytes starting at pos.
 std::string take_bytes(const std::string& bytes, size_t& pos, size_t n, const std::string& where) {
-  if (pos + n > bytes.size()) throw InputError(where + ": binary data ends early");
+  if (pos > bytes.size() || n > bytes.size() - pos)
+    throw InputError(where + ": binary data ends early (" + std::to_string(n) + " bytes declared at offset " + std::to_string(pos) + ")");
   std::string out = bytes.substr(pos, n);
   pos += n;
   return out;
@@ -124,11 +126,21 @@ std::string read_blob(const Format& f, Take take, const std::string& where) {
   const std::string h0 = take(static_cast<size_t>(3 * w));  // #blocks, block size, last block size
   const uint64_t nb = read_uint(h0.data(), w, f.big_endian), bs = read_uint(h0.data() + w, w, f.big_endian),
                  last = read_uint(h0.data() + 2 * w, w, f.big_endian);
-  const std::string hc = take(static_cast<size_t>(nb) * static_cast<size_t>(w));
+  if (nb > (uint64_t{1} << 40)) throw InputError(where + ": " + std::to_string(nb) + " zlib blocks declared");
+  const std::string hc = take(static_cast<size_t>(nb) * static_cast<size_t>(w));  // throws when the data is shorter
   std::string out;
   std::vector<uint64_t> cs(nb);
   uint64_t total = 0;
-  for (uint64_t b = 0; b < nb; ++b) total += cs[b] = read_uint(hc.data() + b * static_cast<uint64_t>(w), w, f.big_endian);
+  for (uint64_t b = 0; b < nb; ++b) {
+    cs[b] = read_uint(hc.data() + b * static_cast<uint64_t>(w), w, f.big_endian);
+    const uint64_t usize = (b + 1 == nb && last != 0) ? last : bs;
+    // zlib expands at most 1032:1: a larger claim is a damaged header, not
+    // a reason to allocate it.
+    if (cs[b] > (uint64_t{1} << 40) || usize > 1032 * cs[b] + 64)
+      throw InputError(where + ": zlib block " + std::to_string(b) + " claims " + std::to_string(usize) + " bytes from " +
+                       std::to_string(cs[b]) + " compressed (a damaged header?)");
+    total += cs[b];
+  }
   const std::string data = take(static_cast<size_t>(total));
   size_t at = 0;
   for (uint64_t b = 0; b < nb; ++b) {
@@ -258,12 +270,18 @@ void read_grid(const fs::path& file, const std::string& array, const std::string
     const std::string where = where0 + " piece " + std::to_string(piece_no++);
     const long np = piece.attribute("NumberOfPoints").as_llong(-1);
     if (np < 0) throw InputError(where + ": no NumberOfPoints");
+    if (np > (1L << 40)) throw InputError(where + ": NumberOfPoints = " + std::to_string(np) + " (more than 2^40)");
     PieceData d;
     const pugi::xml_node pa = piece.child("Points").child("DataArray");
     if (!pa) throw InputError(where + ": no <Points><DataArray>");
+    if (pa.attribute("NumberOfComponents") && pa.attribute("NumberOfComponents").as_int(-1) != 3)
+      throw InputError(where + ": Points has NumberOfComponents = " + pa.attribute("NumberOfComponents").as_string() + ", expected 3");
     d.xyz = read_array(pa, f, appended, appended_base64, where + " Points");
     if (static_cast<long>(d.xyz.size()) != 3 * np)
       throw InputError(where + ": Points has " + std::to_string(d.xyz.size()) + " values for " + std::to_string(np) + " points × 3");
+    for (size_t i = 0; i < d.xyz.size(); ++i)
+      if (!std::isfinite(d.xyz[i]))
+        throw InputError(where + ": point " + std::to_string(i / 3) + " has a coordinate that is not finite (" + std::to_string(d.xyz[i]) + ")");
     std::string names;
     for (const pugi::xml_node a : piece.child("PointData").children("DataArray")) {
       if (array == a.attribute("Name").as_string()) {
@@ -357,8 +375,8 @@ VtkImportSummary import_vtk_series(const std::string& pvd_file, const std::strin
       if (diagonal > 0 && o.merge_tolerance > 0.01 * diagonal) {
         char buf[300];
         std::snprintf(buf, sizeof buf,
-                      ": merge tolerance %g m is more than 1 %% of the series' extent (%g m across): its points would merge into a few "
-                      "nodes (the tolerance is for coordinates that agree to rounding, e.g. 1e-9 m)",
+                      ": merge tolerance (--merge-tolerance) %g m is more than 1 %% of the series' extent (%g m across): its points would "
+                      "merge into a few nodes (the tolerance is for coordinates that agree to rounding, e.g. 1e-9 m)",
                       o.merge_tolerance, diagonal);
         throw InputError(pvd_file + buf);
       }
@@ -367,7 +385,14 @@ VtkImportSummary import_vtk_series(const std::string& pvd_file, const std::strin
     std::vector<std::pair<int, float>> fr;
     for (const auto& p : pieces)
       for (size_t i = 0; i < p.value.size(); ++i) {
-        const int n = node_of(o.length_scale * p.xyz[3 * i], o.length_scale * p.xyz[3 * i + 1], o.length_scale * p.xyz[3 * i + 2]);
+        const double x = o.length_scale * p.xyz[3 * i], y = o.length_scale * p.xyz[3 * i + 1], z = o.length_scale * p.xyz[3 * i + 2];
+        if (!(std::max({std::abs(x), std::abs(y), std::abs(z)}) / cell < 1e15)) {
+          char buf[300];
+          std::snprintf(buf, sizeof buf, ": a point of the DataSet at t = %g lies at (%g, %g, %g) m, beyond 1e15 merge tolerances (%g m) of the origin",
+                        t, x, y, z, cell);
+          throw InputError(pvd_file + buf);
+        }
+        const int n = node_of(x, y, z);
         fr.emplace_back(n, static_cast<float>(p.value[i] + o.temperature_offset));
       }
     // Pieces of one time step may share points (a partitioned output): the

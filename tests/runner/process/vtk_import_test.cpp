@@ -269,7 +269,7 @@ TEST(VtkImport, AmbiguousSeriesAreRefused) {
   refused("<DataSet timestep=\"0\" file=\"f0.vtu\"/><DataSet timestep=\"0\" file=\"f1.vtu\"/>", "they overlap and disagree");
   VtkImportOptions wide;
   wide.merge_tolerance = 1e9;
-  refused("<DataSet timestep=\"0\" file=\"f0.vtu\"/>", "merge tolerance 1e+09 m is more than 1 % of the series' extent", wide);
+  refused("<DataSet timestep=\"0\" file=\"f0.vtu\"/>", "merge tolerance (--merge-tolerance) 1e+09 m is more than 1 % of the series' extent", wide);
   EXPECT_FALSE(fs::exists(s.dir / "x.h5"));
 }
 

@@ -29,6 +29,9 @@ struct TableGrid {
   std::vector<int> node_of_cell;
 };
 
+/// The simulator's cells as a table's grid (voxel_simulator.cpp).
+TableGrid table_grid(const VoxelSimulator& sim);
+
 class TableWriter {
  public:
   /// Creates (truncates) `file` with the static datasets and attributes.
