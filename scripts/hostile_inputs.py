@@ -35,8 +35,9 @@ SMALL = os.path.join(ROOT, "configs", "small.yaml")
 
 
 class Case:
-    def __init__(self, family, name, args, expect="error", names=None, timeout=120, stdin=None, setup=None, cwd=None):
+    def __init__(self, family, name, args, expect="error", names=None, timeout=120, stdin=None, setup=None, cwd=None, same=None):
         self.family, self.name, self.args, self.expect = family, name, args, expect
+        self.same = same  # for "either": exit 0 is fine only if same() (the outputs equal the undamaged input's)
         self.names = names or []  # strings the error message must contain (any one)
         self.timeout, self.setup, self.cwd = timeout, setup, cwd
 
@@ -137,6 +138,16 @@ def config_cases(tmp, cache):
         "mesh missing": "part:\n  kind: mesh\n  mesh: /no/such.obj\n", "mesh is a directory": "part:\n  kind: mesh\n  mesh: /tmp\n",
         "truth file missing": "ground_truth:\n  file: /no/such.h5\n", "truth file not hdf5": "ground_truth:\n  file: " + SMALL + "\n",
     }
+    # The files are whole configs: the small scenario's keys come as --set
+    # (except those a file sets), so that none needs the default's hour-long truth.
+    small_sets = ["part.outer_length=0.030", "part.outer_width=0.020", "part.beads_per_layer=1", "part.layers=6",
+                  "part.substrate_length=0.050", "part.substrate_width=0.040", "part.substrate_thickness=0.006",
+                  "model.active_layers=2", "planning.targets=8", "planning.sphere_views=8"]
+    key_of = {"layers negative": "part.layers", "layers huge": "part.layers", "voxel tiny": "process.voxel",
+              "spacing tiny": "part.control_point_spacing", "policy unknown": "run.policy", "filter unknown": "filter.kind",
+              "end before start": "run.end_time", "truth file missing": "ground_truth.file", "truth file not hdf5": "ground_truth.file",
+              "mesh missing": "part.mesh", "mesh is a directory": "part.mesh", "name with slash": "name", "name empty": "name",
+              "very long scalar": "name", "unknown top key": "partt", "unknown nested key": "layerz"}
     for name, content in files.items():
         path = os.path.join(tmp, "cfgfiles", name.replace(" ", "_") + ".yaml")
         os.makedirs(os.path.dirname(path), exist_ok=True)
@@ -146,9 +157,19 @@ def config_cases(tmp, cache):
         expect = "error"
         if name == "BOM then valid":
             expect = "ok"
+        sets = []
+        if isinstance(content, str) and ("part:" not in content or name in ("layers negative", "layers huge", "spacing tiny")):
+            for kv in small_sets:
+                if key_of.get(name) != kv.split("=")[0]:
+                    sets += ["--set", kv]
+        names = [path, os.path.basename(path)] + ([key_of[name], key_of[name].split(".")[-1]] if name in key_of else [])
+        if name == "truth file missing":
+            names.append("/no/such.h5")
+        if name == "mesh is a directory":
+            names.append("/tmp")
         cases.append(Case("configs and --set", "config file: " + name,
-                          ["run", path, "--set", "ground_truth.cache_dir=" + cache, "-q", "--until", "0.3"] + out(str(i)),
-                          expect=expect, names=[path, os.path.basename(path)]))
+                          ["run", path, "--set", "ground_truth.cache_dir=" + cache] + sets + ["-q", "--until", "0.3"] + out(str(i)),
+                          expect=expect, names=names))
     i += 1
     cases.append(Case("configs and --set", "config is a directory", ["run", tmp, "-q"] + out(str(i)), names=[tmp]))
     i += 1
@@ -223,7 +244,9 @@ def mesh_cases(tmp):
                 else:
                     f.write(text.encode("latin-1"))
             for cmd in (["inspect", "controlpoints", path], ["inspect", "refine", path, "-o", os.path.join(d, "out.obj")]):
-                cases.append(Case("meshes", f"{ext}: {name} ({cmd[1]})", cmd, names=[path, os.path.basename(path)]))
+                # A truncated text mesh may still be a (shorter, open) mesh: refused or read, never a crash.
+                expect = "either" if (name == "truncated" and ext == "obj") else "error"
+                cases.append(Case("meshes", f"{ext}: {name} ({cmd[1]})", cmd, expect=expect, names=[path, os.path.basename(path)]))
     write_obj(os.path.join(d, "cube.obj"), obj)
     cube = os.path.join(d, "cube.obj")
     for name, args in {
@@ -240,7 +263,7 @@ def mesh_cases(tmp):
         "refine levels -1": ["inspect", "refine", cube, "--levels", "-1", "-o", os.path.join(d, "r.obj")],
         "refine to a directory": ["inspect", "refine", cube, "-o", d],
     }.items():
-        names = [n for n in [args[2] if len(args) > 2 else "", "--spacing", "--interior-spacing", "--merge-fraction", "--levels", "-o"] if n]
+        names = [n for n in [args[2] if len(args) > 2 else "", "--spacing", "--interior-spacing", "interior_spacing", "--merge-fraction", "--levels", "-o", d] if n]
         cases.append(Case("meshes", name, args, names=names))
     open(os.path.join(d, "cube.xyz"), "w").write(obj)
     cases.append(Case("meshes", "valid cube", ["inspect", "controlpoints", cube], expect="ok"))
@@ -254,22 +277,24 @@ def robot_cases():
         for bad in ["nan", "inf", "-inf", "1e308", "abc", ""]:
             q = list(good_q)
             q[i] = bad
-            cases.append(Case("robot fk/ik", f"fk q{i + 1}={bad or 'empty'}", ["robot", "fk", "--q"] + q, names=["--q", "q" + str(i + 1)]))
-    cases.append(Case("robot fk/ik", "fk 5 angles", ["robot", "fk", "--q"] + good_q[:5], names=["--q"]))
-    cases.append(Case("robot fk/ik", "fk 7 angles", ["robot", "fk", "--q"] + good_q + ["0"], names=["--q"]))
-    cases.append(Case("robot fk/ik", "fk unknown model", ["robot", "fk", "--model", "ur3", "--q"] + good_q, names=["--model"]))
+            cases.append(Case("robot fk/ik", f"fk q{i + 1}={bad or 'empty'}", ["robot", "fk", "--q", ",".join(q)], names=["--q", "q" + str(i + 1)]))
+    cases.append(Case("robot fk/ik", "fk 5 angles", ["robot", "fk", "--q", ",".join(good_q[:5])], names=["--q"]))
+    cases.append(Case("robot fk/ik", "fk 7 angles", ["robot", "fk", "--q", ",".join(good_q + ["0"])], names=["--q"]))
+    cases.append(Case("robot fk/ik", "fk unknown model", ["robot", "fk", "--model", "ur3", "--q", ",".join(good_q)], names=["--model"]))
+    cases.append(Case("robot fk/ik", "fk angle 7 rad (beyond ±2π)", ["robot", "fk", "--q", ",".join(["7"] + good_q[1:])], names=["--q"]))
     good_pose = ["0.4", "0.1", "0.3", "3.14", "0", "0"]
     for i in range(6):
         for bad in ["nan", "inf", "1e308", "abc"]:
             p = list(good_pose)
             p[i] = bad
-            cases.append(Case("robot fk/ik", f"ik pose[{i}]={bad}", ["robot", "ik", "--pose"] + p, names=["--pose"]))
+            cases.append(Case("robot fk/ik", f"ik pose[{i}]={bad}", ["robot", "ik", "--pose", ",".join(p)], names=["--pose"]))
     for bad in ["nan", "inf"]:
-        cases.append(Case("robot fk/ik", f"ik near={bad}", ["robot", "ik", "--pose"] + good_pose + ["--near"] + [bad] * 6, names=["--near"]))
-    cases.append(Case("robot fk/ik", "ik unreachable (10 m away)", ["robot", "ik", "--pose", "10", "0", "0", "0", "0", "0"],
-                      names=["unreachable", "reach"]))
-    cases.append(Case("robot fk/ik", "fk valid", ["robot", "fk", "--q"] + good_q, expect="ok"))
-    cases.append(Case("robot fk/ik", "ik valid", ["robot", "ik", "--pose"] + good_pose, expect="ok"))
+        cases.append(Case("robot fk/ik", f"ik near={bad}", ["robot", "ik", "--pose", ",".join(good_pose), "--near", ",".join([bad] * 6)],
+                          names=["--near"]))
+    cases.append(Case("robot fk/ik", "ik unreachable (10 m away)", ["robot", "ik", "--pose", "10,0,0,0,0,0"],
+                      names=["no ur5 joint solution"]))
+    cases.append(Case("robot fk/ik", "fk valid", ["robot", "fk", "--q", ",".join(good_q)], expect="ok"))
+    cases.append(Case("robot fk/ik", "ik valid", ["robot", "ik", "--pose", ",".join(good_pose)], expect="ok"))
     return cases
 
 
@@ -337,6 +362,7 @@ def vtk_sim_cases(tmp):
         pvd = os.path.join(sub, "s.pvd")
         open(pvd, "w").write(text)
         cases.append(Case("import-vtk/simulate", "collection: " + name, ["import-vtk", pvd, "-o", os.path.join(sub, "t.h5")],
+                          expect="ok" if name == "times decrease" else "error",  # DataSets are ordered by timestep, as ParaView does
                           names=["s.pvd", "a.vtu", "none.vtu", "/etc/passwd"]))
     sub = os.path.join(d, "good")
     pvd = os.path.join(sub, "s.pvd")
@@ -434,7 +460,7 @@ def output_cases(tmp, cache):
         Case("output directories/resume/report", "--realtime nan", base + ["--realtime", "nan", "-o", os.path.join(d, "u4")], names=["--realtime"]),
         Case("output directories/resume/report", "--overwrite with --resume", ["run", "--resume", stopped, "--overwrite"], setup=prepare_stopped,
              names=["--overwrite", "--resume"]),
-        Case("output directories/resume/report", "compare of nothing", ["compare", "-o", os.path.join(d, "cmp")], names=["compare", "polic", "config"]),
+        Case("output directories/resume/report", "compare seeds -1", ["compare", SMALL, "--seeds", "-1", "-o", os.path.join(d, "cmp")], names=["--seeds"]),
         Case("output directories/resume/report", "compare seeds 0", ["compare", SMALL, "--seeds", "0", "-o", os.path.join(d, "cmp2")], names=["--seeds"]),
         Case("output directories/resume/report", "compare unknown policy", ["compare", SMALL, "--policies", "best", "-o", os.path.join(d, "cmp3")],
              names=["best", "--policies"]),
@@ -463,21 +489,38 @@ def hdf5_cases(tmp, cache):
         else:
             pos = int(len(data) * offset)
             for j in range(pos, min(len(data), pos + 16)):
-                data[j] ^= 0xFF
+                data[j] ^= 0xFF if how == "flip" else 0x5A
         open(dst, "wb").write(bytes(data))
 
+    # References: the run on the undamaged table, and the undamaged run resumed.
+    ref_truth = os.path.join(d, "ref_truth")
+    if truth:
+        subprocess.run(EXE + ["run", SMALL, "--set", "ground_truth.file=" + truth, "-q", "-o", ref_truth], capture_output=True)
+    ref_resumed = os.path.join(d, "ref_resumed")
+    shutil.copytree(ref, ref_resumed)
+    subprocess.run(EXE + ["run", "--resume", ref_resumed, "-q"], capture_output=True)
+
+    def same_metrics(a, b):
+        def text(p):
+            try:
+                return open(os.path.join(p, "metrics.csv")).read()
+            except OSError:
+                return None
+        return lambda: text(a) is not None and text(a) == text(b)
+
     spots = [0.0, 0.001, 0.003, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 0.9, 0.99]
-    for how in ["flip", "truncate"]:
+    for how in ["flip", "xor5a", "truncate"]:
         for off in spots:
             if how == "truncate" and off == 0.0:
                 continue
-            tag = f"{how} at {off:.3f}"
+            tag = {"flip": "16 bytes inverted", "xor5a": "16 bytes XOR 0x5a", "truncate": "cut"}[how] + f" at {off:.3f}"
             if truth:
                 t = os.path.join(d, f"truth_{how}_{off}.h5")
                 damaged(truth, t, how, off)
+                out = os.path.join(d, f"rt_{how}_{off}")
                 cases.append(Case("HDF5 files", "truth table " + tag,
-                                  ["run", SMALL, "--set", "ground_truth.file=" + t, "-q", "--until", "2", "-o", os.path.join(d, f"rt_{how}_{off}")],
-                                  names=[t], expect="error"))
+                                  ["run", SMALL, "--set", "ground_truth.file=" + t, "-q", "-o", out],
+                                  names=[t], expect="either", same=same_metrics(out, ref_truth)))
             for name in ["checkpoint.h5", "belief.h5"]:
                 run = os.path.join(d, f"{name[:-3]}_{how}_{off}")
 
@@ -486,7 +529,7 @@ def hdf5_cases(tmp, cache):
                     shutil.copytree(ref, run)
                     damaged(os.path.join(ref, name), os.path.join(run, name), how, off)
                 cases.append(Case("HDF5 files", f"{name} {tag} (resume)", ["run", "--resume", run, "-q"], setup=setup,
-                                  names=[name], expect="either"))
+                                  names=[name], expect="either", same=same_metrics(run, ref_resumed)))
     return cases
 
 
@@ -518,15 +561,19 @@ def main():
     staged = [c for c in cases if c.setup]
     results = {}
     with concurrent.futures.ThreadPoolExecutor(a.jobs) as pool:
-        for c, r in zip(plain, pool.map(lambda c: run_case(EXE[0], c), plain)):
+        for k, (c, r) in enumerate(zip(plain, pool.map(lambda c: run_case(EXE[0], c), plain))):
             results[id(c)] = r
+            if (k + 1) % 100 == 0:
+                print(f"hostile_inputs: {k + 1} / {len(cases)}", flush=True)
     for c in staged:
         results[id(c)] = run_case(EXE[0], c)
     rows = []
     for c in cases:
         outcome, code, msg = results[id(c)]
         if c.expect == "either" and outcome in ("ok", "accepted"):
-            outcome = "ok"  # a flip in unused bytes: the file still reads, and the resumed run completes
+            # A flip in bytes never read, a shorter mesh: it still reads and the
+            # command completes — with the undamaged input's results, if that is known.
+            outcome = "ok" if (c.same is None or c.same()) else "accepted"
         rows.append((c.family, c.name, outcome, code, msg))
     with open(os.path.join(out, "cases.csv"), "w", newline="") as f:
         w = csv.writer(f)

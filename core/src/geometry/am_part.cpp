@@ -53,6 +53,14 @@ void AmPartOptions::validate() const {
   if (control_point_spacing > bead_width)
     throw InputError("part.control_point_spacing = " + std::to_string(control_point_spacing) +
                      ": must be ≤ part.bead_width = " + std::to_string(bead_width) + " (at least one row per bead)");
+  {
+    // The lattice the part's control points come from, checked before it is built.
+    const double per_layer = std::ceil(outer_length / control_point_spacing) * std::ceil(outer_width / control_point_spacing);
+    if (!(per_layer * layers <= 5e7))
+      throw InputError("part.control_point_spacing = " + std::to_string(control_point_spacing) + " m: the lattice over the " +
+                       std::to_string(outer_length) + " × " + std::to_string(outer_width) + " m footprint and " + std::to_string(layers) +
+                       " layers would hold " + std::to_string(per_layer * layers) + " points, more than 5e7: a coarser spacing");
+  }
   if (substrate_length < outer_length || substrate_width < outer_width)
     throw InputError("part.substrate_length/width = " + std::to_string(substrate_length) + " × " +
                      std::to_string(substrate_width) + ": must cover the part's footprint");

@@ -117,7 +117,11 @@ std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const Scenario
   if (!config.ground_truth.file.empty()) {
     if (!fs::exists(config.ground_truth.file))
       throw InputError("ground_truth.file = " + config.ground_truth.file + ": no such file");
-    return std::make_shared<process::TableGroundTruth>(config.ground_truth.file);
+    try {
+      return std::make_shared<process::TableGroundTruth>(config.ground_truth.file);
+    } catch (const InputError& e) {
+      throw InputError(std::string("ground_truth.file: ") + e.what());
+    }
   }
   fs::create_directories(ground_truth_cache_dir(config));
   const std::string file = ground_truth_cache_file(config);
@@ -584,17 +588,21 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     std::copy(c.sums.begin(), c.sums.end(), sums);
     sum_rows = c.sum_rows, max_lateness = c.max_lateness, horizon = c.horizon, wall_before = c.wall_seconds;
     last_M = c.last_M, last_W = c.last_W;
-    model.restore(c.model);
-    state_ids = model.active();
-    if (dense) static_cast<filter::DenseKalmanFilter&>(belief->inner()).restore(c.mean, c.covariance);
-    else static_cast<filter::InformationFilter&>(belief->inner()).restore(c.mean, c.information);
-    if (np > 0) {
-      belief->restore_parameters(c.parameters, c.parameter_covariance, c.sensitivity);
-      model.set_parameters(c.parameters);
-    } else {
-      belief->restore_parameters(Eigen::VectorXd(0), Eigen::MatrixXd(0, 0), Eigen::MatrixXd(c.mean.size(), 0));
+    try {  // the state's own checks: a checkpoint that reads but holds no valid state is named
+      model.restore(c.model);
+      state_ids = model.active();
+      if (dense) static_cast<filter::DenseKalmanFilter&>(belief->inner()).restore(c.mean, c.covariance);
+      else static_cast<filter::InformationFilter&>(belief->inner()).restore(c.mean, c.information);
+      if (np > 0) {
+        belief->restore_parameters(c.parameters, c.parameter_covariance, c.sensitivity);
+        model.set_parameters(c.parameters);
+      } else {
+        belief->restore_parameters(Eigen::VectorXd(0), Eigen::MatrixXd(0, 0), Eigen::MatrixXd(c.mean.size(), 0));
+      }
+      adaptation.restore(c.noise);
+    } catch (const Error& e) {
+      throw InputError(directory + "/checkpoint.h5: holds no valid state (" + e.what() + "); a damaged checkpoint: the run can only start over");
     }
-    adaptation.restore(c.noise);
     cam.set_noise_state(c.camera_noise);
     std::istringstream(c.policy_rng) >> rng;
     ur.set_joints(c.joints);

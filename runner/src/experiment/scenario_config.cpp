@@ -289,6 +289,9 @@ ScenarioConfig load_scenario(const std::string& path, const std::vector<std::str
   if (!in) throw InputError(path + ": cannot open config file");
   std::stringstream s;
   s << in.rdbuf();
+  if (const auto nul = s.str().find('\0'); nul != std::string::npos)
+    throw InputError(path + ":" + std::to_string(1 + std::count(s.str().begin(), s.str().begin() + static_cast<std::ptrdiff_t>(nul), '\n')) +
+                     ": holds a NUL byte (offset " + std::to_string(nul) + "): not a text file, or damaged");
   {
     // A file that sets nothing is a mistake, not a way to ask for the defaults.
     YAML::Node probe;
