@@ -71,6 +71,12 @@ void InformationFilterOptions::validate() const {
     throw InputError("filter.pattern_rings = " + std::to_string(pattern_rings) + ": must be ≥ 1");
   if (padding_rings < 0)
     throw InputError("filter.padding_rings = " + std::to_string(padding_rings) + ": must be ≥ 0");
+  // Options of the truncating projection only: refused rather than ignored.
+  if (prediction == SparsePrediction::kMaxDet && compensate)
+    throw InputError("filter.compensate = true: applies to filter.prediction = truncate only (max_det drops nothing to compensate)");
+  if (prediction == SparsePrediction::kMaxDet && padding_rings != InformationFilterOptions{}.padding_rings)
+    throw InputError("filter.padding_rings = " + std::to_string(padding_rings) +
+                     ": applies to filter.prediction = truncate only (max_det computes no padded intermediate)");
 }
 
 struct InformationFilter::Factor {
@@ -327,9 +333,9 @@ SpMat factor_matrix(const detail::SelectedInverse& F, const std::vector<double>&
 // matrix with zero values, and where each entry p of F's layout (the lower
 // triangle in F's ordering) lies in it: at lo[p] and up[p] (the same for a
 // diagonal entry). Two bucket passes, by rows and then by columns, so that
-// each column's rows come out sorted: no search, no triplet sort (a
-// binary search per entry had been 5 % of the default run, whose pattern
-// changes at most steps).
+// each column's rows come out sorted: no search, no triplet sort (the
+// pattern changes at most steps of the default run, so this runs often: a
+// binary search per entry costs 5 % of the run).
 void symmetric_layout(const detail::SelectedInverse& F, SpMat& S, std::vector<int>& lo, std::vector<int>& up) {
   const int n = static_cast<int>(F.perm.size());
   const size_t nnzF = F.rowind.size();

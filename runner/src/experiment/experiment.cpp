@@ -723,7 +723,8 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     } else {
       const int stride = std::max<int>(1, static_cast<int>(eligible.size()) / std::max(1, config.planning.targets));
       for (size_t r = 0; r < eligible.size(); r += static_cast<size_t>(stride)) add_paper(eligible[r]);
-      for (const auto& v : planning::sphere_views(center, config.planning.standoff, config.planning.sphere_views, true)) cands.push_back(v);
+      if (config.planning.sphere_views > 0)  // 0: the target views only
+        for (const auto& v : planning::sphere_views(center, config.planning.standoff, config.planning.sphere_views, true)) cands.push_back(v);
       // Staying costs no travel: the information policies weigh it like any
       // other view (information_rate favours it when the scene changes
       // under the current view, as at the torch).

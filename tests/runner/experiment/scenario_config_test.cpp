@@ -67,6 +67,11 @@ TEST(ScenarioConfig, BadInputNamesTheKeyPath) {
   expect_input_error("", {"part.layers"}, {"expected key.path=value"});
   expect_input_error("", {"part.layers=0"}, {"part.layers = 0", "[1, 10000]"});
   expect_input_error("", {"part.beads_per_layer=6"}, {"leaves no pocket"});
+  // Options of one projection are refused under the other, not ignored.
+  expect_input_error("", {"filter.compensate=true"}, {"filter.compensate = true: applies to filter.prediction = truncate only"});
+  expect_input_error("", {"filter.padding_rings=3"}, {"filter.padding_rings = 3: applies to filter.prediction = truncate only"});
+  EXPECT_TRUE(parse_scenario("", "t", {"filter.prediction=truncate", "filter.compensate=true", "filter.padding_rings=3"}).filter.compensate);
+  EXPECT_EQ(parse_scenario("", "t", {"planning.sphere_views=0"}).planning.sphere_views, 0);  // the target views only
 }
 
 // Input that used to run something other than what was asked: a directory
