@@ -289,21 +289,22 @@ ScenarioConfig load_scenario(const std::string& path, const std::vector<std::str
   if (!in) throw InputError(path + ": cannot open config file");
   std::stringstream s;
   s << in.rdbuf();
-  if (const auto nul = s.str().find('\0'); nul != std::string::npos)
-    throw InputError(path + ":" + std::to_string(1 + std::count(s.str().begin(), s.str().begin() + static_cast<std::ptrdiff_t>(nul), '\n')) +
+  const std::string text = s.str();
+  if (const auto nul = text.find('\0'); nul != std::string::npos)
+    throw InputError(path + ":" + std::to_string(1 + std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(nul), '\n')) +
                      ": holds a NUL byte (offset " + std::to_string(nul) + "): not a text file, or damaged");
   {
     // A file that sets nothing is a mistake, not a way to ask for the defaults.
     YAML::Node probe;
     try {
-      probe = YAML::Load(s.str());
+      probe = YAML::Load(text);
     } catch (const YAML::ParserException&) {
       // parse_scenario reports it with its line
     }
     if (!probe || probe.IsNull())
       throw InputError(path + ": holds no keys (empty, or only comments); for the built-in scenario give no CONFIG");
   }
-  ScenarioConfig c = parse_scenario(s.str(), path, overrides);
+  ScenarioConfig c = parse_scenario(text, path, overrides);
   // A relative mesh path is relative to the config file's folder; the
   // resolved config (a run's config.yaml) carries it absolute.
   if (!c.mesh.file.empty() && std::filesystem::path(c.mesh.file).is_relative())

@@ -94,6 +94,8 @@ TEST(ScenarioConfig, AmbiguousInputIsRefusedNamingIt) {
   std::ofstream(dir / "comments.yaml") << "# nothing here\n\n# at all\n";
   refuses((dir / "empty.yaml").string(), "empty.yaml: holds no keys (empty, or only comments)");
   refuses((dir / "comments.yaml").string(), "comments.yaml: holds no keys");
+  std::ofstream(dir / "nul.yaml") << std::string("name: a\npart:\n  layers: 3\0# the rest\n", 30);
+  refuses((dir / "nul.yaml").string(), "nul.yaml:3: holds a NUL byte (offset 25)");
   std::ofstream(dir / "scalar.yaml") << "42\n";
   refuses((dir / "scalar.yaml").string(), "scalar.yaml:1: the config must be a mapping of keys to values");
   std::filesystem::remove_all(dir);
