@@ -48,8 +48,16 @@ class Reader {
       f_ = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
     }
     if (f_ < 0) throw InputError(path + ": not an HDF5 file");
-    if (read_attr_string(f_, "format") != kFormat)
+    std::string format;
+    try {
+      format = read_attr_string(f_, "format");
+    } catch (const InputError&) {
+      format.clear();
+    }
+    if (format != kFormat) {
+      H5Fclose(f_);  // the destructor does not run for a constructor that throws
       throw InputError(path + ": not a fieldsense run checkpoint (attribute format)");
+    }
   }
   ~Reader() { H5Fclose(f_); }
   hid_t file() const { return f_; }
@@ -75,17 +83,17 @@ class Reader {
   bool has(const char* name) const { return H5Lexists(f_, name, H5P_DEFAULT) > 0; }
   SpMat sparse(const char* name) const {
     if (!has(name)) throw InputError(path_ + ": group " + name + " is missing");
-    const hid_t g = H5Gopen2(f_, name, H5P_DEFAULT);
+    const hid_t g = h5id(H5Gopen2(f_, name, H5P_DEFAULT), f_, std::string("opening group ") + name);
+    const H5Closer g_closer(g, H5Gclose);
     double rows = 0, cols = 0;
     for (auto [key, out] : {std::pair{"rows", &rows}, std::pair{"cols", &cols}}) {
       const hid_t a = H5Aopen(g, key, H5P_DEFAULT);
+      const H5Closer a_closer(a, H5Aclose);
       if (a < 0 || H5Aread(a, H5T_NATIVE_DOUBLE, out) < 0)
         throw InputError(path_ + ": " + name + " has no attribute " + key);
-      H5Aclose(a);
     }
     const std::vector<int> p = ints("colptr", g), i = ints("rowind", g);
     const std::vector<double> v = doubles("values", g);
-    H5Gclose(g);
     const auto c = static_cast<Eigen::Index>(cols), r = static_cast<Eigen::Index>(rows);
     if (static_cast<Eigen::Index>(p.size()) != c + 1 || p.front() != 0 ||
         p.back() != static_cast<int>(i.size()) || i.size() != v.size())

@@ -93,34 +93,38 @@ inline herr_t set_checked_chunks(hid_t dcpl, int rank, const hsize_t* chunk) {
 }
 
 inline void attr_string(hid_t obj, const char* name, const std::string& value) {
-  const hid_t t = H5Tcopy(H5T_C_S1);
+  const hid_t t = h5id(H5Tcopy(H5T_C_S1), obj, std::string("a string type for attribute ") + name);
+  const H5Closer t_closer(t, H5Tclose);
   H5Tset_size(t, std::max<size_t>(1, value.size()));
   H5Tset_cset(t, H5T_CSET_UTF8);
-  const hid_t sp = H5Screate(H5S_SCALAR);
-  const hid_t a =
-      h5id(H5Acreate2(obj, name, t, sp, H5P_DEFAULT, H5P_DEFAULT), obj, std::string("creating attribute ") + name);
+  const hid_t sp = h5id(H5Screate(H5S_SCALAR), obj, std::string("a dataspace for attribute ") + name);
+  const H5Closer sp_closer(sp, H5Sclose);
+  const hid_t a = h5id(H5Acreate2(obj, name, t, sp, H5P_DEFAULT, H5P_DEFAULT), obj, std::string("creating attribute ") + name);
+  const H5Closer a_closer(a, H5Aclose);
   h5write_check(H5Awrite(a, t, value.empty() ? " " : value.c_str()), obj, std::string("writing attribute ") + name);
-  H5Aclose(a), H5Sclose(sp), H5Tclose(t);
 }
 
 inline std::string read_attr_string(hid_t obj, const char* name) {
   if (H5Aexists(obj, name) <= 0) return "";
-  const hid_t a = H5Aopen(obj, name, H5P_DEFAULT);
-  const hid_t t = H5Aget_type(a);
+  const hid_t a = h5id(H5Aopen(obj, name, H5P_DEFAULT), obj, std::string("opening attribute ") + name);
+  const H5Closer a_closer(a, H5Aclose);
+  const hid_t t = h5id(H5Aget_type(a), obj, std::string("the type of attribute ") + name);
+  const H5Closer t_closer(t, H5Tclose);
   const size_t n = H5Tget_size(t);
   std::string s(n, '\0');
-  if (H5Tget_class(t) == H5T_STRING && !H5Tis_variable_str(t)) H5Aread(a, t, s.data());
-  H5Tclose(t), H5Aclose(a);
+  if (H5Tget_class(t) == H5T_STRING && !H5Tis_variable_str(t))
+    h5check(H5Aread(a, t, s.data()), obj, std::string("reading attribute ") + name);
   while (!s.empty() && (s.back() == '\0' || s.back() == ' ')) s.pop_back();
   return s;
 }
 
 inline void attr_double(hid_t obj, const char* name, double v) {
-  const hid_t sp = H5Screate(H5S_SCALAR);
+  const hid_t sp = h5id(H5Screate(H5S_SCALAR), obj, std::string("a dataspace for attribute ") + name);
+  const H5Closer sp_closer(sp, H5Sclose);
   const hid_t a = h5id(H5Acreate2(obj, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT), obj,
                        std::string("creating attribute ") + name);
+  const H5Closer a_closer(a, H5Aclose);
   h5write_check(H5Awrite(a, H5T_NATIVE_DOUBLE, &v), obj, std::string("writing attribute ") + name);
-  H5Aclose(a), H5Sclose(sp);
 }
 
 template <typename T>
@@ -142,13 +146,13 @@ inline void write_1d(hid_t loc, const char* name, hid_t file_type, hid_t mem_typ
 }
 
 inline void write_scalar(hid_t loc, const char* name, double v) {
-  const hid_t sp = H5Screate(H5S_SCALAR);
-  hid_t d = H5Lexists(loc, name, H5P_DEFAULT) > 0
-                ? H5Dopen2(loc, name, H5P_DEFAULT)
-                : H5Dcreate2(loc, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-  h5id(d, loc, std::string("creating dataset /") + name);
+  const hid_t sp = h5id(H5Screate(H5S_SCALAR), loc, std::string("a dataspace for /") + name);
+  const H5Closer sp_closer(sp, H5Sclose);
+  const hid_t d = h5id(H5Lexists(loc, name, H5P_DEFAULT) > 0 ? H5Dopen2(loc, name, H5P_DEFAULT)
+                                                              : H5Dcreate2(loc, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                       loc, std::string("creating dataset /") + name);
+  const H5Closer d_closer(d, H5Dclose);
   h5write_check(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, &v), loc, std::string("writing /") + name);
-  H5Dclose(d), H5Sclose(sp);
 }
 
 inline double read_scalar(hid_t loc, const char* name) {
@@ -164,18 +168,15 @@ inline std::vector<hsize_t> extent(hid_t file, const std::string& file_name, con
   if (H5Lexists(file, name, H5P_DEFAULT) <= 0)
     throw InputError(file_name + ": dataset /" + std::string(name) + " is missing (docs/ground_truth.md)");
   const hid_t d = h5id(H5Dopen2(file, name, H5P_DEFAULT), file, std::string("opening dataset /") + name);
-  const hid_t sp = H5Dget_space(d);
-  if (sp < 0) H5Dclose(d);
-  h5id(sp, file, std::string("reading the extent of /") + name);
+  const H5Closer d_closer(d, H5Dclose);
+  const hid_t sp = h5id(H5Dget_space(d), file, std::string("reading the extent of /") + name);
+  const H5Closer sp_closer(sp, H5Sclose);
   const int r = H5Sget_simple_extent_ndims(sp);
-  if (r != rank) {
-    H5Sclose(sp), H5Dclose(d);
+  if (r != rank)
     throw InputError(file_name + ": dataset /" + std::string(name) + " has rank " + std::to_string(r) +
                      ", expected " + std::to_string(rank));
-  }
   std::vector<hsize_t> dims(static_cast<size_t>(rank));
   H5Sget_simple_extent_dims(sp, dims.data(), nullptr);
-  H5Sclose(sp), H5Dclose(d);
   return dims;
 }
 

@@ -142,14 +142,14 @@ TableWriter::TableWriter(const std::string& file, const Eigen::Matrix<double, Ei
   {
     const std::vector<double> s(kSummarySize, std::numeric_limits<double>::quiet_NaN());
     write_1d(file_, "summary", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, s, nullptr);
-    const hid_t d = H5Dopen2(file_, "summary", H5P_DEFAULT);
+    const hid_t d = h5id(H5Dopen2(file_, "summary", H5P_DEFAULT), file_, "opening /summary");
+    const H5Closer d_closer(d, H5Dclose);
     std::string fields;
     for (const char* f : kSummaryFields) {
       if (!fields.empty()) fields += ',';
       fields += f;
     }
     attr_string(d, "fields", fields);
-    H5Dclose(d);
   }
   h5write_check(H5Fflush(file_, H5F_SCOPE_GLOBAL), file_, "flush");
 }
@@ -254,6 +254,10 @@ void TableWriter::finish(const ProcessSummary& s) {
 // ----------------------------------------------------------------------------
 
 struct TableGroundTruth::Impl {
+  // Closed here, so also when the constructor throws.
+  ~Impl() {
+    if (file >= 0) H5Fclose(file);
+  }
   std::string name;
   hid_t file = -1;
   Eigen::Matrix<double, Eigen::Dynamic, 3> nodes;
@@ -271,14 +275,16 @@ struct TableGroundTruth::Impl {
 
   std::vector<float> read_frame(long f) const {
     std::vector<float> v(static_cast<size_t>(nodes.rows()));
+    const std::string what = name + ": reading frame " + std::to_string(f) + " of /temperature failed (a damaged file?)";
     const hid_t d = H5Dopen2(file, "temperature", H5P_DEFAULT);
-    const hid_t fs = H5Dget_space(d);
+    const H5Closer d_closer(d, H5Dclose);
+    const hid_t fs = d < 0 ? -1 : H5Dget_space(d);
+    const H5Closer fs_closer(fs, H5Sclose);
     const hsize_t start[2] = {static_cast<hsize_t>(f), 0}, count[2] = {1, static_cast<hsize_t>(nodes.rows())};
-    H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr);
+    if (fs < 0 || H5Sselect_hyperslab(fs, H5S_SELECT_SET, start, nullptr, count, nullptr) < 0) throw InputError(what);
     const hid_t ms = H5Screate_simple(2, count, nullptr);
-    const herr_t r = H5Dread(d, H5T_NATIVE_FLOAT, ms, fs, H5P_DEFAULT, v.data());
-    H5Sclose(ms), H5Sclose(fs), H5Dclose(d);
-    if (r < 0) throw InputError(name + ": reading frame " + std::to_string(f) + " of /temperature failed");
+    const H5Closer ms_closer(ms, H5Sclose);
+    if (ms < 0 || H5Dread(d, H5T_NATIVE_FLOAT, ms, fs, H5P_DEFAULT, v.data()) < 0) throw InputError(what);
     return v;
   }
   // The frame's data, cached (the caller holds `mutex`).
@@ -461,9 +467,7 @@ TableGroundTruth::TableGroundTruth(const std::string& file) : impl_(std::make_un
   m.config = read_attr_string(m.file, "config");
 }
 
-TableGroundTruth::~TableGroundTruth() {
-  if (impl_ && impl_->file >= 0) H5Fclose(impl_->file);
-}
+TableGroundTruth::~TableGroundTruth() = default;
 
 double TableGroundTruth::temperature(const Eigen::Vector3d& p, double t) const {
   Eigen::Matrix<double, 1, 3> row = p.transpose();
