@@ -3,13 +3,7 @@
 # the run with exit 1 and a message naming the file; the run directory
 # stays resumable, and the resumed run completes.
 #   tests/full_disk.sh FIELDSENSE_EXE SOURCE_DIR TRUTH_CACHE
-set -uo pipefail
-exe=$1
-src=$2
-cache=$3
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-common=("$src/configs/small.yaml" --set "ground_truth.cache_dir=$cache" --set run.checkpoint_every=2 -q)
+source "$(dirname "$0")/small_run_env.sh"
 # The ground truth first, without a limit (it is cached for what follows).
 "$exe" run "${common[@]}" --until 0.3 -o "$work/warm" > /dev/null 2>&1 || { echo "FAILED: warm-up run"; exit 1; }
 fail=0

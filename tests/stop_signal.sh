@@ -4,13 +4,7 @@
 # resume continues from; the rows so far are whole; `run --resume`
 # completes it to the uninterrupted run's metrics.csv and views.csv.
 #   tests/stop_signal.sh FIELDSENSE_EXE SOURCE_DIR TRUTH_CACHE
-set -uo pipefail
-exe=$1
-src=$2
-cache=$3
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-common=("$src/configs/small.yaml" --set "ground_truth.cache_dir=$cache" --set run.checkpoint_every=2 -q)
+source "$(dirname "$0")/small_run_env.sh"
 "$exe" run "${common[@]}" -o "$work/full" > /dev/null 2>&1 || { echo "FAILED: the uninterrupted run"; exit 1; }
 fail=0
 for sig in INT TERM; do

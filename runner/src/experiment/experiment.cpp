@@ -128,7 +128,7 @@ std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const Scenario
   // One simulation per table: a second run of the same part (a parallel
   // compare, another terminal) waits for it rather than taking the file
   // for damaged.
-  const FileLock lock(file + ".lock", file, [&](const std::string& holder) {
+  const FileLock lock(file + ".lock", [&](const std::string& holder) {
     log << "ground truth: another fieldsense" << holder << " is simulating " << file << "; waiting for it\n";
     log.flush();
   });
@@ -616,8 +616,10 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   // (after one, CVODE restarts from the updated mean, so the resumed run
   // computes what the uninterrupted one does).
   long since_checkpoint = 0;
+  double checkpoint_t = resume_from ? resume_from->t : 0.0;  // where a resume would continue from
   const auto checkpoint = [&] {
     flush_row();
+    checkpoint_t = t;
     RunCheckpoint c;
     c.t = t, c.steps = steps, c.captures = captures, c.metrics_rows = metrics_rows;
     c.budget = budget.flatten(), c.last_measured = last_measured, c.last_capture = last_capture;
@@ -909,7 +911,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   if (stop) {  // as if killed: no summary.json, resumable from the last checkpoint
     s.complete = false;
     s.stop_signal = stop_requested();
-    s.checkpoint_time = fs::exists(dir / "checkpoint.h5") ? read_run_checkpoint((dir / "checkpoint.h5").string()).t : 0.0;
+    s.checkpoint_time = checkpoint_t;
     return s;
   }
   if (sum_rows > 0) {

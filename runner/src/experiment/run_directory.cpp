@@ -25,18 +25,16 @@ bool is_run_file(const fs::path& name) {
   return std::regex_match(name.string(), series);
 }
 
+[[noreturn]] void refuse_busy(const std::string& directory, const std::string& holder) {
+  throw InputError(directory + ": another fieldsense run is writing there" + holder + "; wait for it to end or choose another -o");
+}
+
 }  // namespace
 
 RunDirectoryLock::RunDirectoryLock(const std::string& directory) {
   fs::create_directories(directory);
-  try {
-    lock_ = std::make_unique<FileLock>((fs::path(directory) / ".lock").string(), directory);
-  } catch (const InputError& e) {
-    const std::string lock_file = (fs::path(directory) / ".lock").string();
-    if (!FileLock::busy(lock_file)) throw;
-    throw InputError(directory + ": another fieldsense run is writing there" + FileLock::holder(lock_file) +
-                     "; wait for it to end or choose another -o");
-  }
+  lock_ = std::make_unique<FileLock>((fs::path(directory) / ".lock").string(),
+                                     [&](const std::string& holder) { refuse_busy(directory, holder); });
 }
 
 RunDirectoryLock::~RunDirectoryLock() = default;
@@ -47,9 +45,7 @@ void check_run_directory(const std::string& directory, bool resume, bool overwri
   if (!fs::exists(dir, ec)) return;
   if (!fs::is_directory(dir, ec)) throw InputError(directory + ": exists and is not a directory");
   const fs::path lock_file = dir / ".lock";
-  if (!ours && FileLock::busy(lock_file.string()))
-    throw InputError(directory + ": another fieldsense run is writing there" + FileLock::holder(lock_file.string()) +
-                     "; wait for it to end or choose another -o");
+  if (!ours && FileLock::busy(lock_file.string())) refuse_busy(directory, FileLock::holder(lock_file.string()));
   if (resume || overwrite) return;
   if (fs::exists(dir / "summary.json", ec))
     throw InputError(directory + ": holds a complete run (summary.json); choose another -o, or --overwrite to replace it");

@@ -12,22 +12,20 @@
 
 namespace fieldsense::runner {
 
-FileLock::FileLock(const std::string& lock_file, const std::string& what, const std::function<void(const std::string&)>& on_wait) {
+FileLock::FileLock(const std::string& lock_file, const std::function<void(const std::string&)>& on_busy) {
   fd_ = ::open(lock_file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (fd_ < 0) throw InputError(what + ": cannot open its lock file " + lock_file + ": " + std::strerror(errno));
+  if (fd_ < 0) throw InputError(lock_file + ": cannot open the lock file: " + std::strerror(errno));
   if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-    int e = errno;
-    if (e == EWOULDBLOCK && on_wait) {
-      on_wait(holder(lock_file));
-      while (::flock(fd_, LOCK_EX) != 0 && errno == EINTR) {
-      }
-      e = 0;
-    }
-    if (e != 0) {
+    const int e = errno;
+    try {
+      if (e != EWOULDBLOCK) throw InputError(lock_file + ": cannot lock it: " + std::strerror(e));
+      on_busy(holder(lock_file));  // throws to refuse
+    } catch (...) {
       ::close(fd_);
       fd_ = -1;
-      if (e == EWOULDBLOCK) throw InputError(what + ": another fieldsense is writing there" + holder(lock_file));
-      throw InputError(what + ": cannot lock " + lock_file + ": " + std::strerror(e));
+      throw;
+    }
+    while (::flock(fd_, LOCK_EX) != 0 && errno == EINTR) {
     }
   }
   const std::string pid = std::to_string(::getpid()) + "\n";

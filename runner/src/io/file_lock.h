@@ -10,10 +10,10 @@ namespace fieldsense::runner {
 
 class FileLock {
  public:
-  /// Locks `lock_file` (created if needed). Without `on_wait`, a lock held
-  /// elsewhere is an InputError naming `what`, the file and the holder's
-  /// pid; with it, on_wait(holder) is called once and the lock is waited for.
-  FileLock(const std::string& lock_file, const std::string& what, const std::function<void(const std::string&)>& on_wait = {});
+  /// Locks `lock_file` (created if needed). When another process holds it,
+  /// `on_busy(holder)` is called (holder: " (pid N)" or ""): it throws to
+  /// refuse, or returns to wait for the lock.
+  FileLock(const std::string& lock_file, const std::function<void(const std::string& holder)>& on_busy);
   ~FileLock();
   FileLock(const FileLock&) = delete;
   FileLock& operator=(const FileLock&) = delete;
