@@ -1,13 +1,21 @@
 # libFuzzer targets for the readers of outside input (clang only: the
 # `fuzz` preset). Only the sources each reader needs are compiled, with
-# coverage instrumentation and ASan + UBSan; every target then runs for a
-# bounded time from its committed seed corpus as a ctest test
-# (FIELDSENSE_FUZZ_SECONDS, default 60): a finding fails the test and leaves
-# its input in the build directory's fuzz/ folder.
+# coverage instrumentation and ASan + UBSan; every target is then a ctest
+# test that replays its committed seed corpus and tries a bounded number of
+# mutated inputs (about 45 s each here) with a fixed random seed: a finding
+# fails the test and leaves its input in the build directory's fuzz/ folder.
+# FIELDSENSE_FUZZ_SCALE multiplies the inputs tried; FIELDSENSE_FUZZ_SEED 0
+# draws a new seed each run (exploration rather than a repeatable check).
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "FIELDSENSE_FUZZ needs clang (libFuzzer): configure with the `fuzz` preset")
 endif()
-set(FIELDSENSE_FUZZ_SECONDS 60 CACHE STRING "Seconds each fuzz target runs in the test")
+set(FIELDSENSE_FUZZ_SCALE 1 CACHE STRING "Multiplies the number of inputs each fuzz test tries")
+set(FIELDSENSE_FUZZ_SEED 1 CACHE STRING "libFuzzer's random seed in the fuzz tests (0: a new one each run)")
+# Inputs per target for about 45 s on one core of the reference machine.
+set(_fs_fuzz_runs_mesh 120000)
+set(_fs_fuzz_runs_scan_path 110000)
+set(_fs_fuzz_runs_vtk 45000)
+set(_fs_fuzz_runs_config 22000)
 
 set(_fs_fuzz_san -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 set(_src ${PROJECT_SOURCE_DIR})
@@ -48,11 +56,12 @@ foreach(name mesh scan_path config vtk)
   target_compile_options(fuzz_${name} PRIVATE -fsanitize=fuzzer ${_fs_fuzz_san})
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer ${_fs_fuzz_san})
   target_link_libraries(fuzz_${name} PRIVATE fieldsense_fuzz_readers)
-  # The corpus grows in the build tree; the committed seeds stay as they are.
+  # The working corpus starts empty in the build tree; the committed seeds stay as they are.
+  math(EXPR _runs "${_fs_fuzz_runs_${name}} * ${FIELDSENSE_FUZZ_SCALE}")
   add_test(NAME fuzz_${name}
     COMMAND ${CMAKE_COMMAND} -E env ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=1
             UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 OMP_NUM_THREADS=1
             bash ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzzer.sh $<TARGET_FILE:fuzz_${name}>
-            ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name} ${CMAKE_CURRENT_BINARY_DIR}/${name} ${FIELDSENSE_FUZZ_SECONDS})
+            ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name} ${CMAKE_CURRENT_BINARY_DIR}/${name} ${_runs} ${FIELDSENSE_FUZZ_SEED})
   set_tests_properties(fuzz_${name} PROPERTIES TIMEOUT 900 LABELS fuzz)
 endforeach()

@@ -173,7 +173,11 @@ void ConfigReader::check_unknown(const Level& l) const {
   if (!l.node || l.node.IsNull()) return;
   std::map<std::string, YAML::Node> seen;
   for (const auto& kv : l.node) {
-    const std::string k = kv.first.as<std::string>();
+    if (!kv.first.IsScalar())  // YAML allows `? [a, b]` or `{a: 1}: 2`; a config key is a name
+      throw InputError(where(file_, kv.first) + ": a key of " + (l.path.empty() ? "the top level" : "'" + l.path + "'") +
+                       " is a " + (kv.first.IsSequence() ? "sequence" : kv.first.IsMap() ? "mapping" : "null") +
+                       "; keys must be names");
+    const std::string k = kv.first.Scalar();
     const std::string full_key = l.path.empty() ? k : l.path + "." + k;
     if (seen.count(k))  // YAML forbids it; yaml-cpp would keep the first silently
       throw InputError(origin(full_key, kv.first) + ": duplicate key '" + full_key + "' (first at " + where(file_, seen[k]) + ")");

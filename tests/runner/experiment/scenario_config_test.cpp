@@ -101,6 +101,8 @@ TEST(ScenarioConfig, AmbiguousInputIsRefusedNamingIt) {
   std::filesystem::remove_all(dir);
   expect_input_error("part:\n  layers: 3\n  layers: 5\n", {}, {"test.yaml:3: duplicate key 'part.layers' (first at test.yaml:2)"});
   expect_input_error("name: a\nname: b\n", {}, {"duplicate key 'name'"});
+  expect_input_error("? [a]\n: 1\n", {}, {"test.yaml:1: a key of the top level is a sequence; keys must be names"});
+  expect_input_error("part:\n  {a: 1}: 2\n", {}, {"test.yaml:2: a key of 'part' is a mapping; keys must be names"});
   expect_input_error("name: ../../x\n", {}, {"name = '../../x': expected a plain name"});
   expect_input_error("", {"name=a/b"}, {"--set 'name=a/b': name = 'a/b'"});
   expect_input_error("", {"name=.."}, {"name = '..'"});
