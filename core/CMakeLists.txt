@@ -38,6 +38,11 @@ add_library(fieldsense_core ${_fs_core_type}
   src/model/mesh_heat_model.cpp
   src/model/thermal_network.cpp
   src/planning/planner.cpp
+  src/planning/policy.cpp
+  src/planning/policies/fixed_policy.cpp
+  src/planning/policies/information_policy.cpp
+  src/planning/policies/paper_rule_policy.cpp
+  src/planning/policies/random_policy.cpp
   src/sensing/camera.cpp
   src/sensing/visibility.cpp
   "${_fs_git_cpp}")

@@ -41,7 +41,8 @@ fieldsense_add_test(core_geometry_test
   LIBS fieldsense::core)
 
 fieldsense_add_test(core_filter_test
-  SOURCES core/filter/filter_test.cpp core/filter/parameter_filter_test.cpp core/filter/noise_adaptation_test.cpp
+  SOURCES core/filter/filter_test.cpp core/filter/filter_conformance_test.cpp core/filter/parameter_filter_test.cpp
+    core/filter/noise_adaptation_test.cpp
   LIBS fieldsense::core SuiteSparse::CHOLMOD)
 # White-box tests of core/src details (the CHOLMOD wrapper).
 target_include_directories(core_filter_test PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
@@ -55,7 +56,7 @@ if(TARGET fieldsense_am_replay)
 endif()
 
 fieldsense_add_test(core_sensing_test
-  SOURCES core/sensing/sensing_test.cpp core/planning/planning_test.cpp
+  SOURCES core/sensing/sensing_test.cpp core/planning/planning_test.cpp core/planning/policy_test.cpp
   LIBS fieldsense::core)
 
 fieldsense_add_test(core_model_test

@@ -77,6 +77,19 @@ void DenseKalmanFilter::restore(const Eigen::VectorXd& mean, const Eigen::Matrix
   P_ = P;
 }
 
+FilterState DenseKalmanFilter::checkpoint() const {
+  FilterState s;
+  s.kind = "dense";
+  s.mean = x_;
+  s.covariance = P_;
+  return s;
+}
+
+void DenseKalmanFilter::restore(const FilterState& state) {
+  if (state.kind != "dense") throw InputError("DenseKalmanFilter::restore: the state is of a " + state.kind + " filter");
+  restore(state.mean, state.covariance);
+}
+
 namespace {
 // A snapshot that is a copy of the whole filter.
 class CloneSnapshot final : public BeliefSnapshot {

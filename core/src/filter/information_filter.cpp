@@ -136,6 +136,19 @@ void InformationFilter::restore(const Eigen::VectorXd& mean, const SpMat& Y) {
   maxdet_.reset();
 }
 
+FilterState InformationFilter::checkpoint() const {
+  FilterState s;
+  s.kind = "sparse";
+  s.mean = x_;
+  s.information = Y();
+  return s;
+}
+
+void InformationFilter::restore(const FilterState& state) {
+  if (state.kind != "sparse") throw InputError("InformationFilter::restore: the state is of a " + state.kind + " filter");
+  restore(state.mean, state.information);
+}
+
 void InformationFilter::remove_variables(const std::vector<int>& indices) {
   if (indices.empty()) return;
   const int n = size();

@@ -239,4 +239,15 @@ void ParameterFilter::restore_parameters(const Eigen::VectorXd& theta, const Eig
   theta_ = theta, P_theta_ = P_theta, U_ = U;
 }
 
+FilterState ParameterFilter::checkpoint() const {
+  FilterState s = inner_->checkpoint();
+  s.parameters = theta_, s.parameter_covariance = P_theta_, s.sensitivity = U_;
+  return s;
+}
+
+void ParameterFilter::restore(const FilterState& state) {
+  inner_->restore(state);
+  restore_parameters(state.parameters, state.parameter_covariance, state.sensitivity);
+}
+
 }  // namespace fieldsense::filter

@@ -51,10 +51,28 @@ std::vector<CandidateView> sphere_views(const Eigen::Vector3d& center, double ra
   return views;
 }
 
+std::unique_ptr<filter::Filter> predict_to_arrival(const filter::Filter& belief, const Eigen::SparseMatrix<double>& M,
+                                                   const Eigen::VectorXd& W, double dt, double horizon) {
+  const int n = belief.size();
+  if (M.rows() != n || M.cols() != n || W.size() != n)
+    throw InputError("predict_to_arrival: M is " + std::to_string(M.rows()) + " × " + std::to_string(M.cols()) + " and W has " +
+                     std::to_string(W.size()) + " entries for a belief of " + std::to_string(n));
+  if (!(dt > 0) || !(horizon >= 0))
+    throw InputError("predict_to_arrival: dt = " + std::to_string(dt) + " and horizon = " + std::to_string(horizon) + ": need dt > 0, horizon ≥ 0");
+  std::unique_ptr<filter::Filter> ahead = belief.clone();
+  Eigen::SparseMatrix<double> I(n, n);
+  I.setIdentity();
+  const double ratio = horizon / dt;
+  const Eigen::SparseMatrix<double> Mt = I + ratio * (M - I);
+  ahead->predict(Mt, ratio * W, ahead->mean());
+  return ahead;
+}
+
 std::vector<CandidateView> filter_views(const std::vector<CandidateView>& views, const ReachabilityFn& reach,
-                                        const std::vector<Eigen::AlignedBox3d>& keep_out) {
+                                        const std::vector<Eigen::AlignedBox3d>& keep_out, size_t max_count) {
   std::vector<CandidateView> out;
   for (const CandidateView& v : views) {
+    if (out.size() >= max_count) break;
     bool blocked = false;
     for (const auto& box : keep_out) blocked = blocked || box.contains(v.X_WC.translation());
     if (blocked) continue;
@@ -188,48 +206,51 @@ BatchSelection greedy_batch(const filter::Filter& belief, const std::vector<sens
   return sel;
 }
 
-Policy parse_policy(const std::string& name) {
-  if (name == "max_value") return Policy::kMaxValue;
-  if (name == "max_uncertainty") return Policy::kMaxUncertainty;
-  if (name == "max_information") return Policy::kMaxInformation;
-  if (name == "information_rate") return Policy::kInformationRate;
-  throw InputError("policy = " + name + ": must be one of max_value, max_uncertainty, max_information, information_rate");
+Rule parse_rule(const std::string& name) {
+  if (name == "max_value") return Rule::kMaxValue;
+  if (name == "max_uncertainty") return Rule::kMaxUncertainty;
+  if (name == "max_information") return Rule::kMaxInformation;
+  if (name == "information_rate") return Rule::kInformationRate;
+  throw InputError("rule = " + name + ": must be one of max_value, max_uncertainty, max_information, information_rate");
 }
 
-std::string to_string(Policy p) {
-  switch (p) {
-    case Policy::kMaxValue: return "max_value";
-    case Policy::kMaxUncertainty: return "max_uncertainty";
-    case Policy::kMaxInformation: return "max_information";
-    case Policy::kInformationRate: return "information_rate";
+std::string to_string(Rule r) {
+  switch (r) {
+    case Rule::kMaxValue: return "max_value";
+    case Rule::kMaxUncertainty: return "max_uncertainty";
+    case Rule::kMaxInformation: return "max_information";
+    case Rule::kInformationRate: return "information_rate";
   }
   return "?";
 }
 
-int paper_target(const filter::Filter& belief, Policy policy, const std::vector<int>& eligible) {
-  if (policy != Policy::kMaxValue && policy != Policy::kMaxUncertainty)
-    throw InputError("paper_target: policy " + to_string(policy) + " is not one of the paper's rules");
-  const Eigen::VectorXd score = policy == Policy::kMaxValue ? belief.mean() : belief.marginal_variances();
-  int best = -1;
-  const auto consider = [&](int i) {
-    if (best < 0 || score[i] > score[best]) best = i;
-  };
-  if (eligible.empty())
-    for (int i = 0; i < belief.size(); ++i) consider(i);
-  else
-    for (int i : eligible) consider(i);
-  return best;
+std::vector<int> paper_targets(const filter::Filter& belief, Rule rule, const std::vector<int>& eligible, size_t count) {
+  if (rule != Rule::kMaxValue && rule != Rule::kMaxUncertainty)
+    throw InputError("paper_targets: rule " + to_string(rule) + " is not one of the paper's rules");
+  const Eigen::VectorXd score = rule == Rule::kMaxValue ? belief.mean() : belief.marginal_variances();
+  std::vector<int> order = eligible;
+  if (order.empty())
+    for (int i = 0; i < belief.size(); ++i) order.push_back(i);
+  // Equal scores keep their order in `eligible`.
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return score[a] > score[b]; });
+  if (order.size() > count) order.resize(count);
+  return order;
 }
 
-int best_view(const std::vector<double>& gains, const std::vector<CandidateView>& views, Policy policy, double settle_time) {
+int paper_target(const filter::Filter& belief, Rule rule, const std::vector<int>& eligible) {
+  const std::vector<int> best = paper_targets(belief, rule, eligible, 1);
+  return best.empty() ? -1 : best[0];
+}
+
+int best_view(const std::vector<double>& gains, const std::vector<CandidateView>& views, Rule rule, double settle_time) {
   if (gains.size() != views.size()) throw InputError("best_view: one gain per view");
   int best = -1;
   double best_score = -1;
   for (size_t v = 0; v < gains.size(); ++v) {
     double s = gains[v];
-    if (policy == Policy::kInformationRate) s /= std::max(views[v].travel_time + settle_time, 1e-9);
-    else if (policy != Policy::kMaxInformation)
-      throw InputError("best_view: policy " + to_string(policy) + " does not score views");
+    if (rule == Rule::kInformationRate) s /= std::max(views[v].travel_time + settle_time, 1e-9);
+    else if (rule != Rule::kMaxInformation)
+      throw InputError("best_view: rule " + to_string(rule) + " does not score views");
     if (best < 0 || s > best_score) best = static_cast<int>(v), best_score = s;
   }
   return best;

@@ -12,6 +12,20 @@
 
 namespace fieldsense::sensing {
 
+Eigen::SparseMatrix<double> observation_matrix(const std::vector<int>& indices, int n) {
+  std::vector<Eigen::Triplet<double>> t;
+  t.reserve(indices.size());
+  for (size_t r = 0; r < indices.size(); ++r) {
+    if (indices[r] < 0 || indices[r] >= n)
+      throw InputError("observation_matrix: index " + std::to_string(indices[r]) + " (row " + std::to_string(r) +
+                       ") is outside the state of " + std::to_string(n));
+    t.emplace_back(static_cast<int>(r), indices[r], 1.0);
+  }
+  Eigen::SparseMatrix<double> C(static_cast<Eigen::Index>(indices.size()), n);
+  C.setFromTriplets(t.begin(), t.end());
+  return C;
+}
+
 std::vector<int> paper_visibility(const geometry::Vertices& p_WP, const Eigen::Isometry3d& X_WS, double gbar) {
   if (!(gbar > 0 && gbar <= 0.5)) throw InputError("sensing.gbar = " + std::to_string(gbar) + ": must be in (0, 0.5]");
   const int n = static_cast<int>(p_WP.rows());

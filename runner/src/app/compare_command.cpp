@@ -29,6 +29,7 @@
 #include "commands.h"
 #include "log.h"
 #include "fieldsense/error.h"
+#include "fieldsense/planning/policy.h"
 #include "fieldsense/runner/cli.h"
 #include "fieldsense/runner/experiment/experiment.h"
 
@@ -39,7 +40,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const std::vector<std::string> kPolicies = {"fixed", "random", "max_value", "max_uncertainty", "max_information", "information_rate"};
+const std::vector<std::string>& kPolicies = planning::policy_names();
 
 struct Job {
   std::string config_yaml;  ///< the run's resolved config

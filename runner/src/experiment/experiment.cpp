@@ -29,6 +29,7 @@
 #include "fieldsense/geometry/am_part.h"
 #include "fieldsense/model/heat_model.h"
 #include "fieldsense/planning/planner.h"
+#include "fieldsense/planning/policy.h"
 #include "fieldsense/runner/camera/thermal_camera.h"
 #include "fieldsense/runner/experiment/run_statistics.h"
 #include "fieldsense/runner/io/vtk_writer.h"
@@ -248,8 +249,8 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     if (!fs::is_directory(dir)) throw InputError(directory + ": no such run directory to resume");
     if (fs::exists(dir / "summary.json")) throw InputError(directory + ": the run is complete (summary.json exists); nothing to resume");
     if (fs::exists(dir / "checkpoint.h5")) resume_from = read_run_checkpoint((dir / "checkpoint.h5").string());
-    if (resume_from && resume_from->filter_kind != config.filter_kind)  // before any output is touched
-      throw InputError(directory + "/checkpoint.h5: filter " + resume_from->filter_kind + ", the config says " + config.filter_kind);
+    if (resume_from && resume_from->filter.kind != config.filter_kind)  // before any output is touched
+      throw InputError(directory + "/checkpoint.h5: filter " + resume_from->filter.kind + ", the config says " + config.filter_kind);
     if (resume_from && !resume_from->config_hash.empty() && resume_from->config_hash != hex_hash(to_yaml(config)))
       throw InputError(directory + "/config.yaml: changed since the checkpoint was written (the run so far ran under another config); "
                        "restore it to resume, or start a new run");
@@ -299,8 +300,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   const double t_end = config.run.end_time > 0 ? std::min(config.run.end_time, part->end_time()) : part->end_time();
   // The initialization period (AM: until the first `active_layers` layers are laid).
   const double init_end = part->init_end();
-  const planning::Policy policy_info =
-      config.run.policy == "information_rate" ? planning::Policy::kInformationRate : planning::Policy::kMaxInformation;
+  const std::unique_ptr<planning::Policy> policy = planning::make_policy(config.run.policy, config.planning);
 
   // Robot B and its camera.
   robot::EmulatedUrOptions ro;
@@ -566,7 +566,11 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     }
   };
 
-  std::optional<Eigen::Isometry3d> fixed_pose;
+  const planning::ReachabilityFn reach = [&](const Eigen::Isometry3d& X_WC) -> std::optional<double> {
+    const robot::MoveResult m = ur.plan_camera(X_WC);
+    if (!m.ok) return std::nullopt;
+    return m.duration;
+  };
   std::optional<Eigen::Isometry3d> current_view;  // where the camera looked last: "stay and look again" is a candidate
   double waited = 0;  // virtual time since the last capture spent without a reachable view
   const auto wait = [&](double seconds) {
@@ -591,14 +595,8 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     try {  // the state's own checks: a checkpoint that reads but holds no valid state is named
       model.restore(c.model);
       state_ids = model.active();
-      if (dense) static_cast<filter::DenseKalmanFilter&>(belief->inner()).restore(c.mean, c.covariance);
-      else static_cast<filter::InformationFilter&>(belief->inner()).restore(c.mean, c.information);
-      if (np > 0) {
-        belief->restore_parameters(c.parameters, c.parameter_covariance, c.sensitivity);
-        model.set_parameters(c.parameters);
-      } else {
-        belief->restore_parameters(Eigen::VectorXd(0), Eigen::MatrixXd(0, 0), Eigen::MatrixXd(c.mean.size(), 0));
-      }
+      belief->restore(c.filter);
+      if (np > 0) model.set_parameters(c.filter.parameters);
       adaptation.restore(c.noise);
     } catch (const Error& e) {
       throw InputError(directory + "/checkpoint.h5: holds no valid state (" + e.what() + "); a damaged checkpoint: the run can only start over");
@@ -606,7 +604,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     cam.set_noise_state(c.camera_noise);
     std::istringstream(c.policy_rng) >> rng;
     ur.set_joints(c.joints);
-    if (c.fixed_pose) fixed_pose = Eigen::Isometry3d(*c.fixed_pose);
+    policy->restore(c.policy_state);
     if (c.current_view) current_view = Eigen::Isometry3d(*c.current_view);
     for (size_t k = 0; k < c.capture_times.size(); ++k) pvd.emplace_back(c.capture_times[k], vtp_name(static_cast<long>(k) + 1));
     write_pvd((dir / "belief.pvd").string(), pvd);
@@ -629,19 +627,15 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     c.last_M = last_M, c.last_W = last_W;
     for (const auto& e : pvd) c.capture_times.push_back(e.first);
     c.model = model.checkpoint();
-    c.filter_kind = config.filter_kind;
     c.config_hash = hex_hash(to_yaml(config));
-    c.mean = belief->mean();
-    if (dense) c.covariance = static_cast<const filter::DenseKalmanFilter&>(belief->inner()).covariance();
-    else c.information = static_cast<const filter::InformationFilter&>(belief->inner()).information();
-    c.parameters = belief->parameters(), c.parameter_covariance = belief->parameter_covariance(), c.sensitivity = belief->sensitivity();
+    c.filter = belief->checkpoint();
     c.noise = adaptation.state();
     c.camera_noise = cam.noise_state();
     std::ostringstream r;
     r << rng;
     c.policy_rng = r.str();
     c.joints = ur.joints();
-    if (fixed_pose) c.fixed_pose = fixed_pose->matrix();
+    c.policy_state = policy->state();
     if (current_view) c.current_view = current_view->matrix();
     write_run_checkpoint((dir / "checkpoint.h5").string(), c);
   };
@@ -682,80 +676,31 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       }
       return sensing::raycast_visibility(*scene_at(t), Pv, N, X_WC, cam.intrinsics(), vis);
     };
-    // The belief the views are scored on: predicted to the expected arrival
-    // time with one lumped implicit step of the last linearization,
-    // M_τ = I + (τ/dt)(M − I), W_τ = (τ/dt) W (points entering or leaving
-    // meanwhile are not anticipated).
+    // The belief the views are scored on: predicted to the expected arrival.
     std::unique_ptr<filter::Filter> predicted;
     const filter::Filter* planned = belief.get();
     if (config.planning.predict_to_arrival && horizon > 0 && last_M.rows() == n && last_W.size() == n) {
-      predicted = belief->clone();
-      SpMat I(n, n);
-      I.setIdentity();
-      const double ratio = horizon / dt;
-      const SpMat Mt = I + ratio * (last_M - I);
-      predicted->predict(Mt, ratio * last_W, predicted->mean());
+      predicted = planning::predict_to_arrival(*belief, last_M, last_W, dt, horizon);
       planned = predicted.get();
     }
-    // Candidates and the choice.
-    std::vector<planning::CandidateView> cands;
-    const auto add_paper = [&](int k) {
-      try {
-        planning::CandidateView v = planning::paper_view(P.row(k).transpose(), center, config.planning.standoff);
-        v.target = k;
-        cands.push_back(v);
-      } catch (const InputError&) {
-      }
-    };
-    const std::string& pol = config.run.policy;
-    if (pol == "max_value" || pol == "max_uncertainty") {
-      const Eigen::VectorXd score = pol == "max_value" ? planned->mean() : planned->marginal_variances();
-      std::vector<int> order = eligible;
-      std::sort(order.begin(), order.end(), [&](int a, int b) { return score[a] > score[b]; });
-      for (size_t r = 0; r < order.size() && r < 20; ++r) add_paper(order[r]);
-    } else if (pol == "fixed") {
-      if (!fixed_pose) {
-        for (const auto& v : planning::sphere_views(center, config.planning.standoff, 24, true))
-          if (ur.plan_camera(v.X_WC).ok) {
-            fixed_pose = v.X_WC;
-            break;
-          }
-      }
-      if (fixed_pose) cands.push_back({*fixed_pose, -1, 0});
-    } else {
-      const int stride = std::max<int>(1, static_cast<int>(eligible.size()) / std::max(1, config.planning.targets));
-      for (size_t r = 0; r < eligible.size(); r += static_cast<size_t>(stride)) add_paper(eligible[r]);
-      if (config.planning.sphere_views > 0)  // 0: the target views only
-        for (const auto& v : planning::sphere_views(center, config.planning.standoff, config.planning.sphere_views, true)) cands.push_back(v);
-      // Staying costs no travel: the information policies weigh it like any
-      // other view (information_rate favours it when the scene changes
-      // under the current view, as at the torch).
-      if (current_view) cands.push_back({*current_view, -1, 0});
-    }
-    std::vector<planning::CandidateView> reachable;
-    for (auto& v : cands) {
-      const robot::MoveResult m = ur.plan_camera(v.X_WC);
-      if (!m.ok) continue;
-      v.travel_time = m.duration;
-      reachable.push_back(v);
-      if ((pol == "max_value" || pol == "max_uncertainty" || pol == "fixed") && !reachable.empty()) break;
-    }
-    if (reachable.empty()) {
+    // The choice.
+    planning::PlanningProblem problem;
+    problem.belief = planned;
+    problem.positions = &Pv;
+    problem.eligible = eligible;
+    problem.center = center;
+    problem.current_view = current_view;
+    problem.reach = reach;
+    problem.observe = observe;
+    problem.settle_time = config.robot.settle_time;
+    problem.rng = &rng;
+    const std::optional<planning::ViewChoice> choice = policy->choose(problem);
+    if (!choice) {
       wait(1.0);  // nothing reachable now: wait and look again
       continue;
     }
-    int chosen = 0;
-    double predicted_ig = NAN;
-    if (pol == "random") {
-      chosen = std::uniform_int_distribution<int>(0, static_cast<int>(reachable.size()) - 1)(rng);
-    } else if (pol == "max_information" || pol == "information_rate") {
-      std::vector<sensing::Observation> obs;
-      for (const auto& v : reachable) obs.push_back(observe(v.X_WC));
-      const std::vector<double> ig = planning::information_gains(*planned, obs);
-      chosen = planning::best_view(ig, reachable, policy_info, config.robot.settle_time);
-      predicted_ig = ig[static_cast<size_t>(chosen)];
-    }
-    const planning::CandidateView view = reachable[static_cast<size_t>(chosen)];
+    const planning::CandidateView view = choice->view;
+    double predicted_ig = choice->predicted_gain;
     const robot::MoveResult move = ur.move_camera(view.X_WC);
     if (!move.ok) {
       wait(1.0);
@@ -782,10 +727,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     const sensing::Observation seen = observe(frame.X_WC);
     const camera::Measurement meas = camera::assemble_measurement(frame, cam.intrinsics(), Pv, seen, co);
     if (std::isnan(predicted_ig) && !seen.indices.empty()) predicted_ig = planning::information_gains(*belief, {seen})[0];
-    std::vector<Eigen::Triplet<double>> trip;
-    for (size_t r = 0; r < meas.indices.size(); ++r) trip.emplace_back(static_cast<int>(r), meas.indices[r], 1.0);
-    SpMat C(static_cast<Eigen::Index>(meas.indices.size()), n2);
-    C.setFromTriplets(trip.begin(), trip.end());
+    const SpMat C = sensing::observation_matrix(meas.indices, n2);
     // The measurement variance: the sensor's and the learned rest. The
     // innovation before the update gives the NIS (consistency without the
     // truth) and the adaptation's step.
@@ -830,7 +772,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     const robot::Joints q = ur.joints();
     char buf[512];
     std::snprintf(buf, sizeof buf, "%ld,%.4f,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f,%.6g,%zu,%zu,%d,%.6g,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", captures, t,
-                  pol.c_str(), frame.X_WC.translation().x(), frame.X_WC.translation().y(), frame.X_WC.translation().z(), rv.x(), rv.y(),
+                  config.run.policy.c_str(), frame.X_WC.translation().x(), frame.X_WC.translation().y(), frame.X_WC.translation().z(), rv.x(), rv.y(),
                   rv.z(), q[0], q[1], q[2], q[3], q[4], q[5], move.duration, waited, predicted_ig, seen.indices.size(), meas.indices.size(),
                   meas.saturated, innov.dof() ? innov.nis : NAN, innov.dof(), innov.dof() ? innov.nu.mean() : NAN,
                   innov.dof() ? std::sqrt(innov.nu.squaredNorm() / innov.dof()) : NAN,

@@ -152,21 +152,22 @@ void write_run_checkpoint(const std::string& path, const RunCheckpoint& c) {
     write_scalar(f, "model_next", static_cast<double>(c.model.next));
     write_scalar(f, "model_top_layer", c.model.top_layer);
     write_doubles(f, "model_boundary_T", as_vector(c.model.boundary_T.data(), c.model.boundary_T.size()));
-    write_string(f, "filter_kind", c.filter_kind);
+    const filter::FilterState& b = c.filter;
+    write_string(f, "filter_kind", b.kind);
     write_string(f, "config_hash", c.config_hash);
-    write_doubles(f, "mean", as_vector(c.mean.data(), c.mean.size()));
-    if (c.filter_kind == "dense")
-      write_doubles(f, "covariance", as_vector(c.covariance.data(), c.covariance.size()));
+    write_doubles(f, "mean", as_vector(b.mean.data(), b.mean.size()));
+    if (b.kind == "dense")
+      write_doubles(f, "covariance", as_vector(b.covariance.data(), b.covariance.size()));
     else
-      write_sparse(f, "information", c.information);
-    write_doubles(f, "parameters", as_vector(c.parameters.data(), c.parameters.size()));
-    write_doubles(f, "parameter_covariance", as_vector(c.parameter_covariance.data(), c.parameter_covariance.size()));
-    write_doubles(f, "sensitivity", as_vector(c.sensitivity.data(), c.sensitivity.size()));
+      write_sparse(f, "information", b.information);
+    write_doubles(f, "parameters", as_vector(b.parameters.data(), b.parameters.size()));
+    write_doubles(f, "parameter_covariance", as_vector(b.parameter_covariance.data(), b.parameter_covariance.size()));
+    write_doubles(f, "sensitivity", as_vector(b.sensitivity.data(), b.sensitivity.size()));
     write_doubles(f, "noise_adaptation", as_vector(c.noise.data(), c.noise.size()));
     write_string(f, "camera_noise", c.camera_noise);
     write_string(f, "policy_rng", c.policy_rng);
     write_doubles(f, "joints", std::vector<double>(c.joints.begin(), c.joints.end()));
-    if (c.fixed_pose) write_doubles(f, "fixed_pose", as_vector(c.fixed_pose->data(), 16));
+    write_doubles(f, "policy_state", c.policy_state);
     if (c.current_view) write_doubles(f, "current_view", as_vector(c.current_view->data(), 16));
   } catch (const std::exception& e) {
     H5Fclose(f);
@@ -209,33 +210,35 @@ RunCheckpoint read_run_checkpoint(const std::string& path) {
   c.model.next = static_cast<long>(r.scalar("model_next"));
   c.model.top_layer = static_cast<int>(r.scalar("model_top_layer"));
   c.model.boundary_T = to_eigen(r.doubles("model_boundary_T"));
-  c.filter_kind = r.string("filter_kind");
+  filter::FilterState& b = c.filter;
+  b.kind = r.string("filter_kind");
   if (r.has("config_hash")) c.config_hash = r.string("config_hash");
-  c.mean = to_eigen(r.doubles("mean"));
-  const auto n = c.mean.size();
+  b.mean = to_eigen(r.doubles("mean"));
+  const auto n = b.mean.size();
   if (static_cast<Eigen::Index>(c.model.active.size()) != n)
     throw InputError(path + ": mean has " + std::to_string(n) + " entries, model_active " +
                      std::to_string(c.model.active.size()));
-  if (c.filter_kind == "dense") {
+  if (b.kind == "dense") {
     const std::vector<double> P = r.doubles("covariance");
     if (static_cast<Eigen::Index>(P.size()) != n * n)
       throw InputError(path + ": covariance has " + std::to_string(P.size()) + " entries, expected " +
                        std::to_string(n * n));
-    c.covariance = Eigen::Map<const Eigen::MatrixXd>(P.data(), n, n);
-  } else if (c.filter_kind == "sparse") {
-    c.information = r.sparse("information");
+    b.covariance = Eigen::Map<const Eigen::MatrixXd>(P.data(), n, n);
+  } else if (b.kind == "sparse") {
+    b.information = r.sparse("information");
   } else {
-    throw InputError(path + ": filter_kind = " + c.filter_kind + ", expected sparse or dense");
+    throw InputError(path + ": filter_kind = " + b.kind + ", expected sparse or dense");
   }
+  b.sensitivity = Eigen::MatrixXd(n, 0);  // no parameters
   if (r.has("parameters")) {
-    c.parameters = to_eigen(r.doubles("parameters"));
-    const auto p = c.parameters.size();
+    b.parameters = to_eigen(r.doubles("parameters"));
+    const auto p = b.parameters.size();
     const std::vector<double> P = r.doubles("parameter_covariance"), U = r.doubles("sensitivity");
     if (static_cast<Eigen::Index>(P.size()) != p * p || static_cast<Eigen::Index>(U.size()) != p * n)
       throw InputError(path + ": parameter_covariance (" + std::to_string(P.size()) + ") or sensitivity (" + std::to_string(U.size()) +
                        ") entries do not fit " + std::to_string(p) + " parameters and " + std::to_string(n) + " state variables");
-    c.parameter_covariance = Eigen::Map<const Eigen::MatrixXd>(P.data(), p, p);
-    c.sensitivity = Eigen::Map<const Eigen::MatrixXd>(U.data(), n, p);
+    b.parameter_covariance = Eigen::Map<const Eigen::MatrixXd>(P.data(), p, p);
+    b.sensitivity = Eigen::Map<const Eigen::MatrixXd>(U.data(), n, p);
   }
   if (r.has("noise_adaptation")) c.noise = to_eigen(r.doubles("noise_adaptation"));
   c.camera_noise = r.string("camera_noise");
@@ -244,14 +247,12 @@ RunCheckpoint read_run_checkpoint(const std::string& path) {
   if (q.size() != 6)
     throw InputError(path + ": joints has " + std::to_string(q.size()) + " entries, expected 6");
   std::copy(q.begin(), q.end(), c.joints.begin());
-  for (auto [name, out] :
-       {std::pair{"fixed_pose", &c.fixed_pose}, std::pair{"current_view", &c.current_view}}) {
-    if (!r.has(name)) continue;
-    const std::vector<double> m = r.doubles(name);
-    if (m.size() != 16)
-      throw InputError(path + ": " + std::string(name) + " has " + std::to_string(m.size()) +
-                       " entries, expected 16");
-    *out = Eigen::Map<const Eigen::Matrix4d>(m.data());
+  if (r.has("policy_state")) c.policy_state = r.doubles("policy_state");
+  else if (r.has("fixed_pose")) c.policy_state = r.doubles("fixed_pose");  // older checkpoints: the fixed policy's pose
+  if (r.has("current_view")) {
+    const std::vector<double> m = r.doubles("current_view");
+    if (m.size() != 16) throw InputError(path + ": current_view has " + std::to_string(m.size()) + " entries, expected 16");
+    c.current_view = Eigen::Map<const Eigen::Matrix4d>(m.data());
   }
   return c;
 }

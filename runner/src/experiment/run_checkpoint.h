@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "fieldsense/filter/filter.h"
 #include "fieldsense/filter/noise_adaptation.h"
 #include "fieldsense/model/heat_model.h"
 
@@ -34,19 +35,14 @@ struct RunCheckpoint {
   double last_capture = -1e300;       ///< s, the latest capture with measurements
   // The estimator.
   model::HeatModel::Checkpoint model;
-  std::string filter_kind;  ///< sparse | dense
   std::string config_hash;  ///< of the resolved config the run ran under (empty in older checkpoints)
-  Eigen::VectorXd mean;
-  Eigen::SparseMatrix<double> information;  ///< sparse: Y as stored
-  Eigen::MatrixXd covariance;               ///< dense: P
-  Eigen::VectorXd noise;                    ///< the noise adaptation's state (NoiseAdaptation::state())
-  Eigen::VectorXd parameters;               ///< the model parameters' estimate θ̂ (may be empty)
-  Eigen::MatrixXd parameter_covariance;     ///< Pθ
-  Eigen::MatrixXd sensitivity;              ///< U = ∂x̂/∂θ, state × parameters
+  filter::FilterState filter;  ///< the belief (Filter::checkpoint), its kind sparse | dense
+  Eigen::VectorXd noise;       ///< the noise adaptation's state (NoiseAdaptation::state())
   // The emulated world.
   std::string camera_noise, policy_rng;  ///< generator states (text form)
   std::array<double, 6> joints{};
-  std::optional<Eigen::Matrix4d> fixed_pose, current_view;
+  std::vector<double> policy_state;  ///< planning::Policy::state()
+  std::optional<Eigen::Matrix4d> current_view;
 };
 
 /// Writes `path` atomically (a temporary file renamed over it), so that a

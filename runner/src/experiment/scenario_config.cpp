@@ -17,8 +17,7 @@ namespace {
 template <typename V, typename C>
 void visit_experiment(V& v, C& c) {
   v.begin_section("run");
-  static const std::set<std::string> kPolicies = {"fixed", "random", "max_value", "max_uncertainty", "max_information",
-                                                  "information_rate"};
+  static const std::set<std::string> kPolicies(planning::policy_names().begin(), planning::policy_names().end());
   v.field("policy", c.run.policy, kPolicies);
   v.field("seed", c.run.seed, 0, 2147483647);
   v.field("end_time", c.run.end_time, 0.0, 1e7);

@@ -6,6 +6,7 @@
 #include <omp.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/LU>
 #include <cmath>
 #include <random>
 
@@ -124,22 +125,47 @@ Observation single(int i, double var) {
 
 TEST(Policies, PickTheAnalyticallyExpectedView) {
   const filter::DenseKalmanFilter f = diagonal_belief();
-  EXPECT_EQ(paper_target(f, Policy::kMaxValue), 1);
-  EXPECT_EQ(paper_target(f, Policy::kMaxUncertainty), 3);
-  EXPECT_EQ(paper_target(f, Policy::kMaxUncertainty, {0, 1, 2}), 2);
+  EXPECT_EQ(paper_target(f, Rule::kMaxValue), 1);
+  EXPECT_EQ(paper_target(f, Rule::kMaxUncertainty), 3);
+  EXPECT_EQ(paper_target(f, Rule::kMaxUncertainty, {0, 1, 2}), 2);
   const std::vector<Observation> obs = {single(0, 4), single(1, 4), single(2, 4), single(3, 4)};
   const std::vector<double> ig = information_gains(f, obs);
   for (int i = 0; i < 4; ++i) EXPECT_NEAR(ig[static_cast<size_t>(i)], 0.5 * std::log(1 + (i + 1.0) * (i + 1.0) / 4), 1e-14);
   std::vector<CandidateView> views(4);
-  EXPECT_EQ(best_view(ig, views, Policy::kMaxInformation), 3);
+  EXPECT_EQ(best_view(ig, views, Rule::kMaxInformation), 3);
   // Information rate: the most informative view is 20 s away, the next 1 s.
   views[0].travel_time = views[1].travel_time = 10;
   views[3].travel_time = 20;
   views[2].travel_time = 1;
-  EXPECT_EQ(best_view(ig, views, Policy::kInformationRate, 0.5), 2);
-  EXPECT_THROW(best_view(ig, views, Policy::kMaxValue), InputError);
-  EXPECT_THROW(parse_policy("hottest"), InputError);
-  EXPECT_EQ(parse_policy("information_rate"), Policy::kInformationRate);
+  EXPECT_EQ(best_view(ig, views, Rule::kInformationRate, 0.5), 2);
+  EXPECT_THROW(best_view(ig, views, Rule::kMaxValue), InputError);
+  EXPECT_THROW(parse_rule("hottest"), InputError);
+  EXPECT_EQ(parse_rule("information_rate"), Rule::kInformationRate);
+}
+
+// Reference: the dense prediction through the lumped step M_τ = I + (τ/dt)(M − I),
+// P' = M_τ⁻¹ (P + (τ/dt) W) M_τ⁻ᵀ, formed with a dense inverse.
+TEST(Planning, PredictionToArrivalIsTheLumpedStep) {
+  filter::DenseKalmanFilter f;
+  const int n = 6;
+  f.add_variables(Eigen::VectorXd::LinSpaced(n, 600, 1100), Eigen::VectorXd::LinSpaced(n, 20, 70));
+  std::vector<Eigen::Triplet<double>> t;
+  for (int i = 0; i < n; ++i) {
+    t.emplace_back(i, i, 1.3);
+    if (i + 1 < n) t.emplace_back(i, i + 1, -0.15), t.emplace_back(i + 1, i, -0.15);
+  }
+  SpMat M(n, n);
+  M.setFromTriplets(t.begin(), t.end());
+  const Eigen::VectorXd W = Eigen::VectorXd::Constant(n, 3.0);
+  const double dt = 0.15, tau = 2.4, r = tau / dt;
+  const std::unique_ptr<filter::Filter> ahead = predict_to_arrival(f, M, W, dt, tau);
+  const Eigen::MatrixXd Mt = Eigen::MatrixXd::Identity(n, n) + r * (Eigen::MatrixXd(M) - Eigen::MatrixXd::Identity(n, n));
+  const Eigen::MatrixXd Mi = Mt.inverse();
+  const Eigen::MatrixXd P = Mi * (f.covariance() + Eigen::MatrixXd(r * W.asDiagonal())) * Mi.transpose();
+  EXPECT_LT((ahead->covariance_block({0, 1, 2, 3, 4, 5}) - P).cwiseAbs().maxCoeff(), 1e-10 * P.diagonal().maxCoeff());
+  EXPECT_EQ(ahead->mean(), f.mean());
+  EXPECT_EQ(f.marginal_variances(), Eigen::VectorXd::LinSpaced(n, 20, 70));  // the belief itself untouched
+  EXPECT_THROW(predict_to_arrival(f, M, Eigen::VectorXd::Constant(n - 1, 3.0), dt, tau), InputError);
 }
 
 TEST(Policies, GreedyBatchConditionsOnTheViewsChosen) {

@@ -171,3 +171,26 @@ TEST(RaycastVisibility, OccluderHidesPointsAndBadInputIsNamed) {
 
 }  // namespace
 }  // namespace fieldsense::sensing
+
+namespace fieldsense::sensing {
+namespace {
+
+// Reference: the entries picked by hand.
+TEST(ObservationMatrix, PicksTheObservedEntriesAndNamesABadIndex) {
+  const Eigen::SparseMatrix<double> C = observation_matrix({4, 0, 2}, 5);
+  EXPECT_EQ(C.rows(), 3);
+  EXPECT_EQ(C.cols(), 5);
+  EXPECT_EQ(C.nonZeros(), 3);
+  const Eigen::VectorXd x = Eigen::VectorXd::LinSpaced(5, 10, 50);
+  EXPECT_EQ(Eigen::VectorXd(C * x), Eigen::Vector3d(50, 10, 30));
+  EXPECT_EQ(observation_matrix({}, 5).rows(), 0);
+  try {
+    observation_matrix({1, 5}, 5);
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("index 5 (row 1) is outside the state of 5"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace fieldsense::sensing

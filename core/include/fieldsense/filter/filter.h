@@ -30,6 +30,23 @@ class BeliefSnapshot {
   virtual double nees(const Eigen::VectorXd& x_true) const = 0;
 };
 
+/// A filter's belief as data (a checkpoint): `restore` of a filter of the
+/// same kind continues from it bit for bit when it was taken after an
+/// update, to rounding after a prediction (the max-det filter holds the
+/// covariance on its pattern then, the restored one factors Y). The kind's
+/// own part is set:
+/// the covariance (dense) or the information matrix as stored (sparse);
+/// the parameters' part only for a ParameterFilter (else empty).
+struct FilterState {
+  std::string kind;  ///< "dense" | "sparse"
+  Eigen::VectorXd mean;
+  Eigen::MatrixXd covariance;               ///< dense: P
+  Eigen::SparseMatrix<double> information;  ///< sparse: Y, stored entries included
+  Eigen::VectorXd parameters;               ///< θ̂ (p)
+  Eigen::MatrixXd parameter_covariance;     ///< Pθ (p × p)
+  Eigen::MatrixXd sensitivity;              ///< U = ∂x̂/∂θ (n × p)
+};
+
 /// Interface shared by both filters (SUNDIALS' op-table idea): a runner can
 /// repeat any run with the exact filter to check the sparse one.
 class Filter {
@@ -82,6 +99,13 @@ class Filter {
   /// The belief as it is now, for reading while this filter moves on. By
   /// default a clone; implementations may share what they will not change.
   virtual std::unique_ptr<const BeliefSnapshot> snapshot() const;
+
+  /// The belief as data, for a checkpoint.
+  virtual FilterState checkpoint() const = 0;
+  /// Sets the belief from `checkpoint()` of a filter of the same kind and
+  /// options; throws InputError naming what does not fit (the kind, a size,
+  /// a non-finite entry).
+  virtual void restore(const FilterState& state) = 0;
 };
 
 /// Checks z and V of an update (finite, V > 0, sizes), naming the index.
@@ -113,8 +137,11 @@ class DenseKalmanFilter final : public Filter {
   void shift_mean(const Eigen::VectorXd& delta) override;
   std::unique_ptr<Filter> clone() const override { return std::make_unique<DenseKalmanFilter>(*this); }
   const Eigen::MatrixXd& covariance() const { return P_; }
-  /// Sets the belief to N(mean, P) (e.g. from a checkpoint); P symmetric
-  /// n × n, finite. Throws InputError naming what does not fit.
+  /// Kind "dense": the mean and P.
+  FilterState checkpoint() const override;
+  void restore(const FilterState& state) override;
+  /// Sets the belief to N(mean, P); P symmetric n × n, finite. Throws
+  /// InputError naming what does not fit.
   void restore(const Eigen::VectorXd& mean, const Eigen::MatrixXd& P);
 
  private:
@@ -213,6 +240,9 @@ class InformationFilter final : public Filter {
   /// that what follows is computed bit for bit as it was). Y square n × n,
   /// finite; positive definiteness is checked at its first factorization.
   void restore(const Eigen::VectorXd& mean, const Eigen::SparseMatrix<double>& Y);
+  /// Kind "sparse": the mean and Y exactly as information() returns it.
+  FilterState checkpoint() const override;
+  void restore(const FilterState& state) override;
   const InformationFilterSummary& summary() const { return summary_; }
 
  private:

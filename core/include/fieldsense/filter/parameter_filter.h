@@ -68,6 +68,9 @@ class ParameterFilter final : public Filter {
   void shift_mean(const Eigen::VectorXd& delta) override;
   std::unique_ptr<Filter> clone() const override;
   std::unique_ptr<const BeliefSnapshot> snapshot() const override;
+  /// The inner filter's state with θ̂, Pθ and U beside it.
+  FilterState checkpoint() const override;
+  void restore(const FilterState& state) override;
 
  private:
   std::unique_ptr<Filter> inner_;

@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -37,13 +38,24 @@ CandidateView paper_view(const Eigen::Vector3d& p_WT, const Eigen::Vector3d& cen
 std::vector<CandidateView> sphere_views(const Eigen::Vector3d& center, double radius, int count, bool hemisphere,
                                         const Eigen::Vector3d& up_W = Eigen::Vector3d::UnitZ());
 
+/// The belief to score views on: `belief` predicted `horizon` seconds ahead
+/// (the camera's expected arrival) with one lumped implicit step of the
+/// last step's linearization, M_τ = I + (τ/dt)(M − I), W_τ = (τ/dt) W; the
+/// mean stays as it is (the gains depend on the covariance alone; points
+/// entering or leaving meanwhile are not anticipated). A copy; `belief` is
+/// left as it is. InputError when M or W does not fit the belief.
+std::unique_ptr<filter::Filter> predict_to_arrival(const filter::Filter& belief, const Eigen::SparseMatrix<double>& M,
+                                                   const Eigen::VectorXd& W, double dt, double horizon);
+
 /// Travel time (s) to a camera pose, or nothing if it cannot be reached.
 using ReachabilityFn = std::function<std::optional<double>(const Eigen::Isometry3d& X_WC)>;
 
 /// Keeps the views whose camera centre lies outside every keep-out box and
-/// that `reach` accepts (their travel time recorded); `reach` may be empty.
+/// that `reach` accepts (their travel time recorded), in order, up to
+/// `max_count` of them (the rest are not tried); `reach` may be empty.
 std::vector<CandidateView> filter_views(const std::vector<CandidateView>& views, const ReachabilityFn& reach,
-                                        const std::vector<Eigen::AlignedBox3d>& keep_out = {});
+                                        const std::vector<Eigen::AlignedBox3d>& keep_out = {},
+                                        size_t max_count = static_cast<size_t>(-1));
 
 /// Exact information gains IG_v = ½ log det(I + V^{-1/2} C_v P C_vᵀ V^{-1/2})
 /// of many views on one belief: one covariance block over the union of the
@@ -60,18 +72,22 @@ struct BatchSelection {
 };
 BatchSelection greedy_batch(const filter::Filter& belief, const std::vector<sensing::Observation>& views, int count);
 
-enum class Policy { kMaxValue, kMaxUncertainty, kMaxInformation, kInformationRate };
-Policy parse_policy(const std::string& name);  ///< "max_value", ...; InputError naming the value otherwise
-std::string to_string(Policy p);
+/// The scores the policies rank by (policy.h has the policies themselves).
+enum class Rule { kMaxValue, kMaxUncertainty, kMaxInformation, kInformationRate };
+Rule parse_rule(const std::string& name);  ///< "max_value", ...; InputError naming the value otherwise
+std::string to_string(Rule r);
 
-/// The paper's rules: the state index with the highest mean (kMaxValue) or
-/// marginal variance (kMaxUncertainty) among `eligible` (all if empty).
-int paper_target(const filter::Filter& belief, Policy policy, const std::vector<int>& eligible = {});
+/// The paper's rules: the state indices among `eligible` (all if empty)
+/// with the highest mean (kMaxValue) or marginal variance
+/// (kMaxUncertainty), best first, at most `count` of them.
+std::vector<int> paper_targets(const filter::Filter& belief, Rule rule, const std::vector<int>& eligible, size_t count);
+/// The first of paper_targets (−1 if there is none).
+int paper_target(const filter::Filter& belief, Rule rule, const std::vector<int>& eligible = {});
 
 /// Index of the best view by information (kMaxInformation: argmax IG) or
 /// information rate (kInformationRate: IG / (travel_time + settle)); ties go
 /// to the lower index. −1 if there are no views.
-int best_view(const std::vector<double>& gains, const std::vector<CandidateView>& views, Policy policy,
+int best_view(const std::vector<double>& gains, const std::vector<CandidateView>& views, Rule rule,
               double settle_time = 0.5);
 
 }  // namespace fieldsense::planning

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <Eigen/SparseCore>
 #include <memory>
 #include <vector>
 
@@ -45,6 +46,11 @@ struct Observation {
   std::vector<int> indices;   ///< point indices, ascending
   Eigen::VectorXd variance;   ///< K², one per index
 };
+
+/// The observation matrix C of z = C x for the points `indices` of a state
+/// of n: row r picks state entry indices[r]. InputError on an index outside
+/// [0, n).
+Eigen::SparseMatrix<double> observation_matrix(const std::vector<int>& indices, int n);
 
 /// An Embree scene of the current geometry plus occluders (e.g. Robot A's
 /// torch). Built once per geometry change (RTC_SCENE_FLAG_ROBUST); const

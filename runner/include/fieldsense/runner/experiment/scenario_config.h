@@ -10,6 +10,7 @@
 #include "fieldsense/filter/noise_adaptation.h"
 #include "fieldsense/geometry/am_part.h"
 #include "fieldsense/model/heat_model.h"
+#include "fieldsense/planning/policy.h"
 #include "fieldsense/runner/process/voxel_simulator.h"
 
 namespace fieldsense::runner {
@@ -43,10 +44,10 @@ struct SensingConfig {
   double gbar = 0.1;
   double sigma = 2.0;                  ///< K, noise model at normal incidence
 };
-struct PlanningConfig {
-  double standoff = 0.3;  ///< m, paper-rule distance from the target point
-  int targets = 24;       ///< paper-rule candidates (exterior points, evenly spread) for the information policies
-  int sphere_views = 24;  ///< hemisphere candidates around the part
+/// planning.*: where the candidate views come from (core's ViewOptions:
+/// standoff, targets, sphere_views, with their defaults) and what they are
+/// scored on.
+struct PlanningConfig : planning::ViewOptions {
   /// Score views on the belief predicted to the expected arrival time (the
   /// previous move's travel + settle), not on the current one.
   bool predict_to_arrival = true;

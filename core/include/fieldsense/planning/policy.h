@@ -1,0 +1,94 @@
+// The view-selection policies (paper Algorithm 1's "choose the next view"):
+// one interface, one class per policy, created by name. A policy sees the
+// belief predicted to the camera's arrival, the state's geometry and two
+// callbacks — where a camera can go (and how long it takes) and what a pose
+// would see — and knows nothing of robots or cameras.
+//
+// Adding a policy: a class deriving from Policy in its own source file under
+// core/src/planning/policies/, and its name and factory in the registry
+// (core/src/planning/policy.cpp).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cmath>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "fieldsense/filter/filter.h"
+#include "fieldsense/geometry/mesh.h"
+#include "fieldsense/planning/planner.h"
+#include "fieldsense/sensing/visibility.h"
+
+namespace fieldsense::planning {
+
+/// Where the candidate views come from (the config's planning.* keys and
+/// the policies' fixed constants).
+struct ViewOptions {
+  double standoff = 0.3;  ///< m, distance of a target view's camera from its point (and the hemisphere's radius)
+  int targets = 24;       ///< target views, aimed at exterior points evenly spread (information policies, random)
+  int sphere_views = 24;  ///< views on the upper hemisphere around the part (0: the target views only)
+  /// The paper's rules: the best-scoring points tried in order until one
+  /// has a reachable view (not a config key).
+  int ranked_targets = 20;
+  /// fixed: the hemisphere views searched, once, for the static camera (not a config key).
+  int fixed_search = 24;
+  /// Throws InputError naming the key ("planning.standoff = 0: must be > 0 m").
+  void validate() const;
+};
+
+/// What a policy decides on at one planning instant.
+struct PlanningProblem {
+  const filter::Filter* belief = nullptr;         ///< predicted to the camera's arrival
+  const geometry::Vertices* positions = nullptr;  ///< the state's points, world frame (n × 3)
+  std::vector<int> eligible;                      ///< state indices of the exterior points (view targets)
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();  ///< of the part's present points
+  std::optional<Eigen::Isometry3d> current_view;  ///< the camera's pose now: staying is a candidate
+  ReachabilityFn reach;                           ///< travel time to a pose, nothing if unreachable
+  /// What a camera pose would see (the information policies' gains).
+  std::function<sensing::Observation(const Eigen::Isometry3d& X_WC)> observe;
+  double settle_time = 0.5;          ///< s, after each move (information_rate's cost)
+  std::mt19937_64* rng = nullptr;    ///< random's generator (its state is the caller's to checkpoint)
+};
+
+/// A policy's choice.
+struct ViewChoice {
+  CandidateView view;  ///< with its travel time
+  /// Information gain of the view on the problem's belief, where the policy
+  /// computed it (NaN otherwise).
+  double predicted_gain = std::nan("");
+};
+
+class Policy {
+ public:
+  virtual ~Policy() = default;
+  virtual std::string name() const = 0;
+  /// The next view, or nothing when no candidate is reachable now.
+  virtual std::optional<ViewChoice> choose(const PlanningProblem& problem) = 0;
+  /// What the policy carries from one choice to the next, as numbers, for
+  /// a checkpoint (none by default); `restore` takes it back.
+  virtual std::vector<double> state() const { return {}; }
+  /// Throws InputError when `state` is not one this policy wrote.
+  virtual void restore(const std::vector<double>& state);
+};
+
+/// The policy called `name` (one of policy_names()); InputError naming the
+/// value and the choices otherwise, or when the options are invalid.
+std::unique_ptr<Policy> make_policy(const std::string& name, const ViewOptions& options = {});
+/// fixed, random, max_value, max_uncertainty, max_information, information_rate.
+const std::vector<std::string>& policy_names();
+
+/// paper_view aimed at state point k from the problem's centre, nothing
+/// when k is the centre itself (no direction to look from).
+std::optional<CandidateView> target_view(const PlanningProblem& problem, int k, double standoff);
+/// The spread candidate set: target views on every s-th eligible point,
+/// s = max(1, ⌊|eligible| / targets⌋) (so between `targets` and twice as
+/// many), the hemisphere views, then the current view (staying costs no
+/// travel).
+std::vector<CandidateView> spread_candidates(const PlanningProblem& problem, const ViewOptions& options);
+
+}  // namespace fieldsense::planning

@@ -1,0 +1,80 @@
+#include "fieldsense/planning/policy.h"
+
+#include <algorithm>
+#include <utility>
+
+#include "fieldsense/error.h"
+#include "policies/policies.h"
+
+namespace fieldsense::planning {
+
+namespace {
+
+using Factory = std::unique_ptr<Policy> (*)(const ViewOptions&);
+
+// The registry: a policy's name and its factory.
+const std::vector<std::pair<std::string, Factory>>& registry() {
+  static const std::vector<std::pair<std::string, Factory>> r = {
+      {"fixed", policies::make_fixed},
+      {"random", policies::make_random},
+      {"max_value", policies::make_max_value},
+      {"max_uncertainty", policies::make_max_uncertainty},
+      {"max_information", policies::make_max_information},
+      {"information_rate", policies::make_information_rate},
+  };
+  return r;
+}
+
+}  // namespace
+
+void ViewOptions::validate() const {
+  if (!(standoff > 0 && standoff <= 2)) throw InputError("planning.standoff = " + std::to_string(standoff) + ": must be in (0, 2] m");
+  if (targets < 1) throw InputError("planning.targets = " + std::to_string(targets) + ": must be ≥ 1");
+  if (sphere_views < 0) throw InputError("planning.sphere_views = " + std::to_string(sphere_views) + ": must be ≥ 0");
+  if (ranked_targets < 1) throw InputError("ranked_targets = " + std::to_string(ranked_targets) + ": must be ≥ 1");
+  if (fixed_search < 1) throw InputError("fixed_search = " + std::to_string(fixed_search) + ": must be ≥ 1");
+}
+
+void Policy::restore(const std::vector<double>& state) {
+  if (!state.empty())
+    throw InputError("policy " + name() + ": keeps no state, the checkpoint holds " + std::to_string(state.size()) + " numbers");
+}
+
+std::unique_ptr<Policy> make_policy(const std::string& name, const ViewOptions& options) {
+  options.validate();
+  for (const auto& [n, make] : registry())
+    if (n == name) return make(options);
+  std::string choices;
+  for (const std::string& n : policy_names()) choices += (choices.empty() ? "" : ", ") + n;
+  throw InputError("policy = " + name + ": must be one of " + choices);
+}
+
+const std::vector<std::string>& policy_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> v;
+    for (const auto& e : registry()) v.push_back(e.first);
+    return v;
+  }();
+  return names;
+}
+
+std::optional<CandidateView> target_view(const PlanningProblem& problem, int k, double standoff) {
+  const Eigen::Vector3d p = problem.positions->row(k).transpose();
+  if (!((p - problem.center).norm() > 0)) return std::nullopt;
+  CandidateView v = paper_view(p, problem.center, standoff);
+  v.target = k;
+  return v;
+}
+
+std::vector<CandidateView> spread_candidates(const PlanningProblem& problem, const ViewOptions& options) {
+  std::vector<CandidateView> views;
+  const size_t stride = std::max<size_t>(1, problem.eligible.size() / static_cast<size_t>(std::max(1, options.targets)));
+  for (size_t r = 0; r < problem.eligible.size(); r += stride)
+    if (const auto v = target_view(problem, problem.eligible[r], options.standoff)) views.push_back(*v);
+  if (options.sphere_views > 0)
+    for (const auto& v : sphere_views(problem.center, options.standoff, options.sphere_views, true)) views.push_back(v);
+  if (problem.current_view) views.push_back({*problem.current_view, -1, 0});
+  return views;
+}
+
+}  // namespace fieldsense::planning

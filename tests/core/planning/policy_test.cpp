@@ -1,0 +1,148 @@
+// The policies on a hand-built problem whose answers are known in closed
+// form: a diagonal belief over 12 points on a ring (the gain of a view is
+// then ½ Σ log(1 + σᵢ²/V) over the points it sees), a camera that sees the
+// points within 4 cm of its optical axis, and reachability by a callback
+// that can refuse any pose.
+#include "fieldsense/planning/policy.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+
+#include "fieldsense/error.h"
+#include "fieldsense/sensing/camera.h"
+
+namespace fieldsense::planning {
+namespace {
+
+constexpr int kPoints = 12;
+constexpr double kVar = 4.0;  // K², every measurement
+
+struct RingProblem {
+  geometry::Vertices p = geometry::Vertices::Zero(kPoints, 3);
+  filter::DenseKalmanFilter belief;
+  std::mt19937_64 rng{7};
+  std::set<int> unreachable_targets;  // target views refused by reach
+  PlanningProblem problem;
+
+  RingProblem() {
+    Eigen::VectorXd mean(kPoints), var(kPoints);
+    for (int k = 0; k < kPoints; ++k) {
+      const double a = 2 * M_PI * k / kPoints;
+      p.row(k) << 0.1 * std::cos(a), 0.1 * std::sin(a), 0.0;
+      mean[k] = 500 + 37 * ((k * 5) % kPoints);  // hottest: k = 7 (5·7 mod 12 = 11)
+      var[k] = 10 + 13 * ((k * 7) % kPoints);    // most uncertain: k = 5 (7·5 mod 12 = 11)
+      problem.eligible.push_back(k);
+    }
+    belief.add_variables(mean, var);
+    problem.belief = &belief;
+    problem.positions = &p;
+    problem.center = Eigen::Vector3d::Zero();
+    problem.reach = [this](const Eigen::Isometry3d& X_WC) -> std::optional<double> {
+      for (int k : unreachable_targets)
+        if ((X_WC.translation() - aim(k)).norm() < 1e-9) return std::nullopt;
+      return 1.0 + X_WC.translation().norm();  // s
+    };
+    problem.observe = [this](const Eigen::Isometry3d& X_WC) { return seen(X_WC); };
+    problem.rng = &rng;
+  }
+  // The camera centre of the target view of point k at the default stand-off.
+  Eigen::Vector3d aim(int k) const { return paper_view(p.row(k).transpose(), problem.center, ViewOptions{}.standoff).X_WC.translation(); }
+  // The points within 4 cm of the optical axis (a line through the camera).
+  sensing::Observation seen(const Eigen::Isometry3d& X_WC) const {
+    const Eigen::Vector3d o = X_WC.translation(), d = X_WC.linear().col(2).normalized();
+    sensing::Observation s;
+    for (int k = 0; k < kPoints; ++k)
+      if ((p.row(k).transpose() - o).cross(d).norm() < 0.04) s.indices.push_back(k);
+    s.variance = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(s.indices.size()), kVar);
+    return s;
+  }
+  // The closed form of a view's gain on the diagonal belief.
+  double gain(const Eigen::Isometry3d& X_WC) const {
+    double g = 0;
+    const Eigen::VectorXd var = belief.marginal_variances();
+    for (int k : seen(X_WC).indices) g += 0.5 * std::log(1 + var[k] / kVar);
+    return g;
+  }
+};
+
+TEST(Policy, EveryNameMakesItsPolicyAndOthersAreRefused) {
+  for (const std::string& name : policy_names()) EXPECT_EQ(make_policy(name)->name(), name);
+  EXPECT_EQ(policy_names().size(), 6u);
+  try {
+    make_policy("hottest");
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("policy = hottest: must be one of fixed, random, max_value"), std::string::npos) << e.what();
+  }
+  ViewOptions bad;
+  bad.standoff = 0;
+  EXPECT_THROW(make_policy("fixed", bad), InputError);
+}
+
+// The paper's rules aim at the hottest / most uncertain point, and at the
+// next one when its view is out of reach.
+TEST(Policy, PaperRulesAimAtTheBestReachablePoint) {
+  RingProblem r;
+  EXPECT_EQ(make_policy("max_value")->choose(r.problem)->view.target, 7);
+  EXPECT_EQ(make_policy("max_uncertainty")->choose(r.problem)->view.target, 5);
+  r.unreachable_targets = {5};
+  const std::optional<ViewChoice> c = make_policy("max_uncertainty")->choose(r.problem);
+  EXPECT_EQ(c->view.target, 10);  // variances 10 + 13·(7k mod 12): k = 10 (70 mod 12 = 10) after k = 5's 11
+  EXPECT_DOUBLE_EQ(c->view.travel_time, 1.0 + r.aim(10).norm());
+  EXPECT_TRUE(std::isnan(c->predicted_gain));
+  for (int k = 0; k < kPoints; ++k) r.unreachable_targets.insert(k);
+  EXPECT_FALSE(make_policy("max_value")->choose(r.problem));
+}
+
+// The information policies' choice is the argmax of the closed-form gain
+// (max_information) or of gain per second of travel and settle
+// (information_rate) over every candidate.
+TEST(Policy, InformationPoliciesPickTheClosedFormBest) {
+  RingProblem r;
+  r.problem.current_view = sensing::look_at(Eigen::Vector3d(0, 0, 0.5), Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX());
+  const std::vector<CandidateView> all = spread_candidates(r.problem, ViewOptions{});
+  ASSERT_EQ(all.size(), static_cast<size_t>(kPoints + ViewOptions{}.sphere_views + 1));
+  double best_ig = -1, best_rate = -1;
+  for (const auto& v : all) {
+    const double g = r.gain(v.X_WC), t = *r.problem.reach(v.X_WC) + r.problem.settle_time;
+    best_ig = std::max(best_ig, g);
+    best_rate = std::max(best_rate, g / t);
+  }
+  const std::optional<ViewChoice> info = make_policy("max_information")->choose(r.problem);
+  EXPECT_NEAR(info->predicted_gain, best_ig, 1e-12);
+  EXPECT_NEAR(r.gain(info->view.X_WC), best_ig, 1e-12);
+  const std::optional<ViewChoice> rate = make_policy("information_rate")->choose(r.problem);
+  EXPECT_NEAR(rate->predicted_gain / (rate->view.travel_time + r.problem.settle_time), best_rate, 1e-12);
+  EXPECT_GT(best_ig, 0.0);
+}
+
+// fixed keeps the first reachable hemisphere view for good, and carries it
+// through a checkpoint; random picks among the reachable candidates,
+// repeatably for a given generator.
+TEST(Policy, FixedKeepsItsPoseAndRandomIsRepeatable) {
+  RingProblem r;
+  const std::unique_ptr<Policy> fixed = make_policy("fixed");
+  const Eigen::Isometry3d first = fixed->choose(r.problem)->view.X_WC;
+  EXPECT_TRUE(first.isApprox(sphere_views(r.problem.center, ViewOptions{}.standoff, 24, true)[0].X_WC));
+  r.problem.center = Eigen::Vector3d(0.01, 0, 0);  // the part changes: the camera stays
+  EXPECT_TRUE(fixed->choose(r.problem)->view.X_WC.isApprox(first));
+  const std::unique_ptr<Policy> resumed = make_policy("fixed");
+  resumed->restore(fixed->state());
+  EXPECT_TRUE(resumed->choose(r.problem)->view.X_WC.isApprox(first));
+  EXPECT_THROW(resumed->restore({1, 2, 3}), InputError);
+  EXPECT_THROW(make_policy("random")->restore({1}), InputError);
+
+  const std::vector<CandidateView> all = spread_candidates(r.problem, ViewOptions{});
+  std::mt19937_64 again{7};
+  const std::unique_ptr<Policy> random = make_policy("random");
+  for (int i = 0; i < 20; ++i) {
+    const Eigen::Isometry3d pick = random->choose(r.problem)->view.X_WC;
+    const int k = std::uniform_int_distribution<int>(0, static_cast<int>(all.size()) - 1)(again);
+    EXPECT_TRUE(pick.isApprox(all[static_cast<size_t>(k)].X_WC)) << i;
+  }
+}
+
+}  // namespace
+}  // namespace fieldsense::planning
