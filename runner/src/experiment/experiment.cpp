@@ -39,6 +39,7 @@
 #include "fieldsense/sensing/visibility.h"
 #include "fieldsense/version.h"
 #include "experiment/belief_file.h"
+#include "experiment/run_outputs.h"
 #include "io/file_lock.h"
 #include "experiment/run_checkpoint.h"
 #include "fieldsense/runner/experiment/stop_request.h"
@@ -57,42 +58,6 @@ std::string hex_hash(const std::string& s) {
   char buf[17];
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
   return buf;
-}
-
-// A write that failed is an error naming the file (a full disk, a
-// file-size limit), not a silently short output.
-void check_written(const std::ostream& s, const fs::path& p) {
-  if (!s) throw IoError(p.string() + ": write failed (" + std::strerror(errno) + "; a full disk or a file-size limit?)");
-}
-
-std::string vtp_name(long capture) {
-  char name[64];
-  std::snprintf(name, sizeof name, "belief_%05ld.vtp", capture);
-  return name;
-}
-
-// The first `lines` lines of a text file (a resumed run's CSVs), read
-// only: every output is checked before any is cut back.
-std::string first_lines(const std::string& path, long lines) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot read for resuming");
-  std::string text, line;
-  long n = 0;
-  while (n < lines && std::getline(in, line)) text += line + "\n", ++n;
-  if (n < lines) throw InputError(path + ": " + std::to_string(n) + " lines, the checkpoint needs " + std::to_string(lines));
-  return text;
-}
-
-// Replaces a file's contents whole (a temporary renamed over it).
-void replace_text(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    out << text;
-    out.close();
-    check_written(out, tmp);
-  }
-  fs::rename(tmp, path);
 }
 
 geometry::TriangleMesh box_mesh(const Eigen::AlignedBox3d& b) { return geometry::union_of_boxes_mesh({b}); }
@@ -342,40 +307,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
   std::mt19937_64 rng(static_cast<uint64_t>(config.run.seed) * 7919u + 1);
 
   // Outputs (resuming: cut back to the checkpoint, then appended to).
-  std::ofstream metrics, views, param_csv;
-  std::unique_ptr<BeliefFile> bfile;
-  if (resume_from) {
-    // Everything checked first; then cut back (a refused resume leaves the files as they were).
-    const std::string metrics_text = first_lines((dir / "metrics.csv").string(), 1 + resume_from->metrics_rows);
-    const std::string views_text = first_lines((dir / "views.csv").string(), 1 + resume_from->captures);
-    const std::string param_text = np > 0 ? first_lines((dir / "parameters.csv").string(), 1 + resume_from->captures) : "";
-    bfile = std::make_unique<BeliefFile>((dir / "belief.h5").string(), points.size(), static_cast<hsize_t>(resume_from->captures));
-    replace_text(dir / "metrics.csv", metrics_text);
-    replace_text(dir / "views.csv", views_text);
-    if (np > 0) replace_text(dir / "parameters.csv", param_text);
-    metrics.open(dir / "metrics.csv", std::ios::app);
-    views.open(dir / "views.csv", std::ios::app);
-    if (np > 0) param_csv.open(dir / "parameters.csv", std::ios::app);
-  } else {
-    metrics.open(dir / "metrics.csv");
-    views.open(dir / "views.csv");
-    metrics << "time_s,n_active,max_abs_err_ext_K,mean_abs_err_ext_K,max_abs_err_int_K,mean_abs_err_int_K,mean_var_K2,nees,nees_dof,measured\n";
-    views << "capture,time_s,policy,x_m,y_m,z_m,rx,ry,rz,q1,q2,q3,q4,q5,q6,travel_time_s,waited_s,predicted_ig,points_observed,points_measured,points_saturated,"
-             "nis,nis_dof,innovation_mean_K,innovation_rms_K,predicted_rms_K,noise_scale,torch_noise_scale,measurement_variance_K2,"
-             "measurement_error_mean_K,measurement_error_rms_K\n";
-    bfile = std::make_unique<BeliefFile>((dir / "belief.h5").string(), points.p_WP);
-    if (np > 0) {
-      // The estimated parameters after each capture: value and standard deviation.
-      param_csv.open(dir / "parameters.csv");
-      param_csv << "capture,time_s";
-      for (const auto& p : params) {
-        const std::string key = p.name.substr(p.name.rfind('.') + 1) + (p.unit.empty() ? "" : "_" + p.unit);
-        param_csv << "," << key << "," << key << "_std";
-      }
-      param_csv << "\n";
-    }
-  }
-  std::vector<std::pair<double, std::string>> pvd;
+  RunOutputs outputs(dir, points.p_WP, params, resume_from ? &*resume_from : nullptr);
   long metrics_rows = 0;
 
   // Metrics of the current belief against the truth.
@@ -460,9 +392,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
       ++sum_rows;
       budget += row.budget;
     }
-    metrics << row.line;
-    metrics.flush();
-    check_written(metrics, dir / "metrics.csv");
+    outputs.metrics_row(row.line);
     ++metrics_rows;
   };
   // A step's row computed on a second thread while the filter predicts the
@@ -606,8 +536,6 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     ur.set_joints(c.joints);
     policy->restore(c.policy_state);
     if (c.current_view) current_view = Eigen::Isometry3d(*c.current_view);
-    for (size_t k = 0; k < c.capture_times.size(); ++k) pvd.emplace_back(c.capture_times[k], vtp_name(static_cast<long>(k) + 1));
-    write_pvd((dir / "belief.pvd").string(), pvd);
     last_progress = t;
   }
   // A checkpoint after every `run.checkpoint_every` captures with measurements
@@ -625,7 +553,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     c.sum_rows = sum_rows, c.max_lateness = max_lateness, c.horizon = horizon;
     c.wall_seconds = wall_elapsed();
     c.last_M = last_M, c.last_W = last_W;
-    for (const auto& e : pvd) c.capture_times.push_back(e.first);
+    c.capture_times = outputs.capture_times();
     c.model = model.checkpoint();
     c.config_hash = hex_hash(to_yaml(config));
     c.filter = belief->checkpoint();
@@ -767,76 +695,36 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
     if (innov.dof()) adaptation.observe_update(innov, meas.z - C * belief->mean());
     ++captures;
     log_row(t, true, true);
-    // views.csv
-    const Eigen::Vector3d rv = robot::rotation_vector(frame.X_WC.linear());
-    const robot::Joints q = ur.joints();
-    char buf[512];
-    std::snprintf(buf, sizeof buf, "%ld,%.4f,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f,%.6g,%zu,%zu,%d,%.6g,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", captures, t,
-                  config.run.policy.c_str(), frame.X_WC.translation().x(), frame.X_WC.translation().y(), frame.X_WC.translation().z(), rv.x(), rv.y(),
-                  rv.z(), q[0], q[1], q[2], q[3], q[4], q[5], move.duration, waited, predicted_ig, seen.indices.size(), meas.indices.size(),
-                  meas.saturated, innov.dof() ? innov.nis : NAN, innov.dof(), innov.dof() ? innov.nu.mean() : NAN,
-                  innov.dof() ? std::sqrt(innov.nu.squaredNorm() / innov.dof()) : NAN,
-                  innov.dof() ? std::sqrt((innov.D.diagonal() + innov.V).mean()) : NAN, adaptation.scale(0), adaptation.scale(1),
-                  adaptation.measurement_variance(), meas_err_mean, meas_err_rms);
-    views << buf;
-    views.flush();
-    check_written(views, dir / "views.csv");
-    if (np > 0) {
-      param_csv << captures << "," << t;
-      for (Eigen::Index k = 0; k < np; ++k) {
-        char v[64];
-        std::snprintf(v, sizeof v, ",%.8g,%.6g", belief->parameters()[k], std::sqrt(belief->parameter_covariance()(k, k)));
-        param_csv << v;
-      }
-      param_csv << "\n";
-      param_csv.flush();
-      check_written(param_csv, dir / "parameters.csv");
-    }
+    ViewRecord rec;
+    rec.capture = captures, rec.t = t, rec.policy = config.run.policy;
+    rec.position = frame.X_WC.translation(), rec.rotation_vector = robot::rotation_vector(frame.X_WC.linear());
+    rec.joints = ur.joints();
+    rec.travel_time = move.duration, rec.waited = waited, rec.predicted_gain = predicted_ig;
+    rec.points_observed = seen.indices.size(), rec.points_measured = meas.indices.size(), rec.points_saturated = meas.saturated;
+    rec.nis = innov.dof() ? innov.nis : NAN, rec.nis_dof = innov.dof();
+    rec.innovation_mean = innov.dof() ? innov.nu.mean() : NAN;
+    rec.innovation_rms = innov.dof() ? std::sqrt(innov.nu.squaredNorm() / innov.dof()) : NAN;
+    rec.predicted_rms = innov.dof() ? std::sqrt((innov.D.diagonal() + innov.V).mean()) : NAN;
+    rec.noise_scale = adaptation.scale(0), rec.torch_noise_scale = adaptation.scale(1);
+    rec.measurement_variance = adaptation.measurement_variance();
+    rec.measurement_error_mean = meas_err_mean, rec.measurement_error_rms = meas_err_rms;
+    outputs.view_row(rec);
+    outputs.parameters_row(captures, t, belief->parameters(), belief->parameter_covariance());
     waited = 0;
     // belief.h5 and the VTK series, over every control point.
     const int Np = points.size();
-    std::vector<double> mean(static_cast<size_t>(Np), NAN), sd(static_cast<size_t>(Np), NAN), tr(static_cast<size_t>(Np), NAN);
+    CaptureBelief cb;
+    cb.t = t;
+    cb.mean.assign(static_cast<size_t>(Np), NAN), cb.sd.assign(static_cast<size_t>(Np), NAN), cb.truth.assign(static_cast<size_t>(Np), NAN);
     const Eigen::VectorXd var = belief->marginal_variances();
     const Eigen::VectorXd T = truth->temperatures(Pv, t);
     for (int k = 0; k < n2; ++k) {
       const int id = ids2[static_cast<size_t>(k)];
       if (!part->present(id, t)) continue;  // in the state, not laid yet: NaN like a point outside it
       const auto i = static_cast<size_t>(id);
-      mean[i] = belief->mean()[k], sd[i] = std::sqrt(var[k]), tr[i] = T[k];
+      cb.mean[i] = belief->mean()[k], cb.sd[i] = std::sqrt(var[k]), cb.truth[i] = T[k];
     }
-    bfile->append(t, mean, sd, tr);
-    VtkPolyData d;
-    d.add_mesh(part->surface(t));
-    const int mesh_points = static_cast<int>(d.points.rows());
-    d.add_points(points.p_WP);
-    // The camera frustum (apex and the four far corners at the stand-off).
-    const sensing::PinholeCamera& ci = cam.intrinsics();
-    geometry::Vertices fr(5, 3);
-    fr.row(0) = frame.X_WC.translation().transpose();
-    const double far = config.planning.standoff * 1.2;
-    const double uv[4][2] = {{0, 0}, {static_cast<double>(ci.width), 0}, {static_cast<double>(ci.width), static_cast<double>(ci.height)},
-                             {0, static_cast<double>(ci.height)}};
-    for (int c = 0; c < 4; ++c) fr.row(c + 1) = (frame.X_WC * (far * ci.ray(uv[c][0], uv[c][1]))).transpose();
-    const int f0 = static_cast<int>(d.points.rows());
-    d.points.conservativeResize(f0 + 5, 3);
-    d.points.bottomRows(5) = fr;
-    for (int c = 0; c < 4; ++c) {
-      d.lines.push_back({f0, f0 + 1 + c});
-      d.lines.push_back({f0 + 1 + c, f0 + 1 + (c + 1) % 4});
-    }
-    const size_t total = static_cast<size_t>(d.points.rows());
-    VtkArray est{"estimate_K", 1, false, std::vector<double>(total, NAN)}, stdv{"std_K", 1, false, std::vector<double>(total, NAN)},
-        trv{"truth_K", 1, false, std::vector<double>(total, NAN)}, err{"error_K", 1, false, std::vector<double>(total, NAN)};
-    for (int i = 0; i < Np; ++i) {
-      const size_t j = static_cast<size_t>(mesh_points + i);
-      est.values[j] = mean[static_cast<size_t>(i)], stdv.values[j] = sd[static_cast<size_t>(i)], trv.values[j] = tr[static_cast<size_t>(i)];
-      err.values[j] = mean[static_cast<size_t>(i)] - tr[static_cast<size_t>(i)];
-    }
-    d.point_data = {est, stdv, trv, err};
-    const std::string name = vtp_name(captures);
-    write_vtp((dir / name).string(), d);
-    pvd.emplace_back(t, name);
-    write_pvd((dir / "belief.pvd").string(), pvd);
+    outputs.belief(captures, cb, part->surface(t), frame.X_WC, cam.intrinsics(), config.planning.standoff * 1.2);
     if (!meas.indices.empty() && config.run.checkpoint_every > 0 && ++since_checkpoint >= config.run.checkpoint_every) {
       checkpoint();
       since_checkpoint = 0;
@@ -884,8 +772,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
                                {"seconds", std::max(0.0, s.simulated_seconds - init_end)},
                                {"note", short_run_note(init_end, s.simulated_seconds)}};
   // Consistency and the error budget, after initialization.
-  metrics.close();
-  views.close();
+  outputs.close_tables();
   const RunConsistency& rc = s.consistency = run_consistency(directory, init_end);
   j["consistency"] = {{"nees_per_dof", num(rc.nees_per_dof)},
                       {"nees_per_dof_median", num(rc.nees_per_dof_median)},
@@ -934,12 +821,7 @@ RunSummary run_experiment(const ScenarioConfig& config, const std::string& direc
                     {"std", std::sqrt(belief->parameter_covariance()(k, k))}});
     j["parameters"] = pj;
   }
-  {
-    std::ofstream out(dir / "summary.json");
-    out << j.dump(2) << "\n";
-    out.flush();
-    check_written(out, dir / "summary.json");
-  }
+  outputs.summary(j.dump(2) + "\n");
   fs::remove(dir / "checkpoint.h5");  // complete: nothing to resume
   write_report(directory);
   return s;
