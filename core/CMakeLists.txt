@@ -20,7 +20,10 @@ add_library(fieldsense_core ${_fs_core_type}
   src/version.cpp
   src/filter/cholmod_cholesky.cpp
   src/filter/dense_kalman_filter.cpp
+  src/filter/chordal_completion.cpp
+  src/filter/congruence.cpp
   src/filter/information_filter.cpp
+  src/filter/ring_pattern.cpp
   src/filter/innovation.cpp
   src/filter/noise_adaptation.cpp
   src/filter/parameter_filter.cpp

@@ -23,7 +23,10 @@ set(_src ${PROJECT_SOURCE_DIR})
 add_library(fieldsense_fuzz_readers STATIC
   ${_src}/core/src/filter/cholmod_cholesky.cpp
   ${_src}/core/src/filter/dense_kalman_filter.cpp
+  ${_src}/core/src/filter/chordal_completion.cpp
+  ${_src}/core/src/filter/congruence.cpp
   ${_src}/core/src/filter/information_filter.cpp
+  ${_src}/core/src/filter/ring_pattern.cpp
   ${_src}/core/src/geometry/am_part.cpp
   ${_src}/core/src/geometry/inside.cpp
   ${_src}/core/src/geometry/mesh.cpp
