@@ -33,6 +33,8 @@ add_library(fieldsense_core ${_fs_core_type}
   src/geometry/mesh.cpp
   src/geometry/mesh_part.cpp
   src/geometry/mesh_io.cpp
+  src/geometry/mesh_read_ply.cpp
+  src/geometry/mesh_read_stl.cpp
   src/geometry/neighbour_graph.cpp
   src/geometry/point_index.cpp
   src/geometry/subdivision.cpp

@@ -31,6 +31,8 @@ add_library(fieldsense_fuzz_readers STATIC
   ${_src}/core/src/geometry/inside.cpp
   ${_src}/core/src/geometry/mesh.cpp
   ${_src}/core/src/geometry/mesh_io.cpp
+  ${_src}/core/src/geometry/mesh_read_ply.cpp
+  ${_src}/core/src/geometry/mesh_read_stl.cpp
   ${_src}/core/src/geometry/point_index.cpp
   ${_src}/core/src/geometry/tool_path.cpp
   ${_src}/core/src/model/heat_model.cpp

@@ -200,4 +200,51 @@ Eigen::VectorXd completion_variances(const Completion& comp) {
   return d;
 }
 
+double information_nees(const Eigen::VectorXd& x, const Eigen::VectorXd& x_true, const Completion* comp,
+                        const std::function<const SpMat&()>& Y) {
+  const int n = static_cast<int>(x.size());
+  const std::vector<int> known = known_entries(x_true, n);
+  if (static_cast<int>(known.size()) < n) {
+    // The marginal precision of the known set K is the Schur complement
+    // Y_KK − Y_KU Y_UU⁻¹ Y_UK (U: the unknown entries), so with e_U = 0
+    // and y = Y e: NEES = e_Kᵀ y_K − y_Uᵀ Y_UU⁻¹ y_U — one factorization of
+    // the (small) unknown block.
+    const SpMat& Y0 = Y();
+    const fieldsense::detail::ThreadScope threads(n < fieldsense::detail::kSerialBelow);
+    Eigen::VectorXd e = Eigen::VectorXd::Zero(n);
+    std::vector<int> where(static_cast<size_t>(n), -1), unknown;  // where: position in U
+    for (int i = 0; i < n; ++i)
+      if (std::isfinite(x_true[i])) e[i] = x_true[i] - x[i];
+      else where[static_cast<size_t>(i)] = static_cast<int>(unknown.size()), unknown.push_back(i);
+    const Eigen::VectorXd y = Y0 * e;
+    std::vector<Eigen::Triplet<double>> t;
+    for (int i : unknown)
+      for (SpMat::InnerIterator it(Y0, i); it; ++it)
+        if (where[static_cast<size_t>(it.row())] >= 0)
+          t.emplace_back(where[static_cast<size_t>(it.row())], where[static_cast<size_t>(i)], it.value());
+    const auto nu = static_cast<Eigen::Index>(unknown.size());
+    SpMat Yuu(nu, nu);
+    Yuu.setFromTriplets(t.begin(), t.end());
+    detail::SparseCholesky chol;
+    chol.factorize(Yuu, "information filter nees: factorization of the unknown entries' block", nullptr, detail::Triangle::kUpper);
+    const Eigen::VectorXd yu = y(unknown);
+    return e.dot(y) - yu.dot(chol.solve(yu));
+  }
+  const Eigen::VectorXd e = x_true - x;
+  if (comp) {
+    // Y = G Gᵀ (F's ordering): eᵀ Y e = ‖Gᵀ e‖².
+    const detail::SelectedInverse& F = comp->chordal().F;
+    const std::vector<double>& G = comp->G();
+    double s = 0;
+    for (int j = 0; j < n; ++j) {
+      double v = 0;
+      for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p)
+        v += G[static_cast<size_t>(p)] * e[F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])]];
+      s += v * v;
+    }
+    return s;
+  }
+  return e.dot(Y() * e);
+}
+
 }  // namespace fieldsense::filter::detail

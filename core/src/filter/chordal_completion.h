@@ -20,6 +20,7 @@
 #pragma once
 
 #include <Eigen/SparseCore>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -27,6 +28,7 @@
 
 #include "cholmod_cholesky.h"
 #include "thread_scope.h"
+#include "fieldsense/filter/filter.h"
 
 namespace fieldsense::filter::detail {
 
@@ -133,5 +135,31 @@ SpMat completion_information(const Completion& comp);
 // diag P in the original ordering: the completion's inverse agrees with P
 // on F, diagonal included.
 Eigen::VectorXd completion_variances(const Completion& comp);
+
+// NEES of the belief N(x, Y⁻¹) against x_true (Filter::nees). `Y` gives
+// the information matrix; with `comp` (Y = G Gᵀ from that completion) a
+// complete truth's NEES is ‖Gᵀ e‖², without forming Y.
+double information_nees(const Eigen::VectorXd& x, const Eigen::VectorXd& x_true, const Completion* comp,
+                        const std::function<const SpMat&()>& Y);
+
+// A snapshot sharing a completion: the mean copied, Y formed only if a
+// NEES with unknown entries asks for it.
+class CompletionSnapshot final : public BeliefSnapshot {
+ public:
+  CompletionSnapshot(Eigen::VectorXd x, std::shared_ptr<const Completion> comp) : x_(std::move(x)), comp_(std::move(comp)) {}
+  const Eigen::VectorXd& mean() const override { return x_; }
+  Eigen::VectorXd marginal_variances() const override { return completion_variances(*comp_); }
+  double nees(const Eigen::VectorXd& x_true) const override {
+    return information_nees(x_, x_true, comp_.get(), [this]() -> const SpMat& {
+      if (Y_.rows() != x_.size()) Y_ = completion_information(*comp_);
+      return Y_;
+    });
+  }
+
+ private:
+  Eigen::VectorXd x_;
+  std::shared_ptr<const Completion> comp_;
+  mutable SpMat Y_;
+};
 
 }  // namespace fieldsense::filter::detail

@@ -20,10 +20,12 @@ namespace {
 using SpMat = Eigen::SparseMatrix<double>;
 using detail::Chordal;
 using detail::Completion;
+using detail::CompletionSnapshot;
 using detail::completion_information;
 using detail::completion_variances;
 using detail::congruence_lower;
 using detail::factor_matrix;
+using detail::information_nees;
 using detail::Form;
 using detail::maxdet_factor;
 using detail::padded;
@@ -205,79 +207,6 @@ void InformationFilter::predict(const SpMat& M, const Eigen::VectorXd& W, const 
   summary_.predict_seconds = seconds_since(t0);
 }
 
-namespace {
-
-// NEES of the belief N(x, Y⁻¹) against x_true (Filter::nees). `Y` gives
-// the information matrix; with `comp` (Y = G Gᵀ from that completion) a
-// complete truth's NEES is ‖Gᵀ e‖², without forming Y.
-double information_nees(const Eigen::VectorXd& x, const Eigen::VectorXd& x_true, const Completion* comp,
-                        const std::function<const SpMat&()>& Y) {
-  const int n = static_cast<int>(x.size());
-  const std::vector<int> known = known_entries(x_true, n);
-  if (static_cast<int>(known.size()) < n) {
-    // The marginal precision of the known set K is the Schur complement
-    // Y_KK − Y_KU Y_UU⁻¹ Y_UK (U: the unknown entries), so with e_U = 0
-    // and y = Y e: NEES = e_Kᵀ y_K − y_Uᵀ Y_UU⁻¹ y_U — one factorization of
-    // the (small) unknown block.
-    const SpMat& Y0 = Y();
-    const fieldsense::detail::ThreadScope threads(n < fieldsense::detail::kSerialBelow);
-    Eigen::VectorXd e = Eigen::VectorXd::Zero(n);
-    std::vector<int> where(static_cast<size_t>(n), -1), unknown;  // where: position in U
-    for (int i = 0; i < n; ++i)
-      if (std::isfinite(x_true[i])) e[i] = x_true[i] - x[i];
-      else where[static_cast<size_t>(i)] = static_cast<int>(unknown.size()), unknown.push_back(i);
-    const Eigen::VectorXd y = Y0 * e;
-    std::vector<Eigen::Triplet<double>> t;
-    for (int i : unknown)
-      for (SpMat::InnerIterator it(Y0, i); it; ++it)
-        if (where[static_cast<size_t>(it.row())] >= 0)
-          t.emplace_back(where[static_cast<size_t>(it.row())], where[static_cast<size_t>(i)], it.value());
-    const auto nu = static_cast<Eigen::Index>(unknown.size());
-    SpMat Yuu(nu, nu);
-    Yuu.setFromTriplets(t.begin(), t.end());
-    detail::SparseCholesky chol;
-    chol.factorize(Yuu, "information filter nees: factorization of the unknown entries' block", nullptr, detail::Triangle::kUpper);
-    const Eigen::VectorXd yu = y(unknown);
-    return e.dot(y) - yu.dot(chol.solve(yu));
-  }
-  const Eigen::VectorXd e = x_true - x;
-  if (comp) {
-    // Y = G Gᵀ (F's ordering): eᵀ Y e = ‖Gᵀ e‖².
-    const detail::SelectedInverse& F = comp->chordal().F;
-    const std::vector<double>& G = comp->G();
-    double s = 0;
-    for (int j = 0; j < n; ++j) {
-      double v = 0;
-      for (int p = F.colptr[static_cast<size_t>(j)]; p < F.colptr[static_cast<size_t>(j) + 1]; ++p)
-        v += G[static_cast<size_t>(p)] * e[F.perm[static_cast<size_t>(F.rowind[static_cast<size_t>(p)])]];
-      s += v * v;
-    }
-    return s;
-  }
-  return e.dot(Y() * e);
-}
-
-// A snapshot sharing a completion: the mean copied, Y formed only if a
-// NEES with unknown entries asks for it.
-class CompletionSnapshot final : public BeliefSnapshot {
- public:
-  CompletionSnapshot(Eigen::VectorXd x, std::shared_ptr<const Completion> comp) : x_(std::move(x)), comp_(std::move(comp)) {}
-  const Eigen::VectorXd& mean() const override { return x_; }
-  Eigen::VectorXd marginal_variances() const override { return completion_variances(*comp_); }
-  double nees(const Eigen::VectorXd& x_true) const override {
-    return information_nees(x_, x_true, comp_.get(), [this]() -> const SpMat& {
-      if (Y_.rows() != x_.size()) Y_ = completion_information(*comp_);
-      return Y_;
-    });
-  }
-
- private:
-  Eigen::VectorXd x_;
-  std::shared_ptr<const Completion> comp_;
-  mutable SpMat Y_;
-};
-
-}  // namespace
 
 // What the max-det prediction reuses while the model's pattern stays: the
 // chordal pattern F with its ordering and supernodes, the symbolic analyses
