@@ -12,6 +12,7 @@ add_library(fieldsense_runner STATIC
   src/camera/emulated_ir_camera.cpp
   src/cli.cpp
   src/experiment/belief_file.cpp
+  src/experiment/run_loop.cpp
   src/experiment/run_outputs.cpp
   src/experiment/config_reader.cpp
   src/experiment/experiment.cpp

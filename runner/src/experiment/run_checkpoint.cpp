@@ -183,6 +183,14 @@ void write_run_checkpoint(const std::string& path, const RunCheckpoint& c) {
   std::filesystem::rename(tmp, path);
 }
 
+std::string hex_hash(const std::string& s) {
+  uint64_t h = 1469598103934665603ull;  // FNV-1a
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ull;
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
 RunCheckpoint read_run_checkpoint(const std::string& path) {
   const Reader r(path);
   RunCheckpoint c;

@@ -45,6 +45,10 @@ struct RunCheckpoint {
   std::optional<Eigen::Matrix4d> current_view;
 };
 
+/// FNV-1a of `s` as 16 hex digits (the config's hash in a checkpoint, the
+/// cached truth tables' names).
+std::string hex_hash(const std::string& s);
+
 /// Writes `path` atomically (a temporary file renamed over it), so that a
 /// kill while writing leaves the previous checkpoint.
 void write_run_checkpoint(const std::string& path, const RunCheckpoint& c);
