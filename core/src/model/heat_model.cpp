@@ -297,15 +297,8 @@ Eigen::VectorXd DepositionHeatModel::step_background(double t0, double t1, int l
   return T;
 }
 
-ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd& mean) {
-  if (mean.size() != static_cast<Eigen::Index>(active_.size()))
-    throw InputError("DepositionHeatModel::step: mean has " + std::to_string(mean.size()) + " entries, the state " +
-                     std::to_string(active_.size()));
-  if (!(t1 > t0)) throw InputError("DepositionHeatModel::step: t1 = " + std::to_string(t1) + " must exceed t0 = " + std::to_string(t0));
+Eigen::VectorXd DepositionHeatModel::advance_window(double t0, double t1, const Eigen::VectorXd& mean, ModelStep& st) {
   const geometry::AmPart& p = *part_;
-  ModelStep st;
-  st.t0 = t0;
-  st.t1 = t1;
   // Entering: points whose enter time (deposition, or bead start) is in
   // (t0, t1] (and anything earlier not yet entered).
   std::vector<int> entering;
@@ -355,6 +348,13 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
   const auto nr = static_cast<Eigen::Index>(st.reset.size());
   st.reset_mean = Eigen::VectorXd::Constant(nr, T_dep_);
   st.reset_var = Eigen::VectorXd::Constant(nr, options_.deposition_std * options_.deposition_std);
+  return x0;
+}
+
+void DepositionHeatModel::parameter_sensitivities(double t0, double t1, ModelStep& st) const {
+  const geometry::AmPart& p = *part_;
+  const auto ne = static_cast<Eigen::Index>(st.entering.size()), nr = static_cast<Eigen::Index>(st.reset.size());
+  const auto m = static_cast<Eigen::Index>(active_.size());
   // The sensitivities to the estimated parameters: an entering or reset
   // point's mean is the deposition temperature; the efficiency scales the
   // heat input, dt·Q/C per unit (at the step's midpoint torch).
@@ -378,6 +378,11 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
     }
   }
 
+}
+
+void DepositionHeatModel::linearize(double t0, double t1, const Eigen::VectorXd& x0, ModelStep& st) const {
+  const geometry::AmPart& p = *part_;
+  const auto m = static_cast<Eigen::Index>(x0.size());
   // The linearization at the mean at t0, every point laid by t1 taking
   // part; points held for later are frozen and uncoupled (identity rows and
   // columns of M, the links kept at 0 so that M's pattern stays).
@@ -398,6 +403,12 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
     }
   }
   st.W = st.W_components.rowwise().sum();
+}
+
+void DepositionHeatModel::integrate_mean(double t0, double t1, const Eigen::VectorXd& x0, ModelStep& st) {
+  const geometry::AmPart& p = *part_;
+  const auto m = static_cast<Eigen::Index>(x0.size());
+  const int new_top = top_layer_, lowest = new_top - options_.active_layers + 1;
   // The mean through the nonlinear model: CVODE between deposition events.
   // A point not yet deposited holds its deposition temperature until its time.
   std::vector<double> stops;
@@ -452,6 +463,20 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
   for (Eigen::Index k = 0; k < m; ++k) node_T_[active_[static_cast<size_t>(k)]] = x0[k];
   st.cvode = integrator_->stats();
   st.cvode -= before;
+}
+
+ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd& mean) {
+  if (mean.size() != static_cast<Eigen::Index>(active_.size()))
+    throw InputError("DepositionHeatModel::step: mean has " + std::to_string(mean.size()) + " entries, the state " +
+                     std::to_string(active_.size()));
+  if (!(t1 > t0)) throw InputError("DepositionHeatModel::step: t1 = " + std::to_string(t1) + " must exceed t0 = " + std::to_string(t0));
+  ModelStep st;
+  st.t0 = t0;
+  st.t1 = t1;
+  const Eigen::VectorXd x0 = advance_window(t0, t1, mean, st);
+  parameter_sensitivities(t0, t1, st);
+  linearize(t0, t1, x0, st);
+  integrate_mean(t0, t1, x0, st);
   return st;
 }
 

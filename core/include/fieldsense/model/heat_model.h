@@ -236,6 +236,17 @@ class DepositionHeatModel final : public HeatModel {
   std::vector<int> bg_ids_;
   NetworkStepper bg_stepper_;
   Eigen::VectorXd step_background(double t0, double t1, int lowest);
+  // step()'s parts. The layer window moved to t1: entering, leaving and
+  // reset points in `st`; returns the state's temperatures at t0 on the new
+  // window.
+  Eigen::VectorXd advance_window(double t0, double t1, const Eigen::VectorXd& mean, ModelStep& st);
+  // The entering, reset and input sensitivities to the estimated parameters.
+  void parameter_sensitivities(double t0, double t1, ModelStep& st) const;
+  // M (linearized at x0) and the process noise W.
+  void linearize(double t0, double t1, const Eigen::VectorXd& x0, ModelStep& st) const;
+  // The mean at t1 through the nonlinear model (CVODE between deposition
+  // events) and its CVODE counts, the background stepped beside it.
+  void integrate_mean(double t0, double t1, const Eigen::VectorXd& x0, ModelStep& st);
 };
 
 }  // namespace fieldsense::model
