@@ -60,7 +60,7 @@ fieldsense_add_test(core_sensing_test
   LIBS fieldsense::core)
 
 fieldsense_add_test(core_model_test
-  SOURCES core/model/heat_model_test.cpp core/model/mesh_heat_model_test.cpp
+  SOURCES core/model/heat_model_test.cpp core/model/heat_model_conformance_test.cpp core/model/mesh_heat_model_test.cpp
   LIBS fieldsense::core)
 
 if(FIELDSENSE_BUILD_RUNNER)
@@ -80,7 +80,7 @@ if(FIELDSENSE_BUILD_RUNNER)
   target_include_directories(runner_process_test PRIVATE ${PROJECT_SOURCE_DIR}/bench)  # support/linear_table.h
 
   fieldsense_add_test(runner_robot_test
-    SOURCES runner/robot/ur_kinematics_test.cpp runner/camera/camera_test.cpp
+    SOURCES runner/robot/ur_kinematics_test.cpp runner/robot/robot_driver_conformance_test.cpp runner/camera/camera_test.cpp
     LIBS fieldsense::runner)
 
   # configs/small.yaml end to end (simulates its ground truth first, or
