@@ -114,28 +114,15 @@ robot::EmulatedUrOptions robot_options(const ScenarioConfig& config, const Scena
   ro.X_WBase.linear() = Eigen::AngleAxisd(config.robot.base_yaw_deg * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   ro.X_FlangeCamera = Eigen::Isometry3d::Identity();
   ro.X_FlangeCamera.translation() << 0, 0, config.robot.camera_offset;
-  ro.limits.joint_speed = config.robot.joint_speed;
-  ro.limits.joint_accel = config.robot.joint_accel;
+  ro.limits = config.robot.limits;
   ro.keep_out = {cell_keep_out(config, part)};
   return ro;
 }
 
 camera::IrCameraOptions camera_options(const ScenarioConfig& config) {
-  camera::IrCameraOptions co;
-  co.netd = config.camera.netd;
-  co.offset_band = config.camera.offset_band;
-  co.range_min = config.camera.range_min;
-  co.range_max = config.camera.range_max;
+  camera::IrCameraOptions co = config.camera;
   co.seed = static_cast<unsigned>(config.run.seed);
   return co;
-}
-
-sensing::RaycastOptions visibility_options(const ScenarioConfig& config) {
-  sensing::RaycastOptions vis;
-  vis.max_incidence_deg = config.sensing.max_incidence_deg;
-  vis.surface_tolerance = config.sensing.surface_tolerance;
-  vis.noise.sigma = config.sensing.sigma;
-  return vis;
 }
 
 // What summary.json holds beyond the RunSummary.
@@ -400,7 +387,7 @@ RunLoop::RunLoop(const ScenarioConfig& config, const std::string& directory, std
       ur_(robot_options(config, *part_)),
       camera_options_(camera_options(config)),
       cam_(camera_options_, truth_, [this](double t) { return raycast_scene(t); }, [this] { return ur_.camera_pose(ur_.joints()); }),
-      vis_(visibility_options(config)),
+      vis_(config.sensing),
       rng_(static_cast<uint64_t>(config.run.seed) * 7919u + 1),
       reach_([this](const Eigen::Isometry3d& X_WC) -> std::optional<double> {
         const robot::MoveResult m = ur_.plan_camera(X_WC);

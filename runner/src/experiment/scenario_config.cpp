@@ -30,8 +30,8 @@ void visit_experiment(V& v, C& c) {
   v.field("base_yaw_deg", c.robot.base_yaw_deg, -360.0, 360.0);
   v.field("camera_offset", c.robot.camera_offset, 0.0, 1.0);
   v.field("settle_time", c.robot.settle_time, 0.0, 60.0);
-  v.field("joint_speed", c.robot.joint_speed, 0.0, 3.14159265358979, true);
-  v.field("joint_accel", c.robot.joint_accel, 0.0, 100.0, true);
+  v.field("joint_speed", c.robot.limits.joint_speed, 0.0, 3.14159265358979, true);
+  v.field("joint_accel", c.robot.limits.joint_accel, 0.0, 100.0, true);
   v.field("keep_out_margin", c.robot.keep_out_margin, 0.0, 1.0);
   v.field("torch_height", c.robot.torch_height, 0.0, 2.0);
   v.field("torch_radius", c.robot.torch_radius, 0.0, 1.0);
@@ -48,7 +48,7 @@ void visit_experiment(V& v, C& c) {
   v.field("max_incidence_deg", c.sensing.max_incidence_deg, 0.0, 90.0, true);
   v.field("surface_tolerance", c.sensing.surface_tolerance, 0.0, 0.1);
   v.field("gbar", c.sensing.gbar, 0.0, 0.5, true);
-  v.field("sigma", c.sensing.sigma, 0.0, 100.0, true);
+  v.field("sigma", c.sensing.noise.sigma, 0.0, 100.0, true);
   v.end_section();
   v.begin_section("planning");
   v.field("standoff", c.planning.standoff, 0.0, 2.0, true);

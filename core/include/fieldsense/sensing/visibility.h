@@ -35,9 +35,10 @@ struct NoiseModel {
 struct RaycastOptions {
   double max_incidence_deg = 75;   ///< θ_max between the normal and the direction to the camera
   /// A point counts as seen when the first surface hit on the ray from the
-  /// camera lies within this distance before it (control points that sit
-  /// just under the surface, e.g. lattice points at mid-layer), m.
-  double surface_tolerance = 1e-4;
+  /// camera lies within this distance before it, m: control points sit just
+  /// under the surface (an AM part's lattice points at mid-layer, up to
+  /// half a layer deep).
+  double surface_tolerance = 0.0015;
   NoiseModel noise;
 };
 

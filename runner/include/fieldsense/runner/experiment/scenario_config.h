@@ -11,7 +11,10 @@
 #include "fieldsense/geometry/am_part.h"
 #include "fieldsense/model/heat_model.h"
 #include "fieldsense/planning/policy.h"
+#include "fieldsense/runner/camera/thermal_camera.h"
 #include "fieldsense/runner/process/voxel_simulator.h"
+#include "fieldsense/runner/robot/robot_driver.h"
+#include "fieldsense/sensing/visibility.h"
 
 namespace fieldsense::runner {
 
@@ -29,20 +32,18 @@ struct RobotConfig {
   double base_yaw_deg = 180;                 ///< base rotation about world z (180: facing the part at the origin)
   double camera_offset = 0.05;               ///< camera origin along the flange z, m (optical axis = flange z)
   double settle_time = 0.5;                  ///< s before a capture
-  double joint_speed = 1.05, joint_accel = 1.4;
+  robot::MotionLimits limits;                ///< robot.joint_speed, robot.joint_accel (the rest are not keys)
   double keep_out_margin = 0.03;             ///< m added around the part, plate and torch
   double torch_height = 0.12, torch_radius = 0.015;  ///< Robot A's torch: a box above the torch point, m
 };
-struct CameraConfig {
-  double netd = 0.08, offset_band = 2.0;     ///< K
-  double range_min = 423, range_max = 2173;  ///< K
-};
-struct SensingConfig {
+/// camera.*: the emulated IR camera's options (netd, offset_band,
+/// range_min, range_max are keys; the seed is run.seed).
+struct CameraConfig : camera::IrCameraOptions {};
+/// sensing.*: the ray-cast visibility's options (max_incidence_deg,
+/// surface_tolerance, sigma = noise.sigma are keys) and the paper's rule.
+struct SensingConfig : sensing::RaycastOptions {
   std::string visibility = "raycast";  ///< raycast | paper
-  double max_incidence_deg = 75;
-  double surface_tolerance = 0.0015;   ///< m: lattice points lie up to this far under the surface
   double gbar = 0.1;
-  double sigma = 2.0;                  ///< K, noise model at normal incidence
 };
 /// planning.*: where the candidate views come from (core's ViewOptions:
 /// standoff, targets, sphere_views, with their defaults) and what they are
