@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include "fieldsense/error.h"
+#include "spot.h"
 
 namespace fieldsense::model {
 namespace {
@@ -247,23 +248,12 @@ std::vector<std::pair<int, double>> DepositionHeatModel::heat_input(double ta, d
   if (seg < 0 || tm < p.path.segments[static_cast<size_t>(seg)].t_start || tm > p.path.segments[static_cast<size_t>(seg)].t_end) return q;
   const double power = efficiency * p.path.segments[static_cast<size_t>(seg)].power;
   if (power == 0 || !std::isfinite(power)) return q;
-  const Eigen::Vector3d torch = p.path.position(tm);
-  const double r2 = options_.heat_input_radius * options_.heat_input_radius;
-  double total = 0;
-  for (int g = 0; g < p.points.size(); ++g) {
-    if (!p.deposited(g, ta)) continue;
-    const double d2 = (p.points.p_WP.row(g).transpose() - torch).squaredNorm();
-    if (d2 > 6.25 * r2) continue;
-    const double w = std::exp(-d2 / r2);
-    q.emplace_back(g, w);
-    total += w;
-  }
   // All of it into the deposited points within 2.5 radii of the torch (the
   // metal under the arc takes the heat); none there (nothing laid yet under
   // the torch): no input. An estimated efficiency may go below 0: the
   // input is then a correction, not a physical source.
-  for (auto& [g, w] : q) w *= power / total;
-  return q;
+  return detail::gaussian_spot(p.points.p_WP, p.points.size(), [&](int g) { return p.deposited(g, ta); }, p.path.position(tm),
+                               options_.heat_input_radius, power);
 }
 
 void DepositionHeatModel::add_heat_input(ThermalNetwork& net, const std::vector<int>& ids, double ta, double tb) const {
@@ -382,7 +372,6 @@ void DepositionHeatModel::parameter_sensitivities(double t0, double t1, ModelSte
 
 void DepositionHeatModel::linearize(double t0, double t1, const Eigen::VectorXd& x0, ModelStep& st) const {
   const geometry::AmPart& p = *part_;
-  const auto m = static_cast<Eigen::Index>(x0.size());
   // The linearization at the mean at t0, every point laid by t1 taking
   // part; points held for later are frozen and uncoupled (identity rows and
   // columns of M, the links kept at 0 so that M's pattern stays).
@@ -392,16 +381,8 @@ void DepositionHeatModel::linearize(double t0, double t1, const Eigen::VectorXd&
     st.M = implicit_step_matrix(net.jacobian(x0), dt);
   }
   // Process noise: white, optionally larger near the torch.
-  st.W_components = Eigen::MatrixXd::Zero(m, 2);
-  st.W_components.col(0).setConstant(options_.process_noise * dt);
-  if (options_.torch_noise > 0) {
-    const Eigen::Vector3d torch = p.path.position(t0);
-    const double r2 = options_.torch_noise_radius * options_.torch_noise_radius;
-    for (Eigen::Index k = 0; k < m; ++k) {
-      const double d2 = (p.points.p_WP.row(active_[static_cast<size_t>(k)]).transpose() - torch).squaredNorm();
-      st.W_components(k, 1) = options_.torch_noise * dt * std::exp(-d2 / r2);
-    }
-  }
+  st.W_components = detail::noise_components(p.points.p_WP, active_, options_.process_noise, options_.torch_noise,
+                                             options_.torch_noise_radius, p.path.position(t0), dt);
   st.W = st.W_components.rowwise().sum();
 }
 

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "fieldsense/error.h"
+#include "spot.h"
 
 namespace fieldsense::model {
 namespace {
@@ -72,16 +73,9 @@ Eigen::VectorXd spot_source(const geometry::MeshPart& part, const geometry::Tool
   if (seg < 0 || absorbed == 0) return q;
   const geometry::PathSegment& s = spot.segments[static_cast<size_t>(seg)];
   if (tm < s.t_start || tm > s.t_end || !(s.power > 0)) return q;
-  const Eigen::Vector3d c = spot.position(tm);
-  const double r2 = o.spot_radius * o.spot_radius;
-  double total = 0;
-  for (int i = 0; i < part.num_surface; ++i) {
-    const double d2 = (part.points.p_WP.row(i).transpose() - c).squaredNorm();
-    if (d2 > 6.25 * r2) continue;
-    q[i] = std::exp(-d2 / r2);
-    total += q[i];
-  }
-  if (total > 0) q *= absorbed * s.power / total;
+  for (const auto& [i, w] :
+       detail::gaussian_spot(part.points.p_WP, part.num_surface, [](int) { return true; }, spot.position(tm), o.spot_radius, absorbed * s.power))
+    q[i] = w;
   return q;
 }
 
@@ -239,15 +233,9 @@ ModelStep MeshHeatModel::step(double t0, double t1, const Eigen::VectorXd& mean)
     st.reset_sensitivity = Eigen::MatrixXd::Zero(0, 1);
   }
   st.M = implicit_step_matrix(net_.jacobian(x0), dt);
-  st.W_components = Eigen::MatrixXd::Zero(m, 2);
-  st.W_components.col(0).setConstant(options_.process_noise * dt);
-  if (options_.spot_noise > 0 && spot_.segment_at(t0) >= 0) {
-    const Eigen::Vector3d spot = spot_.position(t0);
-    const double r2 = options_.spot_noise_radius * options_.spot_noise_radius;
-    for (int k = 0; k < m; ++k)
-      st.W_components(k, 1) = options_.spot_noise * dt *
-                              std::exp(-(part_->points.p_WP.row(active_[static_cast<size_t>(k)]).transpose() - spot).squaredNorm() / r2);
-  }
+  st.W_components = detail::noise_components(part_->points.p_WP, active_, options_.process_noise, options_.spot_noise,
+                                             options_.spot_noise_radius,
+                                             spot_.segment_at(t0) >= 0 ? std::optional<Eigen::Vector3d>(spot_.position(t0)) : std::nullopt, dt);
   st.W = st.W_components.rowwise().sum();
   st.mean = x0;
   if (m == 0) return st;  // nothing near the spot: an empty state
