@@ -74,7 +74,8 @@ if(FIELDSENSE_BUILD_RUNNER)
 
   # The simulator's small grids: one thread each (no test here is about threads).
   fieldsense_add_test(runner_process_test
-    SOURCES runner/process/voxel_simulator_test.cpp runner/process/ground_truth_test.cpp runner/process/vtk_import_test.cpp runner/process/progress_test.cpp
+    SOURCES runner/process/voxel_simulator_test.cpp runner/process/ground_truth_test.cpp runner/process/ground_truth_conformance_test.cpp
+      runner/process/vtk_import_test.cpp runner/process/progress_test.cpp
     LIBS fieldsense::runner HDF5::HDF5 ZLIB::ZLIB
     THREADS 1)
   target_include_directories(runner_process_test PRIVATE ${PROJECT_SOURCE_DIR}/bench)  # support/linear_table.h
