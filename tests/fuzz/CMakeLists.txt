@@ -19,7 +19,8 @@ set(_fs_fuzz_runs_config 22000)
 
 set(_fs_fuzz_san -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 set(_src ${PROJECT_SOURCE_DIR})
-# The readers and what their checks call (the option structs' validate()).
+# The readers and what their checks call (the option structs' validate(),
+# the policies' names).
 add_library(fieldsense_fuzz_readers STATIC
   ${_src}/core/src/filter/cholmod_cholesky.cpp
   ${_src}/core/src/filter/dense_kalman_filter.cpp
@@ -37,6 +38,12 @@ add_library(fieldsense_fuzz_readers STATIC
   ${_src}/core/src/geometry/tool_path.cpp
   ${_src}/core/src/model/heat_model.cpp
   ${_src}/core/src/model/thermal_network.cpp
+  ${_src}/core/src/planning/planner.cpp
+  ${_src}/core/src/planning/policies/fixed_policy.cpp
+  ${_src}/core/src/planning/policies/information_policy.cpp
+  ${_src}/core/src/planning/policies/paper_rule_policy.cpp
+  ${_src}/core/src/planning/policies/random_policy.cpp
+  ${_src}/core/src/planning/policy.cpp
   ${_src}/core/src/sensing/camera.cpp
   ${_src}/core/src/sensing/visibility.cpp
   ${_src}/runner/src/experiment/config_reader.cpp
