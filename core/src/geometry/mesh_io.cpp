@@ -109,7 +109,7 @@ MeshReadResult read_off(const std::string& path, double factor) {
     if (!r.next(t)) throw InputError(path + ": truncated: header declares " + std::to_string(nf) +
                                      " faces, file ends after " + std::to_string(f));
     const int64_t n = r.integer(t[0]);
-    if (n < 0 || static_cast<int64_t>(t.size()) < n + 1)
+    if (n < 0 || n > static_cast<int64_t>(t.size()) - 1)
       throw InputError(path + ": " + r.where() + ": face " + std::to_string(f) + " declares " + std::to_string(n) +
                        " vertices but lists " + std::to_string(t.size() - 1));
     idx.clear();

@@ -4,7 +4,9 @@
 // Internal to core/src/geometry.
 #pragma once
 
+#include <cerrno>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <istream>
@@ -131,8 +133,10 @@ class LineReader {
   int64_t integer(const std::string& tok) const {
     const char* b = tok.c_str();
     char* e = nullptr;
+    errno = 0;
     const long long v = std::strtoll(b, &e, 10);
     if (e == b || *e != '\0') throw InputError(file_ + ": " + where() + ": '" + tok + "' is not an integer");
+    if (errno == ERANGE) throw InputError(file_ + ": " + where() + ": '" + tok + "' is out of range");
     return v;
   }
 

@@ -180,6 +180,10 @@ TEST_F(MeshIo, BadInputNamesFileAndElement) {
                                  "0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n"),
                {"range.ply", "face 0", "vertex 3", "out of range"});
   expect_error(file("trunc.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n"), {"trunc.off", "truncated", "4 vertices"});
+  // Counts at and beyond int64's end (found by fuzz_mesh: n + 1 overflowed).
+  expect_error(file("big.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n9223372036854775807 0 1 2\n"),
+               {"big.off", "line 6", "face 0 declares 9223372036854775807 vertices but lists 3"});
+  expect_error(file("huge.off", "OFF\n3 42222222222222222222222 0\n"), {"huge.off", "line 2", "'42222222222222222222222' is out of range"});
   std::string ply = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
                     "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
   ply += std::string(20, '\0');  // 3 vertices need 36 bytes
