@@ -19,7 +19,9 @@ add_library(fieldsense_core ${_fs_core_type}
   src/estimator.cpp
   src/version.cpp
   src/filter/cholmod_cholesky.cpp
+  src/filter/belief.cpp
   src/filter/dense_kalman_filter.cpp
+  src/filter/statistics.cpp
   src/filter/chordal_completion.cpp
   src/filter/congruence.cpp
   src/filter/information_filter.cpp

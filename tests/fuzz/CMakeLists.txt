@@ -23,7 +23,9 @@ set(_src ${PROJECT_SOURCE_DIR})
 # the policies' names).
 add_library(fieldsense_fuzz_readers STATIC
   ${_src}/core/src/filter/cholmod_cholesky.cpp
+  ${_src}/core/src/filter/belief.cpp
   ${_src}/core/src/filter/dense_kalman_filter.cpp
+  ${_src}/core/src/filter/statistics.cpp
   ${_src}/core/src/filter/chordal_completion.cpp
   ${_src}/core/src/filter/congruence.cpp
   ${_src}/core/src/filter/information_filter.cpp

@@ -28,7 +28,7 @@
 
 #include "cholmod_cholesky.h"
 #include "thread_scope.h"
-#include "fieldsense/filter/filter.h"
+#include "fieldsense/filter/belief.h"
 
 namespace fieldsense::filter::detail {
 

@@ -12,7 +12,8 @@
 #include "dense_blas.h"
 #include "thread_scope.h"
 #include "fieldsense/error.h"
-#include "fieldsense/filter/filter.h"
+#include "fieldsense/filter/information_filter.h"
+#include "fieldsense/filter/ring_pattern.h"
 
 namespace fieldsense::filter {
 namespace {

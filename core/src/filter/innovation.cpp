@@ -1,4 +1,5 @@
 #include "fieldsense/filter/innovation.h"
+#include "fieldsense/filter/statistics.h"
 
 #include <Eigen/Cholesky>
 #include <algorithm>

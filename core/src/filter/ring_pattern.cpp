@@ -2,7 +2,7 @@
 #include <vector>
 
 #include "fieldsense/error.h"
-#include "fieldsense/filter/filter.h"
+#include "fieldsense/filter/ring_pattern.h"
 
 namespace fieldsense::filter {
 

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "fieldsense/filter/filter.h"
+#include "fieldsense/filter/belief.h"
 #include "fieldsense/filter/noise_adaptation.h"
 #include "fieldsense/model/heat_model.h"
 

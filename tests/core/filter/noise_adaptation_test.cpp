@@ -3,6 +3,7 @@
 // white and a moving "torch" component of W, measurements of random cells)
 // — the adaptation must recover the scales it was generated with; and the
 // two-stage parameter filter the entry temperature the data were made with.
+#include "fieldsense/filter/filter.h"
 #include "fieldsense/filter/noise_adaptation.h"
 
 #include <gtest/gtest.h>

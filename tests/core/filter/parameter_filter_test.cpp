@@ -2,6 +2,7 @@
 // [x; θ] (the same model with θ appended: M_aug = [M −B; 0 I], entering
 // points correlated with θ through their sensitivity), and the dense
 // quadratic forms of the same covariances.
+#include "fieldsense/filter/filter.h"
 #include "fieldsense/filter/parameter_filter.h"
 
 #include <gtest/gtest.h>

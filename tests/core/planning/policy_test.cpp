@@ -3,6 +3,7 @@
 // then ½ Σ log(1 + σᵢ²/V) over the points it sees), a camera that sees the
 // points within 4 cm of its optical axis, and reachability by a callback
 // that can refuse any pose.
+#include "fieldsense/filter/filter.h"
 #include "fieldsense/planning/policy.h"
 
 #include <gtest/gtest.h>

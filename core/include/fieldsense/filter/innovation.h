@@ -8,7 +8,7 @@
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 
-#include "fieldsense/filter/filter.h"
+#include "fieldsense/filter/belief.h"
 
 namespace fieldsense::filter {
 

@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "fieldsense/filter/filter.h"
+#include "fieldsense/filter/belief.h"
 
 namespace fieldsense::filter {
 

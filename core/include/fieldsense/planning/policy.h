@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "fieldsense/filter/filter.h"
+#include "fieldsense/filter/belief.h"
 #include "fieldsense/geometry/mesh.h"
 #include "fieldsense/planning/planner.h"
 #include "fieldsense/sensing/visibility.h"

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "fieldsense/filter/filter.h"
+#include "fieldsense/filter/information_filter.h"
 #include "fieldsense/filter/noise_adaptation.h"
 #include "fieldsense/geometry/am_part.h"
 #include "fieldsense/model/heat_model.h"
