@@ -41,7 +41,9 @@ add_library(fieldsense_core ${_fs_core_type}
   src/geometry/point_index.cpp
   src/geometry/subdivision.cpp
   src/geometry/tool_path.cpp
-  src/model/heat_model.cpp
+  src/geometry/spot_path.cpp
+  src/model/deposition_heat_model.cpp
+  src/model/process_model.cpp
   src/model/mesh_heat_model.cpp
   src/model/thermal_network.cpp
   src/planning/planner.cpp

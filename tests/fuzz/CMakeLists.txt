@@ -38,7 +38,8 @@ add_library(fieldsense_fuzz_readers STATIC
   ${_src}/core/src/geometry/mesh_read_stl.cpp
   ${_src}/core/src/geometry/point_index.cpp
   ${_src}/core/src/geometry/tool_path.cpp
-  ${_src}/core/src/model/heat_model.cpp
+  ${_src}/core/src/model/deposition_heat_model.cpp
+  ${_src}/core/src/model/process_model.cpp
   ${_src}/core/src/model/thermal_network.cpp
   ${_src}/core/src/planning/planner.cpp
   ${_src}/core/src/planning/policies/fixed_policy.cpp

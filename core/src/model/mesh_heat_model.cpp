@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <string>
 
@@ -247,21 +248,29 @@ ModelStep MeshHeatModel::step(double t0, double t1, const Eigen::VectorXd& mean)
   return st;
 }
 
-void MeshHeatModel::restore(const Checkpoint& c) {
+ModelCheckpoint MeshHeatModel::checkpoint() const {
+  ModelCheckpoint c;
+  c.active = active_;
+  c.values["epoch"] = Eigen::VectorXd::Constant(1, static_cast<double>(epoch_));
+  c.values["boundary_T"] = boundary_T_;
+  return c;
+}
+
+void MeshHeatModel::restore(const ModelCheckpoint& c) {
+  const char* who = "MeshHeatModel::restore";
   const int n = part_->size();
   if (options_.active_radius > 0) {
-    if (c.boundary_T.size() != n || c.next < -1)
-      throw InputError("MeshHeatModel::restore: the checkpoint (" + std::to_string(c.boundary_T.size()) +
-                       " boundary temperatures, epoch " + std::to_string(c.next) + ") does not fit this part (" +
-                       std::to_string(n) + " points, an active radius)");
+    // A run checkpoint of format 1 calls the epoch "next".
+    const long epoch = c.counter(who, c.values.count("epoch") ? "epoch" : "next", -1, std::numeric_limits<long>::max() / 2);
+    const Eigen::VectorXd& boundary_T = c.value(who, "boundary_T", n);
     std::vector<char> seen(static_cast<size_t>(n), 0);
     for (int g : c.active) {
       if (g < 0 || g >= n || seen[static_cast<size_t>(g)])
         throw InputError("MeshHeatModel::restore: point " + std::to_string(g) + " outside the part or twice in the state");
       seen[static_cast<size_t>(g)] = 1;
     }
-    boundary_T_ = c.boundary_T;
-    epoch_ = c.next;
+    boundary_T_ = boundary_T;
+    epoch_ = epoch;
   } else {
     if (!c.active.empty() && static_cast<int>(c.active.size()) != n)
       throw InputError("MeshHeatModel::restore: the checkpoint has " + std::to_string(c.active.size()) +

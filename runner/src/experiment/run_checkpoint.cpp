@@ -1,6 +1,7 @@
 #include "experiment/run_checkpoint.h"
 
 #include <filesystem>
+#include <sstream>
 
 #include "fieldsense/error.h"
 #include "io/hdf5_util.h"
@@ -149,9 +150,12 @@ void write_run_checkpoint(const std::string& path, const RunCheckpoint& c) {
     write_doubles(f, "last_measured", c.last_measured);
     write_scalar(f, "last_capture", c.last_capture);
     write_ints(f, "model_active", c.model.active);
-    write_scalar(f, "model_next", static_cast<double>(c.model.next));
-    write_scalar(f, "model_top_layer", c.model.top_layer);
-    write_doubles(f, "model_boundary_T", as_vector(c.model.boundary_T.data(), c.model.boundary_T.size()));
+    std::string names;
+    for (const auto& [name, v] : c.model.values) {
+      names += (names.empty() ? "" : "\n") + name;
+      write_doubles(f, ("model_" + name).c_str(), as_vector(v.data(), v.size()));
+    }
+    write_string(f, "model_values", names);
     const filter::FilterState& b = c.filter;
     write_string(f, "filter_kind", b.kind);
     write_string(f, "config_hash", c.config_hash);
@@ -215,9 +219,15 @@ RunCheckpoint read_run_checkpoint(const std::string& path) {
     c.last_capture = r.scalar("last_capture");
   }
   c.model.active = r.ints("model_active");
-  c.model.next = static_cast<long>(r.scalar("model_next"));
-  c.model.top_layer = static_cast<int>(r.scalar("model_top_layer"));
-  c.model.boundary_T = to_eigen(r.doubles("model_boundary_T"));
+  if (r.has("model_values")) {
+    std::istringstream names(r.string("model_values"));
+    for (std::string name; std::getline(names, name);)
+      if (!name.empty()) c.model.values[name] = to_eigen(r.doubles(("model_" + name).c_str()));
+  } else {  // checkpoints without the list: the AM model's values, its counters as scalars
+    c.model.values["next"] = Eigen::VectorXd::Constant(1, r.scalar("model_next"));
+    c.model.values["top_layer"] = Eigen::VectorXd::Constant(1, r.scalar("model_top_layer"));
+    c.model.values["boundary_T"] = to_eigen(r.doubles("model_boundary_T"));
+  }
   filter::FilterState& b = c.filter;
   b.kind = r.string("filter_kind");
   if (r.has("config_hash")) c.config_hash = r.string("config_hash");

@@ -14,7 +14,7 @@
 
 #include "fieldsense/filter/belief.h"
 #include "fieldsense/filter/noise_adaptation.h"
-#include "fieldsense/model/heat_model.h"
+#include "fieldsense/model/process_model.h"
 
 namespace fieldsense::runner {
 
@@ -34,7 +34,7 @@ struct RunCheckpoint {
   std::vector<double> last_measured;  ///< s, per point (−inf: never)
   double last_capture = -1e300;       ///< s, the latest capture with measurements
   // The estimator.
-  model::HeatModel::Checkpoint model;
+  model::ModelCheckpoint model;
   std::string config_hash;  ///< of the resolved config the run ran under (empty in older checkpoints)
   filter::FilterState filter;  ///< the belief (Filter::checkpoint), its kind sparse | dense
   Eigen::VectorXd noise;       ///< the noise adaptation's state (NoiseAdaptation::state())

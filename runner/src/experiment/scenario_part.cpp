@@ -66,7 +66,7 @@ class MeshScenarioPart final : public ScenarioPart {
     part_ = std::make_shared<const geometry::MeshPart>(geometry::make_mesh_part(scenario_mesh(c.mesh), o));
     // The spot's path as the ground truth has it (ray-cast onto the top).
     const MeshPartConfig& m = c.mesh;
-    spot_ = process::mesh_spot_path(part_->mesh, c.process.voxel, m.duration, c.part.power, c.part.torch_speed);
+    spot_ = geometry::mesh_spot_path(part_->mesh, c.process.voxel, m.duration, c.part.power, c.part.torch_speed);
     end_time_ = std::max(m.duration, spot_.end_time());
   }
   const geometry::ControlPointSet& points() const override { return part_->points; }

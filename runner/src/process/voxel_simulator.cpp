@@ -238,35 +238,11 @@ ProcessScenario box_scenario(const Eigen::Vector3d& lo, const Eigen::Vector3d& h
   return s;
 }
 
-geometry::ToolPath mesh_spot_path(const geometry::TriangleMesh& mesh, double h, double duration, double power, double speed) {
-  positive("mesh.voxel", h);
-  positive("mesh.duration", duration);
-  positive("mesh.source.speed", speed);
-  // Along x over the middle of the object, on the surface seen from above,
-  // one point per cell.
-  const Eigen::AlignedBox3d bb = geometry::bounding_box(mesh);
-  const sensing::RaycastScene scene(mesh);
-  std::vector<geometry::ScanRow> rows;
-  const double y = bb.center().y(), top = bb.max().z() + 1.0;
-  for (double x = bb.min().x() + 2 * h; x <= bb.max().x() - 2 * h; x += h) {
-    const double t = scene.first_hit({x, y, top}, -Eigen::Vector3d::UnitZ(), 0.0, kInf);
-    if (!std::isfinite(t)) continue;
-    const Eigen::Vector3d p(x, y, top - t);
-    rows.push_back(rows.empty() ? geometry::ScanRow{1, p, 0.0, 0.0} : geometry::ScanRow{0, p, power, speed});
-  }
-  if (rows.size() < 2) throw InputError("process mesh: the spot finds no surface to travel over");
-  // Then the spot rests (off) until `duration`: the scenario lasts
-  // `duration` s, or the path's time if that is longer.
-  const double path_end = geometry::tool_path_from_rows(rows).end_time();
-  rows.push_back({1, rows.back().p, 0.0, std::max(0.0, duration - path_end)});
-  return geometry::tool_path_from_rows(rows);
-}
-
 ProcessScenario mesh_scenario(const geometry::TriangleMesh& mesh, double h, double duration, double power, double speed) {
   geometry::require_closed(mesh, "process mesh", "voxelization");
   ProcessScenario s;
   s.kind = "mesh";
-  s.source_path = mesh_spot_path(mesh, h, duration, power, speed);
+  s.source_path = geometry::mesh_spot_path(mesh, h, duration, power, speed);
   const Eigen::AlignedBox3d bb = geometry::bounding_box(mesh);
   uniform_edges(s.grid.x, bb.min().x() - h, bb.max().x() + h, h);
   uniform_edges(s.grid.y, bb.min().y() - h, bb.max().y() + h, h);

@@ -114,7 +114,7 @@ TYPED_TEST(HeatModelConformance, RestoredCheckpointContinuesBitForBit) {
   Eigen::VectorXd x(0);
   int k = 0;
   for (; k < 25; ++k) x = next_state(a->step(k * kDt, (k + 1) * kDt, x));
-  const HeatModel::Checkpoint c = a->checkpoint();
+  const ModelCheckpoint c = a->checkpoint();
   const std::unique_ptr<HeatModel> b = TypeParam::make();
   b->restore(c);
   EXPECT_EQ(b->active(), a->active());

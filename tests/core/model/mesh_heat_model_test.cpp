@@ -270,8 +270,16 @@ TEST(MeshHeatModel, RegionCheckpointRestoresTheSameSteps) {
     x = sa.mean, y = sb.mean;
   }
   // A checkpoint that does not fit is refused.
-  MeshHeatModel::Checkpoint bad = a.checkpoint();
-  bad.boundary_T.resize(3);
+  ModelCheckpoint bad = a.checkpoint();
+  bad.values["boundary_T"].resize(3);
+  try {
+    b.restore(bad);
+    ADD_FAILURE() << "accepted a boundary of 3 temperatures";
+  } catch (const fieldsense::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("'boundary_T' has 3 entries"), std::string::npos) << e.what();
+  }
+  bad = a.checkpoint();
+  bad.values.erase("epoch");
   EXPECT_THROW(b.restore(bad), fieldsense::InputError);
   // A radius below the heated points' reach is refused naming the key.
   MeshHeatModelOptions small = o;

@@ -45,6 +45,17 @@ struct ToolPath {
 /// depositing runs before it in that layer. Throws InputError on a bad row.
 ToolPath tool_path_from_rows(const std::vector<ScanRow>& rows);
 
+struct TriangleMesh;
+/// A spot moving over the top of a mesh part: along x through the middle
+/// of its bounding box (y of the centre), from 2h inside its x range to 2h
+/// before its end, one path point every `h` on the surface seen from
+/// straight above; off to the first point, at `power` W and `speed` m/s
+/// over the rest, then resting off until `duration` s (the path ends at
+/// max(duration, its travel time)). What the ground truth of a mesh part
+/// heats and its model follows. Throws InputError naming the value when h,
+/// duration or speed is not > 0, or when fewer than two points hit the surface.
+ToolPath mesh_spot_path(const TriangleMesh& mesh, double h, double duration, double power, double speed);
+
 /// Writes rows with round-trip precision (%.17g) after `#` comment lines.
 void write_scan_path(const std::string& file, const std::vector<ScanRow>& rows, const std::string& comment = "");
 /// Reads a scan-path file; errors name the file and line.

@@ -12,7 +12,8 @@
 #include "fieldsense/geometry/mesh_part.h"
 #include "fieldsense/geometry/point_index.h"
 #include "fieldsense/geometry/tool_path.h"
-#include "fieldsense/model/heat_model.h"
+#include "fieldsense/model/material.h"
+#include "fieldsense/model/process_model.h"
 
 namespace fieldsense::model {
 
@@ -55,15 +56,15 @@ class MeshHeatModel final : public HeatModel {
   /// initial prior; later steps keep the state, or with an active radius
   /// change it at the update times (leaving, entering).
   ModelStep step(double t0, double t1, const Eigen::VectorXd& mean) override;
-  /// `next`: the update epoch (round(t / active_update) of the last update,
-  /// −1 before the first step); `boundary_T`: every point's last estimate
-  /// (empty without an active radius).
-  Checkpoint checkpoint() const override { return {active_, epoch_, -1, boundary_T_}; }
+  /// Values "epoch" (round(t / active_update) of the last update, −1
+  /// before the first step) and "boundary_T" (every point's last estimate;
+  /// empty without an active radius).
+  ModelCheckpoint checkpoint() const override;
   /// model.heat_input_efficiency (the absorbed fraction), if its std > 0.
   std::vector<ModelParameter> parameters() const override;
   void set_parameters(const Eigen::VectorXd& theta) override;
   double absorbed_fraction() const { return absorbed_; }
-  void restore(const Checkpoint& c) override;
+  void restore(const ModelCheckpoint& c) override;
   /// Global ids of the points the state holds from the update at time t
   /// (ascending; every point without an active radius).
   std::vector<int> region(double t) const;

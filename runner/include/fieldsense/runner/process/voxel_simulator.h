@@ -124,9 +124,6 @@ ProcessScenario box_scenario(const Eigen::Vector3d& lo, const Eigen::Vector3d& h
 /// inside), heated by a spot moving over its top along x (ray-cast onto the
 /// surface from above) at `speed` with `power`, for `duration` s.
 ProcessScenario mesh_scenario(const geometry::TriangleMesh& mesh, double h, double duration, double power, double speed);
-/// The spot's path of mesh_scenario alone (no voxelization): what the
-/// estimator's model of a mesh part heats along.
-geometry::ToolPath mesh_spot_path(const geometry::TriangleMesh& mesh, double h, double duration, double power, double speed);
 
 /// Totals of a run: energy balance (J) and CVODE work.
 struct ProcessSummary {

@@ -1,4 +1,4 @@
-#include "fieldsense/model/heat_model.h"
+#include "fieldsense/model/deposition_heat_model.h"
 
 #include <algorithm>
 #include <cmath>
@@ -48,12 +48,6 @@ void HeatModelOptions::validate() const {
   if (entering != "bead" && entering != "deposition")
     throw InputError("model.entering = " + entering + ": must be bead or deposition");
   cvode.validate();
-}
-
-void HeatModel::set_parameters(const Eigen::VectorXd& theta) {
-  if (theta.size() != static_cast<Eigen::Index>(parameters().size()))
-    throw InputError("HeatModel::set_parameters: " + std::to_string(theta.size()) + " values for " +
-                     std::to_string(parameters().size()) + " parameters");
 }
 
 DepositionHeatModel::DepositionHeatModel(std::shared_ptr<const geometry::AmPart> part, const HeatModelOptions& options)
@@ -461,23 +455,27 @@ ModelStep DepositionHeatModel::step(double t0, double t1, const Eigen::VectorXd&
   return st;
 }
 
-DepositionHeatModel::Checkpoint DepositionHeatModel::checkpoint() const {
-  return {active_, static_cast<long>(next_), top_layer_, node_T_};
+ModelCheckpoint DepositionHeatModel::checkpoint() const {
+  ModelCheckpoint c;
+  c.active = active_;
+  c.values["next"] = Eigen::VectorXd::Constant(1, static_cast<double>(next_));
+  c.values["top_layer"] = Eigen::VectorXd::Constant(1, top_layer_);
+  c.values["boundary_T"] = node_T_;
+  return c;
 }
 
-void DepositionHeatModel::restore(const Checkpoint& c) {
+void DepositionHeatModel::restore(const ModelCheckpoint& c) {
+  const char* who = "DepositionHeatModel::restore";
   const int n = part_->points.size();
-  if (c.boundary_T.size() != n + plate_.count() || c.next < 0 || c.next > n || c.top_layer < -1 || c.top_layer >= part_->options.layers)
-    throw InputError("DepositionHeatModel::restore: the checkpoint (" + std::to_string(c.boundary_T.size()) + " nodes, next " +
-                     std::to_string(c.next) + ", top layer " + std::to_string(c.top_layer) + ") does not fit this part (" +
-                     std::to_string(n) + " points and " + std::to_string(plate_.count()) + " plate nodes, " +
-                     std::to_string(part_->options.layers) + " layers)");
+  const long next = c.counter(who, "next", 0, n);
+  const long top = c.counter(who, "top_layer", -1, part_->options.layers - 1);
+  const Eigen::VectorXd& node_T = c.value(who, "boundary_T", n + plate_.count());
   for (int g : c.active)
-    if (g < 0 || g >= n) throw InputError("DepositionHeatModel::restore: point " + std::to_string(g) + " outside the part");
+    if (g < 0 || g >= n) throw InputError(std::string(who) + ": point " + std::to_string(g) + " outside the part");
   active_ = c.active;
-  next_ = static_cast<size_t>(c.next);
-  top_layer_ = c.top_layer;
-  node_T_ = c.boundary_T;
+  next_ = static_cast<size_t>(next);
+  top_layer_ = static_cast<int>(top);
+  node_T_ = node_T;
   integrator_.reset();
   integ_lo_ = 0, integ_hi_ = -1;
   bg_lowest_ = -1;
