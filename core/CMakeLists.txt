@@ -18,6 +18,7 @@ add_library(fieldsense_core ${_fs_core_type}
   src/blas.cpp
   src/estimator.cpp
   src/version.cpp
+  src/options.cpp
   src/filter/cholmod_cholesky.cpp
   src/filter/belief.cpp
   src/filter/dense_kalman_filter.cpp

@@ -81,7 +81,7 @@ if(FIELDSENSE_BUILD_RUNNER)
   target_include_directories(runner_process_test PRIVATE ${PROJECT_SOURCE_DIR}/bench)  # support/linear_table.h
 
   fieldsense_add_test(runner_robot_test
-    SOURCES runner/robot/ur_kinematics_test.cpp runner/robot/robot_driver_conformance_test.cpp runner/camera/camera_test.cpp
+    SOURCES runner/robot/ur_kinematics_test.cpp runner/robot/robot_driver_conformance_test.cpp runner/camera/camera_test.cpp runner/camera/thermal_camera_conformance_test.cpp
     LIBS fieldsense::runner)
 
   # configs/small.yaml end to end (simulates its ground truth first, or

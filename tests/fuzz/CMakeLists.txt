@@ -22,6 +22,7 @@ set(_src ${PROJECT_SOURCE_DIR})
 # The readers and what their checks call (the option structs' validate(),
 # the policies' names).
 add_library(fieldsense_fuzz_readers STATIC
+  ${_src}/core/src/options.cpp
   ${_src}/core/src/filter/cholmod_cholesky.cpp
   ${_src}/core/src/filter/belief.cpp
   ${_src}/core/src/filter/dense_kalman_filter.cpp

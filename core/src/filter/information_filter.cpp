@@ -43,10 +43,7 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }  // namespace
 
 void InformationFilterOptions::validate() const {
-  if (pattern_rings < 1)
-    throw InputError("filter.pattern_rings = " + std::to_string(pattern_rings) + ": must be ≥ 1");
-  if (padding_rings < 0)
-    throw InputError("filter.padding_rings = " + std::to_string(padding_rings) + ": must be ≥ 0");
+  check_fields("filter", *this);
   // Options of the truncating projection only: refused rather than ignored.
   if (prediction == SparsePrediction::kMaxDet && compensate)
     throw InputError("filter.compensate = true: applies to filter.prediction = truncate only (max_det drops nothing to compensate)");

@@ -10,16 +10,10 @@
 namespace fieldsense::filter {
 
 void NoiseAdaptationOptions::validate() const {
-  const auto bad = [](const std::string& key, double v, const std::string& what) {
-    throw InputError("model." + key + " = " + std::to_string(v) + ": must be " + what);
-  };
-  if (!(forgetting > 0 && forgetting <= 1)) bad("adaptive_forgetting", forgetting, "in (0, 1]");
-  if (!(max_change > 1 && std::isfinite(max_change))) bad("adaptive_max_change", max_change, "finite and > 1");
-  if (!(min_scale > 0 && min_scale <= 1)) bad("adaptive_min_scale", min_scale, "in (0, 1]");
-  if (!(max_scale >= 1 && std::isfinite(max_scale))) bad("adaptive_max_scale", max_scale, "finite and ≥ 1");
-  if (!(robust_dof >= 0 && std::isfinite(robust_dof))) bad("robust_dof", robust_dof, "finite and ≥ 0 (0: off)");
-  if (!(initial_measurement >= 0 && std::isfinite(initial_measurement)))
-    bad("adaptive_measurement_variance", initial_measurement, "finite and ≥ 0 (K²)");
+  check_fields("model", *this);
+  if (!(min_scale > 0 && min_scale <= 1))
+    throw InputError("adaptive min_scale = " + number_text(min_scale) + ": must be in (0, 1]");
+  if (!(max_scale >= 1 && max_scale < kInf)) throw InputError("adaptive max_scale = " + number_text(max_scale) + ": must be finite and ≥ 1");
 }
 
 NoiseAdaptation::NoiseAdaptation(const NoiseAdaptationOptions& options, int components) : options_(options) {

@@ -10,10 +10,6 @@
 namespace fieldsense::geometry {
 namespace {
 
-void require_positive(const char* key, double v) {
-  if (!(std::isfinite(v) && v > 0)) throw InputError(std::string("part.") + key + " = " + std::to_string(v) + ": must be finite and > 0");
-}
-
 // The axis-aligned box a depositing segment has laid down after `length`
 // metres: from w/2 behind its start to w/2 behind the current torch point
 // along the direction of travel, ±w/2 across, one layer high. Consecutive
@@ -32,20 +28,7 @@ Eigen::AlignedBox3d segment_box(const PathSegment& s, double length, double w, d
 }  // namespace
 
 void AmPartOptions::validate() const {
-  require_positive("outer_length", outer_length);
-  require_positive("outer_width", outer_width);
-  require_positive("bead_width", bead_width);
-  require_positive("layer_height", layer_height);
-  require_positive("torch_speed", torch_speed);
-  require_positive("power", power);
-  require_positive("substrate_length", substrate_length);
-  require_positive("substrate_width", substrate_width);
-  require_positive("substrate_thickness", substrate_thickness);
-  require_positive("control_point_spacing", control_point_spacing);
-  if (beads_per_layer < 1) throw InputError("part.beads_per_layer = " + std::to_string(beads_per_layer) + ": must be ≥ 1");
-  if (layers < 1) throw InputError("part.layers = " + std::to_string(layers) + ": must be ≥ 1");
-  if (!(std::isfinite(dwell_between_layers) && dwell_between_layers >= 0))
-    throw InputError("part.dwell_between_layers = " + std::to_string(dwell_between_layers) + ": must be finite and ≥ 0");
+  check_fields("part", *this);
   if (!(pocket_length() > 0 && pocket_width() > 0))
     throw InputError("part.beads_per_layer = " + std::to_string(beads_per_layer) + " with bead_width = " +
                      std::to_string(bead_width) + " m leaves no pocket in a " + std::to_string(outer_length) + " × " +

@@ -12,41 +12,12 @@
 namespace fieldsense::model {
 namespace {
 
-void in_range(const char* key, double v, double lo, double hi, const char* unit) {
-  if (!(std::isfinite(v) && v >= lo && v <= hi))
-    throw InputError(std::string(key) + " = " + std::to_string(v) + ": must be in [" + std::to_string(lo) + ", " +
-                     std::to_string(hi) + "] " + unit);
-}
-
 }  // namespace
 
-void MaterialOptions::validate() const {
-  in_range("model.material.density", density, 100, 30000, "kg/m³");
-  in_range("model.material.specific_heat", specific_heat, 50, 10000, "J/(kg·K)");
-  in_range("model.material.conductivity", conductivity, 0.01, 1000, "W/(m·K)");
-  in_range("model.material.emissivity", emissivity, 0, 1, "");
-  in_range("model.material.convection", convection, 0, 10000, "W/(m²·K)");
-  in_range("model.material.ambient_temperature", ambient_temperature, 1, 2000, "K");
-  in_range("model.material.deposition_temperature", deposition_temperature, 1, 6000, "K");
-  in_range("model.material.substrate_temperature", substrate_temperature, 1, 6000, "K");
-}
+void MaterialOptions::validate() const { check_fields("model.material", *this); }
 
 void HeatModelOptions::validate() const {
-  material.validate();
-  if (active_layers < 1 || active_layers > 1000)
-    throw InputError("model.active_layers = " + std::to_string(active_layers) + ": must be in [1, 1000]");
-  in_range("model.dt", dt, 1e-6, 100, "s");
-  in_range("model.deposition_std", deposition_std, 1e-6, 1e4, "K");
-  in_range("model.process_noise", process_noise, 0, 1e8, "K²/s");
-  in_range("model.torch_noise", torch_noise, 0, 1e8, "K²/s");
-  in_range("model.torch_noise_radius", torch_noise_radius, 1e-6, 10, "m");
-  in_range("model.substrate_spacing", substrate_spacing, 1e-4, 1, "m");
-  in_range("model.heat_input_efficiency", heat_input_efficiency, 0, 1, "");
-  in_range("model.heat_input_radius", heat_input_radius, 1e-5, 1, "m");
-  in_range("model.deposition_temperature_std", deposition_temperature_std, 0, 1e4, "K");
-  in_range("model.heat_input_efficiency_std", heat_input_efficiency_std, 0, 10, "");
-  if (entering != "bead" && entering != "deposition")
-    throw InputError("model.entering = " + entering + ": must be bead or deposition");
+  check_fields("model", *this);
   cvode.validate();
 }
 

@@ -151,14 +151,7 @@ void NetworkStepper::step(const ThermalNetwork& net, Eigen::VectorXd& T, double 
   if (m.llt.info() != Eigen::Success || !T.allFinite()) throw NumericalError("NetworkStepper: the step's solve failed (non-finite temperatures)");
 }
 
-void CvodeOptions::validate() const {
-  if (!(relative_tolerance > 0 && relative_tolerance < 1))
-    throw InputError("model.cvode.relative_tolerance = " + std::to_string(relative_tolerance) + ": must be in (0, 1)");
-  if (!(absolute_tolerance > 0))
-    throw InputError("model.cvode.absolute_tolerance = " + std::to_string(absolute_tolerance) + ": must be > 0");
-  if (!(max_step >= 0)) throw InputError("model.cvode.max_step = " + std::to_string(max_step) + ": must be ≥ 0");
-  if (max_steps < 1) throw InputError("model.cvode.max_steps = " + std::to_string(max_steps) + ": must be ≥ 1");
-}
+void CvodeOptions::validate() const { check_fields("model.cvode", *this); }
 
 CvodeStats& CvodeStats::operator-=(const CvodeStats& o) {
   steps -= o.steps;

@@ -28,9 +28,7 @@ const std::vector<std::pair<std::string, Factory>>& registry() {
 }  // namespace
 
 void ViewOptions::validate() const {
-  if (!(standoff > 0 && standoff <= 2)) throw InputError("planning.standoff = " + std::to_string(standoff) + ": must be in (0, 2] m");
-  if (targets < 1) throw InputError("planning.targets = " + std::to_string(targets) + ": must be ≥ 1");
-  if (sphere_views < 0) throw InputError("planning.sphere_views = " + std::to_string(sphere_views) + ": must be ≥ 0");
+  check_fields("planning", *this);
   if (ranked_targets < 1) throw InputError("ranked_targets = " + std::to_string(ranked_targets) + ": must be ≥ 1");
   if (fixed_search < 1) throw InputError("fixed_search = " + std::to_string(fixed_search) + ": must be ≥ 1");
 }

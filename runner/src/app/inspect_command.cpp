@@ -91,7 +91,7 @@ void set_default_count(geometry::BoundingBoxSelectionOptions& so, const geometry
 }  // namespace
 
 void add_inspect_command(CLI::App& app, CommandContext& ctx) {
-  CLI::App* inspect = app.add_subcommand("inspect", "Inspect geometry: control points, the AM part, mesh refinement");
+  CLI::App* inspect = app.add_subcommand("inspect", "Inspect geometry and the config: control points, the AM part, mesh refinement, the config keys");
   inspect->require_subcommand(1);
 
   // --- controlpoints ------------------------------------------------------
@@ -247,7 +247,7 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
     ctx.action = [&ctx, part_args] {
       const PartArgs& a = *part_args;
       const ScenarioConfig config = load_scenario(a.config, a.set);
-      if (config.part_kind == "mesh") {
+      if (config.part_kind == PartKind::kMesh) {
         // A mesh part: its mesh as the scenario places it and its control
         // points (no deposition, so no layers or tool path to show).
         if (!a.scan_path.empty())
@@ -340,6 +340,15 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
     std::string out, scheme = "loop";
     int levels = 1;
   };
+  CLI::App* keys = inspect->add_subcommand("keys", "Every config key with its default and range, as the tables of docs/config.md (Markdown)");
+  keys->callback([&ctx] {
+    ctx.action = [&ctx] {
+      ctx.out << "| key | default | range |\n|---|---|---|\n";
+      for (const ConfigKey& k : scenario_keys()) ctx.out << "| `" << k.path << "` | " << k.value << " | " << k.range << " |\n";
+      return 0;
+    };
+  });
+
   auto ref_args = std::make_shared<RefineArgs>();
   CLI::App* refine = inspect->add_subcommand("refine", "Subdivide a mesh (Loop or midpoint) and write it");
   ref_args->add_to(refine);

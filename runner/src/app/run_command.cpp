@@ -97,7 +97,7 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
         return scenario_ground_truth(config, log, a.quiet);
       }();
       ctx.log->info(std::string(a.resume.empty() ? "running " : "resuming ") + config.name + " (policy " + config.run.policy +
-                    ", filter " + config.filter_kind + ") into " + dir);
+                    ", filter " + enum_name(kFilterKindNames, config.filter_kind) + ") into " + dir);
       // On a terminal: one line redrawn in place with a bar; otherwise (a log
       // file, CI) plain lines every 5 simulated seconds.
       const bool tty = &ctx.err == &std::cerr && ::isatty(2);

@@ -11,10 +11,8 @@ namespace fieldsense::runner::camera {
 void IrCameraOptions::validate() const {
   intrinsics.validate();
   if (!(frame_rate > 0)) throw InputError("camera.frame_rate = " + std::to_string(frame_rate) + ": must be > 0 Hz");
-  if (!(netd >= 0 && std::isfinite(netd))) throw InputError("camera.netd = " + std::to_string(netd) + ": must be ≥ 0 K");
-  if (!(offset_band >= 0 && std::isfinite(offset_band)))
-    throw InputError("camera.offset_band = " + std::to_string(offset_band) + ": must be ≥ 0 K");
-  if (!(range_max > range_min && range_min > 0))
+  check_fields("camera", *this);
+  if (!(range_max > range_min))
     throw InputError("camera.range_max = " + std::to_string(range_max) + ": must be > range_min (" + std::to_string(range_min) + " K) > 0");
   if (!(emissivity > 0 && emissivity <= 1)) throw InputError("camera.emissivity = " + std::to_string(emissivity) + ": must be in (0, 1]");
 }

@@ -15,13 +15,6 @@ std::string where(const std::string& file, const YAML::Node& n) {
   return file + ":" + std::to_string(m.line + 1);
 }
 
-std::string show(double v) {
-  std::ostringstream s;
-  s.precision(15);
-  s << v;
-  return s.str();
-}
-
 std::string scalar_text(const YAML::Node& n) { return n.IsScalar() ? n.Scalar() : "<not a scalar>"; }
 
 // Levenshtein distance (insertions, deletions, substitutions).
@@ -93,10 +86,8 @@ void ConfigReader::field(const std::string& key, double& value, double lo, doubl
   } catch (const YAML::Exception&) {
     throw InputError(at(key, n) + " = '" + scalar_text(n) + "': expected a number");
   }
-  if (!std::isfinite(v) || v < lo || v > hi || (lo_open && v == lo)) {
-    const std::string range = (lo_open ? "(" : "[") + show(lo) + ", " + show(hi) + "]";
-    throw InputError(at(key, n) + " = " + show(v) + ": must be finite and in " + range);
-  }
+  if (!in_range(v, lo, hi, lo_open))
+    throw InputError(at(key, n) + " = " + number_text(v) + ": must be finite and in " + range_text(lo, hi, lo_open));
   value = v;
 }
 
@@ -130,11 +121,7 @@ void ConfigReader::field(const std::string& key, std::string& value, const std::
   if (!n) return;
   if (!n.IsScalar()) throw InputError(at(key, n) + ": expected a string");
   const std::string v = n.Scalar();
-  if (!allowed.empty() && !allowed.count(v)) {
-    std::string list;
-    for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-    throw InputError(at(key, n) + " = '" + v + "': must be one of " + list);
-  }
+  if (!allowed.empty() && !allowed.count(v)) throw InputError(at(key, n) + " = '" + v + "': must be " + one_of(allowed));
   value = v;
 }
 
@@ -152,11 +139,9 @@ void ConfigReader::field(const std::string& key, std::vector<double>& value, dou
       throw InputError(at(key, n[i]) + "[" + std::to_string(i) + "] = '" + scalar_text(n[i]) +
                        "': expected a number");
     }
-    if (!std::isfinite(v) || v < lo || v > hi || (lo_open && v == lo)) {
-      const std::string range = (lo_open ? "(" : "[") + show(lo) + ", " + show(hi) + "]";
-      throw InputError(at(key, n[i]) + "[" + std::to_string(i) + "] = " + show(v) +
-                       ": must be finite and in " + range);
-    }
+    if (!in_range(v, lo, hi, lo_open))
+      throw InputError(at(key, n[i]) + "[" + std::to_string(i) + "] = " + number_text(v) + ": must be finite and in " +
+                       range_text(lo, hi, lo_open));
     out.push_back(v);
   }
   value = out;
@@ -197,6 +182,35 @@ void ConfigReader::end_section() {
 }
 
 void ConfigReader::finish() { check_unknown(stack_.front()); }
+
+namespace {
+// A bound as the tables write it: powers of ten from 1e4 up and below 1e-3
+// as 1eN, the rest as the messages show numbers.
+std::string bound_text(double v) {
+  const double e = std::round(std::log10(std::abs(v)));
+  if (v > 0 && (e >= 4 || e <= -4) && std::abs(v - std::pow(10.0, e)) <= 1e-12 * v) return "1e" + std::to_string(static_cast<int>(e));
+  return number_text(v);
+}
+}  // namespace
+
+std::string range_for_docs(double lo, double hi, bool lo_open) {
+  if (lo == -kInf && hi == kInf) return "any";
+  if (hi == kInf) return (lo_open ? "> " : "≥ ") + bound_text(lo);
+  if (lo_open) return "(" + bound_text(lo) + ", " + bound_text(hi) + "]";
+  return bound_text(lo) + "–" + bound_text(hi);
+}
+
+void ConfigKeyLister::field(const std::string& key, const std::string& v, const std::set<std::string>& allowed) {
+  std::string r;
+  for (const auto& a : allowed) r += (r.empty() ? "`" : ", `") + a + "`";
+  add(key, r.empty() ? "text" : r, v.empty() ? "\"\"" : "`" + v + "`");
+}
+
+void ConfigKeyLister::field(const std::string& key, const std::vector<double>& v, double lo, double hi, bool lo_open) {
+  std::string d;
+  for (double x : v) d += (d.empty() ? "" : ", ") + number_text(x);
+  add(key, "list, each " + range_for_docs(lo, hi, lo_open), "[" + d + "]");
+}
 
 ConfigWriter::ConfigWriter() {
   out_.SetDoublePrecision(17);

@@ -185,8 +185,8 @@ void check_truth_fits(const ScenarioConfig& config, const ScenarioPart& part, co
 }
 
 NoiseCalibration calibrate_noise(const ScenarioConfig& config, const process::GroundTruth& truth) {
-  if (config.part_kind != "am")
-    throw InputError("calibrate: part.kind = " + config.part_kind + " is not supported (the calibration follows the AM part's deposition)");
+  if (config.part_kind != PartKind::kAm)
+    throw InputError("calibrate: part.kind = " + enum_name(kPartKindNames, config.part_kind) + " is not supported (the calibration follows the AM part's deposition)");
   auto part = std::make_shared<const geometry::AmPart>(geometry::make_am_part(config.part));
   // Points enter when laid: a point held in the state before it is laid
   // has no residual to fit.

@@ -57,8 +57,9 @@ std::optional<RunCheckpoint> prepare_directory(const std::string& directory, con
     if (!fs::is_directory(dir)) throw InputError(directory + ": no such run directory to resume");
     if (fs::exists(dir / "summary.json")) throw InputError(directory + ": the run is complete (summary.json exists); nothing to resume");
     if (fs::exists(dir / "checkpoint.h5")) resume_from = read_run_checkpoint((dir / "checkpoint.h5").string());
-    if (resume_from && resume_from->filter.kind != config.filter_kind)  // before any output is touched
-      throw InputError(directory + "/checkpoint.h5: filter " + resume_from->filter.kind + ", the config says " + config.filter_kind);
+    if (resume_from && resume_from->filter.kind != enum_name(kFilterKindNames, config.filter_kind))  // before any output is touched
+      throw InputError(directory + "/checkpoint.h5: filter " + resume_from->filter.kind + ", the config says " +
+                       enum_name(kFilterKindNames, config.filter_kind));
     if (resume_from && !resume_from->config_hash.empty() && resume_from->config_hash != hex_hash(to_yaml(config)))
       throw InputError(directory + "/config.yaml: changed since the checkpoint was written (the run so far ran under another config); "
                        "restore it to resume, or start a new run");
@@ -94,7 +95,7 @@ std::unique_ptr<filter::ParameterFilter> make_belief(const ScenarioConfig& confi
   for (Eigen::Index k = 0; k < np; ++k)
     theta0[k] = params[static_cast<size_t>(k)].prior_mean, P_theta0(k, k) = std::pow(params[static_cast<size_t>(k)].prior_std, 2);
   std::unique_ptr<filter::Filter> state_filter;
-  if (config.filter_kind == "dense") state_filter = std::make_unique<filter::DenseKalmanFilter>();
+  if (config.filter_kind == FilterKind::kDense) state_filter = std::make_unique<filter::DenseKalmanFilter>();
   else state_filter = std::make_unique<filter::InformationFilter>(config.filter);
   return std::make_unique<filter::ParameterFilter>(std::move(state_filter), theta0, P_theta0);
 }
@@ -143,7 +144,7 @@ nlohmann::json summary_json(const RunSummary& s, const RunSummaryInputs& in) {
   j["git_commit"] = git_commit();
   j["scenario"] = in.config->name;
   j["policy"] = in.config->run.policy;
-  j["filter"] = in.config->filter_kind;
+  j["filter"] = enum_name(kFilterKindNames, in.config->filter_kind);
   j["simulated_s"] = s.simulated_seconds;
   j["wall_s"] = s.wall_seconds;
   j["real_time_factor"] = s.simulated_seconds / std::max(1e-9, s.wall_seconds);
@@ -376,7 +377,7 @@ RunLoop::RunLoop(const ScenarioConfig& config, const std::string& directory, std
       params_(model_->parameters()),
       np_(static_cast<Eigen::Index>(params_.size())),
       belief_(make_belief(config, params_)),
-      dense_(config.filter_kind == "dense"),
+      dense_(config.filter_kind == FilterKind::kDense),
       adaptation_(config.adaptation),
       noise_since_(Eigen::MatrixXd::Zero(part_->points().size(), adaptation_.components())),
       dt_(config.model.dt),
@@ -623,7 +624,7 @@ std::shared_ptr<const sensing::RaycastScene> RunLoop::raycast_scene(double t) {
 }
 
 sensing::Observation RunLoop::observe(const Eigen::Isometry3d& X_WC, const geometry::Vertices& p, const geometry::Vertices& normals) {
-  if (config_.sensing.visibility == "paper") {
+  if (config_.sensing.visibility == Visibility::kPaper) {
     const std::vector<int> sub = sensing::paper_visibility(p, sensing::paper_from_optical(X_WC), config_.sensing.gbar);
     std::vector<int> ext;
     for (int k : sub)

@@ -12,8 +12,8 @@
 namespace fieldsense::runner {
 namespace {
 
-// The one list of the config's keys, with their ranges (docs/config.md).
-// Works on const (writer, lister) and mutable (reader) configs alike.
+// The config's sections in file order: the option structs list their own
+// keys and ranges (fields); what is listed here is the runner's own.
 template <typename V, typename C>
 void visit_experiment(V& v, C& c) {
   v.begin_section("run");
@@ -30,30 +30,22 @@ void visit_experiment(V& v, C& c) {
   v.field("base_yaw_deg", c.robot.base_yaw_deg, -360.0, 360.0);
   v.field("camera_offset", c.robot.camera_offset, 0.0, 1.0);
   v.field("settle_time", c.robot.settle_time, 0.0, 60.0);
-  v.field("joint_speed", c.robot.limits.joint_speed, 0.0, 3.14159265358979, true);
-  v.field("joint_accel", c.robot.limits.joint_accel, 0.0, 100.0, true);
+  robot::MotionLimits::fields(v, c.robot.limits);
   v.field("keep_out_margin", c.robot.keep_out_margin, 0.0, 1.0);
   v.field("torch_height", c.robot.torch_height, 0.0, 2.0);
   v.field("torch_radius", c.robot.torch_radius, 0.0, 1.0);
   v.end_section();
   v.begin_section("camera");
-  v.field("netd", c.camera.netd, 0.0, 100.0);
-  v.field("offset_band", c.camera.offset_band, 0.0, 100.0);
-  v.field("range_min", c.camera.range_min, 1.0, 1e4);
-  v.field("range_max", c.camera.range_max, 1.0, 1e4);
+  camera::IrCameraOptions::fields(v, c.camera);
   v.end_section();
   v.begin_section("sensing");
-  static const std::set<std::string> kVisibility = {"raycast", "paper"};
-  v.field("visibility", c.sensing.visibility, kVisibility);
-  v.field("max_incidence_deg", c.sensing.max_incidence_deg, 0.0, 90.0, true);
-  v.field("surface_tolerance", c.sensing.surface_tolerance, 0.0, 0.1);
+  v.field("visibility", c.sensing.visibility, kVisibilityNames);
+  sensing::RaycastOptions::fields(v, c.sensing);
   v.field("gbar", c.sensing.gbar, 0.0, 0.5, true);
-  v.field("sigma", c.sensing.noise.sigma, 0.0, 100.0, true);
+  sensing::NoiseModel::fields(v, c.sensing.noise);
   v.end_section();
   v.begin_section("planning");
-  v.field("standoff", c.planning.standoff, 0.0, 2.0, true);
-  v.field("targets", c.planning.targets, 1, 10000);
-  v.field("sphere_views", c.planning.sphere_views, 0, 100000);
+  planning::ViewOptions::fields(v, c.planning);
   v.field("predict_to_arrival", c.planning.predict_to_arrival);
   v.end_section();
   v.begin_section("ground_truth");
@@ -65,102 +57,18 @@ void visit_experiment(V& v, C& c) {
 template <typename V, typename C>
 void visit_estimator(V& v, C& c) {
   v.begin_section("model");
-  auto& m = c.model;
-  v.begin_section("material");
-  auto& mat = m.material;
-  v.field("density", mat.density, 100.0, 30000.0);
-  v.field("specific_heat", mat.specific_heat, 50.0, 10000.0);
-  v.field("conductivity", mat.conductivity, 0.01, 1000.0);
-  v.field("emissivity", mat.emissivity, 0.0, 1.0);
-  v.field("convection", mat.convection, 0.0, 10000.0);
-  v.field("ambient_temperature", mat.ambient_temperature, 1.0, 2000.0);
-  v.field("deposition_temperature", mat.deposition_temperature, 1.0, 6000.0);
-  v.field("substrate_temperature", mat.substrate_temperature, 1.0, 6000.0);
-  v.end_section();
-  v.field("active_layers", m.active_layers, 1, 1000);
-  v.field("dt", m.dt, 1e-6, 100.0);
-  v.field("deposition_std", m.deposition_std, 1e-6, 1e4);
-  v.field("deposition_temperature_std", m.deposition_temperature_std, 0.0, 1e4);
-  v.field("process_noise", m.process_noise, 0.0, 1e8);
-  v.field("torch_noise", m.torch_noise, 0.0, 1e8);
-  v.field("torch_noise_radius", m.torch_noise_radius, 1e-6, 10.0);
-  v.field("substrate_spacing", m.substrate_spacing, 1e-4, 1.0);
-  v.field("heat_input_efficiency", m.heat_input_efficiency, 0.0, 1.0);
-  v.field("heat_input_radius", m.heat_input_radius, 1e-5, 1.0);
-  v.field("heat_input_efficiency_std", m.heat_input_efficiency_std, 0.0, 10.0);
-  v.field("radiation", m.radiation);
-  static const std::set<std::string> kEntering = {"bead", "deposition"};
-  v.field("entering", m.entering, kEntering);
-  v.field("adaptive", c.adaptation.enabled);
-  v.field("adaptive_forgetting", c.adaptation.forgetting, 0.0, 1.0, true);
-  v.field("adaptive_max_change", c.adaptation.max_change, 1.0, 1e3, true);
-  v.field("adaptive_measurement", c.adaptation.measurement);
-  v.field("adaptive_measurement_variance", c.adaptation.initial_measurement, 0.0, 1e8);
-  v.field("robust_dof", c.adaptation.robust_dof, 0.0, 1e6);
+  model::HeatModelOptions::fields(v, c.model);
+  filter::NoiseAdaptationOptions::fields(v, c.adaptation);
   v.field("active_radius", c.mesh.active_radius, 0.0, 10.0);
   v.field("active_hold", c.mesh.active_hold, 0.0, 1e6);
   v.field("active_update", c.mesh.active_update, 0.0, 1e6, true);
   v.begin_section("cvode");
-  v.field("relative_tolerance", m.cvode.relative_tolerance, 0.0, 1.0, true);
-  v.field("absolute_tolerance", m.cvode.absolute_tolerance, 0.0, kInf, true);
-  v.field("max_step", m.cvode.max_step, 0.0, kInf);
-  v.field("max_steps", m.cvode.max_steps, 1, 100000000);
+  model::CvodeOptions::fields(v, c.model.cvode);
   v.end_section();
   v.end_section();
   v.begin_section("filter");
-  static const std::set<std::string> kFilterKinds = {"sparse", "dense"};
-  v.field("kind", c.filter_kind, kFilterKinds);
-  v.field("pattern_rings", c.filter.pattern_rings, 1, 100);
-  v.field("padding_rings", c.filter.padding_rings, 0, 100);
-  v.field("compensate", c.filter.compensate);
-  static const std::set<std::string> kPredictions = {"maxdet", "truncate"};
-  v.field("prediction", c.filter_prediction, kPredictions);
-  v.end_section();
-}
-
-template <typename V, typename C>
-void visit_process(V& v, C& c) {
-  v.begin_section("process");
-  auto& pr = c.process;
-  v.field("voxel", pr.voxel, 0.0, 1.0, true);
-  v.field("voxel_z", pr.voxel_z, 0.0, 1.0);
-  v.field("growth", pr.growth, 1.0, 3.0);
-  v.begin_section("material");
-  auto& pm = pr.material;
-  v.field("density", pm.density, 100.0, 30000.0);
-  v.field("conductivity_T", pm.conductivity.T, 0.0, 1e5, true);
-  v.field("conductivity", pm.conductivity.value, 0.0, 1e4, true);
-  v.field("specific_heat_T", pm.specific_heat.T, 0.0, 1e5, true);
-  v.field("specific_heat", pm.specific_heat.value, 0.0, 1e5, true);
-  v.field("solidus", pm.solidus, 1.0, 1e4);
-  v.field("liquidus", pm.liquidus, 1.0, 1e4);
-  v.field("latent_heat", pm.latent_heat, 0.0, 1e8);
-  v.field("emissivity", pm.emissivity, 0.0, 1.0);
-  v.field("convection", pm.convection, 0.0, 1e5);
-  v.field("ambient_temperature", pm.ambient, 1.0, 2000.0);
-  v.end_section();
-  v.begin_section("source");
-  auto& g = pr.source;
-  v.field("efficiency", g.efficiency, 0.0, 1.0, true);
-  v.field("a_front", g.a_front, 0.0, 1.0, true);
-  v.field("a_rear", g.a_rear, 0.0, 1.0, true);
-  v.field("b", g.b, 0.0, 1.0, true);
-  v.field("c", g.c, 0.0, 1.0, true);
-  v.field("f_front", g.f_front, 0.0, 2.0, true);
-  v.field("f_rear", g.f_rear, 0.0, 2.0, true);
-  v.end_section();
-  v.field("initial_temperature", pr.initial_temperature, 1.0, 6000.0);
-  v.field("birth_temperature", pr.birth_temperature, 1.0, 6000.0);
-  static const std::set<std::string> kBottoms = {"convective", "fixed"};
-  v.field("bottom", pr.bottom, kBottoms);
-  v.field("bottom_convection", pr.bottom_convection, 0.0, 1e5);
-  v.field("bottom_temperature", pr.bottom_temperature, 1.0, 6000.0);
-  v.field("output_interval", pr.output_interval, 0.0, 1e6, true);
-  v.field("birth_interval", pr.birth_interval, 0.0, 1e6, true);
-  v.field("max_step", pr.max_step, 0.0, 1e6);
-  v.field("cool_down", pr.cool_down, 0.0, 1e7);
-  v.field("relative_tolerance", pr.relative_tolerance, 0.0, 1.0, true);
-  v.field("absolute_tolerance", pr.absolute_tolerance, 0.0, 1e6, true);
+  v.field("kind", c.filter_kind, kFilterKindNames);
+  filter::InformationFilterOptions::fields(v, c.filter);
   v.end_section();
 }
 
@@ -170,9 +78,8 @@ void visit(V& v, C& c, bool ground_truth_only = false) {
   v.begin_section("part");
   // The mesh keys enter a ground-truth table's key only for mesh parts, so
   // AM tables cached before they existed keep their names.
-  if (!ground_truth_only || c.part_kind != "am") {
-    static const std::set<std::string> kPartKinds = {"am", "mesh"};
-    v.field("kind", c.part_kind, kPartKinds);
+  if (!ground_truth_only || c.part_kind != PartKind::kAm) {
+    v.field("kind", c.part_kind, kPartKindNames);
     v.field("mesh_file", c.mesh.file);
     v.field("mesh_scale", c.mesh.scale, 0.0, kInf, true);
     static const std::set<std::string> kUp = {"y", "z"};
@@ -180,23 +87,12 @@ void visit(V& v, C& c, bool ground_truth_only = false) {
     v.field("mesh_subdivisions", c.mesh.subdivisions, 0, 4);
     v.field("duration", c.mesh.duration, 0.0, 1e6, true);
   }
-  auto& p = c.part;
-  v.field("outer_length", p.outer_length, 0.0, kInf, true);
-  v.field("outer_width", p.outer_width, 0.0, kInf, true);
-  v.field("bead_width", p.bead_width, 0.0, kInf, true);
-  v.field("beads_per_layer", p.beads_per_layer, 1, 100);
-  v.field("layer_height", p.layer_height, 0.0, kInf, true);
-  v.field("layers", p.layers, 1, 10000);
-  v.field("torch_speed", p.torch_speed, 0.0, kInf, true);
-  v.field("dwell_between_layers", p.dwell_between_layers, 0.0, kInf);
-  v.field("power", p.power, 0.0, 1e6, true);  // W; beyond a MW the simulator's steps collapse
-  v.field("substrate_length", p.substrate_length, 0.0, kInf, true);
-  v.field("substrate_width", p.substrate_width, 0.0, kInf, true);
-  v.field("substrate_thickness", p.substrate_thickness, 0.0, kInf, true);
-  v.field("control_point_spacing", p.control_point_spacing, 0.0, kInf, true);
+  geometry::AmPartOptions::fields(v, c.part);
   v.end_section();
   if (!ground_truth_only) visit_estimator(v, c);
-  visit_process(v, c);
+  v.begin_section("process");
+  process::ProcessOptions::fields(v, c.process);
+  v.end_section();
   if (!ground_truth_only) visit_experiment(v, c);
   v.finish();
 }
@@ -253,16 +149,14 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
   ScenarioConfig c;
   ConfigReader reader(root, source, set_on_command_line);
   visit(reader, c);
-  c.filter.prediction =
-      c.filter_prediction == "truncate" ? filter::SparsePrediction::kTruncate : filter::SparsePrediction::kMaxDet;
-  if (c.part_kind == "mesh" && c.mesh.file.empty())
+  if (c.part_kind == PartKind::kMesh && c.mesh.file.empty())
     throw InputError(source + ": part.mesh_file is needed with part.kind = mesh (a closed OBJ/PLY/STL mesh)");
-  if (c.part_kind == "am" && c.mesh.active_radius != 0)
+  if (c.part_kind == PartKind::kAm && c.mesh.active_radius != 0)
     throw InputError(source + ": model.active_radius = " + std::to_string(c.mesh.active_radius) +
                      ": for mesh parts only (part.kind = mesh); the AM part's state is its newest model.active_layers layers");
   // Checked here as well as by the model (MeshHeatModelOptions), so that the
   // run fails before its ground truth is simulated, naming the config's keys.
-  if (c.part_kind == "mesh" && c.mesh.active_radius != 0 && c.mesh.active_radius < 2.5 * c.model.heat_input_radius)
+  if (c.part_kind == PartKind::kMesh && c.mesh.active_radius != 0 && c.mesh.active_radius < 2.5 * c.model.heat_input_radius)
     throw InputError(source + ": model.active_radius = " + std::to_string(c.mesh.active_radius) +
                      ": must be 0 (every point) or ≥ 2.5 × model.heat_input_radius (" +
                      std::to_string(2.5 * c.model.heat_input_radius) + " m: the points the spot heats)");
@@ -272,7 +166,7 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
     throw InputError((set_on_command_line.count("name") ? "--set '" + set_on_command_line.at("name") + "'" : source) + ": name = '" +
                      (c.name.size() > 100 ? c.name.substr(0, 40) + "…' (" + std::to_string(c.name.size()) + " characters" : c.name + "'") +
                      ": expected a plain name of at most 100 characters (letters, digits, _ - .), not a path");
-  if (c.part_kind == "am") c.part.validate();  // cross-field checks of the AM part
+  if (c.part_kind == PartKind::kAm) c.part.validate();  // cross-field checks of the AM part
   c.model.validate();
   c.filter.validate();
   c.process.validate();
@@ -323,7 +217,7 @@ std::string ground_truth_yaml(const ScenarioConfig& c) {
   return w.str();
 }
 
-std::vector<std::string> scenario_keys() {
+std::vector<ConfigKey> scenario_keys() {
   ConfigKeyLister l;
   const ScenarioConfig c;
   visit(l, c);

@@ -125,14 +125,14 @@ geometry::TriangleMesh scenario_mesh(const MeshPartConfig& m) {
 }
 
 process::ProcessScenario scenario_process(const ScenarioConfig& config) {
-  if (config.part_kind == "mesh")
+  if (config.part_kind == PartKind::kMesh)
     return process::mesh_scenario(scenario_mesh(config.mesh), config.process.voxel, config.mesh.duration,
                                   config.part.power, config.part.torch_speed);
   return process::am_part_scenario(geometry::make_am_part(config.part), config.process);
 }
 
 std::unique_ptr<ScenarioPart> make_scenario_part(const ScenarioConfig& config) {
-  if (config.part_kind == "mesh") return std::make_unique<MeshScenarioPart>(config);
+  if (config.part_kind == PartKind::kMesh) return std::make_unique<MeshScenarioPart>(config);
   return std::make_unique<AmScenarioPart>(config);
 }
 

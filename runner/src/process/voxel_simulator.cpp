@@ -100,15 +100,10 @@ void PropertyTable::validate(const std::string& key) const {
 }
 
 void ProcessMaterial::validate() const {
-  positive("material.density", density);
+  check_fields("process.material", *this);
   conductivity.validate("material.conductivity");
   specific_heat.validate("material.specific_heat");
-  positive("material.solidus", solidus);
   if (!(liquidus > solidus)) bad("material.liquidus", liquidus, "> solidus (" + std::to_string(solidus) + " K)");
-  if (!(latent_heat >= 0 && std::isfinite(latent_heat))) bad("material.latent_heat", latent_heat, "≥ 0 J/kg");
-  if (!(emissivity >= 0 && emissivity <= 1)) bad("material.emissivity", emissivity, "in [0, 1]");
-  if (!(convection >= 0 && std::isfinite(convection))) bad("material.convection", convection, "≥ 0 W/(m²·K)");
-  positive("material.ambient", ambient);
 }
 
 double GoldakSource::density(const Eigen::Vector3d& d, const Eigen::Vector3d& u, const Eigen::Vector3d& n, double power) const {
@@ -123,38 +118,18 @@ double GoldakSource::density(const Eigen::Vector3d& d, const Eigen::Vector3d& u,
 }
 
 void GoldakSource::validate() const {
-  if (!(efficiency > 0 && efficiency <= 1)) bad("source.efficiency", efficiency, "in (0, 1]");
-  positive("source.a_front", a_front);
-  positive("source.a_rear", a_rear);
-  positive("source.b", b);
-  positive("source.c", c);
-  positive("source.f_front", f_front);
-  positive("source.f_rear", f_rear);
+  check_fields("process.source", *this);
   if (std::abs(f_front + f_rear - 2.0) > 1e-9)
     bad("source.f_rear", f_rear, "such that f_front + f_rear = 2 (f_front = " + std::to_string(f_front) + ")");
 }
 
 void ProcessOptions::validate() const {
-  positive("voxel", voxel);
-  if (!(voxel_z >= 0 && std::isfinite(voxel_z))) bad("voxel_z", voxel_z, "≥ 0 m (0: half the layer height)");
-  if (!(growth >= 1 && growth <= 3)) bad("growth", growth, "in [1, 3]");
+  check_fields("process", *this);  // the sections too
   material.validate();
   source.validate();
-  positive("initial_temperature", initial_temperature);
-  positive("birth_temperature", birth_temperature);
-  if (bottom != "convective" && bottom != "fixed")
-    throw InputError("process.bottom = " + bottom + ": must be convective or fixed");
-  if (!(bottom_convection >= 0 && std::isfinite(bottom_convection))) bad("bottom_convection", bottom_convection, "≥ 0");
-  positive("bottom_temperature", bottom_temperature);
-  positive("output_interval", output_interval);
-  positive("birth_interval", birth_interval);
   const double ratio = output_interval / birth_interval;
   if (std::abs(ratio - std::round(ratio)) > 1e-9)
     bad("output_interval", output_interval, "a whole multiple of birth_interval (" + std::to_string(birth_interval) + " s)");
-  if (!(max_step >= 0 && std::isfinite(max_step))) bad("max_step", max_step, "≥ 0 s (0: automatic)");
-  if (!(cool_down >= 0 && std::isfinite(cool_down))) bad("cool_down", cool_down, "≥ 0 s");
-  positive("relative_tolerance", relative_tolerance);
-  positive("absolute_tolerance", absolute_tolerance);
 }
 
 Eigen::Vector3d RectilinearGrid::center(int i, int j, int k) const {

@@ -452,7 +452,7 @@ TEST(DepositionHeatModel, BadOptionsNameTheKey) {
     o.validate();
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("model.entering = layer: must be bead or deposition"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("model.entering = 'layer': must be one of bead, deposition"), std::string::npos) << e.what();
   }
 }
 

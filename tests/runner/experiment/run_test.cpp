@@ -649,7 +649,7 @@ TEST(Run, BunnyMeshPartEndToEnd) {
       load_scenario(std::string(fieldsense::build_paths::source_dir()) + "/configs/bunny.yaml",
                     {std::string("ground_truth.cache_dir=") + fieldsense::build_paths::truth_cache(), "part.control_point_spacing=0.012",
                      "process.voxel=0.006", "part.duration=14", "run.end_time=14", "model.active_radius=0"});
-  ASSERT_EQ(config.part_kind, "mesh");
+  ASSERT_EQ(config.part_kind, PartKind::kMesh);
   ASSERT_TRUE(fs::path(config.mesh.file).is_absolute()) << config.mesh.file;  // resolved against configs/
   std::ostringstream log;
   const auto truth = scenario_ground_truth(config, log, true);

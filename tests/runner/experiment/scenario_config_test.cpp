@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <cmath>
 #include <algorithm>
+#include <map>
 #include <regex>
 
 #include <fstream>
@@ -140,8 +141,8 @@ TEST(ScenarioConfig, ResolvedYamlRoundTrips) {
 TEST(ScenarioConfig, EveryKeyIsDocumented) {
   const std::string doc = slurp(std::string(fieldsense::build_paths::source_dir()) + "/docs/config.md");
   ASSERT_FALSE(doc.empty());
-  for (const std::string& k : scenario_keys())
-    EXPECT_NE(doc.find("`" + k + "`"), std::string::npos) << k << " is not documented in docs/config.md";
+  for (const ConfigKey& k : scenario_keys())
+    EXPECT_NE(doc.find("`" + k.path + "`"), std::string::npos) << k.path << " is not documented in docs/config.md";
 }
 
 // docs/config.md's default column is the code's: every row's default,
@@ -191,11 +192,48 @@ TEST(ScenarioConfig, DocumentedDefaultsAreTheCodes) {
   EXPECT_GT(checked, 100);
 }
 
+// docs/config.md's range column is the code's (ConfigKeyLister, from the
+// option structs' fields): equal, or the code's range followed by ", " and
+// the cross-field rule that validate() adds.
+TEST(ScenarioConfig, DocumentedRangesAreTheCodes) {
+  const std::string doc = slurp(std::string(fieldsense::build_paths::source_dir()) + "/docs/config.md");
+  std::map<std::string, std::string> documented;
+  const std::regex row(R"(^\| `([A-Za-z_.]+)` \| [^|]* \| [^|]* \| ([^|]*) \|)");
+  std::istringstream lines(doc);
+  for (std::string line; std::getline(lines, line);) {
+    std::smatch m;
+    if (!std::regex_search(line, m, row)) continue;
+    std::string text = m[2];
+    text.erase(0, text.find_first_not_of(' '));
+    text.erase(text.find_last_not_of(' ') + 1);
+    documented[m[1]] = text;
+  }
+  const std::vector<ConfigKey> keys = scenario_keys();
+  ASSERT_GT(keys.size(), 100u);
+  for (const ConfigKey& k : keys) {
+    ASSERT_TRUE(documented.count(k.path)) << k.path << " has no row in docs/config.md";
+    const std::string& d = documented[k.path];
+    EXPECT_TRUE(d == k.range || d.rfind(k.range + ", ", 0) == 0) << k.path << ": docs say '" << d << "', the code '" << k.range << "'";
+  }
+  // Spot checks of the generated text itself.
+  const auto find = [&](const std::string& path) {
+    for (const ConfigKey& k : keys)
+      if (k.path == path) return k;
+    ADD_FAILURE() << path;
+    return ConfigKey{};
+  };
+  EXPECT_EQ(find("planning.standoff").range, "(0, 2]");
+  EXPECT_EQ(find("model.active_layers").range, "1–1000");
+  EXPECT_EQ(find("part.outer_length").range, "> 0");
+  EXPECT_EQ(find("filter.prediction").range, "`maxdet`, `truncate`");
+  EXPECT_EQ(find("filter.prediction").value, "`maxdet`");
+}
+
 TEST(ScenarioConfig, ShippedBunnyConfigsLoadWithTheirMeshResolved) {
   for (const char* name : {"bunny", "bunny_large"}) {
     const ScenarioConfig c = load_scenario(std::string(fieldsense::build_paths::source_dir()) + "/configs/" + name + ".yaml");
     EXPECT_EQ(c.name, name);
-    EXPECT_EQ(c.part_kind, "mesh");
+    EXPECT_EQ(c.part_kind, PartKind::kMesh);
     EXPECT_TRUE(std::filesystem::exists(c.mesh.file)) << c.mesh.file;  // the shared bunny, found from configs/
     EXPECT_TRUE(std::filesystem::path(c.mesh.file).is_absolute()) << c.mesh.file;
     // The resolved config reloads to itself (a run directory's config.yaml).

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "fieldsense/filter/belief.h"
+#include "fieldsense/options.h"
 
 namespace fieldsense::filter {
 /// How the information prediction returns to a sparse pattern.
@@ -28,7 +29,19 @@ struct InformationFilterOptions {
   bool compensate = false;
   /// The projection; kMaxDet by default.
   SparsePrediction prediction = SparsePrediction::kMaxDet;
-  void validate() const;  ///< "filter.pattern_rings = 0: must be ≥ 1"
+  /// The config keys under filter (besides filter.kind), with their ranges.
+  template <typename V, typename O>
+  static void fields(V& v, O& o) {
+    static const EnumNames<SparsePrediction> kPredictions = {{SparsePrediction::kMaxDet, "maxdet"},
+                                                             {SparsePrediction::kTruncate, "truncate"}};
+    v.field("pattern_rings", o.pattern_rings, 1, 100);
+    v.field("padding_rings", o.padding_rings, 0, 100);
+    v.field("compensate", o.compensate);
+    v.field("prediction", o.prediction, kPredictions);
+  }
+  /// The keys' ranges ("filter.pattern_rings = 0: must be in [1, 100]"),
+  /// then the options max-det would ignore, refused.
+  void validate() const;
 };
 
 /// Summary of the last operation, Ceres-style: what was asked and what ran.

@@ -13,6 +13,7 @@
 // that chose it.
 #pragma once
 
+#include "fieldsense/options.h"
 #include <vector>
 
 #include "fieldsense/filter/innovation.h"
@@ -31,7 +32,19 @@ struct NoiseAdaptationOptions {
   /// (robust_measurement_variances) with this many degrees of freedom about
   /// their nominal values; 0: the nominal values.
   double robust_dof = 5;
-  void validate() const;          ///< "model.adaptive_forgetting = 0: must be in (0, 1]"
+  /// The config keys (in the model section), with their ranges.
+  template <typename V, typename O>
+  static void fields(V& v, O& o) {
+    v.field("adaptive", o.enabled);
+    v.field("adaptive_forgetting", o.forgetting, 0.0, 1.0, true);
+    v.field("adaptive_max_change", o.max_change, 1.0, 1e3, true);
+    v.field("adaptive_measurement", o.measurement);
+    v.field("adaptive_measurement_variance", o.initial_measurement, 0.0, 1e8);
+    v.field("robust_dof", o.robust_dof, 0.0, 1e6);
+  }
+  /// The keys' ranges ("model.adaptive_forgetting = 0: must be finite and
+  /// in (0, 1]"), then the scale bounds.
+  void validate() const;
 };
 
 /// α_j: the measurements are grouped by the noise component that dominates

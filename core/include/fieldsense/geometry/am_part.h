@@ -4,6 +4,7 @@
 // volumetric control points with deposition times and exterior flags.
 #pragma once
 
+#include "fieldsense/options.h"
 #include <Eigen/Core>
 #include <array>
 #include <vector>
@@ -31,7 +32,26 @@ struct AmPartOptions {
   double substrate_width = 0.080;     ///< m
   double substrate_thickness = 0.010; ///< m
   double control_point_spacing = 0.002;  ///< in-plane lattice spacing, m (≤ bead_width); one level per layer
-  void validate() const;  ///< throws InputError "part.<key> = value: must be ..."
+  /// The config keys under part, with their ranges.
+  template <typename V, typename O>
+  static void fields(V& v, O& o) {
+    v.field("outer_length", o.outer_length, 0.0, kInf, true);
+    v.field("outer_width", o.outer_width, 0.0, kInf, true);
+    v.field("bead_width", o.bead_width, 0.0, kInf, true);
+    v.field("beads_per_layer", o.beads_per_layer, 1, 100);
+    v.field("layer_height", o.layer_height, 0.0, kInf, true);
+    v.field("layers", o.layers, 1, 10000);
+    v.field("torch_speed", o.torch_speed, 0.0, kInf, true);
+    v.field("dwell_between_layers", o.dwell_between_layers, 0.0, kInf);
+    v.field("power", o.power, 0.0, 1e6, true);  // W; beyond a MW the simulator's steps collapse
+    v.field("substrate_length", o.substrate_length, 0.0, kInf, true);
+    v.field("substrate_width", o.substrate_width, 0.0, kInf, true);
+    v.field("substrate_thickness", o.substrate_thickness, 0.0, kInf, true);
+    v.field("control_point_spacing", o.control_point_spacing, 0.0, kInf, true);
+  }
+  /// The keys' ranges ("part.<key> = value: must be ..."), then the
+  /// cross-field rules (a pocket left, the lattice's size, the plate under it).
+  void validate() const;
   double pocket_length() const { return outer_length - 2 * beads_per_layer * bead_width; }
   double pocket_width() const { return outer_width - 2 * beads_per_layer * bead_width; }
 };

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -51,7 +52,29 @@ struct HeatModelOptions {
   /// layer instead of at nearly every step (docs/model.md "Entering").
   std::string entering = "bead";
   CvodeOptions cvode;
-  void validate() const;
+  /// The config keys under model (the material section, then the model's
+  /// own; model.cvode is CvodeOptions::fields), with their ranges.
+  template <typename V, typename O>
+  static void fields(V& v, O& o) {
+    v.begin_section("material");
+    MaterialOptions::fields(v, o.material);
+    v.end_section();
+    v.field("active_layers", o.active_layers, 1, 1000);
+    v.field("dt", o.dt, 1e-6, 100.0);
+    v.field("deposition_std", o.deposition_std, 1e-6, 1e4);
+    v.field("deposition_temperature_std", o.deposition_temperature_std, 0.0, 1e4);
+    v.field("process_noise", o.process_noise, 0.0, 1e8);
+    v.field("torch_noise", o.torch_noise, 0.0, 1e8);
+    v.field("torch_noise_radius", o.torch_noise_radius, 1e-6, 10.0);
+    v.field("substrate_spacing", o.substrate_spacing, 1e-4, 1.0);
+    v.field("heat_input_efficiency", o.heat_input_efficiency, 0.0, 1.0);
+    v.field("heat_input_radius", o.heat_input_radius, 1e-5, 1.0);
+    v.field("heat_input_efficiency_std", o.heat_input_efficiency_std, 0.0, 10.0);
+    v.field("radiation", o.radiation);
+    static const std::set<std::string> kEntering = {"bead", "deposition"};
+    v.field("entering", o.entering, kEntering);
+  }
+  void validate() const;  ///< every key's range (fields), then the cvode section's
 };
 
 /// The AM part's model: lattice control points of the part, capacities

@@ -7,6 +7,7 @@
 // the substrate), and a known heat input Q_i (the torch).
 #pragma once
 
+#include "fieldsense/options.h"
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 #include <memory>
@@ -86,7 +87,15 @@ struct CvodeOptions {
   double absolute_tolerance = 1e-2;  ///< CVODE abstol, K
   double max_step = 0;               ///< s, 0 = unlimited
   int max_steps = 100000;            ///< per integrate() call
-  void validate() const;
+  /// The config keys under model.cvode, with their ranges.
+  template <typename V, typename O>
+  static void fields(V& v, O& o) {
+    v.field("relative_tolerance", o.relative_tolerance, 0.0, 1.0, true);
+    v.field("absolute_tolerance", o.absolute_tolerance, 0.0, kInf, true);
+    v.field("max_step", o.max_step, 0.0, kInf);
+    v.field("max_steps", o.max_steps, 1, 100000000);
+  }
+  void validate() const;  ///< "model.cvode.<key> = v: must be ..."
 };
 
 struct CvodeStats {

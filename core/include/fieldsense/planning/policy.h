@@ -9,6 +9,7 @@
 // (core/src/planning/policy.cpp).
 #pragma once
 
+#include "fieldsense/options.h"
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cmath>
@@ -37,7 +38,15 @@ struct ViewOptions {
   int ranked_targets = 20;
   /// fixed: the hemisphere views searched, once, for the static camera (not a config key).
   int fixed_search = 24;
-  /// Throws InputError naming the key ("planning.standoff = 0: must be > 0 m").
+  /// The config keys under planning, with their ranges.
+  template <typename V, typename O>
+  static void fields(V& v, O& o) {
+    v.field("standoff", o.standoff, 0.0, 2.0, true);
+    v.field("targets", o.targets, 1, 10000);
+    v.field("sphere_views", o.sphere_views, 0, 100000);
+  }
+  /// Throws InputError naming the key ("planning.standoff = 0: must be
+  /// finite and in (0, 2]").
   void validate() const;
 };
 

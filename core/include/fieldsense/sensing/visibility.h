@@ -3,6 +3,7 @@
 // ray cast with Embree (docs/sensing.md).
 #pragma once
 
+#include "fieldsense/options.h"
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <Eigen/SparseCore>
@@ -30,6 +31,11 @@ struct NoiseModel {
   bool angle_scaling = true;
   double reference_distance = 0.5;  ///< m
   double variance(double cos_theta, double distance) const;
+  /// The config key (sensing.sigma), with its range.
+  template <typename V, typename O>
+  static void fields(V& v, O& o) {
+    v.field("sigma", o.sigma, 0.0, 100.0, true);
+  }
 };
 
 struct RaycastOptions {
@@ -40,6 +46,12 @@ struct RaycastOptions {
   /// half a layer deep).
   double surface_tolerance = 0.0015;
   NoiseModel noise;
+  /// The config keys under sensing (the noise's is NoiseModel::fields), with their ranges.
+  template <typename V, typename O>
+  static void fields(V& v, O& o) {
+    v.field("max_incidence_deg", o.max_incidence_deg, 0.0, 90.0, true);
+    v.field("surface_tolerance", o.surface_tolerance, 0.0, 0.1);
+  }
 };
 
 /// What one view observes.

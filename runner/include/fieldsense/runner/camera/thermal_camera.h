@@ -4,6 +4,7 @@
 // at the hit, NETD noise, a per-frame offset, saturation.
 #pragma once
 
+#include "fieldsense/options.h"
 #include <Eigen/Geometry>
 #include <functional>
 #include <memory>
@@ -45,6 +46,16 @@ struct IrCameraOptions {
   double emissivity = 1.0;           ///< < 1: apparent temperature of a grey body (off by default)
   bool view_angle_effects = false;   ///< emissivity falling with incidence (cos θ law)
   unsigned seed = 1;
+  /// The config keys under camera, with their ranges.
+  template <typename V, typename O>
+  static void fields(V& v, O& o) {
+    v.field("netd", o.netd, 0.0, 100.0);
+    v.field("offset_band", o.offset_band, 0.0, 100.0);
+    v.field("range_min", o.range_min, 1.0, 1e4);
+    v.field("range_max", o.range_max, 1.0, 1e4);
+  }
+  /// The keys' ranges, then the intrinsics, range_min < range_max and the
+  /// options that are not keys.
   void validate() const;
 };
 

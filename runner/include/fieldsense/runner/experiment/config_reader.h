@@ -1,8 +1,9 @@
-// Strict reading and writing of YAML scenario configs. One visit function
-// per config struct lists its keys once; ConfigReader reads them (type and
-// range checked, full key path in every message, unknown keys rejected),
-// ConfigWriter emits the resolved config, ConfigKeyLister enumerates the
-// keys (docs/config.md is checked against it).
+// Strict reading and writing of YAML scenario configs. The option structs
+// list their keys once (`fields`, fieldsense/options.h); ConfigReader reads
+// them (type and range checked, full key path in every message, unknown
+// keys rejected), ConfigWriter emits the resolved config, ConfigKeyLister
+// enumerates the keys with their ranges (docs/config.md is checked
+// against it).
 #pragma once
 
 #include <yaml-cpp/yaml.h>
@@ -13,9 +14,9 @@
 #include <string>
 #include <vector>
 
-namespace fieldsense::runner {
+#include "fieldsense/options.h"
 
-inline constexpr double kInf = std::numeric_limits<double>::infinity();
+namespace fieldsense::runner {
 
 /// The candidate nearest to `name` by edit distance, if within
 /// max(2, |name|/3) edits ("did you mean"); empty otherwise.
@@ -38,6 +39,14 @@ class ConfigReader {
   void field(const std::string& key, std::string& value, const std::set<std::string>& allowed = {});
   /// A non-empty list of numbers, each in [lo, hi] (lo < v with lo_open).
   void field(const std::string& key, std::vector<double>& value, double lo = -kInf, double hi = kInf, bool lo_open = false);
+  /// An enum given by its name.
+  template <typename E>
+  void field(const std::string& key, E& value, const EnumNames<E>& names) {
+    std::string name = enum_name(names, value);
+    field(key, name, enum_names(names));
+    for (const auto& [e, n] : names)
+      if (n == name) value = e;
+  }
   void begin_section(const std::string& key);
   /// Ends the innermost section; throws InputError for a key in it nobody read.
   void end_section();
@@ -70,6 +79,10 @@ class ConfigWriter {
   void field(const std::string& key, const bool& value);
   void field(const std::string& key, const std::string& value, const std::set<std::string>& = {});
   void field(const std::string& key, const std::vector<double>& value, double = 0, double = 0, bool = false);
+  template <typename E>
+  void field(const std::string& key, const E& value, const EnumNames<E>& names) {
+    field(key, enum_name(names, value));
+  }
   void begin_section(const std::string& key);
   void end_section();
   void finish() {}
@@ -79,17 +92,42 @@ class ConfigWriter {
   YAML::Emitter out_;
 };
 
+/// One key of the config as docs/config.md's tables state it.
+struct ConfigKey {
+  std::string path;   ///< full key path, e.g. "model.dt"
+  std::string range;  ///< "> 0", "≥ 0", "1e-06–100", "(0, 2]", "any", "bool", "`bead`, `deposition`", "text", "list, each > 0"
+  std::string value;  ///< the default as the tables show it
+};
+
+/// A range as the tables show it: "> lo" / "≥ lo" without an upper end,
+/// "lo–hi" closed, "(lo, hi]" open below, "any" unbounded.
+std::string range_for_docs(double lo, double hi, bool lo_open);
+
 class ConfigKeyLister {
  public:
-  template <typename T, typename... Rest>
-  void field(const std::string& key, const T&, const Rest&...) { keys.push_back(prefix() + key); }
+  void field(const std::string& key, const double& v, double lo = -kInf, double hi = kInf, bool lo_open = false) {
+    add(key, range_for_docs(lo, hi, lo_open), number_text(v));
+  }
+  void field(const std::string& key, const int& v, int lo = std::numeric_limits<int>::min(), int hi = std::numeric_limits<int>::max()) {
+    add(key, range_for_docs(lo, hi == std::numeric_limits<int>::max() ? kInf : hi, false), std::to_string(v));
+  }
+  void field(const std::string& key, const bool& v) { add(key, "bool", v ? "true" : "false"); }
+  void field(const std::string& key, const std::string& v, const std::set<std::string>& allowed = {});
+  void field(const std::string& key, const std::vector<double>& v, double lo = -kInf, double hi = kInf, bool lo_open = false);
+  template <typename E>
+  void field(const std::string& key, const E& v, const EnumNames<E>& names) {
+    std::string r;
+    for (const auto& n : names) r += (r.empty() ? "`" : ", `") + n.second + "`";
+    add(key, r, "`" + enum_name(names, v) + "`");
+  }
   void begin_section(const std::string& key) { sections_.push_back(key); }
   void end_section() { sections_.pop_back(); }
   void finish() {}
-  std::vector<std::string> keys;  ///< full key paths, in declaration order
+  std::vector<ConfigKey> keys;  ///< in declaration order
 
  private:
   std::vector<std::string> sections_;
+  void add(const std::string& key, std::string range, std::string value) { keys.push_back({prefix() + key, std::move(range), std::move(value)}); }
   std::string prefix() const {
     std::string p;
     for (const auto& s : sections_) p += s + ".";

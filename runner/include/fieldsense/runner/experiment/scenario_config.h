@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "fieldsense/filter/information_filter.h"
+#include "fieldsense/runner/experiment/config_reader.h"
 #include "fieldsense/filter/noise_adaptation.h"
 #include "fieldsense/geometry/am_part.h"
 #include "fieldsense/model/heat_model.h"
@@ -17,6 +18,16 @@
 #include "fieldsense/sensing/visibility.h"
 
 namespace fieldsense::runner {
+
+/// part.kind: the paper's deposited part, or a closed mesh.
+enum class PartKind { kAm, kMesh };
+inline const EnumNames<PartKind> kPartKindNames = {{PartKind::kAm, "am"}, {PartKind::kMesh, "mesh"}};
+/// filter.kind: the sparse information filter, or the exact dense one.
+enum class FilterKind { kSparse, kDense };
+inline const EnumNames<FilterKind> kFilterKindNames = {{FilterKind::kSparse, "sparse"}, {FilterKind::kDense, "dense"}};
+/// sensing.visibility: ray cast against the geometry, or the paper's rule.
+enum class Visibility { kRaycast, kPaper };
+inline const EnumNames<Visibility> kVisibilityNames = {{Visibility::kRaycast, "raycast"}, {Visibility::kPaper, "paper"}};
 
 /// The experiment around the estimator: robot B, its camera, planning and
 /// the run itself (docs/config.md).
@@ -42,7 +53,7 @@ struct CameraConfig : camera::IrCameraOptions {};
 /// sensing.*: the ray-cast visibility's options (max_incidence_deg,
 /// surface_tolerance, sigma = noise.sigma are keys) and the paper's rule.
 struct SensingConfig : sensing::RaycastOptions {
-  std::string visibility = "raycast";  ///< raycast | paper
+  Visibility visibility = Visibility::kRaycast;
   double gbar = 0.1;
 };
 /// planning.*: where the candidate views come from (core's ViewOptions:
@@ -74,12 +85,11 @@ struct MeshPartConfig {
 
 struct ScenarioConfig {
   std::string name = "paper_part";  ///< names the run directory
-  std::string part_kind = "am";     ///< am (the paper's deposited part) | mesh
+  PartKind part_kind = PartKind::kAm;
   geometry::AmPartOptions part;
   MeshPartConfig mesh;
   model::HeatModelOptions model;
-  std::string filter_kind = "sparse";  ///< sparse | dense
-  std::string filter_prediction = "maxdet";  ///< maxdet | truncate (sets filter.prediction)
+  FilterKind filter_kind = FilterKind::kSparse;
   filter::InformationFilterOptions filter;
   filter::NoiseAdaptationOptions adaptation;  ///< model.adaptive*: the process noise's scale learned online
   process::ProcessOptions process;  ///< the ground-truth simulation (`fieldsense simulate`)
@@ -104,7 +114,7 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
 ScenarioConfig load_scenario(const std::string& path, const std::vector<std::string>& overrides = {});
 /// The fully resolved config as YAML (every key, defaults included).
 std::string to_yaml(const ScenarioConfig& config);
-/// Every key's full path, in the order the config lists them.
-std::vector<std::string> scenario_keys();
+/// Every key (full path, range, default), in the order the config lists them.
+std::vector<ConfigKey> scenario_keys();
 
 }  // namespace fieldsense::runner

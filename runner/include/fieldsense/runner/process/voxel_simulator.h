@@ -7,11 +7,13 @@
 // and different in structure from, the estimator's model.
 #pragma once
 
+#include "fieldsense/options.h"
 #include <algorithm>
 
 #include <Eigen/Core>
 #include <functional>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -41,6 +43,23 @@ struct ProcessMaterial {
   double emissivity = 0.7;                 ///< 0 switches radiation off
   double convection = 15;                  ///< h, W/(m²·K)
   double ambient = 300;                    ///< K
+  /// The config keys under process.material, with their ranges.
+  template <typename V, typename O>
+  static void fields(V& v, O& o) {
+    v.field("density", o.density, 100.0, 30000.0);
+    v.field("conductivity_T", o.conductivity.T, 0.0, 1e5, true);
+    v.field("conductivity", o.conductivity.value, 0.0, 1e4, true);
+    v.field("specific_heat_T", o.specific_heat.T, 0.0, 1e5, true);
+    v.field("specific_heat", o.specific_heat.value, 0.0, 1e5, true);
+    v.field("solidus", o.solidus, 1.0, 1e4);
+    v.field("liquidus", o.liquidus, 1.0, 1e4);
+    v.field("latent_heat", o.latent_heat, 0.0, 1e8);
+    v.field("emissivity", o.emissivity, 0.0, 1.0);
+    v.field("convection", o.convection, 0.0, 1e5);
+    v.field("ambient_temperature", o.ambient, 1.0, 2000.0);
+  }
+  /// The keys' ranges, then the tables (ascending, as long as their
+  /// values) and liquidus > solidus.
   void validate() const;
 };
 
@@ -62,6 +81,18 @@ struct GoldakSource {
   /// W/m³ at offset d from the source point; u the unit travel direction in
   /// the surface's tangent plane (⊥ n), n the unit surface normal.
   double density(const Eigen::Vector3d& d, const Eigen::Vector3d& u, const Eigen::Vector3d& n, double power) const;
+  /// The config keys under process.source, with their ranges.
+  template <typename V, typename O>
+  static void fields(V& v, O& o) {
+    v.field("efficiency", o.efficiency, 0.0, 1.0, true);
+    v.field("a_front", o.a_front, 0.0, 1.0, true);
+    v.field("a_rear", o.a_rear, 0.0, 1.0, true);
+    v.field("b", o.b, 0.0, 1.0, true);
+    v.field("c", o.c, 0.0, 1.0, true);
+    v.field("f_front", o.f_front, 0.0, 2.0, true);
+    v.field("f_rear", o.f_rear, 0.0, 2.0, true);
+  }
+  /// The keys' ranges, then f_front + f_rear = 2.
   void validate() const;
 };
 
@@ -106,7 +137,35 @@ struct ProcessOptions {
   double cool_down = 0;              ///< s simulated after the path ends
   double relative_tolerance = 1e-4;
   double absolute_tolerance = 0.01;  ///< K (scaled to enthalpy)
-  void validate() const;             ///< "process.<key> = v: must be ..."
+  /// The config keys under process, with their ranges.
+  template <typename V, typename O>
+  static void fields(V& v, O& o) {
+    v.field("voxel", o.voxel, 0.0, 1.0, true);
+    v.field("voxel_z", o.voxel_z, 0.0, 1.0);
+    v.field("growth", o.growth, 1.0, 3.0);
+    v.begin_section("material");
+    ProcessMaterial::fields(v, o.material);
+    v.end_section();
+    v.begin_section("source");
+    GoldakSource::fields(v, o.source);
+    v.end_section();
+    v.field("initial_temperature", o.initial_temperature, 1.0, 6000.0);
+    v.field("birth_temperature", o.birth_temperature, 1.0, 6000.0);
+    static const std::set<std::string> kBottoms = {"convective", "fixed"};
+    v.field("bottom", o.bottom, kBottoms);
+    v.field("bottom_convection", o.bottom_convection, 0.0, 1e5);
+    v.field("bottom_temperature", o.bottom_temperature, 1.0, 6000.0);
+    v.field("output_interval", o.output_interval, 0.0, 1e6, true);
+    v.field("birth_interval", o.birth_interval, 0.0, 1e6, true);
+    v.field("max_step", o.max_step, 0.0, 1e6);
+    v.field("cool_down", o.cool_down, 0.0, 1e7);
+    v.field("relative_tolerance", o.relative_tolerance, 0.0, 1.0, true);
+    v.field("absolute_tolerance", o.absolute_tolerance, 0.0, 1e6, true);
+  }
+  /// The keys' ranges ("process.<key> = v: must be ..."), then the
+  /// material's and source's rules and output_interval a multiple of
+  /// birth_interval.
+  void validate() const;
 };
 
 /// The AM part on its substrate plate: fine cells over the part, growing

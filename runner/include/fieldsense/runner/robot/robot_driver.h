@@ -3,6 +3,7 @@
 // and a keep-out check along the whole motion.
 #pragma once
 
+#include "fieldsense/options.h"
 #include <Eigen/Geometry>
 #include <optional>
 #include <string>
@@ -51,6 +52,12 @@ struct MotionLimits {
   double linear_speed = 0.25;   ///< m/s, moveL
   double linear_accel = 1.2;    ///< m/s²
   double joint_limit = 2 * 3.14159265358979323846;  ///< ±rad
+  /// The config keys (in the robot section), with their ranges.
+  template <typename V, typename O>
+  static void fields(V& v, O& o) {
+    v.field("joint_speed", o.joint_speed, 0.0, 3.14159265358979, true);
+    v.field("joint_accel", o.joint_accel, 0.0, 100.0, true);
+  }
 };
 
 /// Duration of a trapezoidal (or triangular) profile over distance d.
