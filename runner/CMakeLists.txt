@@ -26,6 +26,7 @@ add_library(fieldsense_runner STATIC
   src/io/file_lock.cpp
   src/io/vtk_writer.cpp
   src/process/ground_truth_table.cpp
+  src/process/ground_truth_cache.cpp
   src/process/voxel_simulator.cpp
   src/process/progress.cpp
   src/process/vtk_import.cpp

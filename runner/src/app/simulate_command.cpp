@@ -15,6 +15,7 @@
 #include "fieldsense/runner/experiment/scenario_config.h"
 #include "fieldsense/runner/process/ground_truth.h"
 #include "fieldsense/runner/process/progress.h"
+#include "fieldsense/runner/process/ground_truth_cache.h"
 #include "fieldsense/runner/process/voxel_simulator.h"
 #include "fieldsense/runner/process/vtk_import.h"
 #include "experiment/scenario_part.h"
@@ -144,10 +145,8 @@ void add_simulate_command(CLI::App& app, CommandContext& ctx) {
         last_print = wall;
         ctx.log->info("simulate: " + work.progress(start, t, t_end, wall));
       };
-      const process::ProcessSummary s =
-          sim.run([&](const process::ProcessFrame& f) { writer->append(f); }, a.resume ? &checkpoint : nullptr, a.until, progress);
+      const process::ProcessSummary s = process::simulate_into(sim, *writer, a.resume ? &checkpoint : nullptr, a.until, progress);
       const bool done = s.time >= sim.scenario().end_time - 1e-9;
-      if (done) writer->finish(s);
       const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       char buf[400];
       std::snprintf(buf, sizeof buf,

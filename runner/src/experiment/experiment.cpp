@@ -3,10 +3,8 @@
 #include <hdf5.h>
 #include <nlohmann/json.hpp>
 
-#include <unistd.h>
 
 #include <algorithm>
-#include <chrono>
 #include <limits>
 #include <map>
 #include <optional>
@@ -33,14 +31,13 @@
 #include "fieldsense/runner/camera/thermal_camera.h"
 #include "fieldsense/runner/experiment/run_statistics.h"
 #include "fieldsense/runner/io/vtk_writer.h"
-#include "fieldsense/runner/process/progress.h"
+#include "fieldsense/runner/process/ground_truth_cache.h"
 #include "fieldsense/runner/process/voxel_simulator.h"
 #include "fieldsense/runner/robot/robot_driver.h"
 #include "fieldsense/sensing/visibility.h"
 #include "fieldsense/version.h"
 #include "experiment/belief_file.h"
 #include "experiment/run_outputs.h"
-#include "io/file_lock.h"
 #include "experiment/run_checkpoint.h"
 #include "fieldsense/runner/experiment/stop_request.h"
 #include "experiment/run_directory.h"
@@ -77,78 +74,15 @@ std::shared_ptr<const process::GroundTruth> scenario_ground_truth(const Scenario
   }
   fs::create_directories(ground_truth_cache_dir(config));
   const std::string file = ground_truth_cache_file(config);
-  // One simulation per table: a second run of the same part (a parallel
-  // compare, another terminal) waits for it rather than taking the file
-  // for damaged.
-  const FileLock lock(file + ".lock", [&](const std::string& holder) {
-    log << "ground truth: another fieldsense" << holder << " is simulating " << file << "; waiting for it\n";
-    log.flush();
+  process::TruthRecipe recipe;
+  recipe.simulator = [&config] { return process::VoxelSimulator(scenario_process(config), config.process); };
+  recipe.parameters = process::table_parameters(config.process);
+  recipe.config_yaml = to_yaml(config);
+  return process::ensure_ground_truth(file, recipe, log, quiet, [&file](double t) {
+    if (const int sig = stop_requested())
+      throw StopRequested(sig, "ground truth: stopped by " + signal_name(sig) + " at t = " + std::to_string(t) + " s; the frames so far are kept in " +
+                                   file + " and the next run of this part and process continues it");
   });
-  bool complete = false;
-  if (fs::exists(file)) {
-    try {
-      complete = process::TableGroundTruth(file).complete();
-    } catch (const InputError&) {
-      complete = false;
-    }
-  }
-  if (!complete) {
-    process::VoxelSimulator sim(scenario_process(config), config.process);
-    std::unique_ptr<process::TableWriter> writer;
-    process::ProcessFrame checkpoint;
-    bool resume = false;
-    if (fs::exists(file)) {
-      try {
-        std::string yaml;
-        writer = process::TableWriter::reopen(file, checkpoint, yaml);
-        resume = true;
-      } catch (const InputError& e) {
-        // Unreadable (a crash mid-write, a damaged disk): kept aside, not
-        // overwritten without a word.
-        writer.reset();
-        const std::string aside = file + ".unreadable-" + std::to_string(::getpid());
-        std::error_code ec;
-        fs::rename(file, aside, ec);
-        log << "ground truth: the cached table " << file << " cannot be resumed (" << e.what() << "); "
-            << (ec ? "removed" : "moved aside to " + aside) << ", simulating it anew\n";
-        if (ec) fs::remove(file, ec);
-        log.flush();
-      }
-    }
-    if (!writer) {
-      const process::TableGrid grid = process::table_grid(sim);
-      writer = std::make_unique<process::TableWriter>(file, sim.node_positions(), sim.node_activation(), &grid,
-                                                      process::table_parameters(config.process), to_yaml(config));
-    }
-    const double start = resume ? checkpoint.time : 0.0;
-    const process::SimulationWork work(sim.node_activation());
-    log << "ground truth " << (resume ? "resuming" : "simulating") << " into " << file << " ("
-        << sim.node_cells().size() << " nodes, " << sim.scenario().end_time << " s; " << work.estimate(start, sim.scenario().end_time)
-        << "; once: later runs of the same part and process read it)\n";
-    log.flush();
-    const auto t0 = std::chrono::steady_clock::now();
-    double last = 0;
-    const process::ProcessSummary s = sim.run([&](const process::ProcessFrame& f) { writer->append(f); }, resume ? &checkpoint : nullptr, 0,
-                                              [&](double t, double te) {
-                                                if (const int sig = stop_requested())
-                                                  throw StopRequested(sig, "ground truth: stopped by " + signal_name(sig) + " at t = " +
-                                                                               std::to_string(t) + " s; the frames so far are kept in " +
-                                                                               file + " and the next run of this part and process "
-                                                                               "continues it");
-                                                const double w = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-                                                if (quiet || w - last < 10) return;
-                                                last = w;
-                                                log << "ground truth " << work.progress(start, t, te, w) << "\n";
-                                                log.flush();
-                                              });
-    writer->finish(s);
-    writer.reset();
-    char buf[200];
-    std::snprintf(buf, sizeof buf, "ground truth done: peak %.0f K, energy balance %.1e, %ld CVODE steps\n",
-                  s.peak_temperature, s.balance_error(), s.steps);
-    log << buf;
-  }
-  return std::make_shared<process::TableGroundTruth>(file);
 }
 
 void check_truth_fits(const ScenarioConfig& config, const ScenarioPart& part, const process::GroundTruth& truth) {

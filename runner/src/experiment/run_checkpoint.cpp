@@ -127,28 +127,28 @@ Eigen::VectorXd to_eigen(const std::vector<double>& v) {
 
 }  // namespace
 
-void write_run_checkpoint(const std::string& path, const RunCheckpoint& c) {
+void write_run_checkpoint(const std::string& path, const RunState& c) {
   const std::string tmp = path + ".tmp";
   const hid_t f = create_file(tmp);
   if (f < 0) throw InputError(tmp + ": cannot create");
   try {
     attr_string(f, "format", kFormat);
     attr_double(f, "format_version", kFormatVersion);
-    write_scalar(f, "t", c.t);
-    write_scalar(f, "steps", static_cast<double>(c.steps));
-    write_scalar(f, "captures", static_cast<double>(c.captures));
-    write_scalar(f, "metrics_rows", static_cast<double>(c.metrics_rows));
-    write_doubles(f, "sums", std::vector<double>(c.sums.begin(), c.sums.end()));
-    write_scalar(f, "sum_rows", static_cast<double>(c.sum_rows));
-    write_scalar(f, "max_lateness", c.max_lateness);
-    write_scalar(f, "horizon", c.horizon);
+    write_scalar(f, "t", c.loop.t);
+    write_scalar(f, "steps", static_cast<double>(c.loop.steps));
+    write_scalar(f, "captures", static_cast<double>(c.loop.captures));
+    write_scalar(f, "metrics_rows", static_cast<double>(c.loop.metrics_rows));
+    write_doubles(f, "sums", std::vector<double>(c.loop.sums.begin(), c.loop.sums.end()));
+    write_scalar(f, "sum_rows", static_cast<double>(c.loop.sum_rows));
+    write_scalar(f, "max_lateness", c.loop.max_lateness);
+    write_scalar(f, "horizon", c.loop.horizon);
     write_scalar(f, "wall_seconds", c.wall_seconds);
-    write_sparse(f, "last_M", c.last_M);
-    write_doubles(f, "last_W", as_vector(c.last_W.data(), c.last_W.size()));
+    write_sparse(f, "last_M", c.loop.last_M);
+    write_doubles(f, "last_W", as_vector(c.loop.last_W.data(), c.loop.last_W.size()));
     write_doubles(f, "capture_times", c.capture_times);
     write_doubles(f, "error_budget", c.budget);
-    write_doubles(f, "last_measured", c.last_measured);
-    write_scalar(f, "last_capture", c.last_capture);
+    write_doubles(f, "last_measured", c.loop.last_measured);
+    write_scalar(f, "last_capture", c.loop.last_capture);
     write_ints(f, "model_active", c.model.active);
     std::string names;
     for (const auto& [name, v] : c.model.values) {
@@ -172,7 +172,7 @@ void write_run_checkpoint(const std::string& path, const RunCheckpoint& c) {
     write_string(f, "policy_rng", c.policy_rng);
     write_doubles(f, "joints", std::vector<double>(c.joints.begin(), c.joints.end()));
     write_doubles(f, "policy_state", c.policy_state);
-    if (c.current_view) write_doubles(f, "current_view", as_vector(c.current_view->data(), 16));
+    if (c.loop.current_view) write_doubles(f, "current_view", as_vector(c.loop.current_view->matrix().data(), 16));
   } catch (const std::exception& e) {
     H5Fclose(f);
     std::error_code ec;
@@ -195,28 +195,28 @@ std::string hex_hash(const std::string& s) {
   return buf;
 }
 
-RunCheckpoint read_run_checkpoint(const std::string& path) {
+RunState read_run_checkpoint(const std::string& path) {
   const Reader r(path);
-  RunCheckpoint c;
-  c.t = r.scalar("t");
-  c.steps = static_cast<long>(r.scalar("steps"));
-  c.captures = static_cast<long>(r.scalar("captures"));
-  c.metrics_rows = static_cast<long>(r.scalar("metrics_rows"));
+  RunState c;
+  c.loop.t = r.scalar("t");
+  c.loop.steps = static_cast<long>(r.scalar("steps"));
+  c.loop.captures = static_cast<long>(r.scalar("captures"));
+  c.loop.metrics_rows = static_cast<long>(r.scalar("metrics_rows"));
   const std::vector<double> sums = r.doubles("sums");
-  if (sums.size() != c.sums.size())
+  if (sums.size() != c.loop.sums.size())
     throw InputError(path + ": sums has " + std::to_string(sums.size()) + " entries, expected 5");
-  std::copy(sums.begin(), sums.end(), c.sums.begin());
-  c.sum_rows = static_cast<long>(r.scalar("sum_rows"));
-  c.max_lateness = r.scalar("max_lateness");
-  c.horizon = r.scalar("horizon");
+  std::copy(sums.begin(), sums.end(), c.loop.sums.begin());
+  c.loop.sum_rows = static_cast<long>(r.scalar("sum_rows"));
+  c.loop.max_lateness = r.scalar("max_lateness");
+  c.loop.horizon = r.scalar("horizon");
   c.wall_seconds = r.scalar("wall_seconds");
-  c.last_M = r.sparse("last_M");
-  c.last_W = to_eigen(r.doubles("last_W"));
+  c.loop.last_M = r.sparse("last_M");
+  c.loop.last_W = to_eigen(r.doubles("last_W"));
   c.capture_times = r.doubles("capture_times");
   if (r.has("error_budget")) {
     c.budget = r.doubles("error_budget");
-    c.last_measured = r.doubles("last_measured");
-    c.last_capture = r.scalar("last_capture");
+    c.loop.last_measured = r.doubles("last_measured");
+    c.loop.last_capture = r.scalar("last_capture");
   }
   c.model.active = r.ints("model_active");
   if (r.has("model_values")) {
@@ -270,7 +270,7 @@ RunCheckpoint read_run_checkpoint(const std::string& path) {
   if (r.has("current_view")) {
     const std::vector<double> m = r.doubles("current_view");
     if (m.size() != 16) throw InputError(path + ": current_view has " + std::to_string(m.size()) + " entries, expected 16");
-    c.current_view = Eigen::Map<const Eigen::Matrix4d>(m.data());
+    c.loop.current_view = Eigen::Isometry3d(Eigen::Map<const Eigen::Matrix4d>(m.data()));
   }
   return c;
 }

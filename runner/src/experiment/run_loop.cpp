@@ -48,11 +48,11 @@ namespace {
 // One run per directory, and a new run does not overwrite an old one
 // unless asked: checked under the run's lock, before any file is touched.
 // The checkpoint to resume from, if any.
-std::optional<RunCheckpoint> prepare_directory(const std::string& directory, const ScenarioConfig& config, const RunControl& control) {
+std::optional<RunState> prepare_directory(const std::string& directory, const ScenarioConfig& config, const RunControl& control) {
   const fs::path dir(directory);
   check_run_directory(directory, control.resume, control.overwrite, true);
   if (!control.resume && control.overwrite) remove_run_files(directory);
-  std::optional<RunCheckpoint> resume_from;
+  std::optional<RunState> resume_from;
   if (control.resume) {
     if (!fs::is_directory(dir)) throw InputError(directory + ": no such run directory to resume");
     if (fs::exists(dir / "summary.json")) throw InputError(directory + ": the run is complete (summary.json exists); nothing to resume");
@@ -244,7 +244,7 @@ class RunLoop {
 
   // Paper Algorithm 1: plan, move, capture, update, until the part is done.
   RunSummary run() {
-    while (!stop_ && t_ + dt_ <= t_end_ + 1e-9) {
+    while (!stop_ && loop_.t + dt_ <= t_end_ + 1e-9) {
       const std::optional<Scene> scene = scene_now();  // nothing present yet: a step has passed
       if (!scene) continue;
       const std::optional<planning::ViewChoice> choice = plan(*scene);  // nothing reachable: 1 s has passed
@@ -259,14 +259,14 @@ class RunLoop {
 
  private:
   // Setup.
-  void resume(const RunCheckpoint& c);
+  void resume(const RunState& c);
   void checkpoint();
   // Time.
   void step_to(double target);
   void wait(double seconds) {
-    const double t_before = t_;
-    step_to(t_ + seconds);
-    waited_ += t_ - t_before;
+    const double t_before = loop_.t;
+    step_to(loop_.t + seconds);
+    waited_ += loop_.t - t_before;
   }
   double wall_elapsed() const {
     return wall_before_ + std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0_).count();
@@ -301,7 +301,7 @@ class RunLoop {
   const RunControl control_;
   const std::chrono::steady_clock::time_point wall0_;
   const RunDirectoryLock lock_;
-  const std::optional<RunCheckpoint> resume_from_;
+  const std::optional<RunState> resume_from_;
   const std::unique_ptr<const ScenarioPart> part_;
   const std::unique_ptr<model::HeatModel> model_;
   const std::vector<model::ModelParameter> params_;
@@ -329,24 +329,15 @@ class RunLoop {
   std::unique_ptr<RunOutputs> outputs_;
 
   // The loop's state (what a checkpoint holds besides the components').
-  double t_ = 0;
-  long steps_ = 0, captures_ = 0, metrics_rows_ = 0;
+  LoopState loop_;  // the loop's own state (t, counters, sums, the last linearization, the last view)
   double t_start_ = 0, wall_before_ = 0;  // resumed: where this session started, wall time spent before
   bool stop_ = false;                     // control.until reached or a stop requested
-  double max_lateness_ = 0;
-  SpMat last_M_;  // the last step's linearization, for the prediction to the arrival time
-  Eigen::VectorXd last_W_;
-  double horizon_;  // expected travel + settle of the next move
   double last_progress_ = -1e9;
-  double sums_[5] = {0, 0, 0, 0, 0};
-  long sum_rows_ = 0;
   // The state's point ids as of the belief's time: a copy, so that the
   // model may compute the next step meanwhile (step_to).
   std::vector<int> state_ids_;
   Err last_err_;  // the last logged row's errors, for the progress line
   // When each point was last measured (−inf: never), and the latest capture.
-  std::vector<double> last_measured_;
-  double last_capture_ = -std::numeric_limits<double>::infinity();
   ErrorBudget budget_;  // the rows after initialization
   // A step's row computed on a second thread while the filter predicts the
   // next step (`overlap`, with RunControl::pipeline): the snapshot shares
@@ -354,7 +345,6 @@ class RunLoop {
   // factor, which only the row's NEES needs, is computed there. The truth
   // is read here (the tables' HDF5 stays on this thread).
   std::future<Row> pending_row_;
-  std::optional<Eigen::Isometry3d> current_view_;  // where the camera looked last: "stay and look again" is a candidate
   double waited_ = 0;  // virtual time since the last capture spent without a reachable view
   long since_checkpoint_ = 0;
   double checkpoint_t_ = 0;  // where a resume would continue from
@@ -395,9 +385,9 @@ RunLoop::RunLoop(const ScenarioConfig& config, const std::string& directory, std
         if (!m.ok) return std::nullopt;
         return m.duration;
       }),
-      horizon_(config.robot.settle_time),
-      state_ids_(model_->active()),
-      last_measured_(static_cast<size_t>(part_->points().size()), -std::numeric_limits<double>::infinity()) {
+      state_ids_(model_->active()) {
+  loop_.horizon = config.robot.settle_time;
+  loop_.last_measured.assign(static_cast<size_t>(part_->points().size()), -std::numeric_limits<double>::infinity());
   check_truth_fits(config, *part_, *truth_);  // before the first output
   if (!resume_from_) write_config(dir_, config);
   // Outputs (resuming: cut back to the checkpoint, then appended to).
@@ -413,19 +403,22 @@ RunLoop::~RunLoop() {
   }
 }
 
-void RunLoop::resume(const RunCheckpoint& c) {
-  t_ = t_start_ = c.t;
-  steps_ = c.steps, captures_ = c.captures, metrics_rows_ = c.metrics_rows;
-  if (!c.budget.empty()) {
+void RunLoop::resume(const RunState& c) {
+  const size_t points = loop_.last_measured.size();
+  const bool with_budget = !c.budget.empty();  // older checkpoints: no error budget, nothing measured yet
+  if (with_budget && c.loop.last_measured.size() != points)
+    throw InputError(directory_ + "/checkpoint.h5: last_measured has " + std::to_string(c.loop.last_measured.size()) + " entries for " +
+                     std::to_string(points) + " points");
+  std::vector<double> never = std::move(loop_.last_measured);
+  loop_ = c.loop;
+  if (with_budget) {
     budget_ = ErrorBudget::unflatten(c.budget);
-    if (c.last_measured.size() != last_measured_.size())
-      throw InputError(directory_ + "/checkpoint.h5: last_measured has " + std::to_string(c.last_measured.size()) + " entries for " +
-                       std::to_string(last_measured_.size()) + " points");
-    last_measured_ = c.last_measured, last_capture_ = c.last_capture;
+  } else {
+    loop_.last_measured = std::move(never);
+    loop_.last_capture = -std::numeric_limits<double>::infinity();
   }
-  std::copy(c.sums.begin(), c.sums.end(), sums_);
-  sum_rows_ = c.sum_rows, max_lateness_ = c.max_lateness, horizon_ = c.horizon, wall_before_ = c.wall_seconds;
-  last_M_ = c.last_M, last_W_ = c.last_W;
+  t_start_ = loop_.t;
+  wall_before_ = c.wall_seconds;
   try {  // the state's own checks: a checkpoint that reads but holds no valid state is named
     model_->restore(c.model);
     state_ids_ = model_->active();
@@ -439,9 +432,8 @@ void RunLoop::resume(const RunCheckpoint& c) {
   std::istringstream(c.policy_rng) >> rng_;
   ur_.set_joints(c.joints);
   policy_->restore(c.policy_state);
-  if (c.current_view) current_view_ = Eigen::Isometry3d(*c.current_view);
-  last_progress_ = t_;
-  checkpoint_t_ = c.t;
+  last_progress_ = loop_.t;
+  checkpoint_t_ = loop_.t;
 }
 
 // After every `run.checkpoint_every` captures with measurements (after
@@ -449,15 +441,12 @@ void RunLoop::resume(const RunCheckpoint& c) {
 // what the uninterrupted one does).
 void RunLoop::checkpoint() {
   flush_row();
-  checkpoint_t_ = t_;
-  RunCheckpoint c;
-  c.t = t_, c.steps = steps_, c.captures = captures_, c.metrics_rows = metrics_rows_;
-  c.budget = budget_.flatten(), c.last_measured = last_measured_, c.last_capture = last_capture_;
-  std::copy(sums_, sums_ + 5, c.sums.begin());
-  c.sum_rows = sum_rows_, c.max_lateness = max_lateness_, c.horizon = horizon_;
+  checkpoint_t_ = loop_.t;
+  RunState c;
+  c.loop = loop_;
   c.wall_seconds = wall_elapsed();
-  c.last_M = last_M_, c.last_W = last_W_;
   c.capture_times = outputs_->capture_times();
+  c.budget = budget_.flatten();
   c.model = model_->checkpoint();
   c.config_hash = hex_hash(to_yaml(config_));
   c.filter = belief_->checkpoint();
@@ -468,7 +457,6 @@ void RunLoop::checkpoint() {
   c.policy_rng = r.str();
   c.joints = ur_.joints();
   c.policy_state = policy_->state();
-  if (current_view_) c.current_view = current_view_->matrix();
   write_run_checkpoint((dir_ / "checkpoint.h5").string(), c);
 }
 
@@ -531,12 +519,12 @@ void RunLoop::commit_row(const Row& row) {
   last_err_ = row.e;
   if (row.counts) {
     const Err& e = row.e;
-    sums_[0] += e.mean_ext, sums_[1] += e.mean_int, sums_[2] += e.max_ext, sums_[3] += e.max_int, sums_[4] += e.mean_var;
-    ++sum_rows_;
+    loop_.sums[0] += e.mean_ext, loop_.sums[1] += e.mean_int, loop_.sums[2] += e.max_ext, loop_.sums[3] += e.max_int, loop_.sums[4] += e.mean_var;
+    ++loop_.sum_rows;
     budget_ += row.budget;
   }
   outputs_->metrics_row(row.line);
-  ++metrics_rows_;
+  ++loop_.metrics_rows;
 }
 
 void RunLoop::log_row(double t, bool measured, bool with_nees, bool overlap) {
@@ -544,14 +532,14 @@ void RunLoop::log_row(double t, bool measured, bool with_nees, bool overlap) {
   const std::vector<int>& ids = state_ids_;
   const Eigen::VectorXd T = ids.empty() ? Eigen::VectorXd() : truth_->temperatures(active_positions(), t);
   std::vector<double> measured_at(ids.size());
-  for (size_t k = 0; k < ids.size(); ++k) measured_at[k] = last_measured_[static_cast<size_t>(ids[k])];
+  for (size_t k = 0; k < ids.size(); ++k) measured_at[k] = loop_.last_measured[static_cast<size_t>(ids[k])];
   if (overlap) {
     pending_row_ = std::async(std::launch::async, [this, snap = belief_->snapshot(), ids, T, t, measured, with_nees,
-                                                   measured_at = std::move(measured_at), capture_at = last_capture_] {
+                                                   measured_at = std::move(measured_at), capture_at = loop_.last_capture] {
       return compute_row(*snap, ids, T, t, measured, with_nees, measured_at, capture_at);
     });
   } else {
-    commit_row(compute_row(*belief_, ids, T, t, measured, with_nees, measured_at, last_capture_));
+    commit_row(compute_row(*belief_, ids, T, t, measured, with_nees, measured_at, loop_.last_capture));
   }
 }
 
@@ -569,42 +557,42 @@ void RunLoop::step_to(double target) {
   };
   model::HeatModel& model = *model_;
   if (np_ > 0) model.set_parameters(belief_->parameters());  // they change only at captures
-  while (t_ + dt_ <= target + 1e-9 && t_ + dt_ <= t_end_ + 1e-9) {
-    const model::ModelStep s = ahead.valid() ? ahead.get() : model.step(t_, t_ + dt_, belief_->mean());
+  while (loop_.t + dt_ <= target + 1e-9 && loop_.t + dt_ <= t_end_ + 1e-9) {
+    const model::ModelStep s = ahead.valid() ? ahead.get() : model.step(loop_.t, loop_.t + dt_, belief_->mean());
     state_ids_ = model.active();
-    if (control_.pipeline && will_step(t_ + dt_)) {
-      ahead = std::async(std::launch::async, [&model, mean = s.mean, t1 = t_ + dt_, dt = dt_] { return model.step(t1, t1 + dt, mean); });
+    if (control_.pipeline && will_step(loop_.t + dt_)) {
+      ahead = std::async(std::launch::async, [&model, mean = s.mean, t1 = loop_.t + dt_, dt = dt_] { return model.step(t1, t1 + dt, mean); });
     }
     apply_step(*belief_, s, &adaptation_);
-    last_M_ = s.M, last_W_ = step_noise(s, &adaptation_);
+    loop_.last_M = s.M, loop_.last_W = step_noise(s, &adaptation_);
     if (s.W_components.cols() == noise_since_.cols())
       for (size_t k = 0; k < state_ids_.size(); ++k)
         for (int j = 0; j < adaptation_.components(); ++j)
           noise_since_(state_ids_[k], j) += adaptation_.scale(j) * s.W_components(static_cast<Eigen::Index>(k), j);
-    t_ += dt_;
-    ++steps_;
+    loop_.t += dt_;
+    ++loop_.steps;
     if (pacing_.realtime_rate > 0) {
       // Hardware in the loop: virtual time t must not run ahead of the wall clock.
       const auto due = wall0_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                    std::chrono::duration<double>((t_ - t_start_) / pacing_.realtime_rate));
+                                    std::chrono::duration<double>((loop_.t - t_start_) / pacing_.realtime_rate));
       const auto now = std::chrono::steady_clock::now();
       if (now < due) std::this_thread::sleep_until(due);
-      else max_lateness_ = std::max(max_lateness_, std::chrono::duration<double>(now - due).count());
+      else loop_.max_lateness = std::max(loop_.max_lateness, std::chrono::duration<double>(now - due).count());
     }
-    log_row(t_, false, !dense_, control_.pipeline && belief_->size() >= control_.overlap_rows_from);
-    if (progress_ && t_ - last_progress_ >= 5) {
+    log_row(loop_.t, false, !dense_, control_.pipeline && belief_->size() >= control_.overlap_rows_from);
+    if (progress_ && loop_.t - last_progress_ >= 5) {
       flush_row();  // the line shows this step's errors
-      last_progress_ = t_;
+      last_progress_ = loop_.t;
       // Simulated vs wall time, the ETA at the rate so far, the current errors.
       const double wall = wall_elapsed();
-      const double rate = t_ / std::max(1e-9, wall);
+      const double rate = loop_.t / std::max(1e-9, wall);
       char buf[240];
       std::snprintf(buf, sizeof buf, "t = %.1f / %.1f s (wall %.0f s, %.2f× real time, ETA %.0f s), %d points, %ld captures, mean error %.1f K ext / %.1f K int",
-                    t_, t_end_, wall, rate, (t_end_ - t_) / std::max(1e-9, rate), last_err_.present, captures_, last_err_.mean_ext,
+                    loop_.t, t_end_, wall, rate, (t_end_ - loop_.t) / std::max(1e-9, rate), last_err_.present, loop_.captures, last_err_.mean_ext,
                     last_err_.mean_int);
-      progress_(t_, t_end_, buf);
+      progress_(loop_.t, t_end_, buf);
     }
-    if ((control_.until > 0 && t_ + 1e-9 >= control_.until) || stop_requested() != 0) {
+    if ((control_.until > 0 && loop_.t + 1e-9 >= control_.until) || stop_requested() != 0) {
       flush_row();
       stop_ = true;
       return;
@@ -631,7 +619,7 @@ sensing::Observation RunLoop::observe(const Eigen::Isometry3d& X_WC, const geome
       if (normals.row(k).norm() > 0) ext.push_back(k);
     return sensing::with_variances(ext, p, normals, X_WC.translation(), vis_.noise);
   }
-  return sensing::raycast_visibility(*raycast_scene(t_), p, normals, X_WC, cam_.intrinsics(), vis_);
+  return sensing::raycast_visibility(*raycast_scene(loop_.t), p, normals, X_WC, cam_.intrinsics(), vis_);
 }
 
 // The state's geometry at t, the robot's keep-out boxes set; nothing (a
@@ -650,11 +638,11 @@ std::optional<Scene> RunLoop::scene_now() {
   std::vector<int> present;
   for (int k = 0; k < n; ++k) {
     const int id = ids[static_cast<size_t>(k)];
-    if (!part_->present(id, t_)) continue;
+    if (!part_->present(id, loop_.t)) continue;
     present.push_back(k);
-    if (!part_->exterior(id, t_)) continue;
+    if (!part_->exterior(id, loop_.t)) continue;
     s.eligible.push_back(k);
-    s.normals.row(k) = part_->normal(id, t_);
+    s.normals.row(k) = part_->normal(id, loop_.t);
   }
   if (present.empty()) {
     wait(dt_);
@@ -662,7 +650,7 @@ std::optional<Scene> RunLoop::scene_now() {
   }
   s.center = P(present, Eigen::all).colwise().mean().transpose();
   std::vector<Eigen::AlignedBox3d> keep_out = {cell_box_};
-  for (const auto& b : part_->occluders(t_)) keep_out.push_back(b);
+  for (const auto& b : part_->occluders(loop_.t)) keep_out.push_back(b);
   ur_.set_keep_out(keep_out);
   return s;
 }
@@ -673,8 +661,8 @@ std::optional<planning::ViewChoice> RunLoop::plan(const Scene& scene) {
   const int n = static_cast<int>(scene.p.rows());
   std::unique_ptr<filter::Filter> predicted;
   const filter::Filter* planned = belief_.get();
-  if (config_.planning.predict_to_arrival && horizon_ > 0 && last_M_.rows() == n && last_W_.size() == n) {
-    predicted = planning::predict_to_arrival(*belief_, last_M_, last_W_, dt_, horizon_);
+  if (config_.planning.predict_to_arrival && loop_.horizon > 0 && loop_.last_M.rows() == n && loop_.last_W.size() == n) {
+    predicted = planning::predict_to_arrival(*belief_, loop_.last_M, loop_.last_W, dt_, loop_.horizon);
     planned = predicted.get();
   }
   planning::PlanningProblem problem;
@@ -682,7 +670,7 @@ std::optional<planning::ViewChoice> RunLoop::plan(const Scene& scene) {
   problem.positions = &scene.p;
   problem.eligible = scene.eligible;
   problem.center = scene.center;
-  problem.current_view = current_view_;
+  problem.current_view = loop_.current_view;
   problem.reach = reach_;
   problem.observe = [this, &scene](const Eigen::Isometry3d& X_WC) { return observe(X_WC, scene.p, scene.normals); };
   problem.settle_time = config_.robot.settle_time;
@@ -698,8 +686,8 @@ std::optional<robot::MoveResult> RunLoop::move_to(const planning::CandidateView&
     wait(1.0);
     return std::nullopt;
   }
-  horizon_ = move.duration + config_.robot.settle_time;
-  current_view_ = view.X_WC;
+  loop_.horizon = move.duration + config_.robot.settle_time;
+  loop_.current_view = view.X_WC;
   return move;
 }
 
@@ -707,22 +695,22 @@ std::optional<robot::MoveResult> RunLoop::move_to(const planning::CandidateView&
 // is at the first filter step after arrival + settle. False when the run
 // ends (or stops) before the camera is there.
 bool RunLoop::settle(const robot::MoveResult& move) {
-  const double capture_time = t_ + std::ceil((move.duration + config_.robot.settle_time) / dt_ - 1e-9) * dt_;
+  const double capture_time = loop_.t + std::ceil((move.duration + config_.robot.settle_time) / dt_ - 1e-9) * dt_;
   step_to(capture_time);
-  return !(stop_ || t_ + 1e-9 < capture_time || t_ + 1e-9 >= t_end_);
+  return !(stop_ || loop_.t + 1e-9 < capture_time || loop_.t + 1e-9 >= t_end_);
 }
 
 // Capture, measure, update; then the capture's rows and files.
 void RunLoop::capture_and_update(const planning::ViewChoice& choice, const robot::MoveResult& move) {
-  const camera::ThermalFrame frame = cam_.capture(t_);
+  const camera::ThermalFrame frame = cam_.capture(loop_.t);
   const auto& ids = model_->active();
   const int n = static_cast<int>(ids.size());
   const geometry::Vertices p = active_positions();
   geometry::Vertices normals = geometry::Vertices::Zero(n, 3);
   for (int k = 0; k < n; ++k) {
     const int id = ids[static_cast<size_t>(k)];
-    if (!part_->exterior(id, t_)) continue;
-    normals.row(k) = part_->normal(id, t_);
+    if (!part_->exterior(id, loop_.t)) continue;
+    normals.row(k) = part_->normal(id, loop_.t);
   }
   const sensing::Observation seen = observe(frame.X_WC, p, normals);
   const camera::Measurement meas = camera::assemble_measurement(frame, cam_.intrinsics(), p, seen, camera_options_);
@@ -738,7 +726,7 @@ void RunLoop::capture_and_update(const planning::ViewChoice& choice, const robot
   // is not the point's temperature).
   double meas_err_mean = NAN, meas_err_rms = NAN;
   if (!meas.indices.empty()) {
-    const Eigen::VectorXd Tm = truth_->temperatures(p(meas.indices, Eigen::all), t_);
+    const Eigen::VectorXd Tm = truth_->temperatures(p(meas.indices, Eigen::all), loop_.t);
     double s1 = 0, s2 = 0;
     int cnt = 0;
     for (Eigen::Index r = 0; r < Tm.size(); ++r)
@@ -762,15 +750,15 @@ void RunLoop::capture_and_update(const planning::ViewChoice& choice, const robot
   }
   belief_->update(C, V_used, meas.z);
   if (!meas.indices.empty()) {
-    last_capture_ = t_;
-    for (int k : meas.indices) last_measured_[static_cast<size_t>(ids[static_cast<size_t>(k)])] = t_;
+    loop_.last_capture = loop_.t;
+    for (int k : meas.indices) loop_.last_measured[static_cast<size_t>(ids[static_cast<size_t>(k)])] = loop_.t;
   }
   if (innov.dof()) adaptation_.observe_update(innov, meas.z - C * belief_->mean());
-  ++captures_;
-  log_row(t_, true, true);
+  ++loop_.captures;
+  log_row(loop_.t, true, true);
 
   ViewRecord rec;
-  rec.capture = captures_, rec.t = t_, rec.policy = config_.run.policy;
+  rec.capture = loop_.captures, rec.t = loop_.t, rec.policy = config_.run.policy;
   rec.position = frame.X_WC.translation(), rec.rotation_vector = robot::rotation_vector(frame.X_WC.linear());
   rec.joints = ur_.joints();
   rec.travel_time = move.duration, rec.waited = waited_, rec.predicted_gain = predicted_ig;
@@ -783,22 +771,22 @@ void RunLoop::capture_and_update(const planning::ViewChoice& choice, const robot
   rec.measurement_variance = adaptation_.measurement_variance();
   rec.measurement_error_mean = meas_err_mean, rec.measurement_error_rms = meas_err_rms;
   outputs_->view_row(rec);
-  outputs_->parameters_row(captures_, t_, belief_->parameters(), belief_->parameter_covariance());
+  outputs_->parameters_row(loop_.captures, loop_.t, belief_->parameters(), belief_->parameter_covariance());
   waited_ = 0;
   // belief.h5 and the VTK series, over every control point.
   const int Np = part_->points().size();
   CaptureBelief cb;
-  cb.t = t_;
+  cb.t = loop_.t;
   cb.mean.assign(static_cast<size_t>(Np), NAN), cb.sd.assign(static_cast<size_t>(Np), NAN), cb.truth.assign(static_cast<size_t>(Np), NAN);
   const Eigen::VectorXd var = belief_->marginal_variances();
-  const Eigen::VectorXd T = truth_->temperatures(p, t_);
+  const Eigen::VectorXd T = truth_->temperatures(p, loop_.t);
   for (int k = 0; k < n; ++k) {
     const int id = ids[static_cast<size_t>(k)];
-    if (!part_->present(id, t_)) continue;  // in the state, not laid yet: NaN like a point outside it
+    if (!part_->present(id, loop_.t)) continue;  // in the state, not laid yet: NaN like a point outside it
     const auto i = static_cast<size_t>(id);
     cb.mean[i] = belief_->mean()[k], cb.sd[i] = std::sqrt(var[k]), cb.truth[i] = T[k];
   }
-  outputs_->belief(captures_, cb, part_->surface(t_), frame.X_WC, cam_.intrinsics(), config_.planning.standoff * 1.2);
+  outputs_->belief(loop_.captures, cb, part_->surface(loop_.t), frame.X_WC, cam_.intrinsics(), config_.planning.standoff * 1.2);
   if (!meas.indices.empty() && config_.run.checkpoint_every > 0 && ++since_checkpoint_ >= config_.run.checkpoint_every) {
     checkpoint();
     since_checkpoint_ = 0;
@@ -809,10 +797,10 @@ void RunLoop::capture_and_update(const planning::ViewChoice& choice, const robot
 RunSummary RunLoop::finish() {
   flush_row();
   RunSummary s;
-  s.simulated_seconds = t_;
+  s.simulated_seconds = loop_.t;
   s.wall_seconds = wall_elapsed();
-  s.steps = steps_;
-  s.captures = captures_;
+  s.steps = loop_.steps;
+  s.captures = loop_.captures;
   s.init_end_time = init_end_;
   s.directory = directory_;
   if (stop_) {  // as if killed: no summary.json, resumable from the last checkpoint
@@ -821,19 +809,19 @@ RunSummary RunLoop::finish() {
     s.checkpoint_time = checkpoint_t_;
     return s;
   }
-  if (sum_rows_ > 0) {
-    s.mean_abs_err_ext = sums_[0] / sum_rows_, s.mean_abs_err_int = sums_[1] / sum_rows_, s.max_abs_err_ext = sums_[2] / sum_rows_;
-    s.max_abs_err_int = sums_[3] / sum_rows_, s.mean_var = sums_[4] / sum_rows_;
+  if (loop_.sum_rows > 0) {
+    s.mean_abs_err_ext = loop_.sums[0] / loop_.sum_rows, s.mean_abs_err_int = loop_.sums[1] / loop_.sum_rows, s.max_abs_err_ext = loop_.sums[2] / loop_.sum_rows;
+    s.max_abs_err_int = loop_.sums[3] / loop_.sum_rows, s.mean_var = loop_.sums[4] / loop_.sum_rows;
   } else {
     s.mean_abs_err_ext = s.mean_abs_err_int = s.max_abs_err_ext = s.max_abs_err_int = s.mean_var = NAN;
   }
-  s.max_lateness = max_lateness_;
+  s.max_lateness = loop_.max_lateness;
   outputs_->close_tables();
   s.consistency = run_consistency(directory_, init_end_);
   RunSummaryInputs in;
   in.config = &config_;
   in.paced_rate = pacing_.realtime_rate;
-  in.after_init_rows = sum_rows_;
+  in.after_init_rows = loop_.sum_rows;
   in.budget = &budget_;
   in.parameters = &params_;
   in.estimates = belief_->parameters();

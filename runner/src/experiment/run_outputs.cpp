@@ -58,14 +58,14 @@ void check_written(const std::ostream& s, const fs::path& p) {
 }
 
 RunOutputs::RunOutputs(const fs::path& dir, const geometry::Vertices& points, const std::vector<model::ModelParameter>& parameters,
-                       const RunCheckpoint* resume)
+                       const RunState* resume)
     : dir_(dir), points_(points), with_parameters_(!parameters.empty()) {
   if (resume) {
     // Everything checked first; then cut back (a refused resume leaves the files as they were).
-    const std::string metrics_text = first_lines((dir / "metrics.csv").string(), 1 + resume->metrics_rows);
-    const std::string views_text = first_lines((dir / "views.csv").string(), 1 + resume->captures);
-    const std::string param_text = with_parameters_ ? first_lines((dir / "parameters.csv").string(), 1 + resume->captures) : "";
-    belief_ = std::make_unique<BeliefFile>((dir / "belief.h5").string(), points.rows(), static_cast<hsize_t>(resume->captures));
+    const std::string metrics_text = first_lines((dir / "metrics.csv").string(), 1 + resume->loop.metrics_rows);
+    const std::string views_text = first_lines((dir / "views.csv").string(), 1 + resume->loop.captures);
+    const std::string param_text = with_parameters_ ? first_lines((dir / "parameters.csv").string(), 1 + resume->loop.captures) : "";
+    belief_ = std::make_unique<BeliefFile>((dir / "belief.h5").string(), points.rows(), static_cast<hsize_t>(resume->loop.captures));
     replace_text(dir / "metrics.csv", metrics_text);
     replace_text(dir / "views.csv", views_text);
     if (with_parameters_) replace_text(dir / "parameters.csv", param_text);

@@ -23,7 +23,7 @@
 
 namespace fieldsense::runner {
 
-struct RunCheckpoint;
+struct RunState;
 
 /// One row of views.csv: a capture, where it was taken from, how it was
 /// chosen and what it measured.
@@ -57,7 +57,7 @@ class RunOutputs {
   /// A new run's files in `dir` (headers written), or a resumed one's cut
   /// back to `resume` (its rows and captures).
   RunOutputs(const std::filesystem::path& dir, const geometry::Vertices& points, const std::vector<model::ModelParameter>& parameters,
-             const RunCheckpoint* resume);
+             const RunState* resume);
   ~RunOutputs();
 
   void metrics_row(const std::string& line);
