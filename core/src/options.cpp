@@ -14,7 +14,12 @@ std::string number_text(double v) {
 }
 
 std::string range_text(double lo, double hi, bool lo_open) {
-  return (lo_open ? "(" : "[") + number_text(lo) + ", " + number_text(hi) + "]";
+  std::string r(lo_open ? "(" : "[");  // appended, not prepended: GCC 12's -Wrestrict misfires on "(" + string
+  r += number_text(lo);
+  r += ", ";
+  r += number_text(hi);
+  r += "]";
+  return r;
 }
 
 std::string one_of(const std::set<std::string>& allowed) {

@@ -195,9 +195,22 @@ std::string bound_text(double v) {
 
 std::string range_for_docs(double lo, double hi, bool lo_open) {
   if (lo == -kInf && hi == kInf) return "any";
-  if (hi == kInf) return (lo_open ? "> " : "≥ ") + bound_text(lo);
-  if (lo_open) return "(" + bound_text(lo) + ", " + bound_text(hi) + "]";
-  return bound_text(lo) + "–" + bound_text(hi);
+  std::string r;  // appended, not prepended: GCC 12's -Wrestrict misfires on "(" + string
+  if (hi == kInf) {
+    r = lo_open ? "> " : "≥ ";
+    r += bound_text(lo);
+  } else if (lo_open) {
+    r = "(";
+    r += bound_text(lo);
+    r += ", ";
+    r += bound_text(hi);
+    r += "]";
+  } else {
+    r = bound_text(lo);
+    r += "–";
+    r += bound_text(hi);
+  }
+  return r;
 }
 
 void ConfigKeyLister::field(const std::string& key, const std::string& v, const std::set<std::string>& allowed) {
