@@ -6,22 +6,11 @@
 
 #include "../../core/geometry/test_meshes.h"
 #include "fieldsense/runner/camera/thermal_camera.h"
+#include "two_level_truth.h"
 
 namespace fieldsense::runner::camera {
 namespace {
 
-// 1000 K in the plate (z ≤ 0), 500 K above it (the occluder).
-class TwoLevelTruth final : public process::GroundTruth {
- public:
-  double temperature(const Eigen::Vector3d& p, double) const override { return p.z() <= 0.001 ? 1000.0 : 500.0; }
-  Eigen::VectorXd temperatures(const Eigen::Matrix<double, Eigen::Dynamic, 3>& P, double t) const override {
-    Eigen::VectorXd v(P.rows());
-    for (Eigen::Index i = 0; i < P.rows(); ++i) v[i] = temperature(P.row(i).transpose(), t);
-    return v;
-  }
-  double start_time() const override { return 0; }
-  double end_time() const override { return 1e9; }
-};
 
 struct Rig {
   geometry::TriangleMesh plate = geometry::testing::box_mesh({-0.3, -0.3, -0.01}, {0.3, 0.3, 0.0});
@@ -38,7 +27,7 @@ TEST(EmulatedIrCamera, FlatPlateRendersItsTemperatureWithTheConfiguredNoise) {
   Rig rig(false);
   IrCameraOptions o;
   o.offset_band = 0;
-  EmulatedIrCamera cam(o, std::make_shared<TwoLevelTruth>(), [&](double) { return rig.scene; }, [&] { return rig.X_WC; });
+  EmulatedIrCamera cam(o, std::make_shared<testing::TwoLevelTruth>(1000.0, 500.0), [&](double) { return rig.scene; }, [&] { return rig.X_WC; });
   const ThermalFrame f = cam.capture(1.0);
   ASSERT_EQ(f.width, 382);
   ASSERT_EQ(f.height, 288);
@@ -55,7 +44,7 @@ TEST(EmulatedIrCamera, FlatPlateRendersItsTemperatureWithTheConfiguredNoise) {
   // The per-frame offset stays in its band and shifts the whole frame.
   IrCameraOptions b;
   b.netd = 0;
-  EmulatedIrCamera off(b, std::make_shared<TwoLevelTruth>(), [&](double) { return rig.scene; }, [&] { return rig.X_WC; });
+  EmulatedIrCamera off(b, std::make_shared<testing::TwoLevelTruth>(1000.0, 500.0), [&](double) { return rig.scene; }, [&] { return rig.X_WC; });
   const ThermalFrame g = off.capture(1.0);
   EXPECT_LE(std::abs(g.offset), 2.0);
   EXPECT_NEAR(g.at(10, 10), 1000.0 + g.offset, 1e-3);
@@ -66,7 +55,7 @@ TEST(EmulatedIrCamera, OccluderHidesThePlateAndMeasurementsUseTheNearestPixel) {
   IrCameraOptions o;
   o.netd = 0;
   o.offset_band = 0;
-  EmulatedIrCamera cam(o, std::make_shared<TwoLevelTruth>(), [&](double) { return rig.scene; }, [&] { return rig.X_WC; });
+  EmulatedIrCamera cam(o, std::make_shared<testing::TwoLevelTruth>(1000.0, 500.0), [&](double) { return rig.scene; }, [&] { return rig.X_WC; });
   const ThermalFrame f = cam.capture(0.0);
   EXPECT_NEAR(f.at(191, 144), 500.0, 1e-3);  // the centre pixel sees the torch
   EXPECT_NEAR(f.at(5, 5), 1000.0, 1e-3);     // a corner sees the plate
@@ -87,7 +76,7 @@ TEST(EmulatedIrCamera, OccluderHidesThePlateAndMeasurementsUseTheNearestPixel) {
   // reading is a bound, not a measurement, and is dropped.
   IrCameraOptions low = o;
   low.range_max = 900;
-  EmulatedIrCamera cam_low(low, std::make_shared<TwoLevelTruth>(), [&](double) { return rig.scene; }, [&] { return rig.X_WC; });
+  EmulatedIrCamera cam_low(low, std::make_shared<testing::TwoLevelTruth>(1000.0, 500.0), [&](double) { return rig.scene; }, [&] { return rig.X_WC; });
   const ThermalFrame fl = cam_low.capture(0.0);
   EXPECT_FLOAT_EQ(fl.at(5, 5), 900.0f);  // clamped in the frame
   const Measurement ml = assemble_measurement(fl, low.intrinsics, P, obs, low);

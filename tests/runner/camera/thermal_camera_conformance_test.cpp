@@ -12,24 +12,13 @@
 
 #include "../../core/geometry/test_meshes.h"
 #include "fieldsense/runner/camera/thermal_camera.h"
+#include "two_level_truth.h"
 
 namespace fieldsense::runner::camera {
 namespace {
 
 constexpr double kPlate = 900.0, kTorch = 600.0;
 
-// kPlate in the plate (z ≤ 1 mm), kTorch above it.
-class TwoLevelTruth final : public process::GroundTruth {
- public:
-  double temperature(const Eigen::Vector3d& p, double) const override { return p.z() <= 0.001 ? kPlate : kTorch; }
-  Eigen::VectorXd temperatures(const Eigen::Matrix<double, Eigen::Dynamic, 3>& P, double t) const override {
-    Eigen::VectorXd v(P.rows());
-    for (Eigen::Index i = 0; i < P.rows(); ++i) v[i] = temperature(P.row(i).transpose(), t);
-    return v;
-  }
-  double start_time() const override { return 0; }
-  double end_time() const override { return 1e9; }
-};
 
 struct Rig {
   std::shared_ptr<const sensing::RaycastScene> scene = std::make_shared<const sensing::RaycastScene>(
@@ -50,7 +39,7 @@ struct Emulated {
   static Made make(const Rig& rig) {
     IrCameraOptions o;
     if (!Noisy) o.netd = 0, o.offset_band = 0;
-    return {std::make_unique<EmulatedIrCamera>(o, std::make_shared<TwoLevelTruth>(), [&rig](double) { return rig.scene; },
+    return {std::make_unique<EmulatedIrCamera>(o, std::make_shared<testing::TwoLevelTruth>(kPlate, kTorch), [&rig](double) { return rig.scene; },
                                                [&rig] { return rig.X_WC; }),
             o.netd, o.offset_band};
   }
