@@ -36,7 +36,7 @@ target_link_libraries(lumped_study PRIVATE Eigen3::Eigen)
 fieldsense_add_bench(planning_bench SOURCES planning_bench.cpp LIBS fieldsense::core)
 
 # Runner-side suites: the ground-truth process, camera rendering, the
-# end-to-end loop (issue 10).
+# end-to-end loop.
 if(FIELDSENSE_BUILD_RUNNER)
   fieldsense_add_bench(process_bench SOURCES process_bench.cpp LIBS fieldsense::runner)
   fieldsense_add_bench(camera_bench SOURCES camera_bench.cpp LIBS fieldsense::runner)

@@ -1,4 +1,4 @@
-// Rendering one emulated IR frame (issue 8's camera; issue 10): 382 × 288
+// Rendering one emulated IR frame (the emulated camera): 382 × 288
 // rays cast into the finished default part on its plate (Embree), the hit
 // points' temperatures read from a ground-truth table (trilinear, linear in
 // time), noise and offset added — at 1 and 2 threads. The table is a 1 mm

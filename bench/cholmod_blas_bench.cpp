@@ -1,4 +1,4 @@
-// The BLAS under CHOLMOD (issue 2, docs/blas.md): one numeric supernodal
+// The BLAS under CHOLMOD (docs/blas.md): one numeric supernodal
 // factorization of a 3-D grid precision (7-point Laplacian + I), the
 // symbolic analysis done once outside the timed loop, at 1 and 2 BLAS
 // threads. Reports CHOLMOD's flop count as GFLOP/s.

@@ -1,4 +1,4 @@
-// Filter kernels (issue 5) on synthetic patterns: a 4-layer volumetric
+// Filter kernels on synthetic patterns: a 4-layer volumetric
 // lattice and a 2-D surface-like lattice of n points, the model step M of a
 // steel lattice at dt = 0.15 s. Sparse: one prediction (factorization of
 // Y + W⁻¹ on the padded pattern, selected inversion, Mᵀ S M), one update,
@@ -115,7 +115,7 @@ void BM_SparsePredictSteps(benchmark::State& state) {
   bench::report_peak_rss(state);
 }
 
-// The bunny experiment's state (issue 9): the Stanford bunny scaled to
+// The bunny experiment's state: the Stanford bunny scaled to
 // 0.15 m (one Loop subdivision), control points at `spacing_um`
 // (geometry/mesh_part.h: surface skin + interior lattice), M from its heat
 // model at 1000 K, the calibrated default noise; `rings` = the filter's

@@ -1,4 +1,4 @@
-// Geometry speed (issue 3): bounding-box control-point selection for 10k
+// Geometry speed: bounding-box control-point selection for 10k
 // points on the 3× refined bunny (~118k vertices; target < 1 s on one core),
 // the interior lattice, and the neighbourhood graphs.
 #include "build_paths.h"

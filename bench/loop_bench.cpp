@@ -1,4 +1,4 @@
-// The end-to-end loop (issue 9's `fieldsense run`; issue 10): plan, move,
+// The end-to-end loop (`fieldsense run`): plan, move,
 // predict every dt, capture, update, write the run directory — timed as
 // simulated seconds per wall second (the real-time factor; goal ≥ 20× on
 // the default scenario). The ground truth is simulated (or taken from its
@@ -65,7 +65,7 @@ BENCHMARK(BM_RunSmall)->ArgNames({"sim_s", "threads"})->ArgsProduct({{15, 60}, {
 
 // sim_s 0: the whole run (573 simulated s, to the tool path's end). The first
 // 120 s hold at most 2.4 layers (≤ 1,148 points), the rest 4 active layers
-// (1,400–1,750 points): the whole run's factor is the one the issue means.
+// (1,400–1,750 points): the whole run's factor is the one the target means.
 void BM_RunDefault(benchmark::State& state) { run_loop(state, "", {}, true); }
 BENCHMARK(BM_RunDefault)->ArgNames({"sim_s", "threads"})->Args({120, 2})->Args({0, 2})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);

@@ -1,6 +1,6 @@
 // Can the information be propagated less often than the mean? A dense
-// study (exact covariances, no sparse approximation) on the issue-5
-// prototype: a 12 × 8 × 4 steel lattice (2 × 2 × 1.5 mm), dt = 0.15 s,
+// study (exact covariances, no sparse approximation) on the filter's
+// prototype lattice: a 12 × 8 × 4 steel lattice (2 × 2 × 1.5 mm), dt = 0.15 s,
 // white process noise q, alternating halves of the exterior observed every
 // `capture` seconds with 3 K noise. The reference propagates every step,
 // P ← A (P + W) Aᵀ with A = (I + dt L)⁻¹. The candidates propagate once

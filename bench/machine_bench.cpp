@@ -1,5 +1,5 @@
-// The machine's own ceilings, measured in the same run as everything else
-// (issue 10): what 2 threads can give at best on these 2 (virtual) cores —
+// The machine's own ceilings, measured in the same run as everything else:
+// what 2 threads can give at best on these 2 (virtual) cores —
 // a compute-bound loop (independent FMA chains, no memory traffic) and a
 // memory-bound one (the STREAM triad a = b + s·c over 3 × 64 MB) — so the
 // report can put each parallel speed-up beside the machine's.

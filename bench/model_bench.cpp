@@ -1,4 +1,4 @@
-// The heat model's speed (issue 4): one filter step of the mean through
+// The heat model's speed: one filter step of the mean through
 // CVODE (BDF + KLU, warm-continued as in a run between captures) plus the
 // Jacobian and implicit-step matrix the filter needs, on a 4-layer
 // volumetric lattice of n control points with convection and radiation

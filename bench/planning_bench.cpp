@@ -1,4 +1,4 @@
-// Planning speed (issue 6): exact information gains of 1,000 candidate
+// Planning speed: exact information gains of 1,000 candidate
 // views, each seeing ≈ 500 control points, on a 10,000-point belief (target
 // ≤ 1 s on 2 cores including the covariance block, speed-up 1 → 2 threads
 // ≥ 1.8×), split into the covariance block of the union and the per-view

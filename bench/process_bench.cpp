@@ -1,4 +1,4 @@
-// The ground-truth process (issue 7): point queries of the look-up table
+// The ground-truth process: point queries of the look-up table
 // (trilinear in space, linear in time — what every rendered pixel and every
 // error metric costs; target ≥ 10⁷ queries/s on 2 cores) at 1 and 2
 // threads; and the voxel simulation of the default part (12 layers, 1 mm

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Renders the benchmark report (issue 10) from bench/run's raw JSON.
+"""Renders the benchmark report from bench/run's raw JSON.
 
 bench/report.py --results DIR --report REPORT.md --plot scaling.png
 
@@ -337,7 +337,7 @@ def main():
         target("sparse vs dense filter at n = 4,096", "≥ 100×", "–", None, "full mode only")
     v1, v2 = find(rows, "ScoreViews", threads=1, views=1000), find(rows, "ScoreViews", threads=2, views=1000)
     if v2:
-        target("score 1,000 views × 484 points on a 10k-point belief, 2 threads", "≤ 0.5 s (issue 6: ≤ 1 s)",
+        target("score 1,000 views × 484 points on a 10k-point belief, 2 threads", "≤ 0.5 s",
                fmt_time(v2.median), v2.median <= 500, "planning_bench ScoreViews, covariance block included")
     else:
         target("score 1,000 views at n = 10k", "≤ 0.5 s", "–", None, "full mode only")
@@ -370,7 +370,7 @@ def main():
                "≤ 0.1 s at 10k" if n >= 9000 else "wall time (no goal at this size)", f"≥ {per_s:,.0f} s (predictions alone)",
                False if n >= 9000 else None,
                "filter_bench SparsePredictBunny: one prediction × 1/dt; the updates come on top")
-    # The whole run (sim_s 0) is the issue's figure; the first 120 s (≤ 2.4
+    # The whole run (sim_s 0) is the target's figure; the first 120 s (≤ 2.4
     # layers in the state) are faster than the rest.
     rd = find(rows, "RunDefault", sim_s=0) or find(rows, "RunDefault")
     rd_any = next((r for r in rows if r.family == "RunDefault"), None)

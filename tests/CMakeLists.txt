@@ -151,7 +151,7 @@ if(NOT FIELDSENSE_SANITIZE)
   set_tests_properties(installed_package_minimal_runner PROPERTIES TIMEOUT 600)
 endif()
 
-# The benchmark report's quick mode as a smoke test (issue 10): every suite
+# The benchmark report's quick mode as a smoke test: every suite
 # at its smallest size, once, and the report rendered — so the benchmarks
 # and bench/report.py never rot. Not under sanitizers (no bench tree there).
 if(FIELDSENSE_BUILD_BENCH AND FIELDSENSE_BUILD_RUNNER AND NOT FIELDSENSE_SANITIZE)

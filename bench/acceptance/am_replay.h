@@ -1,4 +1,4 @@
-// The filter acceptance of issue 5 on the AM scenario's own model: the
+// The filter's acceptance on the AM scenario's own model: the
 // sparse information filter and the exact dense filter fed the same model
 // steps (points entering and retiring with the deposition), the same views
 // (chosen by the paper's max-uncertainty rule on the dense filter) and the

@@ -1,4 +1,4 @@
-// Peak resident memory for the benchmark report (issue 10): bench/run runs
+// Peak resident memory for the benchmark report: bench/run runs
 // every benchmark in its own process, so the process's peak (getrusage) is
 // the peak of that benchmark at that size, setup included.
 #pragma once

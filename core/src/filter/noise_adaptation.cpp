@@ -14,6 +14,15 @@ void NoiseAdaptationOptions::validate() const {
   if (!(min_scale > 0 && min_scale <= 1))
     throw InputError("adaptive min_scale = " + number_text(min_scale) + ": must be in (0, 1]");
   if (!(max_scale >= 1 && max_scale < kInf)) throw InputError("adaptive max_scale = " + number_text(max_scale) + ": must be finite and ≥ 1");
+  // What only the learning uses: refused rather than ignored when nothing is learned.
+  const NoiseAdaptationOptions defaults;
+  const auto learning_only = [&](const char* key, bool differs, const std::string& value) {
+    if (!enabled && differs)
+      throw InputError(std::string("model.") + key + " = " + value + ": applies with model.adaptive = true only (nothing is learned)");
+  };
+  learning_only("adaptive_forgetting", forgetting != defaults.forgetting, number_text(forgetting));
+  learning_only("adaptive_max_change", max_change != defaults.max_change, number_text(max_change));
+  learning_only("adaptive_measurement", measurement != defaults.measurement, measurement ? "true" : "false");
 }
 
 NoiseAdaptation::NoiseAdaptation(const NoiseAdaptationOptions& options, int components) : options_(options) {

@@ -33,8 +33,8 @@ CandidateView paper_view(const Eigen::Vector3d& p_WT, const Eigen::Vector3d& cen
 
 std::vector<CandidateView> sphere_views(const Eigen::Vector3d& center, double radius, int count, bool hemisphere,
                                         const Eigen::Vector3d& up_W) {
-  if (count < 1) throw InputError("planning.sphere_views = " + std::to_string(count) + ": must be ≥ 1");
-  if (!(radius > 0)) throw InputError("planning.sphere_radius = " + std::to_string(radius) + ": must be > 0 m");
+  if (count < 1) throw InputError("sphere_views: count = " + std::to_string(count) + ": must be ≥ 1");
+  if (!(radius > 0)) throw InputError("sphere_views: radius = " + std::to_string(radius) + ": must be > 0 m");
   std::vector<CandidateView> views;
   const double golden = std::numbers::pi * (3.0 - std::sqrt(5.0));
   for (int k = 0; k < count; ++k) {

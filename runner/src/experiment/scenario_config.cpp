@@ -168,8 +168,11 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
                      ": expected a plain name of at most 100 characters (letters, digits, _ - .), not a path");
   if (c.part_kind == PartKind::kAm) c.part.validate();  // cross-field checks of the AM part
   c.model.validate();
+  c.adaptation.validate();
   c.filter.validate();
   c.process.validate();
+  c.camera.validate();
+  c.planning.validate();
   return c;
 }
 

@@ -23,7 +23,7 @@ namespace {
 
 using SpMat = Eigen::SparseMatrix<double>;
 
-// The prototype of the issue: a 12 × 8 × 4 lattice, 2 mm spacing, steel,
+// The filter's prototype lattice: a 12 × 8 × 4 lattice, 2 mm spacing, steel,
 // convection on the exterior faces; its implicit step at dt = 0.15 s.
 struct GridProblem {
   int nx = 12, ny = 8, nz = 4;
@@ -428,7 +428,7 @@ TEST(InformationFilter, FirstPredictionIsExactOnTheTwoRing) {
   EXPECT_GT(sparse.summary().factor_flops, 0);
 }
 
-// The issue's recipe (truncating Mᵀ S M to the k-ring) loses positive
+// The plain recipe (truncating Mᵀ S M to the k-ring) loses positive
 // definiteness after a few predictions from diffuse priors on this
 // prototype, for k up to 6 (docs/filter.md): kept as an option, it fails
 // loudly — a NumericalError naming the factorization and the column.
@@ -447,10 +447,10 @@ TEST(InformationFilter, TruncatedPredictionFailsLoudlyWhenIndefinite) {
     EXPECT_NE(std::string(e.what()).find("factorization of Y + W⁻¹"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("at column"), std::string::npos) << e.what();
   }
-  EXPECT_TRUE(failed) << "the k = 2 truncation stayed positive definite: update docs/filter.md and issue 5";
+  EXPECT_TRUE(failed) << "the k = 2 truncation stayed positive definite: update docs/filter.md";
 }
 
-// The issue's prototype with the default (max-det) prediction: exterior
+// The prototype lattice with the default (max-det) prediction: exterior
 // points observed every 6 s with 3 K noise, 40 predictions of 0.15 s between
 // captures, q = 67 K²/s; both filters get the same measurements of a truth
 // drawn from the model (the matched case), then the bottom layer retires.

@@ -124,6 +124,20 @@ TEST(NoiseAdaptation, OffLeavesTheNoiseAsConfigured) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("model.adaptive_forgetting = 0"), std::string::npos) << e.what();
   }
+  // Options only the learning uses are refused, not ignored, when it is off.
+  o.forgetting = 0.5;
+  try {
+    o.validate();
+    ADD_FAILURE() << "accepted adaptive_forgetting with adaptive off";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("model.adaptive_forgetting = 0.5: applies with model.adaptive = true only"), std::string::npos)
+        << e.what();
+  }
+  o.forgetting = NoiseAdaptationOptions{}.forgetting;
+  o.measurement = false;
+  EXPECT_THROW(o.validate(), InputError);
+  o.measurement = true;
+  EXPECT_NO_THROW(o.validate());
 }
 
 // The robust variances against independent references: (1) a scalar

@@ -1,4 +1,4 @@
-// References: the acceptance numbers for the bounding-box method on
+// References: the acceptance numbers for the bounding-box method on
 // the bunny (counts ±10%, every point a vertex, spacing ratio ≤ 3, coverage
 // ≤ 1.5 × median spacing, determinism), brute-force nearest neighbours, the
 // generalized winding number for interior points, and a cube's analytic

@@ -1,4 +1,4 @@
-// `fieldsense run` end to end on configs/small.yaml (issues 8 and 9):
+// `fieldsense run` end to end on configs/small.yaml:
 // the run directory's files and columns, the loop's timing against the
 // robot's travel times (the captures' count and times follow from them),
 // virtual time monotone, the filter's dimension equal to the active-layer
@@ -94,7 +94,7 @@ void SmallRun::writes_the_run_directory() {
   EXPECT_TRUE(j["after_initialization"]["mean_abs_err_ext_K"].is_number());
   // Consistency with the shipped settings (adaptive noise, estimated
   // parameters), against the truth and against its own captures: the
-  // issue's band for the time average, and the error bar it asks for.
+  // consistency band for the time average, and its error bar.
   const auto& c = j["consistency"];
   std::cout << "small.yaml: NEES/dof " << c["nees_per_dof"] << " (median " << c["nees_per_dof_median"] << "), NIS/dof " << c["nis_per_dof"]
             << ", mean abs error " << j["after_initialization"]["mean_abs_err_ext_K"] << " K exterior\n";

@@ -11,7 +11,7 @@ enum class SparsePrediction {
   /// Maximum-determinant (covariance-selection) projection on a chordal
   /// pattern: positive definite by construction (docs/filter.md).
   kMaxDet,
-  /// Y⁻ = Mᵀ S M truncated to the k-ring (the recipe): loses
+  /// Y⁻ = Mᵀ S M truncated to the k-ring (the plain truncation recipe): loses
   /// definiteness from diffuse priors; kept for comparison.
   kTruncate,
 };
@@ -62,7 +62,7 @@ struct InformationFilterSummary {
 /// beside it. Exact update; approximate prediction, by default (max-det)
 /// Y⁻ = the maximum-determinant projection of the exact prediction of the
 /// max-det Gaussian on the chordal fill F of the k-ring (docs/filter.md);
-/// `SparsePrediction::kTruncate` is the truncation recipe.
+/// `SparsePrediction::kTruncate` is the plain truncation.
 class InformationFilter final : public Filter {
  public:
   explicit InformationFilter(const InformationFilterOptions& options = {});

@@ -43,7 +43,9 @@ struct NoiseAdaptationOptions {
     v.field("robust_dof", o.robust_dof, 0.0, 1e6);
   }
   /// The keys' ranges ("model.adaptive_forgetting = 0: must be finite and
-  /// in (0, 1]"), then the scale bounds.
+  /// in (0, 1]"), then the scale bounds; without `enabled`, a forgetting,
+  /// max_change or measurement other than the default is refused (only the
+  /// learning uses them).
   void validate() const;
 };
 
