@@ -14,6 +14,9 @@ else()
   set(_fs_core_type STATIC)
 endif()
 
+# A policy is one source file in src/planning/policies/ (and one line of
+# policy_list.h): compiled without being listed here.
+file(GLOB _fs_policy_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/planning/policies/*.cpp)
 add_library(fieldsense_core ${_fs_core_type}
   src/blas.cpp
   src/estimator.cpp
@@ -49,10 +52,7 @@ add_library(fieldsense_core ${_fs_core_type}
   src/model/thermal_network.cpp
   src/planning/planner.cpp
   src/planning/policy.cpp
-  src/planning/policies/fixed_policy.cpp
-  src/planning/policies/information_policy.cpp
-  src/planning/policies/paper_rule_policy.cpp
-  src/planning/policies/random_policy.cpp
+  ${_fs_policy_sources}
   src/sensing/camera.cpp
   src/sensing/visibility.cpp
   "${_fs_git_cpp}")

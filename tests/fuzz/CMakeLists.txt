@@ -21,6 +21,7 @@ set(_fs_fuzz_san -fsanitize=address,undefined -fno-sanitize-recover=undefined -f
 set(_src ${PROJECT_SOURCE_DIR})
 # The readers and what their checks call (the option structs' validate(),
 # the policies' names).
+file(GLOB _fs_fuzz_policy_sources CONFIGURE_DEPENDS ${_src}/core/src/planning/policies/*.cpp)
 add_library(fieldsense_fuzz_readers STATIC
   ${_src}/core/src/options.cpp
   ${_src}/core/src/filter/cholmod_cholesky.cpp
@@ -43,10 +44,7 @@ add_library(fieldsense_fuzz_readers STATIC
   ${_src}/core/src/model/process_model.cpp
   ${_src}/core/src/model/thermal_network.cpp
   ${_src}/core/src/planning/planner.cpp
-  ${_src}/core/src/planning/policies/fixed_policy.cpp
-  ${_src}/core/src/planning/policies/information_policy.cpp
-  ${_src}/core/src/planning/policies/paper_rule_policy.cpp
-  ${_src}/core/src/planning/policies/random_policy.cpp
+  ${_fs_fuzz_policy_sources}
   ${_src}/core/src/planning/policy.cpp
   ${_src}/core/src/sensing/camera.cpp
   ${_src}/core/src/sensing/visibility.cpp

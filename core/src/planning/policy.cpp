@@ -15,12 +15,9 @@ using Factory = std::unique_ptr<Policy> (*)(const ViewOptions&);
 // The registry: a policy's name and its factory.
 const std::vector<std::pair<std::string, Factory>>& registry() {
   static const std::vector<std::pair<std::string, Factory>> r = {
-      {"fixed", policies::make_fixed},
-      {"random", policies::make_random},
-      {"max_value", policies::make_max_value},
-      {"max_uncertainty", policies::make_max_uncertainty},
-      {"max_information", policies::make_max_information},
-      {"information_rate", policies::make_information_rate},
+#define FIELDSENSE_POLICY(name) {#name, policies::make_##name},
+#include "policies/policy_list.h"
+#undef FIELDSENSE_POLICY
   };
   return r;
 }

@@ -1,5 +1,6 @@
-// The factories of the policies, one per source file in this folder; the
-// registry in ../policy.cpp lists them by name.
+// The factories of the policies (policy_list.h names them; each is defined
+// in a source file of this folder); the registry in ../policy.cpp maps the
+// names to them.
 #pragma once
 
 #include <memory>
@@ -8,11 +9,8 @@
 
 namespace fieldsense::planning::policies {
 
-std::unique_ptr<Policy> make_fixed(const ViewOptions& options);
-std::unique_ptr<Policy> make_random(const ViewOptions& options);
-std::unique_ptr<Policy> make_max_value(const ViewOptions& options);
-std::unique_ptr<Policy> make_max_uncertainty(const ViewOptions& options);
-std::unique_ptr<Policy> make_max_information(const ViewOptions& options);
-std::unique_ptr<Policy> make_information_rate(const ViewOptions& options);
+#define FIELDSENSE_POLICY(name) std::unique_ptr<Policy> make_##name(const ViewOptions& options);
+#include "policy_list.h"
+#undef FIELDSENSE_POLICY
 
 }  // namespace fieldsense::planning::policies
