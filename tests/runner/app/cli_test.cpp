@@ -35,6 +35,21 @@ TEST(Cli, HelpExitsZero) {
   EXPECT_NE(r.out.find("--version"), std::string::npos);
 }
 
+// `inspect keys` prints one Markdown row per config key, from the option
+// structs' own lists: as many rows as keys, defaults and ranges as the
+// code states them.
+TEST(Cli, InspectKeysPrintsEveryKeyWithDefaultAndRange) {
+  const Result r = run({"inspect", "keys"});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  long rows = 0;
+  std::istringstream lines(r.out);
+  for (std::string line; std::getline(lines, line);) rows += line.rfind("| `", 0) == 0 ? 1 : 0;
+  EXPECT_EQ(rows, static_cast<long>(scenario_keys().size()));
+  EXPECT_NE(r.out.find("| `model.dt` | 0.15 | 1e-6–100 |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| `filter.kind` | `sparse` | `sparse`, `dense` |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| `planning.standoff` | 0.3 | (0, 2] |"), std::string::npos) << r.out;
+}
+
 TEST(Cli, UnknownSubcommandIsUsageError) {
   const Result r = run({"frobnicate"});
   EXPECT_EQ(r.code, kExitUsage);
