@@ -23,6 +23,8 @@
 #include "support/rss.h"
 
 #include "fieldsense/blas.h"
+#include <Eigen/Cholesky>
+
 #include "fieldsense/filter/filter.h"
 #include "fieldsense/geometry/mesh_io.h"
 #include "fieldsense/geometry/neighbour_graph.h"
@@ -249,6 +251,33 @@ void BM_DenseUpdate(benchmark::State& state) {
   bench::report_peak_rss(state);
 }
 
+// The Joseph-form update written with dense n × n products (paper Eq. 7),
+// O(n³): the form the dense filter's O(n² m) update replaced, measured in
+// the same run for the ratio.
+void BM_DenseUpdateJoseph(benchmark::State& state) {
+  set_blas_threads(static_cast<int>(state.range(1)));
+  const int n = static_cast<int>(lattice_step(static_cast<int>(state.range(0)), 4).rows());
+  Eigen::MatrixXd P = Eigen::MatrixXd::Identity(n, n) * 2500.0;
+  Eigen::VectorXd x = Eigen::VectorXd::Constant(n, 1000);
+  const SpMat C = selector(n, 3);
+  const Eigen::VectorXd V = Eigen::VectorXd::Constant(C.rows(), 9.0), z = Eigen::VectorXd::Constant(C.rows(), 990);
+  const Eigen::MatrixXd Cd(C);
+  for (auto _ : state) {
+    const Eigen::MatrixXd PCt = P * Cd.transpose();
+    Eigen::MatrixXd S = Cd * PCt;
+    S.diagonal() += V;
+    const Eigen::MatrixXd K = Eigen::LLT<Eigen::MatrixXd>(S).solve(PCt.transpose()).transpose();
+    Eigen::MatrixXd IKC = -K * Cd;
+    IKC.diagonal().array() += 1.0;
+    const Eigen::MatrixXd Pn = IKC * P * IKC.transpose() + K * V.asDiagonal() * K.transpose();
+    x += K * (z - Cd * x);
+    benchmark::DoNotOptimize(Pn.data());
+  }
+  state.counters["n"] = n;
+  state.counters["m"] = static_cast<double>(C.rows());
+  state.counters["threads"] = static_cast<double>(state.range(1));
+}
+
 // Sizes: the sparse filter at 1k, 4k, 16k and 64k, both families, threads
 // 1 and 2 up to 4k, one instance per operation; 64k 4-layer and 256k 2-D in
 // BM_SparseAllOps (one setup for all operations). Not 256k 4-layer: the
@@ -280,6 +309,7 @@ BENCHMARK(BM_SparseAllOps)->ArgNames({"n", "layers"})->Args({65536, 4})->Args({2
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 BENCHMARK(BM_DensePredict)->ArgNames({"n", "threads"})->ArgsProduct({{1024, 4096}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 BENCHMARK(BM_DenseUpdate)->ArgNames({"n", "threads"})->ArgsProduct({{1024, 4096}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+BENCHMARK(BM_DenseUpdateJoseph)->ArgNames({"n", "threads"})->ArgsProduct({{1024, 4096}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 
 }  // namespace
 

@@ -98,19 +98,24 @@ void DenseKalmanFilter::predict(const Eigen::SparseMatrix<double>& M, const Eige
 void DenseKalmanFilter::update(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z) {
   check_measurement(C, V, z, size());
   if (C.rows() == 0) return;
-  const Eigen::MatrixXd Cd(C);
-  const Eigen::MatrixXd PCt = P_ * Cd.transpose();
-  Eigen::MatrixXd Sm = Cd * PCt;
-  Sm.diagonal() += V;
-  const Eigen::LLT<Eigen::MatrixXd> llt(Sm);
+  // One Cholesky of the m × m innovation covariance S = C P Cᵀ + V and one
+  // rank-m symmetric downdate: with B = P Cᵀ L⁻ᵀ (S = L Lᵀ) the optimal
+  // gain's covariance is P − B Bᵀ, which is the Joseph form (paper Eq. 7)
+  // in exact arithmetic at O(n² m) instead of O(n³); formed on the lower
+  // triangle (SYRK) and mirrored, so it is symmetric exactly.
+  const Eigen::SparseMatrix<double> Ct = C.transpose();
+  const Eigen::MatrixXd PCt = P_ * Ct;  // n × m
+  Eigen::MatrixXd S = C * PCt;
+  S.diagonal() += V;
+  S = 0.5 * (S + S.transpose()).eval();
+  const Eigen::LLT<Eigen::MatrixXd> llt(S);
   if (llt.info() != Eigen::Success) throw NumericalError("dense filter update: innovation covariance not positive definite");
-  const Eigen::MatrixXd K = llt.solve(PCt.transpose()).transpose();
-  // Joseph form (paper Eq. 7).
-  Eigen::MatrixXd IKC = -K * Cd;
-  IKC.diagonal().array() += 1.0;
-  Eigen::MatrixXd P = IKC * P_ * IKC.transpose() + K * V.asDiagonal() * K.transpose();
-  P_ = 0.5 * (P + P.transpose());
-  x_ += K * (z - Cd * x_);
+  // Bᵀ = L⁻¹ (P Cᵀ)ᵀ
+  const Eigen::MatrixXd Bt = llt.matrixL().solve(PCt.transpose());
+  const Eigen::VectorXd w = llt.matrixL().solve(z - C * x_);  // L⁻¹ (z − C x̂)
+  x_.noalias() += Bt.transpose() * w;                          // x̂ + P Cᵀ S⁻¹ (z − C x̂)
+  P_.selfadjointView<Eigen::Lower>().rankUpdate(Bt.transpose(), -1.0);
+  P_.triangularView<Eigen::StrictlyUpper>() = P_.transpose();
 }
 
 Eigen::MatrixXd DenseKalmanFilter::covariance_block(const std::vector<int>& idx) const {

@@ -23,6 +23,53 @@ namespace {
 
 using SpMat = Eigen::SparseMatrix<double>;
 
+// The dense filter's update (Cholesky of S and a rank-m downdate) against
+// the Joseph form written out with dense n × n products (paper Eq. 7), on
+// a random belief and a general sparse C (two weighted entries per row,
+// not a row selection): equal to 1e-10 relative, symmetric exactly,
+// positive definite; the mean against x̂ + K (z − C x̂).
+TEST(DenseKalmanFilter, UpdateEqualsTheJosephForm) {
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::uniform_int_distribution<int> pick(0, 79);
+  const int n = 80, m = 25;
+  Eigen::MatrixXd A(n, n);
+  for (Eigen::Index i = 0; i < A.size(); ++i) A.data()[i] = g(rng);
+  Eigen::MatrixXd P = 40.0 * A * A.transpose() / n;
+  P.diagonal().array() += 5.0;
+  Eigen::VectorXd x(n);
+  for (int i = 0; i < n; ++i) x[i] = 1000 + 30 * g(rng);
+  std::vector<Eigen::Triplet<double>> t;
+  for (int r = 0; r < m; ++r) {
+    const int a = pick(rng), b = (a + 1 + pick(rng) % (n - 1)) % n;
+    t.emplace_back(r, a, 0.7), t.emplace_back(r, b, 0.3);
+  }
+  SpMat C(m, n);
+  C.setFromTriplets(t.begin(), t.end());
+  Eigen::VectorXd V(m), z(m);
+  for (int r = 0; r < m; ++r) V[r] = 2.0 + std::abs(g(rng)), z[r] = 1000 + 30 * g(rng);
+
+  DenseKalmanFilter f;
+  f.restore(x, P);
+  f.update(C, V, z);
+
+  const Eigen::MatrixXd Cd(C);
+  Eigen::MatrixXd S = Cd * P * Cd.transpose();
+  S.diagonal() += V;
+  const Eigen::MatrixXd K = P * Cd.transpose() * S.inverse();
+  const Eigen::MatrixXd IKC = Eigen::MatrixXd::Identity(n, n) - K * Cd;
+  const Eigen::MatrixXd joseph = IKC * P * IKC.transpose() + K * V.asDiagonal() * K.transpose();
+  const Eigen::VectorXd x_ref = x + K * (z - Cd * x);
+
+  const Eigen::MatrixXd& Pf = f.covariance();
+  EXPECT_LT((Pf - joseph).cwiseAbs().maxCoeff() / joseph.cwiseAbs().maxCoeff(), 1e-10);
+  EXPECT_LT((f.mean() - x_ref).cwiseAbs().maxCoeff(), 1e-10 * x_ref.cwiseAbs().maxCoeff());
+  EXPECT_EQ((Pf - Pf.transpose()).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Pf).eigenvalues().minCoeff(), 0.0);
+  // The update shrinks the variances it informs and leaves none larger.
+  EXPECT_TRUE((Pf.diagonal().array() <= P.diagonal().array() + 1e-9).all());
+}
+
 // The filter's prototype lattice: a 12 × 8 × 4 lattice, 2 mm spacing, steel,
 // convection on the exterior faces; its implicit step at dt = 0.15 s.
 struct GridProblem {

@@ -5,8 +5,11 @@
 #include "fieldsense/filter/belief.h"
 
 namespace fieldsense::filter {
-/// The exact dense covariance-form Kalman filter with the Joseph update
-/// (Sehr et al. Eq. 7): O(n³) per step, for n up to a few thousand.
+/// The exact dense covariance-form Kalman filter (Sehr et al. Eq. 7). The
+/// prediction solves with one sparse LU of M for all columns at once; the
+/// update is one Cholesky of the m × m innovation covariance and a rank-m
+/// symmetric downdate, O(n² m), equal to the Joseph form to rounding and
+/// symmetric exactly. Memory n² doubles: for n up to a few thousand.
 class DenseKalmanFilter final : public Filter {
  public:
   int size() const override { return static_cast<int>(x_.size()); }
