@@ -32,6 +32,7 @@ add_library(fieldsense_fuzz_readers STATIC
   ${_src}/core/src/filter/congruence.cpp
   ${_src}/core/src/filter/information_filter.cpp
   ${_src}/core/src/filter/ring_pattern.cpp
+  ${_src}/core/src/filter/noise_adaptation.cpp
   ${_src}/core/src/geometry/am_part.cpp
   ${_src}/core/src/geometry/inside.cpp
   ${_src}/core/src/geometry/mesh.cpp
@@ -40,6 +41,7 @@ add_library(fieldsense_fuzz_readers STATIC
   ${_src}/core/src/geometry/mesh_read_stl.cpp
   ${_src}/core/src/geometry/point_index.cpp
   ${_src}/core/src/geometry/tool_path.cpp
+  ${_src}/core/src/geometry/spot_path.cpp
   ${_src}/core/src/model/deposition_heat_model.cpp
   ${_src}/core/src/model/process_model.cpp
   ${_src}/core/src/model/thermal_network.cpp
@@ -48,6 +50,7 @@ add_library(fieldsense_fuzz_readers STATIC
   ${_src}/core/src/planning/policy.cpp
   ${_src}/core/src/sensing/camera.cpp
   ${_src}/core/src/sensing/visibility.cpp
+  ${_src}/runner/src/camera/emulated_ir_camera.cpp
   ${_src}/runner/src/experiment/config_reader.cpp
   ${_src}/runner/src/experiment/scenario_config.cpp
   ${_src}/runner/src/process/ground_truth_table.cpp
