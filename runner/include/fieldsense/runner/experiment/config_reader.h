@@ -118,7 +118,10 @@ class ConfigKeyLister {
   void field(const std::string& key, const E& v, const EnumNames<E>& names) {
     std::string r;
     for (const auto& n : names) r += (r.empty() ? "`" : ", `") + n.second + "`";
-    add(key, r, "`" + enum_name(names, v) + "`");
+    std::string d("`");  // appended: GCC 12's -Wrestrict misfires on "`" + string&&
+    d += enum_name(names, v);
+    d += "`";
+    add(key, r, d);
   }
   void begin_section(const std::string& key) { sections_.push_back(key); }
   void end_section() { sections_.pop_back(); }
