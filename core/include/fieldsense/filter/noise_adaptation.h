@@ -13,10 +13,10 @@
 // that chose it.
 #pragma once
 
-#include "fieldsense/options.h"
 #include <vector>
 
 #include "fieldsense/filter/innovation.h"
+#include "fieldsense/options.h"
 
 namespace fieldsense::filter {
 

@@ -4,7 +4,6 @@
 // volumetric control points with deposition times and exterior flags.
 #pragma once
 
-#include "fieldsense/options.h"
 #include <Eigen/Core>
 #include <array>
 #include <vector>
@@ -13,6 +12,7 @@
 #include "fieldsense/geometry/mesh.h"
 #include "fieldsense/geometry/neighbour_graph.h"
 #include "fieldsense/geometry/tool_path.h"
+#include "fieldsense/options.h"
 
 namespace fieldsense::geometry {
 

@@ -7,11 +7,12 @@
 // the substrate), and a known heat input Q_i (the torch).
 #pragma once
 
-#include "fieldsense/options.h"
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 #include <memory>
 #include <vector>
+
+#include "fieldsense/options.h"
 
 namespace fieldsense::model {
 

@@ -9,7 +9,6 @@
 // (core/src/planning/policy.cpp).
 #pragma once
 
-#include "fieldsense/options.h"
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cmath>
@@ -22,6 +21,7 @@
 
 #include "fieldsense/filter/belief.h"
 #include "fieldsense/geometry/mesh.h"
+#include "fieldsense/options.h"
 #include "fieldsense/planning/planner.h"
 #include "fieldsense/sensing/visibility.h"
 

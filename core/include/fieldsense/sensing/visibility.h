@@ -3,7 +3,6 @@
 // ray cast with Embree (docs/sensing.md).
 #pragma once
 
-#include "fieldsense/options.h"
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <Eigen/SparseCore>
@@ -11,6 +10,7 @@
 #include <vector>
 
 #include "fieldsense/geometry/mesh.h"
+#include "fieldsense/options.h"
 #include "fieldsense/sensing/camera.h"
 
 namespace fieldsense::sensing {

@@ -4,13 +4,13 @@
 // at the hit, NETD noise, a per-frame offset, saturation.
 #pragma once
 
-#include "fieldsense/options.h"
 #include <Eigen/Geometry>
 #include <functional>
 #include <memory>
 #include <random>
 #include <vector>
 
+#include "fieldsense/options.h"
 #include "fieldsense/runner/process/ground_truth.h"
 #include "fieldsense/sensing/camera.h"
 #include "fieldsense/sensing/visibility.h"

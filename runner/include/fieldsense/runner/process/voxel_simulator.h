@@ -7,7 +7,6 @@
 // and different in structure from, the estimator's model.
 #pragma once
 
-#include "fieldsense/options.h"
 #include <algorithm>
 
 #include <Eigen/Core>
@@ -20,6 +19,7 @@
 #include "fieldsense/geometry/am_part.h"
 #include "fieldsense/geometry/mesh.h"
 #include "fieldsense/geometry/tool_path.h"
+#include "fieldsense/options.h"
 
 namespace fieldsense::runner::process {
 

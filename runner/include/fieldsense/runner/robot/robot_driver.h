@@ -3,12 +3,12 @@
 // and a keep-out check along the whole motion.
 #pragma once
 
-#include "fieldsense/options.h"
 #include <Eigen/Geometry>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "fieldsense/options.h"
 #include "fieldsense/runner/robot/ur_kinematics.h"
 
 namespace fieldsense::runner::robot {
