@@ -12,7 +12,7 @@ endfunction()
 
 fieldsense_add_bench(geometry_bench SOURCES geometry_bench.cpp LIBS fieldsense::core)
 fieldsense_add_bench(model_bench SOURCES model_bench.cpp LIBS fieldsense::core)
-fieldsense_add_bench(filter_bench SOURCES filter_bench.cpp LIBS fieldsense::core)
+fieldsense_add_bench(filter_bench SOURCES filter_bench.cpp LIBS fieldsense::core BLAS::BLAS)
 
 fieldsense_add_bench(cholmod_blas_bench
   SOURCES cholmod_blas_bench.cpp

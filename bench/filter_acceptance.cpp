@@ -4,6 +4,10 @@
 // measurements. Prints the accuracy bars and both filters' wall time per
 // simulated second; exits 1 if an accuracy bar is missed.
 //   filter_acceptance [--small] [--cycles N] [--interval S] [--rings K] [--sparse-only] [--layers L]
+//                     [--candidate sparse|dense|ensemble] [--members N] [--radius C] [--inflation L] [--seed S]
+//                     [--reference dense|textbook]
+// --candidate: the filter held to the reference (default sparse, with the
+// accuracy bars; the others print the same measures, the bars not applied).
 // --small: the test AmScenario.SparseFilterMatchesTheExactFilter's part (30 × 20 mm,
 // one bead per layer, 10 layers, a capture every 1.5 s, views of 10 mm radius).
 #include <cstdio>
@@ -12,11 +16,14 @@
 #include <string>
 
 #include "acceptance/am_replay.h"
+#include "acceptance/textbook_kalman_filter.h"
 #include "fieldsense/blas.h"
 
 int main(int argc, char** argv) {
   using namespace fieldsense;
   acceptance::AmReplayOptions o;
+  std::string candidate = "sparse";
+  filter::EnsembleOptions eo;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const auto value = [&]() -> const char* {
@@ -33,11 +40,34 @@ int main(int argc, char** argv) {
     else if (a == "--interval") o.capture_interval = std::atof(value());
     else if (a == "--rings") o.sparse.pattern_rings = std::atoi(value());
     else if (a == "--layers") o.part.layers = std::atoi(value());
-    else if (a == "--sparse-only") o.run_dense = false;
+    else if (a == "--sparse-only") o.run_reference = false;
+    else if (a == "--candidate") candidate = value();
+    else if (a == "--members") eo.members = std::atoi(value());
+    else if (a == "--radius") eo.radius = std::atof(value());
+    else if (a == "--inflation") eo.inflation = std::atof(value());
+    else if (a == "--seed") eo.seed = std::atoi(value());
+    else if (a == "--reference") {
+      const std::string ref = value();
+      if (ref == "textbook") o.reference = [] { return std::make_unique<acceptance::TextbookKalmanFilter>(); };
+      else if (ref != "dense") {
+        std::fprintf(stderr, "--reference %s: expected dense or textbook\n", ref.c_str());
+        return 2;
+      }
+      o.compare_covariance = true;
+    }
     else {
       std::fprintf(stderr, "unknown argument %s\n", a.c_str());
       return 2;
     }
+  }
+  if (candidate == "dense") {
+    o.candidate = [] { return std::make_unique<filter::DenseKalmanFilter>(); };
+  } else if (candidate == "ensemble") {
+    eo.validate();
+    o.candidate = [eo] { return std::make_unique<filter::EnsembleKalmanFilter>(eo); };
+  } else if (candidate != "sparse") {
+    std::fprintf(stderr, "--candidate %s: expected sparse, dense or ensemble\n", candidate.c_str());
+    return 2;
   }
   set_blas_threads(1);
   const acceptance::AmReplayResult r = acceptance::run_am_replay(o);
@@ -45,24 +75,32 @@ int main(int argc, char** argv) {
   for (const auto& c : r.cycles)
     std::printf("%5zu %7.1f %6d %5d %14.5f %13.5f %10.5f %12.5f %7.0f %7.0f  [%.0f, %.0f]\n",
                 static_cast<size_t>(&c - r.cycles.data()) + 1, c.time, c.n, c.observed, c.mean_rel, c.max_rel, c.min_ratio,
-                c.mean_err, c.nees_sparse, c.nees_dense, c.nees_lo, c.nees_hi);
+                c.mean_err, c.nees_candidate, c.nees_reference, c.nees_lo, c.nees_hi);
   const double cycles = static_cast<double>(r.cycles.size());
   std::printf("\nsteps %d, simulated %.1f s, max active points %d, pattern_rings %d\n", r.steps, r.simulated_seconds, r.max_n,
               o.sparse.pattern_rings);
-  std::printf("sparse: %.2f s wall (predict %.2f, update %.2f) = %.4f s per simulated second\n", r.sparse_seconds,
-              r.sparse_predict_seconds, r.sparse_update_seconds, r.sparse_seconds / r.simulated_seconds);
-  std::printf("sparse: %ld of %d predictions rebuilt the chordal pattern (the model's pattern changed), %.2f s in that\n",
-              r.sparse_summary.pattern_rebuilds, r.steps, r.sparse_summary.pattern_seconds);
-  if (!o.run_dense) return 0;
-  std::printf("dense:  %.2f s wall = %.4f s per simulated second; dense/sparse = %.2f\n", r.dense_seconds,
-              r.dense_seconds / r.simulated_seconds, r.dense_seconds / r.sparse_seconds);
-  std::printf("worst over captures: mean |σs/σe − 1| = %.5f (≤ 0.01), max = %.5f (≤ 0.05), min σs/σe = %.5f (≥ 0.98), "
-              "mean |Δx̂|/σe = %.5f (≤ 0.05)\n",
-              r.worst_mean_rel, r.worst_max_rel, r.worst_min_ratio, r.worst_mean_err);
-  std::printf("NEES in the 95%% band: sparse %d/%zu, dense %d/%zu (≥ 90%%)\n", r.nees_in_band_sparse, r.cycles.size(),
-              r.nees_in_band_dense, r.cycles.size());
+  const char* c = candidate.c_str();
+  std::printf("%s: %.2f s wall (predict %.2f, update %.2f) = %.4f s per simulated second\n", c, r.candidate_seconds,
+              r.candidate_predict_seconds, r.candidate_update_seconds, r.candidate_seconds / r.simulated_seconds);
+  if (candidate == "sparse")
+    std::printf("sparse: %ld of %d predictions rebuilt the chordal pattern (the model's pattern changed), %.2f s in that\n",
+                r.sparse_summary.pattern_rebuilds, r.steps, r.sparse_summary.pattern_seconds);
+  if (!o.run_reference) return 0;
+  std::printf("reference: %.2f s wall = %.4f s per simulated second; reference/%s = %.2f\n", r.reference_seconds,
+              r.reference_seconds / r.simulated_seconds, c, r.reference_seconds / r.candidate_seconds);
+  std::printf("worst over captures (s: %s, e: the reference): mean |σs/σe − 1| = %.5f (≤ 0.01), max = %.5f (≤ 0.05), "
+              "min σs/σe = %.5f (≥ 0.98), mean |Δx̂|/σe = %.5f (≤ 0.05)\n",
+              c, r.worst_mean_rel, r.worst_max_rel, r.worst_min_ratio, r.worst_mean_err);
+  double mean_rel = 0, mean_err = 0;
+  for (const auto& cy : r.cycles) mean_rel += cy.mean_rel / cycles, mean_err += cy.mean_err / cycles;
+  std::printf("mean over captures: mean |σs/σe − 1| = %.5f, mean |Δx̂|/σe = %.5f\n", mean_rel, mean_err);
+  std::printf("NEES in the 95%% band: %s %d/%zu, reference %d/%zu (≥ 90%%)\n", c, r.nees_in_band_candidate, r.cycles.size(),
+              r.nees_in_band_reference, r.cycles.size());
+  if (o.compare_covariance)
+    std::printf("whole block: max |ΔP| / max |P| = %.3g, max |Δx̂| / max |x̂| = %.3g\n", r.worst_covariance_rel, r.worst_mean_diff);
+  if (candidate != "sparse") return 0;  // the bars are the sparse filter's
   const bool ok = r.worst_mean_rel <= 0.01 && r.worst_max_rel <= 0.05 && r.worst_min_ratio >= 0.98 &&
-                  r.worst_mean_err <= 0.05 && r.nees_in_band_sparse >= 0.9 * cycles && r.nees_in_band_dense >= 0.9 * cycles;
+                  r.worst_mean_err <= 0.05 && r.nees_in_band_candidate >= 0.9 * cycles && r.nees_in_band_reference >= 0.9 * cycles;
   std::printf("%s\n", ok ? "ACCEPTED" : "NOT ACCEPTED");
   return ok ? 0 : 1;
 }

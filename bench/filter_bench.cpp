@@ -32,6 +32,10 @@
 #include "fieldsense/model/mesh_heat_model.h"
 #include "fieldsense/model/thermal_network.h"
 
+extern "C" void dgemm_(const char*, const char*, const int*, const int*, const int*, const double*, const double*,
+                       const int*, const double*, const int*, const double*, double*, const int*, std::size_t,
+                       std::size_t);
+
 namespace {
 
 using namespace fieldsense;
@@ -226,20 +230,45 @@ void BM_SparseAllOps(benchmark::State& state) {
 }
 
 void BM_DensePredict(benchmark::State& state) {
-  set_blas_threads(static_cast<int>(state.range(1)));
+  set_blas_threads(1);
+  omp_set_num_threads(static_cast<int>(state.range(1)));
   const SpMat M = lattice_step(static_cast<int>(state.range(0)), 4);
   const int n = static_cast<int>(M.rows());
   const Eigen::VectorXd W = Eigen::VectorXd::Constant(n, 10.0), x = Eigen::VectorXd::Constant(n, 1000);
   filter::DenseKalmanFilter f;
   f.add_variables(x, Eigen::VectorXd::Constant(n, 2500));
+  f.predict(M, W, x);  // the factor of M, reused by every timed prediction
+  const auto step = f.step_factor();
   for (auto _ : state) f.predict(M, W, x);
   state.counters["n"] = n;
   state.counters["threads"] = static_cast<double>(state.range(1));
+  state.counters["blocks"] = step.blocks;
+  state.counters["largest_block"] = step.largest;
+  state.counters["GFLOPs"] = benchmark::Counter(step.prediction_flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
   bench::report_peak_rss(state);
+}
+
+// The machine's DGEMM rate (the BLAS CHOLMOD and the dense filter call), a
+// square n = 2048 product: the bar of the dense prediction's GFLOP/s.
+void BM_Dgemm(benchmark::State& state) {
+  set_blas_threads(static_cast<int>(state.range(1)));
+  omp_set_num_threads(static_cast<int>(state.range(1)));  // what OpenBLAS' OpenMP build follows
+  const int n = static_cast<int>(state.range(0));
+  const Eigen::MatrixXd A = Eigen::MatrixXd::Random(n, n), B = Eigen::MatrixXd::Random(n, n);
+  Eigen::MatrixXd C(n, n);
+  for (auto _ : state) {
+    const char N = 'N';
+    const double one = 1.0, zero = 0.0;
+    dgemm_(&N, &N, &n, &n, &n, &one, A.data(), &n, B.data(), &n, &zero, C.data(), &n, 1, 1);
+    benchmark::DoNotOptimize(C.data());
+  }
+  state.counters["threads"] = static_cast<double>(state.range(1));
+  state.counters["GFLOPs"] = benchmark::Counter(2.0 * n * n * static_cast<double>(n) * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
 }
 
 void BM_DenseUpdate(benchmark::State& state) {
   set_blas_threads(static_cast<int>(state.range(1)));
+  omp_set_num_threads(static_cast<int>(state.range(1)));  // what OpenBLAS' OpenMP build follows
   const int n = static_cast<int>(lattice_step(static_cast<int>(state.range(0)), 4).rows());
   filter::DenseKalmanFilter f;
   f.add_variables(Eigen::VectorXd::Constant(n, 1000), Eigen::VectorXd::Constant(n, 2500));
@@ -248,6 +277,48 @@ void BM_DenseUpdate(benchmark::State& state) {
   for (auto _ : state) f.update(C, V, z);
   state.counters["n"] = n;
   state.counters["threads"] = static_cast<double>(state.range(1));
+  bench::report_peak_rss(state);
+}
+
+// The localized ensemble filter (members N, Gaspari–Cohn radius 4 edges):
+// one prediction (N solves with the LU of M, factored once: M repeats) and
+// one update of every third point, serially (EnSRF).
+void BM_EnsemblePredict(benchmark::State& state) {
+  set_blas_threads(1);
+  omp_set_num_threads(static_cast<int>(state.range(2)));
+  const SpMat M = lattice_step(static_cast<int>(state.range(0)), 4);
+  const int n = static_cast<int>(M.rows());
+  const Eigen::VectorXd W = Eigen::VectorXd::Constant(n, 10.0), x = Eigen::VectorXd::Constant(n, 1000);
+  filter::EnsembleOptions o;
+  o.members = static_cast<int>(state.range(1));
+  filter::EnsembleKalmanFilter f(o);
+  f.add_variables(x, Eigen::VectorXd::Constant(n, 2500));
+  f.predict(M, W, x);  // the LU of M, reused by every timed prediction
+  for (auto _ : state) f.predict(M, W, x);
+  state.counters["n"] = n;
+  state.counters["members"] = o.members;
+  state.counters["threads"] = static_cast<double>(state.range(2));
+  bench::report_peak_rss(state);
+}
+
+void BM_EnsembleUpdate(benchmark::State& state) {
+  set_blas_threads(1);
+  omp_set_num_threads(static_cast<int>(state.range(2)));
+  const SpMat M = lattice_step(static_cast<int>(state.range(0)), 4);
+  const int n = static_cast<int>(M.rows());
+  const Eigen::VectorXd W = Eigen::VectorXd::Constant(n, 10.0), x = Eigen::VectorXd::Constant(n, 1000);
+  filter::EnsembleOptions o;
+  o.members = static_cast<int>(state.range(1));
+  filter::EnsembleKalmanFilter f(o);
+  f.add_variables(x, Eigen::VectorXd::Constant(n, 2500));
+  f.predict(M, W, x);  // the graph, for the taper (built on the first update, not timed)
+  const SpMat C = selector(n, 3);
+  const Eigen::VectorXd V = Eigen::VectorXd::Constant(C.rows(), 9.0), z = Eigen::VectorXd::Constant(C.rows(), 990);
+  f.update(C, V, z);
+  for (auto _ : state) f.update(C, V, z);
+  state.counters["n"] = n;
+  state.counters["members"] = o.members;
+  state.counters["threads"] = static_cast<double>(state.range(2));
   bench::report_peak_rss(state);
 }
 
@@ -307,8 +378,13 @@ BENCHMARK(BM_SparseUpdateAndQueries)->ArgNames({"n", "layers", "op", "threads"})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_SparseAllOps)->ArgNames({"n", "layers"})->Args({65536, 4})->Args({262144, 1})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
-BENCHMARK(BM_DensePredict)->ArgNames({"n", "threads"})->ArgsProduct({{1024, 4096}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
-BENCHMARK(BM_DenseUpdate)->ArgNames({"n", "threads"})->ArgsProduct({{1024, 4096}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+BENCHMARK(BM_Dgemm)->ArgNames({"n", "threads"})->Args({2048, 1})->Args({2048, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_DensePredict)->ArgNames({"n", "threads"})->ArgsProduct({{1024, 4096, 16384}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+BENCHMARK(BM_DenseUpdate)->ArgNames({"n", "threads"})->ArgsProduct({{1024, 4096, 16384}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+BENCHMARK(BM_EnsemblePredict)->ArgNames({"n", "members", "threads"})->ArgsProduct({{1024, 4096, 16384}, {20, 50, 100}, {1}})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_EnsembleUpdate)->ArgNames({"n", "members", "threads"})->ArgsProduct({{1024, 4096, 16384}, {20, 50, 100}, {1}})
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_DenseUpdateJoseph)->ArgNames({"n", "threads"})->ArgsProduct({{1024, 4096}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 
 }  // namespace

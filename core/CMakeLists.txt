@@ -25,6 +25,8 @@ add_library(fieldsense_core ${_fs_core_type}
   src/filter/cholmod_cholesky.cpp
   src/filter/belief.cpp
   src/filter/dense_kalman_filter.cpp
+  src/filter/block_tridiagonal_lu.cpp
+  src/filter/ensemble_kalman_filter.cpp
   src/filter/statistics.cpp
   src/filter/chordal_completion.cpp
   src/filter/congruence.cpp

@@ -41,8 +41,9 @@ Eigen::VectorXd append(const Eigen::VectorXd& x, const Eigen::VectorXd& tail) {
 AmReplayResult run_am_replay(const AmReplayOptions& o) {
   auto part = std::make_shared<const geometry::AmPart>(geometry::make_am_part(o.part));
   model::DepositionHeatModel model(part, o.model);
-  filter::InformationFilter sparse(o.sparse);
-  filter::DenseKalmanFilter dense;
+  const std::unique_ptr<filter::Filter> cand =
+      o.candidate ? o.candidate() : std::make_unique<filter::InformationFilter>(o.sparse);
+  const std::unique_ptr<filter::Filter> ref = o.reference ? o.reference() : std::make_unique<filter::DenseKalmanFilter>();
   std::mt19937_64 rng(o.seed);
   std::normal_distribution<double> normal;
   const double dt = o.model.dt;
@@ -69,16 +70,16 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
       truth[s.reset[a]] = s.reset_mean[ea] + std::sqrt(s.reset_var[ea]) * normal(rng);
     }
     const auto t0 = Clock::now();
-    sparse.remove_variables(s.leaving);
-    sparse.add_variables(s.entering_mean, s.entering_var);
-    sparse.reset_variables(s.reset, s.reset_mean, s.reset_var);
+    cand->remove_variables(s.leaving);
+    cand->add_variables(s.entering_mean, s.entering_var);
+    cand->reset_variables(s.reset, s.reset_mean, s.reset_var);
     const double ts = since(t0);
     double td = 0;
-    if (o.run_dense) {
+    if (o.run_reference) {
       const auto t1 = Clock::now();
-      dense.remove_variables(s.leaving);
-      dense.add_variables(s.entering_mean, s.entering_var);
-      dense.reset_variables(s.reset, s.reset_mean, s.reset_var);
+      ref->remove_variables(s.leaving);
+      ref->add_variables(s.entering_mean, s.entering_var);
+      ref->reset_variables(s.reset, s.reset_mean, s.reset_var);
       td = since(t1);
     }
     const int n = static_cast<int>(nominal.size());
@@ -103,13 +104,13 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
       for (int i = 0; i < n; ++i)
         for (int j = 0; j < 2; ++j) noise_since(model.active()[static_cast<size_t>(i)], j) += adaptation.scale(j) * s.W_components(i, j);
     const auto t2 = Clock::now();
-    sparse.predict(s.M, W, lu.solve(Eigen::VectorXd(sparse.mean() + u)).eval());
+    cand->predict(s.M, W, lu.solve(Eigen::VectorXd(cand->mean() + u)).eval());
     const double tsp = since(t2);
-    r.sparse_predict_seconds += tsp;
-    r.sparse_seconds += ts + tsp;
-    if (o.run_dense) {
+    r.candidate_predict_seconds += tsp;
+    r.candidate_seconds += ts + tsp;
+    if (o.run_reference) {
       const auto t3 = Clock::now();
-      dense.predict(s.M, W, lu.solve(Eigen::VectorXd(dense.mean() + u)).eval());
+      ref->predict(s.M, W, lu.solve(Eigen::VectorXd(ref->mean() + u)).eval());
       td += since(t3);
     }
     r.max_n = std::max(r.max_n, n);
@@ -130,7 +131,7 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
         return out;
       };
       const auto exterior = [&](int i) { return part->exterior(ids[static_cast<size_t>(i)], t); };
-      const Eigen::VectorXd var = o.run_dense ? dense.marginal_variances() : sparse.marginal_variances();
+      const Eigen::VectorXd var = o.run_reference ? ref->marginal_variances() : cand->marginal_variances();
       int target = -1;
       for (int i = 0; i < n; ++i)
         if (exterior(i) && (target < 0 || var[i] > var[target])) target = i;
@@ -150,7 +151,7 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
       for (Eigen::Index i = 0; i < z.size(); ++i) z[i] += o.noise_std * normal(rng);
       // The adaptation learns from the reference filter's innovation.
       filter::Innovation innov;
-      const filter::Filter& reference = o.run_dense ? static_cast<const filter::Filter&>(dense) : sparse;
+      const filter::Filter& reference = o.run_reference ? *ref : *cand;
       if (o.adaptive && C.rows() > 0) {
         innov = filter::innovation(reference, C, V, z);
         std::vector<int> group(static_cast<size_t>(C.rows()));
@@ -160,10 +161,10 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
         noise_since.setZero();
       }
       const auto t4 = Clock::now();
-      sparse.update(C, V, z);
+      cand->update(C, V, z);
       const double tsu = since(t4);
-      r.sparse_update_seconds += tsu;
-      r.sparse_seconds += tsu;
+      r.candidate_update_seconds += tsu;
+      r.candidate_seconds += tsu;
       CycleRecord rec;
       rec.time = t;
       const int nl = static_cast<int>(laid.size());
@@ -177,35 +178,41 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
         for (int i : laid) x[i] = truth[i];
         return x;
       };
-      rec.nees_sparse = sparse.nees(laid_truth(sparse));
+      rec.nees_candidate = cand->nees(laid_truth(*cand));
       rec.nees_lo = filter::chi_squared_quantile(nl, 0.025);
       rec.nees_hi = filter::chi_squared_quantile(nl, 0.975);
-      if (o.run_dense) {
+      if (o.run_reference) {
         const auto t5 = Clock::now();
-        dense.update(C, V, z);
+        ref->update(C, V, z);
         td += since(t5);
-        const Eigen::VectorXd ss = on_laid(sparse.marginal_variances()).cwiseSqrt(), se = on_laid(dense.marginal_variances()).cwiseSqrt();
+        const Eigen::VectorXd ss = on_laid(cand->marginal_variances()).cwiseSqrt(), se = on_laid(ref->marginal_variances()).cwiseSqrt();
         const Eigen::ArrayXd ratio = ss.array() / se.array();
         rec.mean_rel = (ratio - 1).abs().mean();
         rec.max_rel = (ratio - 1).abs().maxCoeff();
         rec.min_ratio = ratio.minCoeff();
-        rec.mean_err = ((on_laid(sparse.mean()) - on_laid(dense.mean())).array().abs() / se.array()).mean();
-        rec.nees_dense = dense.nees(laid_truth(dense));
+        rec.mean_err = ((on_laid(cand->mean()) - on_laid(ref->mean())).array().abs() / se.array()).mean();
+        rec.nees_reference = ref->nees(laid_truth(*ref));
         r.worst_mean_rel = std::max(r.worst_mean_rel, rec.mean_rel);
         r.worst_max_rel = std::max(r.worst_max_rel, rec.max_rel);
         r.worst_min_ratio = std::min(r.worst_min_ratio, rec.min_ratio);
         r.worst_mean_err = std::max(r.worst_mean_err, rec.mean_err);
-        r.nees_in_band_dense += rec.nees_dense >= rec.nees_lo && rec.nees_dense <= rec.nees_hi;
+        if (o.compare_covariance) {
+          const Eigen::MatrixXd Pr = ref->covariance_block(laid), Pc = cand->covariance_block(laid);
+          r.worst_covariance_rel = std::max(r.worst_covariance_rel, (Pc - Pr).cwiseAbs().maxCoeff() / Pr.cwiseAbs().maxCoeff());
+          r.worst_mean_diff = std::max(r.worst_mean_diff, (on_laid(cand->mean()) - on_laid(ref->mean())).cwiseAbs().maxCoeff() /
+                                                              on_laid(ref->mean()).cwiseAbs().maxCoeff());
+        }
+        r.nees_in_band_reference += rec.nees_reference >= rec.nees_lo && rec.nees_reference <= rec.nees_hi;
       }
-      r.nees_in_band_sparse += rec.nees_sparse >= rec.nees_lo && rec.nees_sparse <= rec.nees_hi;
+      r.nees_in_band_candidate += rec.nees_candidate >= rec.nees_lo && rec.nees_candidate <= rec.nees_hi;
       if (o.adaptive && innov.dof() > 0) adaptation.observe_update(innov, z - C * reference.mean());
       r.cycles.push_back(rec);
     }
-    r.dense_seconds += td;
+    r.reference_seconds += td;
   }
   r.steps = total_steps;
   r.simulated_seconds = t;
-  r.sparse_summary = sparse.summary();
+  if (const auto* sparse = dynamic_cast<const filter::InformationFilter*>(cand.get())) r.sparse_summary = sparse->summary();
   r.learned_white = adaptation.scale(0), r.learned_torch = adaptation.scale(1);
   return r;
 }

@@ -1,12 +1,15 @@
-// The filter's acceptance on the AM scenario's own model: the
-// sparse information filter and the exact dense filter fed the same model
+// The filter's acceptance on the AM scenario's own model: a candidate
+// filter (the sparse information filter by default) and a reference (the
+// exact dense filter by default) fed the same model
 // steps (points entering and retiring with the deposition), the same views
-// (chosen by the paper's max-uncertainty rule on the dense filter) and the
+// (chosen by the paper's max-uncertainty rule on the reference) and the
 // same measurements of a truth drawn from that model (the matched case), so
 // that the comparison is of the filters alone. Shared by the acceptance
 // test (a small part) and bench/filter_acceptance (the default part).
 #pragma once
 
+#include <functional>
+#include <memory>
 #include <vector>
 
 #include "fieldsense/filter/filter.h"
@@ -24,7 +27,12 @@ struct AmReplayOptions {
   double view_radius = 0.02;      ///< m: exterior points this close to the target are observed
   double noise_std = 3.0;         ///< K, measurement noise
   unsigned seed = 1;
-  bool run_dense = true;          ///< false: sparse only (speed at sizes the dense filter cannot reach)
+  bool run_reference = true;          ///< false: the candidate only (speed at sizes the dense filter cannot reach)
+  /// The filters compared; empty: InformationFilter(sparse) and DenseKalmanFilter.
+  std::function<std::unique_ptr<filter::Filter>()> candidate, reference;
+  /// Also compares the laid points' whole covariance block and mean
+  /// (worst_covariance_rel, worst_mean_diff): n² per capture.
+  bool compare_covariance = false;
   /// With adaptation: the truth's process noise scales (white, torch) differ
   /// from the model's W; the filters' noise is learned from the reference
   /// filter's innovations (filter::NoiseAdaptation), and both filters get
@@ -33,25 +41,27 @@ struct AmReplayOptions {
   double true_white = 1, true_torch = 1;
 };
 
-/// One capture: after its update, sparse against dense.
+/// One capture: after its update, the candidate (c) against the reference (e).
 struct CycleRecord {
   double time = 0;
   int n = 0, observed = 0;
   double mean_rel = 0, max_rel = 0, min_ratio = 1;  ///< over points: |σs/σe − 1|, σs/σe
   double mean_err = 0;                              ///< mean |x̂s − x̂e| / σe
-  double nees_sparse = 0, nees_dense = 0, nees_lo = 0, nees_hi = 0;  ///< NEES and its 95% band
+  double nees_candidate = 0, nees_reference = 0, nees_lo = 0, nees_hi = 0;  ///< NEES and its 95% band
 };
 
 struct AmReplayResult {
   std::vector<CycleRecord> cycles;
   int steps = 0, max_n = 0;
   double simulated_seconds = 0;
-  double sparse_seconds = 0, dense_seconds = 0;  ///< filter wall time (predict + update), s
-  double sparse_predict_seconds = 0, sparse_update_seconds = 0;
+  double candidate_seconds = 0, reference_seconds = 0;  ///< filter wall time (predict + update), s
+  double candidate_predict_seconds = 0, candidate_update_seconds = 0;
   /// Worst over cycles, and counts of NEES in the band.
   double worst_mean_rel = 0, worst_max_rel = 0, worst_min_ratio = 1, worst_mean_err = 0;
-  int nees_in_band_sparse = 0, nees_in_band_dense = 0;
-  filter::InformationFilterSummary sparse_summary;  ///< at the end
+  /// With compare_covariance: max |P_c − P_e| / max |P_e| and max |x̂_c − x̂_e| / max |x̂_e|.
+  double worst_covariance_rel = 0, worst_mean_diff = 0;
+  int nees_in_band_candidate = 0, nees_in_band_reference = 0;
+  filter::InformationFilterSummary sparse_summary;  ///< at the end, when the candidate is the sparse filter
   double learned_white = 1, learned_torch = 1;     ///< the adaptation's scales at the end
 };
 

@@ -38,11 +38,28 @@ inline void gemm(char ta, char tb, double alpha, const Mat& A, const Mat& B, dou
   dgemm_(&ta, &tb, &m, &n, &k, &alpha, A.data(), &lda, B.data(), &ldb, &beta, C.data(), &ldc, 1, 1);
 }
 
+/// C = alpha · op(A) op(B) + beta · C on raw column-major storage (blocks
+/// of larger matrices: each with its leading dimension).
+inline void gemm_raw(char ta, char tb, int m, int n, int k, double alpha, const double* A, int lda, const double* B,
+                     int ldb, double beta, double* C, int ldc) {
+  if (m == 0 || n == 0) return;
+  dgemm_(&ta, &tb, &m, &n, &k, &alpha, A, &lda, B, &ldb, &beta, C, &ldc, 1, 1);
+}
+
 /// The lower triangle of C = alpha · A Aᵀ + beta · C (C n × n sized by the caller).
 inline void syrk_lower(double alpha, const Mat& A, double beta, Mat& C) {
   const int n = static_cast<int>(C.rows()), k = static_cast<int>(A.cols());
   if (n == 0) return;
   const char uplo = 'L', trans = 'N';
+  const int lda = ld(A), ldc = ld(C);
+  dsyrk_(&uplo, &trans, &n, &k, &alpha, A.data(), &lda, &beta, C.data(), &ldc, 1, 1);
+}
+
+/// The lower triangle of C = alpha · Aᵀ A + beta · C (A k × n, C n × n sized by the caller).
+inline void syrk_lower_transposed(double alpha, const Mat& A, double beta, Mat& C) {
+  const int n = static_cast<int>(C.rows()), k = static_cast<int>(A.rows());
+  if (n == 0) return;
+  const char uplo = 'L', trans = 'T';
   const int lda = ld(A), ldc = ld(C);
   dsyrk_(&uplo, &trans, &n, &k, &alpha, A.data(), &lda, &beta, C.data(), &ldc, 1, 1);
 }

@@ -27,6 +27,8 @@ add_library(fieldsense_fuzz_readers STATIC
   ${_src}/core/src/filter/cholmod_cholesky.cpp
   ${_src}/core/src/filter/belief.cpp
   ${_src}/core/src/filter/dense_kalman_filter.cpp
+  ${_src}/core/src/filter/block_tridiagonal_lu.cpp
+  ${_src}/core/src/filter/ensemble_kalman_filter.cpp
   ${_src}/core/src/filter/statistics.cpp
   ${_src}/core/src/filter/chordal_completion.cpp
   ${_src}/core/src/filter/congruence.cpp

@@ -3,10 +3,42 @@
 #include <algorithm>
 #include <cmath>
 
+#include "block_tridiagonal_lu.h"
+#include "dense_blas.h"
 #include "fieldsense/error.h"
 #include "fieldsense/filter/dense_kalman_filter.h"
 
 namespace fieldsense::filter {
+namespace {
+
+// B(a, b) = A(p[a], p[b]), column by column (each a gather within one
+// column of A, which stays in cache). B is sized n × n by the caller.
+void permute_into(const Eigen::MatrixXd& A, const std::vector<int>& p, Eigen::MatrixXd& B) {
+  const auto n = static_cast<Eigen::Index>(p.size());
+#pragma omp parallel for schedule(static)
+  for (Eigen::Index b = 0; b < n; ++b) {
+    const double* src = A.col(p[static_cast<size_t>(b)]).data();
+    double* dst = B.col(b).data();
+    for (Eigen::Index a = 0; a < n; ++a) dst[a] = src[p[static_cast<size_t>(a)]];
+  }
+}
+
+// A ← (A + Aᵀ) / 2 in place, in tiles that stay in cache.
+void symmetrize(Eigen::MatrixXd& A) {
+  constexpr Eigen::Index kTile = 64;
+  const Eigen::Index n = A.rows(), tiles = (n + kTile - 1) / kTile;
+#pragma omp parallel for schedule(dynamic)
+  for (Eigen::Index I = 0; I < tiles; ++I)
+    for (Eigen::Index J = 0; J <= I; ++J)
+      for (Eigen::Index b = J * kTile; b < std::min(n, (J + 1) * kTile); ++b)
+        for (Eigen::Index a = std::max(b + 1, I * kTile); a < std::min(n, (I + 1) * kTile); ++a) {
+          const double v = 0.5 * (A(a, b) + A(b, a));
+          A(a, b) = v;
+          A(b, a) = v;
+        }
+}
+
+}  // namespace
 
 Eigen::MatrixXd DenseKalmanFilter::covariance_times(const Eigen::MatrixXd& R) const {
   if (R.rows() != size()) throw InputError("covariance_times: R has " + std::to_string(R.rows()) + " rows, the state " + std::to_string(size()));
@@ -82,16 +114,44 @@ void DenseKalmanFilter::remove_variables(const std::vector<int>& indices) {
   P_ = std::move(P);
 }
 
+DenseKalmanFilter::StepFactor DenseKalmanFilter::step_factor() const {
+  if (!step_ || !step_->valid()) return {};
+  return {step_->blocks(), step_->largest_block(), 2 * step_->solve_flops(size())};
+}
+
 void DenseKalmanFilter::predict(const Eigen::SparseMatrix<double>& M, const Eigen::VectorXd& W, const Eigen::VectorXd& mean) {
-  if (M.rows() != size() || W.size() != size() || mean.size() != size())
+  if (M.rows() != size() || M.cols() != size() || W.size() != size() || mean.size() != size())
     throw InputError("predict: M, W and the mean must match the state size " + std::to_string(size()));
-  Eigen::SparseLU<Eigen::SparseMatrix<double>> lu(M);
-  if (lu.info() != Eigen::Success) throw NumericalError("dense filter predict: LU of M failed");
-  Eigen::MatrixXd PW = P_;
-  PW.diagonal() += W;
-  const Eigen::MatrixXd X = lu.solve(PW);                      // M⁻¹ (P + W)
-  Eigen::MatrixXd P = lu.solve(Eigen::MatrixXd(X.transpose()));  // M⁻¹ (M⁻¹ (P + W))ᵀ
-  P_ = 0.5 * (P + P.transpose());
+  if (!step_ || !step_->is_of(M)) {
+    auto lu = std::make_shared<detail::BlockTridiagonalLu>();
+    lu->factor(M);
+    step_ = std::move(lu);
+  }
+  if (step_->valid()) {
+    // P̃ = T⁻¹ (T⁻¹ Q̃)ᵀ in the factor's order (Q̃ = Π (P + W) Πᵀ), then back.
+    const std::vector<int>& order = step_->order();
+    // In a buffer kept between predictions: a fresh n × n allocation costs
+    // its page faults every step (as much as a solve at n = 4k).
+    Eigen::MatrixXd& Q = work_.buffer;
+    Q.resize(size(), size());
+    permute_into(P_, order, Q);
+    for (int a = 0; a < size(); ++a) Q(a, a) += W[order[static_cast<size_t>(a)]];
+    step_->solve_in_place(Q);
+    Q.transposeInPlace();
+    step_->solve_in_place(Q);
+    symmetrize(Q);
+    std::vector<int> back(order.size());
+    for (size_t a = 0; a < order.size(); ++a) back[static_cast<size_t>(order[a])] = static_cast<int>(a);
+    permute_into(Q, back, P_);
+  } else {
+    Eigen::SparseLU<Eigen::SparseMatrix<double>> lu(M);
+    if (lu.info() != Eigen::Success) throw NumericalError("dense filter predict: LU of M failed");
+    Eigen::MatrixXd PW = P_;
+    PW.diagonal() += W;
+    const Eigen::MatrixXd X = lu.solve(PW);                      // M⁻¹ (P + W)
+    Eigen::MatrixXd P = lu.solve(Eigen::MatrixXd(X.transpose()));  // M⁻¹ (M⁻¹ (P + W))ᵀ
+    P_ = 0.5 * (P + P.transpose());
+  }
   x_ = mean;
 }
 
@@ -110,11 +170,13 @@ void DenseKalmanFilter::update(const Eigen::SparseMatrix<double>& C, const Eigen
   S = 0.5 * (S + S.transpose()).eval();
   const Eigen::LLT<Eigen::MatrixXd> llt(S);
   if (llt.info() != Eigen::Success) throw NumericalError("dense filter update: innovation covariance not positive definite");
-  // Bᵀ = L⁻¹ (P Cᵀ)ᵀ
-  const Eigen::MatrixXd Bt = llt.matrixL().solve(PCt.transpose());
+  // Bᵀ = L⁻¹ (P Cᵀ)ᵀ (TRSM)
+  const Eigen::MatrixXd L = llt.matrixL();
+  Eigen::MatrixXd Bt = PCt.transpose();
+  detail::blas::trsm_lower('L', 'N', 1.0, L, Bt);
   const Eigen::VectorXd w = llt.matrixL().solve(z - C * x_);  // L⁻¹ (z − C x̂)
   x_.noalias() += Bt.transpose() * w;                          // x̂ + P Cᵀ S⁻¹ (z − C x̂)
-  P_.selfadjointView<Eigen::Lower>().rankUpdate(Bt.transpose(), -1.0);
+  detail::blas::syrk_lower_transposed(-1.0, Bt, 1.0, P_);      // P − B Bᵀ, lower triangle
   P_.triangularView<Eigen::StrictlyUpper>() = P_.transpose();
 }
 

@@ -45,6 +45,8 @@ const std::vector<std::string>& kPolicies = planning::policy_names();
 struct Job {
   std::string config_yaml;  ///< the run's resolved config
   std::string policy;
+  std::string filter;  ///< the filter.kind set for this run; empty: the config's
+  std::string label;   ///< policy, or policy/filter when the filters vary
   int seed = 0;
   fs::path dir, log;
   bool reused = false;
@@ -157,7 +159,7 @@ double consistency(const nlohmann::json& summary, const char* key) {
 
 void add_compare_command(CLI::App& app, CommandContext& ctx) {
   struct Args {
-    std::string config, out, policies = "fixed,random,max_value,max_uncertainty,max_information,information_rate";
+    std::string config, out, policies = "fixed,random,max_value,max_uncertainty,max_information,information_rate", filters;
     std::vector<std::string> set;
     int seeds = 3, jobs = 0;
     bool quiet = false, allow_short = false;
@@ -166,6 +168,8 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
   CLI::App* cmd = app.add_subcommand("compare", "Run several policies × seeds on the same ground truth and compare their errors");
   cmd->add_option("CONFIG", a->config, "Scenario YAML (default: the embedded default scenario)");
   cmd->add_option("--policies", a->policies, "Comma-separated policies")->capture_default_str();
+  cmd->add_option("--filters", a->filters,
+                  "Comma-separated filter kinds (sparse, dense, ensemble): every policy runs with each (default: the config's filter.kind)");
   cmd->add_option("--seeds", a->seeds, "Seeds per policy (1..N)")->check(CLI::Range(1, 1000))->capture_default_str();
   cmd->add_option("--set", a->set, "Override a config key for every run: key.path=value (repeatable)");
   cmd->add_option("-o,--output", a->out, "Comparison directory (default runs/<UTC time>-compare-<name>)");
@@ -187,6 +191,24 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
         if (std::find(kPolicies.begin(), kPolicies.end(), p) == kPolicies.end())
           throw InputError("compare --policies: '" + p + "' is not a policy (expected fixed, random, max_value, max_uncertainty, "
                            "max_information or information_rate)");
+      std::vector<std::string> filters;
+      {
+        std::stringstream ss(a->filters);
+        std::string f;
+        while (std::getline(ss, f, ','))
+          if (!f.empty()) {
+            bool known = false;
+            for (const auto& [kind, name] : kFilterKindNames) known = known || name == f;
+            if (!known) throw InputError("compare --filters: '" + f + "' is not a filter kind (expected sparse, dense or ensemble)");
+            filters.push_back(f);
+          }
+      }
+      const bool vary_filters = !filters.empty();
+      if (!vary_filters) filters.push_back("");
+      const auto label = [](const std::string& p, const std::string& f) { return f.empty() ? p : p + "/" + f; };
+      std::vector<std::string> labels;
+      for (const auto& p : policies)
+        for (const auto& f : filters) labels.push_back(label(p, f));
       // Validates the config and the overrides once, before any run starts,
       // and makes sure the ground truth exists (the runs then share its cache).
       const ScenarioConfig config = load_scenario(a->config, a->set);
@@ -200,13 +222,16 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
 
       std::vector<Job> jobs;
       for (const auto& p : policies)
+        for (const auto& f : filters)
         for (int s = 1; s <= a->seeds; ++s) {
           Job j;
-          j.policy = p, j.seed = s;
-          j.dir = dir / (p + "-seed" + std::to_string(s));
-          j.log = dir / "logs" / (p + "-seed" + std::to_string(s) + ".log");
+          j.policy = p, j.filter = f, j.label = label(p, f), j.seed = s;
+          const std::string stem = p + (f.empty() ? "" : "-" + f) + "-seed" + std::to_string(s);
+          j.dir = dir / stem;
+          j.log = dir / "logs" / (stem + ".log");
           std::vector<std::string> sets = a->set;
           sets.insert(sets.end(), {"run.policy=" + p, "run.seed=" + std::to_string(s)});
+          if (!f.empty()) sets.push_back("filter.kind=" + f);
           j.config_yaml = to_yaml(load_scenario(a->config, sets));
           j.reused = complete_run(j.dir, j.config_yaml, j.summary);
           if (j.reused) j.status = 0;
@@ -221,7 +246,8 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       const int threads = std::max(1, procs / parallel);
       {
         std::ostringstream m;
-        m << "compare " << policies.size() << " policies × " << a->seeds << " seeds into " << dir.string() << " (" << todo << " to run ("
+        m << "compare " << policies.size() << " policies × " << (vary_filters ? std::to_string(filters.size()) + " filters × " : "")
+          << a->seeds << " seeds into " << dir.string() << " (" << todo << " to run ("
           << resumed << " resumed), " << jobs.size() - static_cast<size_t>(todo) << " reused; " << parallel << " at once, " << threads
           << " thread" << (threads > 1 ? "s" : "") << " each)";
         ctx.log->info(m.str());
@@ -242,8 +268,9 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
         std::vector<std::string> argv = {exe, "run"};
         if (!a->config.empty()) argv.push_back(a->config);
         for (const auto& s : a->set) argv.insert(argv.end(), {"--set", s});
-        argv.insert(argv.end(), {"--set", "run.policy=" + j.policy, "--set", "run.seed=" + std::to_string(j.seed), "-o", j.dir.string(),
-                                 "-q"});
+        argv.insert(argv.end(), {"--set", "run.policy=" + j.policy, "--set", "run.seed=" + std::to_string(j.seed)});
+        if (!j.filter.empty()) argv.insert(argv.end(), {"--set", "filter.kind=" + j.filter});
+        argv.insert(argv.end(), {"-o", j.dir.string(), "-q"});
         running[spawn_run(exe, argv, j.log, threads)] = i;
       };
       while (true) {
@@ -265,7 +292,7 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
         if (!a->quiet) {
           const double w = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
           char b[300];
-          std::snprintf(b, sizeof b, "compare [%d/%d] %s seed %d %s after %.0f s wall", done, todo, j.policy.c_str(), j.seed,
+          std::snprintf(b, sizeof b, "compare [%d/%d] %s seed %d %s after %.0f s wall", done, todo, j.label.c_str(), j.seed,
                         j.status == 0 ? "done" : "FAILED", w);
           std::ostringstream m;
           m << b;
@@ -282,13 +309,13 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       // compare.csv: one row per run.
       {
         std::ofstream csv(dir / "compare.csv");
-        csv << "policy,seed,status,mean_abs_err_ext_K,mean_abs_err_int_K,max_abs_err_ext_K,max_abs_err_int_K,mean_var_K2,"
+        csv << "policy,filter,seed,status,mean_abs_err_ext_K,mean_abs_err_int_K,max_abs_err_ext_K,max_abs_err_int_K,mean_var_K2,"
                "nees_per_dof,nees_per_dof_median,nis_per_dof,captures,wall_s,real_time_factor,run_dir\n";
         for (const auto& j : jobs) {
           const auto num = [&](const char* k) {
             return j.summary.contains(k) && j.summary[k].is_number() ? j.summary[k].get<double>() : NAN;
           };
-          csv << j.policy << "," << j.seed << "," << (j.status == 0 ? "ok" : "failed") << "," << field(j.summary, "mean_abs_err_ext_K")
+          csv << j.policy << "," << (j.filter.empty() ? enum_name(kFilterKindNames, config.filter_kind) : j.filter) << "," << j.seed << "," << (j.status == 0 ? "ok" : "failed") << "," << field(j.summary, "mean_abs_err_ext_K")
               << "," << field(j.summary, "mean_abs_err_int_K") << "," << field(j.summary, "max_abs_err_ext_K") << ","
               << field(j.summary, "max_abs_err_int_K") << "," << field(j.summary, "mean_var_K2") << ","
               << consistency(j.summary, "nees_per_dof") << "," << consistency(j.summary, "nees_per_dof_median") << ","
@@ -296,15 +323,15 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
               << num("wall_s") << "," << num("real_time_factor") << "," << j.dir.filename().string() << "\n";
         }
       }
-      // compare.md and the plot's data: mean ± std over seeds per policy.
+      // compare.md and the plot's data: mean ± std over seeds per policy (and filter).
       struct PolicyStats {
         Stat ext, in, var, captures, nees, nis;
       };
       std::map<std::string, PolicyStats> st;
-      for (const auto& p : policies) {
+      for (const auto& p : labels) {
         std::vector<double> e, i, v, c, ne, ni;
         for (const auto& j : jobs)
-          if (j.policy == p && j.status == 0) {
+          if (j.label == p && j.status == 0) {
             e.push_back(field(j.summary, "mean_abs_err_ext_K"));
             i.push_back(field(j.summary, "mean_abs_err_int_K"));
             v.push_back(field(j.summary, "mean_var_K2"));
@@ -316,15 +343,15 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       }
       std::ostringstream md;
       md << "# Policy comparison: " << config.name << "\n\n"
-         << "`fieldsense compare" << (a->config.empty() ? "" : " " + a->config) << " --policies " << a->policies << " --seeds "
-         << a->seeds;
+         << "`fieldsense compare" << (a->config.empty() ? "" : " " + a->config) << " --policies " << a->policies
+         << (vary_filters ? " --filters " + a->filters : "") << " --seeds " << a->seeds;
       for (const auto& s : a->set) md << " --set " << s;
       md << "`: every run on the same ground truth; seeds 1.." << a->seeds
          << " seed the camera noise and the random policy. Time averages after the initialization period (the first "
          << config.model.active_layers << " layers), mean ± standard deviation over the seeds.\n\n"
-         << "| policy | runs | mean abs error, exterior (K) | mean abs error, interior (K) | mean variance (K²) | NEES/dof | NIS/dof | captures |\n"
+         << "| " << (vary_filters ? "policy/filter" : "policy") << " | runs | mean abs error, exterior (K) | mean abs error, interior (K) | mean variance (K²) | NEES/dof | NIS/dof | captures |\n"
          << "|---|---|---|---|---|---|---|---|\n";
-      for (const auto& p : policies) {
+      for (const auto& p : labels) {
         const PolicyStats& s = st[p];
         md << "| " << p << " | " << s.ext.n << " | " << pm(s.ext) << " | " << pm(s.in) << " | " << pm(s.var, 1) << " | " << pm(s.nees) << " | "
            << pm(s.nis) << " | " << pm(s.captures, 1) << " |\n";
@@ -339,9 +366,12 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       };
       bool any = false;
       std::ostringstream red;
-      for (const std::string p : {"max_information", "information_rate"}) {
+      for (const std::string& f : filters)
+      for (const std::string policy : {"max_information", "information_rate"}) {
+        const std::string p = label(policy, f);
         if (!st.count(p)) continue;
-        for (const std::string base : {"max_uncertainty", "fixed"}) {
+        for (const std::string base_policy : {"max_uncertainty", "fixed"}) {
+          const std::string base = label(base_policy, f);
           if (!st.count(base)) continue;
           any = true;
           const double re = reduction(p, base, true), ri = reduction(p, base, false);
@@ -368,7 +398,7 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       if (failed) {
         md << "\n## Failed runs\n\n";
         for (const auto& j : jobs)
-          if (j.status != 0) md << "- " << j.policy << " seed " << j.seed << ": exit " << j.status << ", log `logs/" << j.log.filename().string() << "`\n";
+          if (j.status != 0) md << "- " << j.label << " seed " << j.seed << ": exit " << j.status << ", log `logs/" << j.log.filename().string() << "`\n";
       }
       md << "\n![errors by policy](compare.png)\n";
       std::ofstream(dir / "compare.md") << md.str();
@@ -377,7 +407,7 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       {
         std::ofstream dat(dir / "compare.dat");
         dat << "# policy ext ext_std int int_std\n";
-        for (const auto& p : policies) {
+        for (const auto& p : labels) {
           const PolicyStats& s = st[p];
           if (s.ext.n == 0) continue;
           dat << p << " " << s.ext.mean << " " << s.ext.std << " " << s.in.mean << " " << s.in.std << "\n";

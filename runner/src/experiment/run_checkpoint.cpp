@@ -160,10 +160,15 @@ void write_run_checkpoint(const std::string& path, const RunState& c) {
     write_string(f, "filter_kind", b.kind);
     write_string(f, "config_hash", c.config_hash);
     write_doubles(f, "mean", as_vector(b.mean.data(), b.mean.size()));
-    if (b.kind == "dense")
+    if (b.kind == "dense") {
       write_doubles(f, "covariance", as_vector(b.covariance.data(), b.covariance.size()));
-    else
+    } else if (b.kind == "ensemble") {
+      write_doubles(f, "anomalies", as_vector(b.covariance.data(), b.covariance.size()));
+      write_sparse(f, "graph", b.information);
+      write_string(f, "random_state", b.random_state);
+    } else {
       write_sparse(f, "information", b.information);
+    }
     write_doubles(f, "parameters", as_vector(b.parameters.data(), b.parameters.size()));
     write_doubles(f, "parameter_covariance", as_vector(b.parameter_covariance.data(), b.parameter_covariance.size()));
     write_doubles(f, "sensitivity", as_vector(b.sensitivity.data(), b.sensitivity.size()));
@@ -244,8 +249,16 @@ RunState read_run_checkpoint(const std::string& path) {
     b.covariance = Eigen::Map<const Eigen::MatrixXd>(P.data(), n, n);
   } else if (b.kind == "sparse") {
     b.information = r.sparse("information");
+  } else if (b.kind == "ensemble") {
+    const std::vector<double> A = r.doubles("anomalies");
+    if (n == 0 || A.size() % static_cast<size_t>(n) != 0)
+      throw InputError(path + ": anomalies has " + std::to_string(A.size()) + " entries, not a multiple of the state's " +
+                       std::to_string(n));
+    b.covariance = Eigen::Map<const Eigen::MatrixXd>(A.data(), n, static_cast<Eigen::Index>(A.size()) / n);
+    b.information = r.sparse("graph");
+    b.random_state = r.string("random_state");
   } else {
-    throw InputError(path + ": filter_kind = " + b.kind + ", expected sparse or dense");
+    throw InputError(path + ": filter_kind = " + b.kind + ", expected sparse, dense or ensemble");
   }
   b.sensitivity = Eigen::MatrixXd(n, 0);  // no parameters
   if (r.has("parameters")) {

@@ -96,6 +96,7 @@ std::unique_ptr<filter::ParameterFilter> make_belief(const ScenarioConfig& confi
     theta0[k] = params[static_cast<size_t>(k)].prior_mean, P_theta0(k, k) = std::pow(params[static_cast<size_t>(k)].prior_std, 2);
   std::unique_ptr<filter::Filter> state_filter;
   if (config.filter_kind == FilterKind::kDense) state_filter = std::make_unique<filter::DenseKalmanFilter>();
+  else if (config.filter_kind == FilterKind::kEnsemble) state_filter = std::make_unique<filter::EnsembleKalmanFilter>(config.ensemble);
   else state_filter = std::make_unique<filter::InformationFilter>(config.filter);
   return std::make_unique<filter::ParameterFilter>(std::move(state_filter), theta0, P_theta0);
 }
@@ -307,7 +308,7 @@ class RunLoop {
   const std::vector<model::ModelParameter> params_;
   const Eigen::Index np_;
   const std::unique_ptr<filter::ParameterFilter> belief_;
-  const bool dense_;
+  const bool nees_every_step_;  // the sparse filter's NEES is cheap; the others' at the captures only
   filter::NoiseAdaptation adaptation_;
   // Each noise component's W summed per point since the last capture: the
   // component that dominates a measured point's prior is the one whose
@@ -367,7 +368,7 @@ RunLoop::RunLoop(const ScenarioConfig& config, const std::string& directory, std
       params_(model_->parameters()),
       np_(static_cast<Eigen::Index>(params_.size())),
       belief_(make_belief(config, params_)),
-      dense_(config.filter_kind == FilterKind::kDense),
+      nees_every_step_(config.filter_kind == FilterKind::kSparse),
       adaptation_(config.adaptation),
       noise_since_(Eigen::MatrixXd::Zero(part_->points().size(), adaptation_.components())),
       dt_(config.model.dt),
@@ -579,7 +580,7 @@ void RunLoop::step_to(double target) {
       if (now < due) std::this_thread::sleep_until(due);
       else loop_.max_lateness = std::max(loop_.max_lateness, std::chrono::duration<double>(now - due).count());
     }
-    log_row(loop_.t, false, !dense_, control_.pipeline && belief_->size() >= control_.overlap_rows_from);
+    log_row(loop_.t, false, nees_every_step_, control_.pipeline && belief_->size() >= control_.overlap_rows_from);
     if (progress_ && loop_.t - last_progress_ >= 5) {
       flush_row();  // the line shows this step's errors
       last_progress_ = loop_.t;

@@ -69,6 +69,7 @@ void visit_estimator(V& v, C& c) {
   v.begin_section("filter");
   v.field("kind", c.filter_kind, kFilterKindNames);
   filter::InformationFilterOptions::fields(v, c.filter);
+  filter::EnsembleOptions::fields(v, c.ensemble);
   v.end_section();
 }
 
@@ -170,6 +171,20 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
   c.model.validate();
   c.adaptation.validate();
   c.filter.validate();
+  c.ensemble.validate();
+  if (c.filter_kind != FilterKind::kEnsemble) {
+    // The ensemble's options set for another filter kind: refused rather than ignored.
+    const filter::EnsembleOptions d;
+    const auto& e = c.ensemble;
+    const char* key = e.members != d.members       ? "ensemble_members"
+                      : e.radius != d.radius       ? "ensemble_radius"
+                      : e.inflation != d.inflation ? "ensemble_inflation"
+                      : e.seed != d.seed           ? "ensemble_seed"
+                                                   : nullptr;
+    if (key)
+      throw InputError(std::string("filter.") + key + " is set: applies to filter.kind = ensemble only (filter.kind = " +
+                       enum_name(kFilterKindNames, c.filter_kind) + ")");
+  }
   c.process.validate();
   c.camera.validate();
   c.planning.validate();

@@ -8,6 +8,7 @@
 #include <iostream>
 
 #include "acceptance/am_replay.h"
+#include "acceptance/textbook_kalman_filter.h"
 
 namespace fieldsense::acceptance {
 namespace {
@@ -31,14 +32,14 @@ TEST(AmScenario, SparseFilterMatchesTheExactFilter) {
   ASSERT_EQ(r.cycles.size(), 50u);
   std::cout << "max active " << r.max_n << ", worst: mean |σs/σe − 1| = " << r.worst_mean_rel << ", max = " << r.worst_max_rel
             << ", min σs/σe = " << r.worst_min_ratio << ", mean |Δx̂|/σe = " << r.worst_mean_err << "; NEES in band: sparse "
-            << r.nees_in_band_sparse << ", dense " << r.nees_in_band_dense << " of 50\n";
+            << r.nees_in_band_candidate << ", dense " << r.nees_in_band_reference << " of 50\n";
   EXPECT_GT(r.max_n, 250);
   EXPECT_LE(r.worst_mean_rel, 0.01);
   EXPECT_LE(r.worst_max_rel, 0.05);
   EXPECT_GE(r.worst_min_ratio, 0.98);
   EXPECT_LE(r.worst_mean_err, 0.05);
-  EXPECT_GE(r.nees_in_band_sparse, 45);
-  EXPECT_GE(r.nees_in_band_dense, 45);
+  EXPECT_GE(r.nees_in_band_candidate, 45);
+  EXPECT_GE(r.nees_in_band_reference, 45);
 }
 
 // The same bars with the noise learned online: the truth moves with 3× the
@@ -53,18 +54,39 @@ TEST(AmScenario, SparseFilterMatchesTheExactFilterWithAdaptiveNoise) {
   ASSERT_EQ(r.cycles.size(), 50u);
   std::cout << "adaptive: learned white × " << r.learned_white << " (3), torch × " << r.learned_torch << " (0.25); worst: mean |σs/σe − 1| = "
             << r.worst_mean_rel << ", max = " << r.worst_max_rel << ", min σs/σe = " << r.worst_min_ratio << ", mean |Δx̂|/σe = " << r.worst_mean_err
-            << "; NEES in band: sparse " << r.nees_in_band_sparse << ", dense " << r.nees_in_band_dense << " of 50\n";
+            << "; NEES in band: sparse " << r.nees_in_band_candidate << ", dense " << r.nees_in_band_reference << " of 50\n";
   EXPECT_LE(r.worst_mean_rel, 0.01);
   EXPECT_LE(r.worst_max_rel, 0.05);
   EXPECT_GE(r.worst_min_ratio, 0.98);
   EXPECT_LE(r.worst_mean_err, 0.05);
   // Both filters equally consistent; fewer captures in the band than with
   // the right noise from the start (the first ones are learned from).
-  EXPECT_NEAR(r.nees_in_band_sparse, r.nees_in_band_dense, 2);
-  EXPECT_GE(r.nees_in_band_dense, 30);
+  EXPECT_NEAR(r.nees_in_band_candidate, r.nees_in_band_reference, 2);
+  EXPECT_GE(r.nees_in_band_reference, 30);
   // The learning moved toward the truth's scales.
   EXPECT_GT(r.learned_white, 1.5);
   EXPECT_LT(r.learned_torch, 0.7);
+}
+
+// The dense filter (blocked BLAS-3 prediction, SYRK update) against the
+// textbook covariance filter (sparse LU solves column by column, the Joseph
+// form) over the whole replay: the laid points' covariance and mean equal
+// to 1e-10 relative at every capture.
+TEST(AmScenario, DenseFilterEqualsTheTextbookFilter) {
+  AmReplayOptions o = small_ring();
+  o.cycles = 20;
+  o.candidate = [] { return std::make_unique<filter::DenseKalmanFilter>(); };
+  o.reference = [] { return std::make_unique<TextbookKalmanFilter>(); };
+  o.compare_covariance = true;
+  const AmReplayResult r = run_am_replay(o);
+  ASSERT_EQ(r.cycles.size(), 20u);
+  std::cout << "dense vs textbook: worst max |ΔP|/max|P| = " << r.worst_covariance_rel << ", max |Δx̂|/max|x̂| = " << r.worst_mean_diff
+            << ", max |σ/σ_e − 1| = " << r.worst_max_rel << "\n";
+  EXPECT_GT(r.max_n, 250);
+  EXPECT_LE(r.worst_covariance_rel, 1e-10);
+  EXPECT_LE(r.worst_mean_diff, 1e-10);
+  EXPECT_LE(r.worst_max_rel, 1e-10);
+  EXPECT_EQ(r.nees_in_band_candidate, r.nees_in_band_reference);
 }
 
 }  // namespace

@@ -36,9 +36,18 @@ struct WithParameters {
   }
 };
 
+// 64 members; the taper of the chain's graph (4 edges) once predicted.
+struct Ensemble {
+  static std::unique_ptr<Filter> make() {
+    EnsembleOptions o;
+    o.members = 64;
+    return std::make_unique<EnsembleKalmanFilter>(o);
+  }
+};
+
 template <typename Kind>
 class FilterConformance : public ::testing::Test {};
-using Kinds = ::testing::Types<Dense, SparseMaxDet, SparseTruncate, WithParameters>;
+using Kinds = ::testing::Types<Dense, SparseMaxDet, SparseTruncate, WithParameters, Ensemble>;
 TYPED_TEST_SUITE(FilterConformance, Kinds);
 
 // A chain of 40 cells, a few steps and two captures of alternate cells.

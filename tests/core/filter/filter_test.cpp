@@ -15,6 +15,7 @@
 #include "fieldsense/error.h"
 #include "fieldsense/geometry/neighbour_graph.h"
 #include "fieldsense/model/thermal_network.h"
+#include "chain_model.h"
 #include "filter/cholmod_cholesky.h"
 #include "thread_scope.h"
 
@@ -104,6 +105,95 @@ struct GridProblem {
   }
   int n() const { return net.size(); }
 };
+
+// The dense filter's prediction against M⁻¹ (P + W) M⁻ᵀ written out with a
+// dense pivoted LU inverse of M, on a random belief, for three M: the
+// prototype lattice's step (several blocks), a nonsymmetric one with
+// unequal capacities and two components, and a permutation (a zero
+// diagonal: pivoting within a block). Equal to 1e-12 relative, symmetric
+// exactly; the factor reused for an equal M. Then an M whose leading
+// block is singular in either direction of the chain (no pivoting across
+// blocks): the sparse LU path.
+SpMat random_step(int n, unsigned seed);
+
+TEST(DenseKalmanFilter, PredictionEqualsTheDenseInverseWrittenOut) {
+  const GridProblem grid;
+  SpMat swap(2, 2);
+  swap.insert(0, 1) = 1.0, swap.insert(1, 0) = 2.0;
+  SpMat pivoting = testing::chain_step(200, 0.5, 0.1);
+  for (auto [row, zero, one] : {std::array<int, 3>{63, 62, 64}, std::array<int, 3>{136, 137, 135}}) {
+    pivoting.coeffRef(row, zero) = 0.0, pivoting.coeffRef(row, row) = 0.0;  // the pattern kept
+    pivoting.coeffRef(row, one) = 1.0;
+  }
+  struct Case {
+    const char* name;
+    SpMat M;
+  };
+  const std::vector<Case> cases = {{"lattice", grid.M}, {"nonsymmetric", random_step(300, 3)}, {"swap", swap}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const int n = static_cast<int>(c.M.rows());
+    std::mt19937_64 rng(11);
+    std::normal_distribution<double> g(0.0, 1.0);
+    Eigen::MatrixXd A(n, n);
+    for (Eigen::Index i = 0; i < A.size(); ++i) A.data()[i] = g(rng);
+    Eigen::MatrixXd P = 30.0 * A * A.transpose() / n;
+    P.diagonal().array() += 2.0;
+    Eigen::VectorXd W(n), x(n);
+    for (int i = 0; i < n; ++i) W[i] = 1.0 + std::abs(g(rng)), x[i] = 900 + g(rng);
+    DenseKalmanFilter f;
+    f.restore(x, P);
+    f.predict(c.M, W, x);
+    const Eigen::MatrixXd Minv = Eigen::MatrixXd(c.M).partialPivLu().inverse();
+    Eigen::MatrixXd Q = P;
+    Q.diagonal() += W;
+    const Eigen::MatrixXd ref = Minv * Q * Minv.transpose();
+    const Eigen::MatrixXd& Pf = f.covariance();
+    EXPECT_LT((Pf - ref).cwiseAbs().maxCoeff() / ref.cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_EQ((Pf - Pf.transpose()).cwiseAbs().maxCoeff(), 0.0);
+    EXPECT_EQ(f.mean(), x);
+    const auto step = f.step_factor();
+    EXPECT_GE(step.blocks, n > 64 ? 2 : 1);  // by the block LU
+    EXPECT_LE(step.largest, n);
+    // A second prediction with an equal M reuses the factor and still agrees.
+    f.predict(c.M, W, x);
+    const Eigen::MatrixXd ref2 = Minv * (ref + Eigen::MatrixXd(W.asDiagonal())) * Minv.transpose();
+    EXPECT_LT((f.covariance() - ref2).cwiseAbs().maxCoeff() / ref2.cwiseAbs().maxCoeff(), 1e-12);
+  }
+  // The zero pivot is refused by the block LU and solved by the sparse LU.
+  DenseKalmanFilter f;
+  f.add_variables(Eigen::VectorXd::Constant(200, 800), Eigen::VectorXd::Constant(200, 4.0));
+  f.predict(pivoting, Eigen::VectorXd::Ones(200), Eigen::VectorXd::Constant(200, 800));
+  EXPECT_EQ(f.step_factor().blocks, 0);
+  const Eigen::MatrixXd Minv = Eigen::MatrixXd(pivoting).partialPivLu().inverse();
+  const Eigen::MatrixXd ref = Minv * (5.0 * Eigen::MatrixXd::Identity(200, 200)) * Minv.transpose();
+  EXPECT_LT((f.covariance() - ref).cwiseAbs().maxCoeff() / ref.cwiseAbs().maxCoeff(), 1e-10);
+}
+
+// M = I + dt·C⁻¹K + E on two chains of n/2 cells with random capacities
+// and links, E a small nonsymmetric coupling along each chain.
+SpMat random_step(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.2, 2.0);
+  std::vector<Eigen::Triplet<double>> t;
+  std::vector<double> cap(static_cast<size_t>(n)), diag(static_cast<size_t>(n), 1.0);
+  for (double& c : cap) c = u(rng);
+  for (int i = 0; i + 1 < n; ++i) {
+    if (i + 1 == n / 2) continue;  // two components
+    for (int j : {i + 1, i + 3})
+      if (j < n && (i < n / 2) == (j < n / 2)) {
+        const double k = 0.5 * u(rng);
+        t.emplace_back(i, j, -k / cap[static_cast<size_t>(i)] - 0.01 * u(rng));
+        t.emplace_back(j, i, -k / cap[static_cast<size_t>(j)]);
+        diag[static_cast<size_t>(i)] += k / cap[static_cast<size_t>(i)] + 0.01 * 2.0;
+        diag[static_cast<size_t>(j)] += k / cap[static_cast<size_t>(j)];
+      }
+  }
+  for (int i = 0; i < n; ++i) t.emplace_back(i, i, diag[static_cast<size_t>(i)]);
+  SpMat M(n, n);
+  M.setFromTriplets(t.begin(), t.end());
+  return M;
+}
 
 // Point measurements of `points`.
 SpMat selector(const std::vector<int>& points, int n) {

@@ -34,19 +34,21 @@ class BeliefSnapshot {
 /// update, to rounding after a prediction (the max-det filter holds the
 /// covariance on its pattern then, the restored one factors Y). The kind's
 /// own part is set:
-/// the covariance (dense) or the information matrix as stored (sparse);
+/// the covariance (dense), the information matrix as stored (sparse) or the
+/// anomalies, the graph and the generator (ensemble);
 /// the parameters' part only for a ParameterFilter (else empty).
 struct FilterState {
-  std::string kind;  ///< "dense" | "sparse"
+  std::string kind;  ///< "dense" | "sparse" | "ensemble"
   Eigen::VectorXd mean;
-  Eigen::MatrixXd covariance;               ///< dense: P
-  Eigen::SparseMatrix<double> information;  ///< sparse: Y, stored entries included
+  Eigen::MatrixXd covariance;               ///< dense: P; ensemble: the anomalies (n × N)
+  Eigen::SparseMatrix<double> information;  ///< sparse: Y, stored entries included; ensemble: the graph
+  std::string random_state;                 ///< ensemble: the generator's state
   Eigen::VectorXd parameters;               ///< θ̂ (p)
   Eigen::MatrixXd parameter_covariance;     ///< Pθ (p × p)
   Eigen::MatrixXd sensitivity;              ///< U = ∂x̂/∂θ (n × p)
 };
 
-/// Interface shared by both filters (SUNDIALS' op-table idea): a runner can
+/// Interface shared by every filter kind (SUNDIALS' op-table idea): a runner can
 /// repeat any run with the exact filter to check the sparse one.
 class Filter {
  public:

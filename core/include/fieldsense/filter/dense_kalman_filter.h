@@ -2,14 +2,28 @@
 // yardstick of the sparse one.
 #pragma once
 
+#include <memory>
+
 #include "fieldsense/filter/belief.h"
 
 namespace fieldsense::filter {
-/// The exact dense covariance-form Kalman filter (Sehr et al. Eq. 7). The
-/// prediction solves with one sparse LU of M for all columns at once; the
-/// update is one Cholesky of the m × m innovation covariance and a rank-m
-/// symmetric downdate, O(n² m), equal to the Joseph form to rounding and
-/// symmetric exactly. Memory n² doubles: for n up to a few thousand.
+namespace detail {
+class BlockTridiagonalLu;
+}
+
+/// The exact dense covariance-form Kalman filter (Sehr et al. Eq. 7).
+///
+/// Prediction P ← M⁻¹ (P + W) M⁻ᵀ: M is ordered by the breadth-first levels
+/// of its graph, which makes it block tridiagonal, and factored once per
+/// pattern and value change (a block LU kept as dense blocks); the two
+/// solves with all n columns are then GEMMs (BLAS-3, OpenMP over column
+/// chunks), ≈ 12·n²·b flops for blocks of b rows. An M that the block LU
+/// refuses (a singular diagonal block without pivoting) is solved by a
+/// pivoting sparse LU instead.
+///
+/// Update: one Cholesky of the m × m innovation covariance and a rank-m
+/// symmetric downdate (SYRK), O(n² m), equal to the Joseph form to rounding
+/// and symmetric exactly. Memory: a few n² doubles.
 class DenseKalmanFilter final : public Filter {
  public:
   int size() const override { return static_cast<int>(x_.size()); }
@@ -34,10 +48,27 @@ class DenseKalmanFilter final : public Filter {
   /// Sets the belief to N(mean, P); P symmetric n × n, finite. Throws
   /// InputError naming what does not fit.
   void restore(const Eigen::VectorXd& mean, const Eigen::MatrixXd& P);
+  /// The last prediction's factor of M: its blocks' count and largest size
+  /// and the flops of one prediction with it (all 0 before a prediction or
+  /// when the sparse LU solved it).
+  struct StepFactor {
+    int blocks = 0, largest = 0;
+    double prediction_flops = 0;
+  };
+  StepFactor step_factor() const;
 
  private:
   Eigen::VectorXd x_;
   Eigen::MatrixXd P_;
+  // The factor of the last M (shared by clones; replaced, never changed).
+  std::shared_ptr<const detail::BlockTridiagonalLu> step_;
+  // The prediction's n × n buffer: kept between steps, not copied by clones.
+  struct Workspace {
+    Eigen::MatrixXd buffer;
+    Workspace() = default;
+    Workspace(const Workspace&) {}
+    Workspace& operator=(const Workspace&) { return *this; }
+  } work_;
 };
 
 }  // namespace fieldsense::filter

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "fieldsense/filter/ensemble_kalman_filter.h"
 #include "fieldsense/filter/information_filter.h"
 #include "fieldsense/runner/experiment/config_reader.h"
 #include "fieldsense/filter/noise_adaptation.h"
@@ -22,9 +23,11 @@ namespace fieldsense::runner {
 /// part.kind: the paper's deposited part, or a closed mesh.
 enum class PartKind { kAm, kMesh };
 inline const EnumNames<PartKind> kPartKindNames = {{PartKind::kAm, "am"}, {PartKind::kMesh, "mesh"}};
-/// filter.kind: the sparse information filter, or the exact dense one.
-enum class FilterKind { kSparse, kDense };
-inline const EnumNames<FilterKind> kFilterKindNames = {{FilterKind::kSparse, "sparse"}, {FilterKind::kDense, "dense"}};
+/// filter.kind: the sparse information filter, the exact dense one, or the
+/// localized ensemble filter.
+enum class FilterKind { kSparse, kDense, kEnsemble };
+inline const EnumNames<FilterKind> kFilterKindNames = {
+    {FilterKind::kSparse, "sparse"}, {FilterKind::kDense, "dense"}, {FilterKind::kEnsemble, "ensemble"}};
 /// sensing.visibility: ray cast against the geometry, or the paper's rule.
 enum class Visibility { kRaycast, kPaper };
 inline const EnumNames<Visibility> kVisibilityNames = {{Visibility::kRaycast, "raycast"}, {Visibility::kPaper, "paper"}};
@@ -91,6 +94,7 @@ struct ScenarioConfig {
   model::HeatModelOptions model;
   FilterKind filter_kind = FilterKind::kSparse;
   filter::InformationFilterOptions filter;
+  filter::EnsembleOptions ensemble;  ///< filter.ensemble_*: with filter.kind = ensemble only
   filter::NoiseAdaptationOptions adaptation;  ///< model.adaptive*: the process noise's scale learned online
   process::ProcessOptions process;  ///< the ground-truth simulation (`fieldsense simulate`)
   RunConfig run;
