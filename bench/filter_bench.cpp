@@ -2,9 +2,12 @@
 // lattice and a 2-D surface-like lattice of n points, the model step M of a
 // steel lattice at dt = 0.15 s. Sparse: one prediction (factorization of
 // Y + W⁻¹ on the padded pattern, selected inversion, Mᵀ S M), one update,
-// marginal variances, a 500-point covariance block. Dense reference: the
-// same prediction and update at n ≤ 4k, in the same run. Reports CHOLMOD's
-// flop count as GFLOP/s.
+// marginal variances, a 500-point covariance block. The peers in the same
+// run: the exact dense filter (blocked prediction, SYRK update; n ≤ 16k),
+// the textbook Joseph-form update, and the localized ensemble filter
+// (N = 20, 50, 100); the machine's DGEMM rate as the dense filter's bar.
+// Reports CHOLMOD's flop count (sparse) and the executed flops (dense) as
+// GFLOP/s.
 //
 // The sparse prediction (max-det, the default) is timed in steady state:
 // repeated predictions of one filter, the pattern and the symbolic analyses
@@ -350,17 +353,18 @@ void BM_DenseUpdateJoseph(benchmark::State& state) {
 }
 
 // Sizes: the sparse filter at 1k, 4k, 16k and 64k, both families, threads
-// 1 and 2 up to 4k, one instance per operation; 64k 4-layer and 256k 2-D in
+// 1 and 2 up to 16k (4-layer), one instance per operation; 64k 4-layer and 256k 2-D in
 // BM_SparseAllOps (one setup for all operations). Not 256k 4-layer: the
 // prediction's widened factor there does not fit in this machine's 24 GB
 // (64k 4-layer: 86 M entries, 7.5 GB peak; docs/filter.md). The dense
-// reference at 1k and 4k (its memory and n³ stop it there). From 16k on
-// every instance runs once (bench/run).
+// filter at 1k, 4k and 16k (its n² memory and n²·b prediction stop it
+// there: 16k takes 4.3 GB and 17 s per prediction). From 16k on every
+// instance runs once (bench/run).
 void sparse_sizes(benchmark::internal::Benchmark* b, bool with_op) {
   for (int n : {1024, 4096, 16384, 65536})
     for (int layers : {4, 1})
       for (int threads : {1, 2}) {
-        if ((n > 4096 || layers == 1) && threads == 2) continue;
+        if ((n > 16384 || layers == 1) && threads == 2) continue;
         if (n == 65536 && layers == 4) continue;  // BM_SparseAllOps
         if (with_op)
           for (int op : {0, 1, 2}) b->Args({n, layers, op, threads});

@@ -248,10 +248,14 @@ def exponent_table(rows):
 def cadence(rows, threads=1):
     """Filter wall time per simulated second: (1/dt) predictions + (1/6 s) updates."""
     out = {}
-    for kind, pf, uf, uparams in (("sparse", "SparsePredict", "SparseUpdateAndQueries", {"layers": 4, "op": 0}),
-                                  ("dense", "DensePredict", "DenseUpdate", {})):
+    kinds = [("sparse", "SparsePredict", "SparseUpdateAndQueries", {"layers": 4, "op": 0}, {}),
+             ("dense", "DensePredict", "DenseUpdate", {}, {})]
+    kinds += [(f"ensemble N={m}", "EnsemblePredict", "EnsembleUpdate", {"members": m}, {"members": m}) for m in (20, 50, 100)]
+    for kind, pf, uf, uparams, pparams in kinds:
         for r in rows:
             if r.family != pf or r.params.get("threads") != threads or r.params.get("layers", 4) != 4 or not r.times:
+                continue
+            if any(r.params.get(k) != v for k, v in pparams.items()):
                 continue
             n = r.params["n"]
             u = find(rows, uf, n=n, threads=threads, **uparams)
@@ -331,8 +335,8 @@ def main():
         target("filter at n = 10,000 / 100,000 per simulated second", "≤ 0.1 s / ≤ 1 s", "–", None, "needs SparsePredict and update rows")
     if 4096 in sp and 4096 in dn:
         r = dn[4096] / sp[4096]
-        target("sparse vs dense filter at n = 4,096, same cadence", "≥ 100×", f"{r:.1f}×", r >= 100,
-               f"dense {dn[4096]:.1f} s vs sparse {sp[4096]:.2f} s per simulated second")
+        target("sparse vs the exact dense filter at n = 4,096, same cadence, 1 thread", "≥ 100×", f"{r:.2f}×", r >= 100,
+               f"dense {dn[4096]:.2f} s vs sparse {sp[4096]:.2f} s per simulated second")
     else:
         target("sparse vs dense filter at n = 4,096", "≥ 100×", "–", None, "full mode only")
     v1, v2 = find(rows, "ScoreViews", threads=1, views=1000), find(rows, "ScoreViews", threads=2, views=1000)
@@ -395,13 +399,19 @@ def main():
     md.append("")
 
     if sp or dn:
+        kinds = ["sparse", "dense", "ensemble N=20", "ensemble N=50", "ensemble N=100"]
         md += ["## Filter cost per simulated second (the paper's cadence)", "",
-               f"(1/dt) × predict + (1/{CAPTURE_EVERY:.0f} s) × update, 4-layer lattice, 1 thread, from the medians below.", "",
-               "| n | sparse | dense | dense / sparse |", "|---|---|---|---|"]
-        for n in sorted(set(sp) | set(dn)):
-            s, d = sp.get(n), dn.get(n)
-            md.append(f"| {n:,} | {f'{s:.3f} s' if s else '–'} | {f'{d:.2f} s' if d else '–'} | "
-                      f"{f'{d / s:.1f}×' if s and d else '–'} |")
+               f"(1/dt) × predict + (1/{CAPTURE_EVERY:.0f} s) × update, 4-layer lattice, from the medians below: the sparse "
+               "filter, the exact dense filter (blocked prediction, SYRK update) and the localized ensemble filter "
+               "(N members; single-threaded).", "",
+               "| n | threads | " + " | ".join(kinds) + " | dense / sparse |", "|---|---|" + "---|" * len(kinds) + "---|"]
+        for threads in (1, 2):
+            cad_t = cad if threads == 1 else cadence(rows, 2)
+            for n in sorted(set(cad_t.get("sparse", {})) | set(cad_t.get("dense", {}))):
+                cells = [cad_t.get(k, {}).get(n) for k in kinds]
+                s_, d_ = cells[0], cells[1]
+                md.append(f"| {n:,} | {threads} | " + " | ".join(f"{c:.3g} s" if c else "–" for c in cells) + " | "
+                          + (f"{d_ / s_:.2f}×" if s_ and d_ else "–") + " |")
         md.append("")
 
     md += ["## Growth exponents", ""] + exps_lines + [""]

@@ -45,8 +45,9 @@ fieldsense_add_test(core_filter_test
           core/filter/ensemble_filter_test.cpp
     core/filter/noise_adaptation_test.cpp
   LIBS fieldsense::core SuiteSparse::CHOLMOD)
-# White-box tests of core/src details (the CHOLMOD wrapper).
-target_include_directories(core_filter_test PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
+# White-box tests of core/src details (the CHOLMOD wrapper) and the textbook
+# filter of bench/acceptance as an oracle.
+target_include_directories(core_filter_test PRIVATE ${PROJECT_SOURCE_DIR}/core/src ${PROJECT_SOURCE_DIR}/bench)
 
 # Issue 5's acceptance on the AM model (a small part; bench/filter_acceptance
 # runs the default one). Needs the bench tree (not in the sanitizer build).

@@ -16,6 +16,10 @@ namespace fieldsense::acceptance {
 
 class TextbookKalmanFilter final : public filter::Filter {
  public:
+  /// `exact` is what update_is_exact() reports: false makes a
+  /// ParameterFilter take its covariance-form gain over this exact filter.
+  explicit TextbookKalmanFilter(bool exact = true) : exact_(exact) {}
+  bool update_is_exact() const override { return exact_; }
   int size() const override { return d_.size(); }
   const Eigen::VectorXd& mean() const override { return d_.mean(); }
   void add_variables(const Eigen::VectorXd& m, const Eigen::VectorXd& v) override { d_.add_variables(m, v); }
@@ -55,6 +59,7 @@ class TextbookKalmanFilter final : public filter::Filter {
   void restore(const filter::FilterState& s) override { d_.restore(s); }
 
  private:
+  bool exact_;
   filter::DenseKalmanFilter d_;
 };
 

@@ -15,15 +15,6 @@ namespace {
 
 using SpMat = Eigen::SparseMatrix<double>;
 
-// Gaspari & Cohn (1999), Eq. 4.10: the compactly supported fifth-order
-// piecewise rational correlation of r = d / c, zero from r = 2 on.
-double gaspari_cohn(double r) {
-  if (r >= 2) return 0;
-  const double r2 = r * r, r3 = r2 * r, r4 = r3 * r, r5 = r4 * r;
-  if (r <= 1) return -0.25 * r5 + 0.5 * r4 + 0.625 * r3 - 5.0 / 3.0 * r2 + 1;
-  return r5 / 12 - 0.5 * r4 + 0.625 * r3 + 5.0 / 3.0 * r2 - 5 * r + 4 - 2.0 / (3 * r);
-}
-
 bool same_pattern(const SpMat& a, const SpMat& b) {
   if (a.rows() != b.rows() || a.cols() != b.cols() || a.nonZeros() != b.nonZeros() || !a.isCompressed() ||
       !b.isCompressed())
@@ -77,9 +68,18 @@ const SpMat& EnsembleKalmanFilter::taper() const {
     Eigen::MatrixXd ones = Eigen::MatrixXd::Ones(n, n);
     taper_ = ones.sparseView(0.0, 0.0);
   } else {
-    const int reach = static_cast<int>(std::ceil(2 * options_.radius)) - 1;  // the largest d with GC(d / c) > 0
-    taper_ = ring_distances(graph_, std::max(reach, 0));
-    for (Eigen::Index e = 0; e < taper_.nonZeros(); ++e) taper_.valuePtr()[e] = gaspari_cohn(taper_.valuePtr()[e] / options_.radius);
+    // ρ = D^-½ B Bᵀ D^-½ with B_ik = b(d(i, k)), b(d) = max(0, 1 − d / c):
+    // the normalized self-convolution of a compact bump on the graph, as
+    // Gaspari & Cohn built their taper in R³. A Gram matrix, so positive
+    // semi-definite on any graph (GC's formula of the graph distance is
+    // not: an indefinite ρ ∘ P on the AM part's graph), zero from 2c on.
+    const int reach = static_cast<int>(std::ceil(options_.radius)) - 1;  // the largest d with b(d) > 0
+    SpMat B = ring_distances(graph_, std::max(reach, 0));
+    for (Eigen::Index e = 0; e < B.nonZeros(); ++e) B.valuePtr()[e] = 1.0 - B.valuePtr()[e] / options_.radius;
+    taper_ = SpMat(B * SpMat(B.transpose()));
+    const Eigen::VectorXd d = taper_.diagonal().cwiseSqrt().cwiseInverse();
+    taper_ = d.asDiagonal() * taper_ * d.asDiagonal();
+    taper_.makeCompressed();
   }
   taper_valid_ = true;
   return taper_;

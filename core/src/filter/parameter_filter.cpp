@@ -166,6 +166,10 @@ void ParameterFilter::update(const SpMat& C, const Eigen::VectorXd& V, const Eig
   const Eigen::VectorXd x0 = inner_->mean();
   const Eigen::VectorXd nu = z - C * x0;
   const Eigen::MatrixXd H = C * U_;  // m × p
+  if (p > 0 && !inner_->update_is_exact()) {
+    update_covariance_form(C, V, z, nu, H);
+    return;
+  }
   inner_->update(C, V, z);           // x̂ + K̄ν, P̄⁺
   if (p == 0) return;
   const Eigen::VectorXd Vinv = V.cwiseInverse();
@@ -175,6 +179,28 @@ void ParameterFilter::update(const SpMat& C, const Eigen::VectorXd& V, const Eig
   // S̄⁻¹ applied to ν and H: V⁻¹(· − C K̄ ·).
   const Eigen::VectorXd Sn = Vinv.cwiseProduct(nu - C * Kn);
   const Eigen::MatrixXd SH = Vinv.asDiagonal() * (H - C * KH);
+  correct_parameters(H, Sn, SH, KH);
+}
+
+// The same correction with S̄ = C P̄ Cᵀ + V formed from the prior
+// covariance (before the inner update): K̄H = P̄ Cᵀ S̄⁻¹ H. For an inner
+// filter whose update is not the Bayes update of the covariance it reports.
+void ParameterFilter::update_covariance_form(const SpMat& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z,
+                                             const Eigen::VectorXd& nu, const Eigen::MatrixXd& H) {
+  const Eigen::MatrixXd PCt = inner_->covariance_times(Eigen::MatrixXd(C.transpose()));  // n × m
+  Eigen::MatrixXd S = C * PCt;
+  S.diagonal() += V;
+  const Eigen::LLT<Eigen::MatrixXd> llt(0.5 * (S + S.transpose()));
+  if (llt.info() != Eigen::Success) throw NumericalError("ParameterFilter: the innovation covariance is not positive definite");
+  const Eigen::VectorXd Sn = llt.solve(nu);
+  const Eigen::MatrixXd SH = llt.solve(H);
+  const Eigen::MatrixXd KH = PCt * SH;
+  inner_->update(C, V, z);
+  correct_parameters(H, Sn, SH, KH);
+}
+
+void ParameterFilter::correct_parameters(const Eigen::MatrixXd& H, const Eigen::VectorXd& Sn, const Eigen::MatrixXd& SH,
+                                         const Eigen::MatrixXd& KH) {
   const Eigen::MatrixXd info = spd_inverse(P_theta_, "Pθ") + H.transpose() * SH;
   P_theta_ = spd_inverse(0.5 * (info + info.transpose()), "the parameters' posterior information");
   const Eigen::VectorXd dtheta = P_theta_ * (H.transpose() * Sn);

@@ -1,13 +1,15 @@
 // The localized ensemble filter against independent references: the exact
 // dense Kalman filter on the same model and measurements (its covariance
 // the limit of the ensemble's as N grows, at the Monte Carlo rate N^-½),
-// and Gaspari & Cohn's (1999, Eq. 4.10) taper written out here.
+// and the taper written out densely from brute-force hop distances.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <vector>
+
+#include <Eigen/Eigenvalues>
 
 #include "chain_model.h"
 #include "fieldsense/error.h"
@@ -71,25 +73,80 @@ double gc(double r) {
   return 0;
 }
 
-// The covariance between cells d edges apart on the chain is the sample
-// covariance of their anomalies times GC(d / c): 1 at d = 0, 5/24 at d = c
-// (the published value), 0 from d = 2c on.
-TEST(EnsembleKalmanFilter, TaperIsGaspariCohnOfTheGraphDistance) {
-  EXPECT_NEAR(gc(1.0), 5.0 / 24, 1e-15);
-  const int n = 40;
+// M = I + L on a side × side grid (5-point stencil): the graph of a plate.
+SpMat grid_step(int side) {
+  std::vector<Eigen::Triplet<double>> t;
+  const int n = side * side;
+  for (int i = 0; i < n; ++i) {
+    double d = 1.05;
+    for (int j : {i - 1, i + 1, i - side, i + side}) {
+      const bool row_neighbour = (j == i - 1 && i % side != 0) || (j == i + 1 && (i + 1) % side != 0);
+      if (j < 0 || j >= n || (!row_neighbour && std::abs(j - i) == 1)) continue;
+      t.emplace_back(i, j, -0.25), d += 0.25;
+    }
+    t.emplace_back(i, i, d);
+  }
+  SpMat M(n, n);
+  M.setFromTriplets(t.begin(), t.end());
+  return M;
+}
+
+// All-pairs hop distances by breadth-first search (the brute force).
+Eigen::MatrixXd hops(const SpMat& M) {
+  const int n = static_cast<int>(M.rows());
+  Eigen::MatrixXd D = Eigen::MatrixXd::Constant(n, n, 1e9);
+  for (int s = 0; s < n; ++s) {
+    std::vector<int> frontier{s};
+    D(s, s) = 0;
+    for (int d = 1; !frontier.empty(); ++d) {
+      std::vector<int> next;
+      for (int v : frontier)
+        for (SpMat::InnerIterator it(M, v); it; ++it)
+          if (D(s, it.row()) > d) D(s, it.row()) = d, next.push_back(static_cast<int>(it.row()));
+      frontier.swap(next);
+    }
+  }
+  return D;
+}
+
+// The taper on a 12 × 12 grid, written out densely from the hop distances:
+// ρ = D^-½ B Bᵀ D^-½, B = max(0, 1 − d / c). The filter's covariance is the
+// sample covariance times it (to rounding); ρ is 1 on the diagonal, zero
+// from 2c on, positive semi-definite — and Gaspari & Cohn's formula of the
+// same distances is not (the reason for the construction).
+TEST(EnsembleKalmanFilter, TaperIsASelfConvolutionPositiveSemidefiniteAndLocal) {
+  const int side = 12, n = side * side;
+  const SpMat M = grid_step(side);
   EnsembleOptions o;
   o.members = 30, o.radius = 3;
   EnsembleKalmanFilter f(o);
   f.add_variables(Eigen::VectorXd::Constant(n, 1000), Eigen::VectorXd::Constant(n, 100));
-  f.predict(testing::chain_step(n, 0.8, 0.02), Eigen::VectorXd::Constant(n, 1.0), f.mean());
+  f.predict(M, Eigen::VectorXd::Constant(n, 1.0), f.mean());
+  const Eigen::MatrixXd D = hops(M);
+  const Eigen::MatrixXd B = (1.0 - D.array() / o.radius).max(0.0).matrix();
+  Eigen::MatrixXd rho = B * B.transpose();
+  const Eigen::VectorXd s = rho.diagonal().cwiseSqrt().cwiseInverse();
+  rho = s.asDiagonal() * rho * s.asDiagonal();
   const Eigen::MatrixXd& A = f.anomalies();
-  for (int d = 0; d <= 8; ++d) {
-    const Eigen::MatrixXd B = f.covariance_block({10, 10 + d});
-    const double sample = A.row(10).dot(A.row(10 + d)) / (o.members - 1);
-    EXPECT_NEAR(B(0, 1), sample * gc(d / o.radius), 1e-12 * std::abs(sample)) << "d = " << d;
-    EXPECT_EQ(B(0, 1), B(1, 0));
-  }
-  EXPECT_EQ(f.covariance_block({5, 5 + 6})(0, 1), 0.0);
+  const Eigen::MatrixXd expected = (A * A.transpose() / (o.members - 1)).cwiseProduct(rho);
+  std::vector<int> all(n);
+  for (int i = 0; i < n; ++i) all[static_cast<size_t>(i)] = i;
+  EXPECT_LT((f.covariance_block(all) - expected).cwiseAbs().maxCoeff(), 1e-12 * expected.cwiseAbs().maxCoeff());
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      if (i == j) {
+        EXPECT_NEAR(rho(i, j), 1.0, 1e-15);
+      }
+      if (D(i, j) >= 2 * o.radius) {
+        EXPECT_EQ(rho(i, j), 0.0);
+      }
+    }
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(rho).eigenvalues().minCoeff(), -1e-12);
+  const Eigen::MatrixXd gc_rho = D.unaryExpr([&](double d) { return gc(d / o.radius); });
+  EXPECT_LT(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(gc_rho).eigenvalues().minCoeff(), -1e-3);
+  EXPECT_NEAR(gc(1.0), 5.0 / 24, 1e-15);  // the published value at r = 1
+  // The tapered covariance factors (the NEES and log det need it).
+  EXPECT_TRUE(std::isfinite(f.log_det_information()));
 }
 
 // With few members the taper removes the sample's spurious long-range

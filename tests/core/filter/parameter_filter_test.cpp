@@ -15,6 +15,7 @@
 #include "fieldsense/error.h"
 #include "fieldsense/filter/innovation.h"
 #include "fieldsense/filter/noise_adaptation.h"
+#include "acceptance/textbook_kalman_filter.h"
 #include "chain_model.h"
 
 namespace fieldsense::filter {
@@ -161,6 +162,9 @@ void run_against_joint(std::unique_ptr<Filter> inner, const char* label) {
 
 TEST(ParameterFilter, EqualsTheAugmentedDenseFilter) {
   run_against_joint(std::make_unique<DenseKalmanFilter>(), "dense inner");
+  // An exact inner filter reporting its update inexact: the covariance-form
+  // gain (the path an ensemble inner filter takes) gives the same belief.
+  run_against_joint(std::make_unique<acceptance::TextbookKalmanFilter>(false), "textbook inner, the covariance-form gain");
   InformationFilterOptions o;
   o.pattern_rings = 60;  // the whole chain: the sparse filter is exact
   run_against_joint(std::make_unique<InformationFilter>(o), "sparse inner, complete pattern");

@@ -158,4 +158,44 @@ TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
   fs::remove_all(dir);
 }
 
+// --filters runs every policy with each filter kind: one row per policy ×
+// filter × seed, each run's config holding its filter.kind, the table per
+// policy/filter; the ensemble's and the dense filter's errors are their own
+// (the exact filter's within 5% of the sparse one's). A kind that does not
+// exist is named.
+TEST(Compare, VariesTheFilterKind) {
+  const fs::path dir = fs::temp_directory_path() / ("fs_compare_filters_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string exe = fieldsense::build_paths::executable();
+  const Result r = sh(exe + " compare " + fieldsense::build_paths::source_dir() +
+                      "/configs/small.yaml --policies max_information --filters sparse,dense,ensemble --seeds 1 --set run.end_time=40"
+                      " --set ground_truth.cache_dir=" + fieldsense::build_paths::truth_cache() + " -q -o " + dir.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto rows = csv(dir / "compare.csv");
+  ASSERT_EQ(rows.size(), 4u);  // header + 3 filters
+  const auto& h = rows[0];
+  const auto col = [&](const std::string& name) { return static_cast<size_t>(std::find(h.begin(), h.end(), name) - h.begin()); };
+  std::map<std::string, double> ext;
+  for (size_t i = 1; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i][col("status")], "ok");
+    const std::string kind = rows[i][col("filter")];
+    EXPECT_EQ(rows[i][col("run_dir")], "max_information-" + kind + "-seed1");
+    std::ifstream cfg(dir / rows[i][col("run_dir")] / "config.yaml");
+    const std::string yaml((std::istreambuf_iterator<char>(cfg)), {});
+    EXPECT_NE(yaml.find("kind: " + kind), std::string::npos) << yaml;
+    ext[kind] = std::stod(rows[i][col("mean_abs_err_ext_K")]);
+  }
+  ASSERT_EQ(ext.size(), 3u);
+  EXPECT_NEAR(ext["dense"], ext["sparse"], 0.05 * ext["sparse"]);
+  EXPECT_NE(ext["ensemble"], ext["sparse"]);
+  std::ifstream md_in(dir / "compare.md");
+  const std::string md((std::istreambuf_iterator<char>(md_in)), {});
+  for (const char* label : {"| max_information/sparse | 1 |", "| max_information/dense | 1 |", "| max_information/ensemble | 1 |"})
+    EXPECT_NE(md.find(label), std::string::npos) << label << "\n" << md;
+  const Result bad = sh(exe + " compare --filters sparse,kalman -o " + (dir / "bad").string());
+  EXPECT_EQ(bad.code, 1) << bad.output;
+  EXPECT_NE(bad.output.find("'kalman' is not a filter kind"), std::string::npos) << bad.output;
+  fs::remove_all(dir);
+}
+
 }  // namespace

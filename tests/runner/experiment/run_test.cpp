@@ -374,9 +374,9 @@ TEST(Run, ResumeRefusesAnEditedConfig) {
   ASSERT_TRUE(fs::exists(dir / "checkpoint.h5"));
   const std::string original = file_text(dir / "config.yaml"), metrics = file_text(dir / "metrics.csv");
   std::string edited = original;
-  const size_t at = edited.find("seed: 1");
+  const size_t at = edited.find("  seed: 1");  // run.seed
   ASSERT_NE(at, std::string::npos);
-  edited.replace(at, 7, "seed: 2");
+  edited.replace(at, 9, "  seed: 2");
   std::ofstream(dir / "config.yaml", std::ios::trunc) << edited;
   const auto refused = cli({"run", "--resume", dir.string(), "-q"});
   EXPECT_EQ(refused.first, 1);

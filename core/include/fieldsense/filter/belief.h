@@ -74,6 +74,13 @@ class Filter {
   /// entries of z or V throw InputError naming the index.
   virtual void update(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z) = 0;
 
+  /// Whether update() is the exact Bayes update of the belief it holds, so
+  /// that its gain is P⁺ Cᵀ V⁻¹ with P⁺ the covariance after it (true for
+  /// the dense and the sparse filter; false for the ensemble's localized
+  /// serial update). A ParameterFilter uses the information form of the
+  /// gain when true, the covariance form otherwise.
+  virtual bool update_is_exact() const { return true; }
+
   /// diag P.
   virtual Eigen::VectorXd marginal_variances() const = 0;
   /// P restricted to `indices` (in that order).

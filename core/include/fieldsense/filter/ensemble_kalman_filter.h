@@ -14,9 +14,9 @@ namespace fieldsense::filter {
 struct EnsembleOptions {
   /// Members N: the covariance is their anomalies' A Aᵀ / (N − 1).
   int members = 50;
-  /// Gaspari–Cohn localization half-width c on the graph distance (edges of
-  /// the model's graph, the pattern of M): correlations between points d
-  /// edges apart are multiplied by GC(d / c), zero from d = 2c on. 0: none.
+  /// Localization half-width c on the graph distance (edges of the model's
+  /// graph, the pattern of M): correlations are multiplied by the taper ρ,
+  /// 1 at d = 0, falling with d, zero from d = 2c on. 0: none.
   double radius = 4;
   /// Multiplicative inflation of the forecast anomalies (1: none).
   double inflation = 1.0;
@@ -37,16 +37,17 @@ struct EnsembleOptions {
 /// & Hamill 2002: the ETKF's serial form, no perturbed observations).
 ///
 /// The belief is the mean x̂ and N anomalies A (n × N, zero row means);
-/// P ≈ ρ ∘ (A Aᵀ / (N − 1)), ρ the Gaspari–Cohn taper of the graph
-/// distance. Prediction: each member through the same implicit step,
+/// P ≈ ρ ∘ (A Aᵀ / (N − 1)), ρ a compactly supported taper of the graph
+/// distance built as Gaspari & Cohn built theirs (the normalized
+/// self-convolution of a bump, here on the graph): positive semi-definite
+/// on any graph, which GC's formula of the graph distance is not. Prediction: each member through the same implicit step,
 /// A ← λ M⁻¹ (A + W^½ Ξ), Ξ standard normal (one sparse LU of M per
 /// pattern and value change, N right-hand sides); the mean is the model's.
 /// Update: the rows of C one by one, each gain tapered by ρ to the points
 /// it measures; the mean and the anomalies corrected in place (O(n_loc N)
 /// per row). Queries (marginal variances, covariance blocks, P R, NEES,
 /// log det) use the tapered covariance; NEES and log det factor it
-/// (sparse Cholesky) and throw NumericalError where the taper leaves it
-/// indefinite.
+/// (sparse Cholesky; NumericalError if it is singular).
 class EnsembleKalmanFilter final : public Filter {
  public:
   explicit EnsembleKalmanFilter(const EnsembleOptions& options = {});
@@ -57,6 +58,8 @@ class EnsembleKalmanFilter final : public Filter {
   void reset_variables(const std::vector<int>& indices, const Eigen::VectorXd& mean, const Eigen::VectorXd& variance) override;
   void predict(const Eigen::SparseMatrix<double>& M, const Eigen::VectorXd& W, const Eigen::VectorXd& mean) override;
   void update(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z) override;
+  /// False: the serial tapered update is not the Bayes update of ρ ∘ P.
+  bool update_is_exact() const override { return false; }
   Eigen::VectorXd marginal_variances() const override;
   Eigen::MatrixXd covariance_block(const std::vector<int>& indices) const override;
   double log_det_information() const override;

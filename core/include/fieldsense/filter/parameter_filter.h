@@ -59,7 +59,10 @@ class ParameterFilter final : public Filter {
   void predict(const Eigen::SparseMatrix<double>& M, const Eigen::VectorXd& W, const Eigen::VectorXd& mean) override;
   /// The joint update: the inner filter's (x̂ + K̄ν, P̄⁺), U ← U − K̄ C U,
   /// θ̂ and Pθ from the bias-free residual, then x̂ moved by U Δθ̂.
+  /// With an inner filter whose update is not exact (update_is_exact), K̄
+  /// from the prior covariance instead: K̄ = P̄ Cᵀ S̄⁻¹, S̄ = C P̄ Cᵀ + V.
   void update(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z) override;
+  bool update_is_exact() const override { return inner_->update_is_exact(); }
   Eigen::VectorXd marginal_variances() const override;
   Eigen::MatrixXd covariance_block(const std::vector<int>& indices) const override;
   double log_det_information() const override;
@@ -77,6 +80,10 @@ class ParameterFilter final : public Filter {
   Eigen::VectorXd theta_;
   Eigen::MatrixXd P_theta_;
   Eigen::MatrixXd U_;
+  void update_covariance_form(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z,
+                              const Eigen::VectorXd& nu, const Eigen::MatrixXd& H);
+  // θ̂, Pθ, U and x̂ from H = C U, S̄⁻¹ν, S̄⁻¹H and K̄H, after the inner update.
+  void correct_parameters(const Eigen::MatrixXd& H, const Eigen::VectorXd& Sn, const Eigen::MatrixXd& SH, const Eigen::MatrixXd& KH);
 };
 
 /// eᵀ (P̄ + U Pθ Uᵀ)⁻¹ e on the finite entries of x_true, from a function
