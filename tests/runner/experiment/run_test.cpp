@@ -511,7 +511,8 @@ TEST(Run, PipelinedStepsEqualTheSerialOrder) {
 TEST(Run, ResumeEqualsAnUninterruptedRun) {
   const fs::path dir = fs::temp_directory_path() / ("fieldsense_resume_test_" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  for (const auto& [kind, policy] : {std::pair{"sparse", "max_information"}, std::pair{"dense", "random"}}) {
+  for (const auto& [kind, policy] :
+       {std::pair{"sparse", "max_information"}, std::pair{"dense", "random"}, std::pair{"ensemble", "max_information"}}) {
     SCOPED_TRACE(std::string(kind) + " filter, policy " + policy);
     const ScenarioConfig config = load_scenario(
         std::string(fieldsense::build_paths::source_dir()) + "/configs/small.yaml",
