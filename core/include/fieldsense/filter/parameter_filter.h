@@ -4,7 +4,7 @@
 // decomposition (Friedland, IEEE TAC 1969, "Treatment of bias in recursive
 // filtering"; Ignagni, IEEE TAC 1981): x = x̂ + U (θ − θ̂) + e, e ~ N(0, P̄)
 // independent of θ ~ N(θ̂, Pθ), so P = P̄ + U Pθ Uᵀ. The inner filter holds
-// x̂ and P̄ (sparse or dense, unchanged), U is n × p dense. Exact for
+// x̂ and P̄ (any filter kind, unchanged), U is n × p dense. Exact for
 // the linear-Gaussian model with θ constant: it equals the joint Kalman
 // filter over [x; θ] (test: ParameterFilter.EqualsTheAugmentedDenseFilter).
 #pragma once
