@@ -283,45 +283,45 @@ void BM_DenseUpdate(benchmark::State& state) {
   bench::report_peak_rss(state);
 }
 
-// The localized ensemble filter (members N, Gaspari–Cohn radius 4 edges):
-// one prediction (N solves with the LU of M, factored once: M repeats) and
-// one update of every third point, serially (EnSRF).
-void BM_EnsemblePredict(benchmark::State& state) {
+// The localized ensemble filter (members N, localization radius 4 edges)
+// on the lattice of n = range(0) points, N = range(1), threads = range(2),
+// after its first prediction (which factors M, reused while M repeats).
+struct EnsembleCase {
+  SpMat M;
+  Eigen::VectorXd W, x;
+  filter::EnsembleKalmanFilter f;
+};
+EnsembleCase ensemble_case(benchmark::State& state) {
   set_blas_threads(1);
   omp_set_num_threads(static_cast<int>(state.range(2)));
-  const SpMat M = lattice_step(static_cast<int>(state.range(0)), 4);
-  const int n = static_cast<int>(M.rows());
-  const Eigen::VectorXd W = Eigen::VectorXd::Constant(n, 10.0), x = Eigen::VectorXd::Constant(n, 1000);
   filter::EnsembleOptions o;
   o.members = static_cast<int>(state.range(1));
-  filter::EnsembleKalmanFilter f(o);
-  f.add_variables(x, Eigen::VectorXd::Constant(n, 2500));
-  f.predict(M, W, x);  // the LU of M, reused by every timed prediction
-  for (auto _ : state) f.predict(M, W, x);
-  state.counters["n"] = n;
+  EnsembleCase c{lattice_step(static_cast<int>(state.range(0)), 4), {}, {}, filter::EnsembleKalmanFilter(o)};
+  const auto n = c.M.rows();
+  c.W = Eigen::VectorXd::Constant(n, 10.0), c.x = Eigen::VectorXd::Constant(n, 1000);
+  c.f.add_variables(c.x, Eigen::VectorXd::Constant(n, 2500));
+  c.f.predict(c.M, c.W, c.x);
+  state.counters["n"] = static_cast<double>(n);
   state.counters["members"] = o.members;
   state.counters["threads"] = static_cast<double>(state.range(2));
+  return c;
+}
+
+// One prediction: N solves with the LU of M.
+void BM_EnsemblePredict(benchmark::State& state) {
+  EnsembleCase c = ensemble_case(state);
+  for (auto _ : state) c.f.predict(c.M, c.W, c.x);
   bench::report_peak_rss(state);
 }
 
+// One update of every third point, serially (EnSRF); the taper is built by
+// an untimed first update.
 void BM_EnsembleUpdate(benchmark::State& state) {
-  set_blas_threads(1);
-  omp_set_num_threads(static_cast<int>(state.range(2)));
-  const SpMat M = lattice_step(static_cast<int>(state.range(0)), 4);
-  const int n = static_cast<int>(M.rows());
-  const Eigen::VectorXd W = Eigen::VectorXd::Constant(n, 10.0), x = Eigen::VectorXd::Constant(n, 1000);
-  filter::EnsembleOptions o;
-  o.members = static_cast<int>(state.range(1));
-  filter::EnsembleKalmanFilter f(o);
-  f.add_variables(x, Eigen::VectorXd::Constant(n, 2500));
-  f.predict(M, W, x);  // the graph, for the taper (built on the first update, not timed)
-  const SpMat C = selector(n, 3);
+  EnsembleCase c = ensemble_case(state);
+  const SpMat C = selector(static_cast<int>(c.M.rows()), 3);
   const Eigen::VectorXd V = Eigen::VectorXd::Constant(C.rows(), 9.0), z = Eigen::VectorXd::Constant(C.rows(), 990);
-  f.update(C, V, z);
-  for (auto _ : state) f.update(C, V, z);
-  state.counters["n"] = n;
-  state.counters["members"] = o.members;
-  state.counters["threads"] = static_cast<double>(state.range(2));
+  c.f.update(C, V, z);
+  for (auto _ : state) c.f.update(C, V, z);
   bench::report_peak_rss(state);
 }
 

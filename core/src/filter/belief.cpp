@@ -50,6 +50,18 @@ std::vector<int> known_entries(const Eigen::VectorXd& x_true, int n) {
   return known;
 }
 
+std::vector<int> kept_entries(const std::vector<int>& indices, int n) {
+  std::vector<char> drop(static_cast<size_t>(n), 0);
+  for (int i : indices) {
+    if (i < 0 || i >= n) throw InputError("remove_variables: index " + std::to_string(i) + " outside the state of " + std::to_string(n));
+    drop[static_cast<size_t>(i)] = 1;
+  }
+  std::vector<int> keep;
+  for (int i = 0; i < n; ++i)
+    if (!drop[static_cast<size_t>(i)]) keep.push_back(i);
+  return keep;
+}
+
 void check_reset(const std::vector<int>& indices, const Eigen::VectorXd& mean, const Eigen::VectorXd& variance, int n) {
   if (mean.size() != static_cast<Eigen::Index>(indices.size()) || variance.size() != mean.size())
     throw InputError("reset_variables: " + std::to_string(indices.size()) + " indices, " + std::to_string(mean.size()) + " means, " +

@@ -6,6 +6,7 @@
 #include <deque>
 
 #include "dense_blas.h"
+#include "sparse_equal.h"
 #include "fieldsense/filter/ring_pattern.h"
 
 namespace fieldsense::filter::detail {
@@ -73,15 +74,7 @@ std::vector<std::vector<int>> component_levels(int seed, const std::vector<int>&
 
 }  // namespace
 
-bool BlockTridiagonalLu::is_of(const SpMat& M) const {
-  if (!valid_ || M.rows() != of_.rows() || M.cols() != of_.cols() || M.nonZeros() != of_.nonZeros() ||
-      !M.isCompressed())
-    return false;
-  const auto n = static_cast<size_t>(M.outerSize()) + 1, nnz = static_cast<size_t>(M.nonZeros());
-  return std::memcmp(M.outerIndexPtr(), of_.outerIndexPtr(), n * sizeof(int)) == 0 &&
-         std::memcmp(M.innerIndexPtr(), of_.innerIndexPtr(), nnz * sizeof(int)) == 0 &&
-         std::memcmp(M.valuePtr(), of_.valuePtr(), nnz * sizeof(double)) == 0;
-}
+bool BlockTridiagonalLu::is_of(const SpMat& M) const { return valid_ && same_matrix(M, of_); }
 
 bool BlockTridiagonalLu::factor(const SpMat& M) {
   valid_ = false;

@@ -98,11 +98,7 @@ void DenseKalmanFilter::add_variables(const Eigen::VectorXd& mean, const Eigen::
 
 void DenseKalmanFilter::remove_variables(const std::vector<int>& indices) {
   if (indices.empty()) return;
-  std::vector<char> drop(static_cast<size_t>(size()), 0);
-  for (int i : indices) drop.at(static_cast<size_t>(i)) = 1;
-  std::vector<int> keep;
-  for (int i = 0; i < size(); ++i)
-    if (!drop[static_cast<size_t>(i)]) keep.push_back(i);
+  const std::vector<int> keep = kept_entries(indices, size());
   // The marginal of a Gaussian: the kept rows and columns of P.
   Eigen::VectorXd x(static_cast<Eigen::Index>(keep.size()));
   Eigen::MatrixXd P(x.size(), x.size());

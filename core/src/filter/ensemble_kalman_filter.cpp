@@ -3,10 +3,10 @@
 #include <Eigen/SparseLU>
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <sstream>
 
 #include "cholmod_cholesky.h"
+#include "sparse_equal.h"
 #include "fieldsense/error.h"
 #include "fieldsense/filter/ring_pattern.h"
 
@@ -14,14 +14,6 @@ namespace fieldsense::filter {
 namespace {
 
 using SpMat = Eigen::SparseMatrix<double>;
-
-bool same_pattern(const SpMat& a, const SpMat& b) {
-  if (a.rows() != b.rows() || a.cols() != b.cols() || a.nonZeros() != b.nonZeros() || !a.isCompressed() ||
-      !b.isCompressed())
-    return false;
-  return std::equal(a.outerIndexPtr(), a.outerIndexPtr() + a.outerSize() + 1, b.outerIndexPtr()) &&
-         std::equal(a.innerIndexPtr(), a.innerIndexPtr() + a.nonZeros(), b.innerIndexPtr());
-}
 
 // Rows `keep` (ascending) of an n-row selection: S (k × n).
 SpMat selection(const std::vector<int>& keep, int n) {
@@ -102,11 +94,7 @@ void EnsembleKalmanFilter::add_variables(const Eigen::VectorXd& mean, const Eige
 
 void EnsembleKalmanFilter::remove_variables(const std::vector<int>& indices) {
   if (indices.empty()) return;
-  std::vector<char> drop(static_cast<size_t>(size()), 0);
-  for (int i : indices) drop.at(static_cast<size_t>(i)) = 1;
-  std::vector<int> keep;
-  for (int i = 0; i < size(); ++i)
-    if (!drop[static_cast<size_t>(i)]) keep.push_back(i);
+  const std::vector<int> keep = kept_entries(indices, size());
   const SpMat S = selection(keep, size());
   x_ = Eigen::VectorXd(x_(keep));
   A_ = Eigen::MatrixXd(A_(keep, Eigen::all));
@@ -131,16 +119,14 @@ void EnsembleKalmanFilter::predict(const SpMat& M, const Eigen::VectorXd& W, con
   if (!(W.array() >= 0).all()) throw InputError("predict: the process noise W must be ≥ 0");
   SpMat Mc = M;
   Mc.makeCompressed();
-  const bool same = step_ && same_pattern(Mc, step_->M) &&
-                    std::equal(Mc.valuePtr(), Mc.valuePtr() + Mc.nonZeros(), step_->M.valuePtr());
-  if (!same) {
+  if (!step_ || !detail::same_matrix(Mc, step_->M)) {
     auto f = std::make_shared<StepFactor>();
     f->M = Mc;
     f->lu.compute(f->M);
     if (f->lu.info() != Eigen::Success) throw NumericalError("ensemble filter predict: LU of M failed");
     step_ = std::move(f);
   }
-  if (!same_pattern(Mc, graph_)) {
+  if (!detail::same_pattern(Mc, graph_)) {
     graph_ = Mc;
     taper_valid_ = false;
   }

@@ -122,6 +122,9 @@ void check_measurement(const Eigen::SparseMatrix<double>& C, const Eigen::Vector
 /// NEES marginalizes the rest); throws InputError on a size mismatch or
 /// when none is finite.
 std::vector<int> known_entries(const Eigen::VectorXd& x_true, int n);
+/// The indices of a state of n variables that remove_variables(indices)
+/// keeps, ascending; throws InputError naming an index outside the state.
+std::vector<int> kept_entries(const std::vector<int>& indices, int n);
 /// Checks the arguments of reset_variables against a state of n variables.
 void check_reset(const std::vector<int>& indices, const Eigen::VectorXd& mean, const Eigen::VectorXd& variance, int n);
 
