@@ -23,6 +23,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "support/lattice_step.h"
 #include "support/rss.h"
 
 #include "fieldsense/blas.h"
@@ -43,26 +44,7 @@ namespace {
 
 using namespace fieldsense;
 using SpMat = Eigen::SparseMatrix<double>;
-
-// M = I − dt·J of a steel lattice: layers = 4 (volumetric) or 1 (surface-like).
-SpMat lattice_step(int n, int layers) {
-  const int side = static_cast<int>(std::lround(std::sqrt(static_cast<double>(n) / layers)));
-  std::vector<std::array<int, 3>> ijk;
-  for (int k = 0; k < layers; ++k)
-    for (int j = 0; j < side; ++j)
-      for (int i = 0; i < side; ++i) ijk.push_back({i, j, k});
-  const Eigen::Vector3d h(0.002, 0.002, 0.0015);
-  const geometry::NeighbourGraph g = geometry::lattice_graph(ijk, h);
-  model::ThermalNetwork net;
-  net.resize(static_cast<int>(ijk.size()));
-  net.convection = 15;
-  for (int p = 0; p < net.size(); ++p) {
-    net.capacity[p] = 7900 * 500 * h.prod();
-    net.exposed_area[p] = h.x() * h.y();
-  }
-  for (const auto& e : g.edges) net.links.push_back({e.i, e.j, 20 * e.factor});
-  return model::implicit_step_matrix(net.jacobian(Eigen::VectorXd::Constant(net.size(), 1000)), 0.15);
-}
+using bench::lattice_step;
 
 // One step as `fieldsense run` takes it: the prediction, and the NEES its
 // row logs — which completes the factor G of Y = G Gᵀ (computed on first

@@ -27,6 +27,7 @@ add_library(fieldsense_core ${_fs_core_type}
   src/filter/dense_kalman_filter.cpp
   src/filter/block_tridiagonal_lu.cpp
   src/filter/ensemble_kalman_filter.cpp
+  src/filter/low_rank_filter.cpp
   src/filter/statistics.cpp
   src/filter/chordal_completion.cpp
   src/filter/congruence.cpp

@@ -42,7 +42,7 @@ fieldsense_add_test(core_geometry_test
 
 fieldsense_add_test(core_filter_test
   SOURCES core/filter/filter_test.cpp core/filter/filter_conformance_test.cpp core/filter/parameter_filter_test.cpp
-          core/filter/ensemble_filter_test.cpp
+          core/filter/ensemble_filter_test.cpp core/filter/low_rank_filter_test.cpp
     core/filter/noise_adaptation_test.cpp
   LIBS fieldsense::core SuiteSparse::CHOLMOD)
 # White-box tests of core/src details (the CHOLMOD wrapper) and the textbook

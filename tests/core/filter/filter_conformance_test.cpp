@@ -45,9 +45,18 @@ struct Ensemble {
   }
 };
 
+// The low-rank deficit filter at a tight tolerance.
+struct LowRank {
+  static std::unique_ptr<Filter> make() {
+    LowRankOptions o;
+    o.tolerance = 1e-10;
+    return std::make_unique<LowRankFilter>(o);
+  }
+};
+
 template <typename Kind>
 class FilterConformance : public ::testing::Test {};
-using Kinds = ::testing::Types<Dense, SparseMaxDet, SparseTruncate, WithParameters, Ensemble>;
+using Kinds = ::testing::Types<Dense, SparseMaxDet, SparseTruncate, WithParameters, Ensemble, LowRank>;
 TYPED_TEST_SUITE(FilterConformance, Kinds);
 
 // A chain of 40 cells, a few steps and two captures of alternate cells.

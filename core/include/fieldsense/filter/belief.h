@@ -38,11 +38,13 @@ class BeliefSnapshot {
 /// anomalies, the graph and the generator (ensemble);
 /// the parameters' part only for a ParameterFilter (else empty).
 struct FilterState {
-  std::string kind;  ///< "dense" | "sparse" | "ensemble"
+  std::string kind;  ///< "dense" | "sparse" | "ensemble" | "lowrank"
   Eigen::VectorXd mean;
-  Eigen::MatrixXd covariance;               ///< dense: P; ensemble: the anomalies (n × N)
-  Eigen::SparseMatrix<double> information;  ///< sparse: Y, stored entries included; ensemble: the graph
-  std::string random_state;                 ///< ensemble: the generator's state
+  Eigen::MatrixXd covariance;               ///< dense: P; ensemble: the anomalies (n × N); lowrank: U over s ((n + 1) × r)
+  Eigen::SparseMatrix<double> information;  ///< sparse: Y, stored entries included; ensemble: the graph; lowrank: the last M
+  std::string random_state;                 ///< ensemble: the generator's state; lowrank: the prediction count
+  Eigen::VectorXd noise;                    ///< lowrank: the last W
+  Eigen::MatrixXd reference;                ///< lowrank: per point its place in the reference (−1: independent) and variance there (n × 2)
   Eigen::VectorXd parameters;               ///< θ̂ (p)
   Eigen::MatrixXd parameter_covariance;     ///< Pθ (p × p)
   Eigen::MatrixXd sensitivity;              ///< U = ∂x̂/∂θ (n × p)

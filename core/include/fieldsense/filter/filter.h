@@ -8,5 +8,6 @@
 #include "fieldsense/filter/dense_kalman_filter.h"
 #include "fieldsense/filter/ensemble_kalman_filter.h"
 #include "fieldsense/filter/information_filter.h"
+#include "fieldsense/filter/low_rank_filter.h"
 #include "fieldsense/filter/ring_pattern.h"
 #include "fieldsense/filter/statistics.h"
