@@ -4,7 +4,8 @@
 // measurements. Prints the accuracy bars and both filters' wall time per
 // simulated second; exits 1 if an accuracy bar is missed.
 //   filter_acceptance [--small] [--cycles N] [--interval S] [--rings K] [--sparse-only] [--layers L]
-//                     [--candidate sparse|dense|ensemble] [--members N] [--radius C] [--inflation L] [--seed S]
+//                     [--candidate sparse|dense|ensemble|lowrank] [--members N] [--radius C] [--inflation L] [--seed S]
+//                     [--tolerance T] [--max-rank R] [--torch-noise Q] [--emissivity E]
 //                     [--reference dense|textbook]
 // --candidate: the filter held to the reference (default sparse, with the
 // accuracy bars; the others print the same measures, the bars not applied).
@@ -13,6 +14,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <optional>
 #include <string>
 
 #include "acceptance/am_replay.h"
@@ -24,6 +26,8 @@ int main(int argc, char** argv) {
   acceptance::AmReplayOptions o;
   std::string candidate = "sparse";
   filter::EnsembleOptions eo;
+  filter::LowRankOptions lo;
+  std::optional<filter::LowRankSummary> low_rank;  // the low-rank candidate's, at the end
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const auto value = [&]() -> const char* {
@@ -46,6 +50,10 @@ int main(int argc, char** argv) {
     else if (a == "--radius") eo.radius = std::atof(value());
     else if (a == "--inflation") eo.inflation = std::atof(value());
     else if (a == "--seed") eo.seed = std::atoi(value());
+    else if (a == "--tolerance") lo.tolerance = std::atof(value());
+    else if (a == "--torch-noise") o.model.torch_noise = std::atof(value());
+    else if (a == "--emissivity") o.model.material.emissivity = std::atof(value());
+    else if (a == "--max-rank") lo.max_rank = std::atoi(value());
     else if (a == "--reference") {
       const std::string ref = value();
       if (ref == "textbook") o.reference = [] { return std::make_unique<acceptance::TextbookKalmanFilter>(); };
@@ -65,8 +73,12 @@ int main(int argc, char** argv) {
   } else if (candidate == "ensemble") {
     eo.validate();
     o.candidate = [eo] { return std::make_unique<filter::EnsembleKalmanFilter>(eo); };
+  } else if (candidate == "lowrank") {
+    lo.validate();
+    o.candidate = [lo] { return std::make_unique<filter::LowRankFilter>(lo); };
+    o.inspect_candidate = [&low_rank](const filter::Filter& f) { low_rank = dynamic_cast<const filter::LowRankFilter&>(f).summary(); };
   } else if (candidate != "sparse") {
-    std::fprintf(stderr, "--candidate %s: expected sparse, dense or ensemble\n", candidate.c_str());
+    std::fprintf(stderr, "--candidate %s: expected sparse, dense, ensemble or lowrank\n", candidate.c_str());
     return 2;
   }
   set_blas_threads(1);
@@ -85,6 +97,11 @@ int main(int argc, char** argv) {
   if (candidate == "sparse")
     std::printf("sparse: %ld of %d predictions rebuilt the chordal pattern (the model's pattern changed), %.2f s in that\n",
                 r.sparse_summary.pattern_rebuilds, r.steps, r.sparse_summary.pattern_seconds);
+  if (low_rank) {
+    const filter::LowRankSummary& ls = *low_rank;
+    std::printf("lowrank: tolerance %.1e, deficit rank at the end %d, step increments %.1f columns on average, %d at most; %.2f s in increments, %.2f s in recompressions\n",
+                lo.tolerance, ls.rank, ls.predictions ? static_cast<double>(ls.increment_columns) / ls.predictions : 0.0, ls.largest_increment, ls.increment_seconds, ls.recompress_seconds);
+  }
   if (!o.run_reference) return 0;
   std::printf("reference: %.2f s wall = %.4f s per simulated second; reference/%s = %.2f\n", r.reference_seconds,
               r.reference_seconds / r.simulated_seconds, c, r.reference_seconds / r.candidate_seconds);

@@ -214,6 +214,7 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
   r.simulated_seconds = t;
   if (const auto* sparse = dynamic_cast<const filter::InformationFilter*>(cand.get())) r.sparse_summary = sparse->summary();
   r.learned_white = adaptation.scale(0), r.learned_torch = adaptation.scale(1);
+  if (o.inspect_candidate) o.inspect_candidate(*cand);
   return r;
 }
 

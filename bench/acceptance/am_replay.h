@@ -33,6 +33,8 @@ struct AmReplayOptions {
   /// Also compares the laid points' whole covariance block and mean
   /// (worst_covariance_rel, worst_mean_diff): n² per capture.
   bool compare_covariance = false;
+  /// Called with the candidate at the end of the replay (its own summary).
+  std::function<void(const filter::Filter&)> inspect_candidate;
   /// With adaptation: the truth's process noise scales (white, torch) differ
   /// from the model's W; the filters' noise is learned from the reference
   /// filter's innovations (filter::NoiseAdaptation), and both filters get

@@ -331,8 +331,11 @@ void LowRankFilter::predict(const SpMat& M, const VectorXd& W, const VectorXd& m
     }
     return out;
   };
-  // The scale: the predicted variances, from the new reference and the
-  // propagated deficit (the increment is small against them).
+  // The scale: the predicted variances, bounded by the reference less the
+  // propagated deficit and by the last variances plus the step's noise
+  // (the reference can exceed the belief by orders of magnitude where the
+  // deficit cancels most of it: fresh points under the torch's noise).
+  const VectorXd before = marginal_variances();
   const auto t0 = Clock::now();
   MatrixXd Up = U_.cols() > 0 ? solve_M(U_, false) : MatrixXd(n, 0);
   VectorXd g(n);
@@ -343,10 +346,10 @@ void LowRankFilter::predict(const SpMat& M, const VectorXd& W, const VectorXd& m
       g[i] = c >= 0 ? pv[c] : new_h[i];
     }
     if (Up.cols() > 0) g -= Up.array().square().matrix() * s_;
-    g = g.cwiseMax(1e-300).cwiseSqrt();
+    g = g.cwiseMin(before + W).cwiseMax(1e-12 * before.maxCoeff()).cwiseSqrt();
   }
   // The scaled increment Ê X = g⁻¹ ∘ [P*_new − M⁻¹ (P_ref + W) M⁻ᵀ] (g⁻¹ ∘ X).
-  const VectorXd gi = g.cwiseInverse();
+  VectorXd gi = g.cwiseInverse();
   const auto increment = [&](const MatrixXd& X) {
     const MatrixXd Xs = gi.asDiagonal() * X;
     MatrixXd V = solve_M(Xs, true);
@@ -386,6 +389,7 @@ void LowRankFilter::predict(const SpMat& M, const VectorXd& W, const VectorXd& m
   summary_.increment_seconds += since(t0);
   summary_.last_increment = static_cast<int>(Q.cols());
   summary_.largest_increment = std::max(summary_.largest_increment, summary_.last_increment);
+  summary_.increment_columns += summary_.last_increment;
   // The deficit D⁺ = M⁻¹ D M⁻ᵀ + E, so that P⁺ = M⁻¹ (P + W) M⁻ᵀ = P*_new − D⁺.
   spare_ = std::move(ref_);
   ref_ = std::move(fresh);
@@ -420,6 +424,11 @@ void LowRankFilter::recompress(const MatrixXd& A, const MatrixXd& T, const Vecto
   for (Eigen::Index i = 0; i < p; ++i)
     if (eg.eigenvalues()[i] > 1e-13 * top) keep.push_back(i);
   const auto k = static_cast<Eigen::Index>(keep.size());
+  if (k == 0) {  // the columns are all zero: no deficit
+    U_.resize(n, 0), s_.resize(0);
+    summary_.recompress_seconds += since(t0);
+    return;
+  }
   MatrixXd Rt(p, k), Rinv(p, k);  // columns: V_i λ_i^½ and V_i λ_i^-½
   for (Eigen::Index a = 0; a < k; ++a) {
     const double l = eg.eigenvalues()[keep[static_cast<size_t>(a)]];
@@ -468,10 +477,12 @@ void LowRankFilter::update(const SpMat& C, const VectorXd& V, const VectorXd& z)
   const Eigen::LLT<MatrixXd> llt(S);
   if (llt.info() != Eigen::Success) throw NumericalError("update: the innovation covariance C P Cᵀ + V is not positive definite");
   x_ += F * llt.solve(VectorXd(z - C * x_));
-  const VectorXd g = marginal_variances().cwiseMax(1e-300).cwiseSqrt();
-  const VectorXd gi = g.cwiseInverse();
-  // D + F S⁻¹ Fᵀ: columns F L⁻ᵀ with weight 1.
+  // D + F S⁻¹ Fᵀ: columns F L⁻ᵀ with weight 1; the scale is the posterior
+  // variances (the truncation must be small against what is left).
   const MatrixXd Fl = llt.matrixL().solve(F.transpose()).transpose();
+  const VectorXd prior = marginal_variances();
+  const VectorXd g = (prior - Fl.array().square().matrix().rowwise().sum()).cwiseMax(1e-12 * prior.maxCoeff()).cwiseSqrt();
+  const VectorXd gi = g.cwiseInverse();
   MatrixXd A(n, U_.cols() + Fl.cols());
   A << gi.asDiagonal() * U_, gi.asDiagonal() * Fl;
   MatrixXd core = MatrixXd::Zero(A.cols(), A.cols());

@@ -36,6 +36,7 @@ struct LowRankSummary {
   int rank = 0;                    ///< the deficit's columns now
   int last_increment = 0;          ///< columns the last prediction's increment added
   int largest_increment = 0;       ///< over the filter's life
+  long increment_columns = 0;      ///< summed over the predictions
   long predictions = 0;
   double increment_seconds = 0;    ///< in the increments' probes
   double recompress_seconds = 0;   ///< in the recompressions
