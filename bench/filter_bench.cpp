@@ -334,6 +334,65 @@ void BM_DenseUpdateJoseph(benchmark::State& state) {
   state.counters["threads"] = static_cast<double>(state.range(1));
 }
 
+
+// The low-rank deficit filter at its own cadence, one iteration = 6
+// simulated seconds: 40 predictions and one capture of a 12 × 12 window
+// of the top layer (144 points, 3 K noise) at a place that moves each
+// capture; three untimed cycles first build the deficit. torch = 0: the
+// lattice's white noise, which the reference's ω C⁻¹ matches exactly
+// (uniform capacities), so a prediction is r solves; torch = 1: plus
+// 820,000 K²/s within 3 mm of a point moving 10 mm/s along the top (the
+// AM model's noise near the torch), so every step has an increment.
+void BM_LowRankCycle(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(2));
+  set_blas_threads(threads);
+  omp_set_num_threads(threads);
+  const int layers = static_cast<int>(state.range(1));
+  const SpMat M = lattice_step(static_cast<int>(state.range(0)), layers);
+  const int n = static_cast<int>(M.rows()), side = static_cast<int>(std::lround(std::sqrt(n / static_cast<double>(layers))));
+  filter::LowRankFilter f;
+  const Eigen::VectorXd x = Eigen::VectorXd::Constant(n, 1000);
+  f.add_variables(x, Eigen::VectorXd::Constant(n, 2500));
+  const bool torch = state.range(3) != 0;
+  double t = 0;
+  int capture = 0;
+  const auto cycle = [&] {
+    for (int k = 0; k < 40; ++k) {
+      Eigen::VectorXd W = Eigen::VectorXd::Constant(n, 1300 * 0.15);
+      if (torch) {
+        const double s = std::fmod(0.010 * t, 0.002 * (side - 1));  // m along x, then the next row
+        const int row = static_cast<int>(0.010 * t / (0.002 * (side - 1))) % side;
+        for (int i = 0; i < side; ++i) {
+          const double d2 = std::pow(0.002 * i - s, 2);
+          if (d2 < 0.003 * 0.003)
+            W[i + side * (row + side * (layers - 1))] += 820000 * 0.15 * std::exp(-d2 / (0.003 * 0.003 / 4));
+        }
+      }
+      f.predict(M, W, x);
+      t += 0.15;
+    }
+    const int i0 = (capture * 37) % (side - 12), j0 = (capture * 53) % (side - 12);
+    ++capture;
+    std::vector<Eigen::Triplet<double>> trip;
+    for (int j = 0; j < 12; ++j)
+      for (int i = 0; i < 12; ++i) trip.emplace_back(static_cast<int>(trip.size()), i0 + i + side * (j0 + j + side * (layers - 1)), 1.0);
+    SpMat C(144, n);
+    C.setFromTriplets(trip.begin(), trip.end());
+    f.update(C, Eigen::VectorXd::Constant(144, 9.0), Eigen::VectorXd::Constant(144, 990));
+  };
+  for (int w = 0; w < 3; ++w) cycle();
+  const filter::LowRankSummary before = f.summary();
+  for (auto _ : state) cycle();
+  const filter::LowRankSummary after = f.summary();
+  const double steps = static_cast<double>(after.predictions - before.predictions);
+  state.counters["n"] = n;
+  state.counters["threads"] = threads;
+  state.counters["rank"] = f.rank();
+  state.counters["increment"] = steps > 0 ? static_cast<double>(after.increment_columns - before.increment_columns) / steps : 0;
+  state.counters["s_per_sim_s"] = benchmark::Counter(6.0, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  bench::report_peak_rss(state);
+}
+
 // Sizes: the sparse filter at 1k, 4k, 16k and 64k, both families, threads
 // 1 and 2 up to 16k (4-layer), one instance per operation; 64k 4-layer and 256k 2-D in
 // BM_SparseAllOps (one setup for all operations). Not 256k 4-layer: the
@@ -371,6 +430,9 @@ BENCHMARK(BM_EnsemblePredict)->ArgNames({"n", "members", "threads"})->ArgsProduc
     ->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_EnsembleUpdate)->ArgNames({"n", "members", "threads"})->ArgsProduct({{1024, 4096, 16384}, {20, 50, 100}, {1}})
     ->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_LowRankCycle)->ArgNames({"n", "layers", "threads", "torch"})
+    ->ArgsProduct({{1024, 4096, 16384}, {4}, {1, 2}, {0, 1}})->Args({65536, 4, 1, 0})->Args({65536, 4, 1, 1})
+    ->Args({262144, 1, 1, 0})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 BENCHMARK(BM_DenseUpdateJoseph)->ArgNames({"n", "threads"})->ArgsProduct({{1024, 4096}, {1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 
 }  // namespace

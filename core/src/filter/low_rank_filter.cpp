@@ -365,7 +365,8 @@ void LowRankFilter::predict(const SpMat& M, const VectorXd& W, const VectorXd& m
   const int cap = std::min(n, options_.max_rank);
   MatrixXd Q(n, 0);
   while (Q.cols() < cap) {
-    MatrixXd Om(n, std::min<Eigen::Index>(block, cap - Q.cols()));
+    // The first block small: on a model that did not change it finds nothing.
+    MatrixXd Om(n, std::min<Eigen::Index>(Q.cols() == 0 ? 8 : block, cap - Q.cols()));
     for (Eigen::Index j = 0; j < Om.cols(); ++j)
       for (int i = 0; i < n; ++i) Om(i, j) = normal(rng);
     MatrixXd Y = increment(Om);
@@ -395,15 +396,19 @@ void LowRankFilter::predict(const SpMat& M, const VectorXd& W, const VectorXd& m
   ref_ = std::move(fresh);
   map_ = std::move(new_map);
   h_ = new_h;
+  last_M_ = M, last_W_ = W;
+  x_ = mean;
+  ++summary_.predictions;
+  if (Q.cols() == 0) {  // nothing to add: M⁻¹ D M⁻ᵀ is exact, its rank unchanged
+    U_ = std::move(Up);
+    return;
+  }
   MatrixXd A(n, Up.cols() + Q.cols());
   A << gi.asDiagonal() * Up, Q;
   MatrixXd core = MatrixXd::Zero(A.cols(), A.cols());
   core.topLeftCorner(Up.cols(), Up.cols()) = s_.asDiagonal();
   core.bottomRightCorner(Q.cols(), Q.cols()) = T;
   recompress(A, core, g);
-  last_M_ = M, last_W_ = W;
-  x_ = mean;
-  ++summary_.predictions;
 }
 
 void LowRankFilter::recompress(const MatrixXd& A, const MatrixXd& T, const VectorXd& g) {

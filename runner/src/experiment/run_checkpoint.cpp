@@ -166,6 +166,12 @@ void write_run_checkpoint(const std::string& path, const RunState& c) {
       write_doubles(f, "anomalies", as_vector(b.covariance.data(), b.covariance.size()));
       write_sparse(f, "graph", b.information);
       write_string(f, "random_state", b.random_state);
+    } else if (b.kind == "lowrank") {
+      write_doubles(f, "deficit", as_vector(b.covariance.data(), b.covariance.size()));
+      write_sparse(f, "step_matrix", b.information);
+      write_doubles(f, "step_noise", as_vector(b.noise.data(), b.noise.size()));
+      write_doubles(f, "reference", as_vector(b.reference.data(), b.reference.size()));
+      write_string(f, "random_state", b.random_state);
     } else {
       write_sparse(f, "information", b.information);
     }
@@ -257,8 +263,18 @@ RunState read_run_checkpoint(const std::string& path) {
     b.covariance = Eigen::Map<const Eigen::MatrixXd>(A.data(), n, static_cast<Eigen::Index>(A.size()) / n);
     b.information = r.sparse("graph");
     b.random_state = r.string("random_state");
+  } else if (b.kind == "lowrank") {
+    const std::vector<double> U = r.doubles("deficit"), ref = r.doubles("reference");
+    if (U.size() % static_cast<size_t>(n + 1) != 0 || static_cast<Eigen::Index>(ref.size()) != 2 * n)
+      throw InputError(path + ": deficit has " + std::to_string(U.size()) + " entries (expected a multiple of " + std::to_string(n + 1) +
+                       ") and reference " + std::to_string(ref.size()) + " (expected " + std::to_string(2 * n) + ")");
+    b.covariance = Eigen::Map<const Eigen::MatrixXd>(U.data(), n + 1, static_cast<Eigen::Index>(U.size()) / (n + 1));
+    b.reference = Eigen::Map<const Eigen::MatrixXd>(ref.data(), n, 2);
+    b.information = r.sparse("step_matrix");
+    b.noise = to_eigen(r.doubles("step_noise"));
+    b.random_state = r.string("random_state");
   } else {
-    throw InputError(path + ": filter_kind = " + b.kind + ", expected sparse, dense or ensemble");
+    throw InputError(path + ": filter_kind = " + b.kind + ", expected sparse, dense, ensemble or lowrank");
   }
   b.sensitivity = Eigen::MatrixXd(n, 0);  // no parameters
   if (r.has("parameters")) {

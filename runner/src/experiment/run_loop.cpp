@@ -97,6 +97,7 @@ std::unique_ptr<filter::ParameterFilter> make_belief(const ScenarioConfig& confi
   std::unique_ptr<filter::Filter> state_filter;
   if (config.filter_kind == FilterKind::kDense) state_filter = std::make_unique<filter::DenseKalmanFilter>();
   else if (config.filter_kind == FilterKind::kEnsemble) state_filter = std::make_unique<filter::EnsembleKalmanFilter>(config.ensemble);
+  else if (config.filter_kind == FilterKind::kLowRank) state_filter = std::make_unique<filter::LowRankFilter>(config.low_rank);
   else state_filter = std::make_unique<filter::InformationFilter>(config.filter);
   return std::make_unique<filter::ParameterFilter>(std::move(state_filter), theta0, P_theta0);
 }

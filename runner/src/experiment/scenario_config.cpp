@@ -70,6 +70,7 @@ void visit_estimator(V& v, C& c) {
   v.field("kind", c.filter_kind, kFilterKindNames);
   filter::InformationFilterOptions::fields(v, c.filter);
   filter::EnsembleOptions::fields(v, c.ensemble);
+  filter::LowRankOptions::fields(v, c.low_rank);
   v.end_section();
 }
 
@@ -183,6 +184,18 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
                                                    : nullptr;
     if (key)
       throw InputError(std::string("filter.") + key + " is set: applies to filter.kind = ensemble only (filter.kind = " +
+                       enum_name(kFilterKindNames, c.filter_kind) + ")");
+  }
+  c.low_rank.validate();
+  if (c.filter_kind != FilterKind::kLowRank) {
+    const filter::LowRankOptions d;
+    const auto& l = c.low_rank;
+    const char* key = l.tolerance != d.tolerance ? "lowrank_tolerance"
+                      : l.max_rank != d.max_rank ? "lowrank_max_rank"
+                      : l.seed != d.seed         ? "lowrank_seed"
+                                                 : nullptr;
+    if (key)
+      throw InputError(std::string("filter.") + key + " is set: applies to filter.kind = lowrank only (filter.kind = " +
                        enum_name(kFilterKindNames, c.filter_kind) + ")");
   }
   c.process.validate();

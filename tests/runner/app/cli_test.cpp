@@ -46,7 +46,7 @@ TEST(Cli, InspectKeysPrintsEveryKeyWithDefaultAndRange) {
   for (std::string line; std::getline(lines, line);) rows += line.rfind("| `", 0) == 0 ? 1 : 0;
   EXPECT_EQ(rows, static_cast<long>(scenario_keys().size()));
   EXPECT_NE(r.out.find("| `model.dt` | 0.15 | 1e-6–100 |"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("| `filter.kind` | `sparse` | `sparse`, `dense`, `ensemble` |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| `filter.kind` | `sparse` | `sparse`, `dense`, `ensemble`, `lowrank` |"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("| `planning.standoff` | 0.3 | (0, 2] |"), std::string::npos) << r.out;
 }
 

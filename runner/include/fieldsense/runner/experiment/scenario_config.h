@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "fieldsense/filter/ensemble_kalman_filter.h"
+#include "fieldsense/filter/low_rank_filter.h"
 #include "fieldsense/filter/information_filter.h"
 #include "fieldsense/runner/experiment/config_reader.h"
 #include "fieldsense/filter/noise_adaptation.h"
@@ -23,11 +24,13 @@ namespace fieldsense::runner {
 /// part.kind: the paper's deposited part, or a closed mesh.
 enum class PartKind { kAm, kMesh };
 inline const EnumNames<PartKind> kPartKindNames = {{PartKind::kAm, "am"}, {PartKind::kMesh, "mesh"}};
-/// filter.kind: the sparse information filter, the exact dense one, or the
-/// localized ensemble filter.
-enum class FilterKind { kSparse, kDense, kEnsemble };
-inline const EnumNames<FilterKind> kFilterKindNames = {
-    {FilterKind::kSparse, "sparse"}, {FilterKind::kDense, "dense"}, {FilterKind::kEnsemble, "ensemble"}};
+/// filter.kind: the sparse information filter, the exact dense one, the
+/// localized ensemble filter, or the low-rank deficit filter.
+enum class FilterKind { kSparse, kDense, kEnsemble, kLowRank };
+inline const EnumNames<FilterKind> kFilterKindNames = {{FilterKind::kSparse, "sparse"},
+                                                       {FilterKind::kDense, "dense"},
+                                                       {FilterKind::kEnsemble, "ensemble"},
+                                                       {FilterKind::kLowRank, "lowrank"}};
 /// sensing.visibility: ray cast against the geometry, or the paper's rule.
 enum class Visibility { kRaycast, kPaper };
 inline const EnumNames<Visibility> kVisibilityNames = {{Visibility::kRaycast, "raycast"}, {Visibility::kPaper, "paper"}};
@@ -95,6 +98,7 @@ struct ScenarioConfig {
   FilterKind filter_kind = FilterKind::kSparse;
   filter::InformationFilterOptions filter;
   filter::EnsembleOptions ensemble;  ///< filter.ensemble_*: with filter.kind = ensemble only
+  filter::LowRankOptions low_rank;   ///< filter.lowrank_*: with filter.kind = lowrank only
   filter::NoiseAdaptationOptions adaptation;  ///< model.adaptive*: the process noise's scale learned online
   process::ProcessOptions process;  ///< the ground-truth simulation (`fieldsense simulate`)
   RunConfig run;
