@@ -10,6 +10,7 @@
 
 #include "cholmod_cholesky.h"
 #include "dense_blas.h"
+#include "sparse_equal.h"
 #include "fieldsense/error.h"
 
 namespace fieldsense::filter {
@@ -122,7 +123,11 @@ LowRankFilter::LowRankFilter(const LowRankFilter& o)
       s_(o.s_),
       last_M_(o.last_M_),
       last_W_(o.last_W_),
-      summary_(o.summary_) {}
+      summary_(o.summary_),
+      reference_current_(o.reference_current_),
+      steady_valid_(o.steady_valid_),
+      steady_cols_(o.steady_cols_),
+      steady_T_(o.steady_T_) {}
 
 LowRankSummary LowRankFilter::summary() const {
   LowRankSummary s = summary_;
@@ -134,6 +139,7 @@ void LowRankFilter::add_variables(const VectorXd& mean, const VectorXd& variance
   if (mean.size() != variance.size() || !(variance.array() > 0).all() || !mean.allFinite())
     throw InputError("add_variables: variances must be > 0, one per finite mean");
   const Eigen::Index n = size(), k = mean.size();
+  reference_current_ = false;
   x_.conservativeResize(n + k);
   x_.tail(k) = mean;
   h_.conservativeResize(n + k);
@@ -146,6 +152,7 @@ void LowRankFilter::add_variables(const VectorXd& mean, const VectorXd& variance
 void LowRankFilter::remove_variables(const std::vector<int>& indices) {
   if (indices.empty()) return;
   const std::vector<int> keep = kept_entries(indices, size());
+  reference_current_ = false;
   VectorXd x(static_cast<Eigen::Index>(keep.size())), h(x.size());
   std::vector<int> map(keep.size());
   for (size_t a = 0; a < keep.size(); ++a) {
@@ -164,6 +171,7 @@ void LowRankFilter::reset_variables(const std::vector<int>& indices, const Vecto
     const int i = indices[a];
     if (i < 0 || i >= size()) throw InputError("reset_variables: index " + std::to_string(i) + " is outside the state of " + std::to_string(size()));
     if (!(variance[static_cast<Eigen::Index>(a)] > 0)) throw InputError("reset_variables: variances must be > 0");
+    reference_current_ = false;
     x_[i] = mean[static_cast<Eigen::Index>(a)];
     h_[i] = variance[static_cast<Eigen::Index>(a)];
     map_[static_cast<size_t>(i)] = -1;
@@ -173,6 +181,11 @@ void LowRankFilter::reset_variables(const std::vector<int>& indices, const Vecto
 
 MatrixXd LowRankFilter::reference_times(const MatrixXd& X) const {
   const Reference& r = *ref_;
+  if (r.n == size()) {  // the identity map (right after a prediction with every point coupled)
+    bool identity = true;
+    for (int i = 0; i < size() && identity; ++i) identity = map_[static_cast<size_t>(i)] == i;
+    if (identity) return r.times(X);
+  }
   MatrixXd out(X.rows(), X.cols());
   MatrixXd Xc = MatrixXd::Zero(r.n, X.cols());
   bool any = false;
@@ -291,14 +304,26 @@ void LowRankFilter::predict(const SpMat& M, const VectorXd& W, const VectorXd& m
     throw InputError("predict: M, W and the mean must match the state size " + std::to_string(n));
   if (!(W.array() >= 0).all()) throw InputError("predict: the process noise W must be ≥ 0");
   if (n == 0) return;
-  auto fresh = spare_ ? spare_ : std::make_shared<Reference>();
-  spare_.reset();
-  rebuild_reference(M, W, *fresh);
+  // The same step again on an unchanged state (a time-invariant model):
+  // the reference stays, and so does the increment once it was found
+  // between two equal references.
+  const bool unchanged = reference_current_ && last_W_.size() == n && last_W_ == W && detail::same_matrix(M, last_M_);
+  std::shared_ptr<Reference> fresh;
+  if (unchanged) {
+    fresh = ref_;
+  } else {
+    fresh = spare_ ? spare_ : std::make_shared<Reference>();
+    spare_.reset();
+    rebuild_reference(M, W, *fresh);
+    steady_valid_ = false;
+  }
   const Reference& nr = *fresh;
   std::vector<int> new_map(static_cast<size_t>(n), -1);
   for (int a = 0; a < nr.n; ++a) new_map[static_cast<size_t>(nr.coupled[static_cast<size_t>(a)])] = a;
   // M⁻¹ X and M⁻ᵀ X: B⁻¹ C X and C B⁻¹ X on the coupled rows, X elsewhere.
   const auto solve_M = [&](const MatrixXd& X, bool transposed) {
+    if (nr.n == n)  // every point coupled: no gathering
+      return transposed ? MatrixXd(nr.C.asDiagonal() * nr.step.solve(X)) : MatrixXd(nr.step.solve(MatrixXd(nr.C.asDiagonal() * X)));
     MatrixXd out = X;
     if (nr.n == 0) return out;
     MatrixXd Xc(nr.n, X.cols());
@@ -321,6 +346,7 @@ void LowRankFilter::predict(const SpMat& M, const VectorXd& W, const VectorXd& m
     }
   }
   const auto new_reference_times = [&](const MatrixXd& X) {
+    if (nr.n == n) return nr.times(X);
     MatrixXd out(X.rows(), X.cols());
     MatrixXd Xc(nr.n, X.cols());
     for (int a = 0; a < nr.n; ++a) Xc.row(a) = X.row(nr.coupled[static_cast<size_t>(a)]);
@@ -359,41 +385,53 @@ void LowRankFilter::predict(const SpMat& M, const VectorXd& W, const VectorXd& m
   };
   // Randomized range finder, blocks of 16 probes until a block's residual
   // is below the tolerance (‖(I − QQᵀ) Ê ω‖ ≈ ‖(I − QQᵀ) Ê‖_F for ω ~ N(0, I)).
-  std::mt19937_64 rng(static_cast<std::uint64_t>(options_.seed) * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(summary_.predictions));
-  std::normal_distribution<double> normal;
-  const int block = 16;
-  const int cap = std::min(n, options_.max_rank);
-  MatrixXd Q(n, 0);
-  while (Q.cols() < cap) {
-    // The first block small: on a model that did not change it finds nothing.
-    MatrixXd Om(n, std::min<Eigen::Index>(Q.cols() == 0 ? 8 : block, cap - Q.cols()));
-    for (Eigen::Index j = 0; j < Om.cols(); ++j)
-      for (int i = 0; i < n; ++i) Om(i, j) = normal(rng);
-    MatrixXd Y = increment(Om);
-    MatrixXd R = Y;
-    for (int pass = 0; pass < 2 && Q.cols() > 0; ++pass) R -= Q * (Q.transpose() * R);
-    double worst = 0;
-    for (Eigen::Index j = 0; j < R.cols(); ++j) worst = std::max(worst, R.col(j).norm());
-    if (worst <= options_.tolerance) break;
-    const MatrixXd Qn = orthonormal_complement(Q, Y, 1e-3 * options_.tolerance);
-    if (Qn.cols() == 0) break;
-    MatrixXd Q2(n, Q.cols() + Qn.cols());
-    Q2 << Q, Qn;
-    Q = std::move(Q2);
-  }
-  MatrixXd T(Q.cols(), Q.cols());
-  if (Q.cols() > 0) {
-    const MatrixXd EQ = increment(Q);
-    T = Q.transpose() * EQ;
-    T = 0.5 * (T + T.transpose()).eval();
+  MatrixXd Q(n, 0), T(0, 0);
+  if (unchanged && steady_valid_) {
+    Q = gi.asDiagonal() * steady_cols_;  // g∘Q of an earlier step, in this step's scale
+    T = steady_T_;
+  } else {
+    std::mt19937_64 rng(static_cast<std::uint64_t>(options_.seed) * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(summary_.predictions));
+    std::normal_distribution<double> normal;
+    const int block = 16;
+    const int cap = std::min(n, options_.max_rank);
+    while (Q.cols() < cap) {
+      // The first block small: on a model that did not change it finds nothing.
+      MatrixXd Om(n, std::min<Eigen::Index>(Q.cols() == 0 ? 8 : block, cap - Q.cols()));
+      for (Eigen::Index j = 0; j < Om.cols(); ++j)
+        for (int i = 0; i < n; ++i) Om(i, j) = normal(rng);
+      MatrixXd Y = increment(Om);
+      MatrixXd R = Y;
+      for (int pass = 0; pass < 2 && Q.cols() > 0; ++pass) R -= Q * (Q.transpose() * R);
+      double worst = 0;
+      for (Eigen::Index j = 0; j < R.cols(); ++j) worst = std::max(worst, R.col(j).norm());
+      if (worst <= options_.tolerance) break;
+      const MatrixXd Qn = orthonormal_complement(Q, Y, 1e-3 * options_.tolerance);
+      if (Qn.cols() == 0) break;
+      MatrixXd Q2(n, Q.cols() + Qn.cols());
+      Q2 << Q, Qn;
+      Q = std::move(Q2);
+    }
+    T.resize(Q.cols(), Q.cols());
+    if (Q.cols() > 0) {
+      const MatrixXd EQ = increment(Q);
+      T = Q.transpose() * EQ;
+      T = 0.5 * (T + T.transpose()).eval();
+    }
+    if (unchanged) {  // between two equal references: the increment of every such step
+      steady_cols_ = g.asDiagonal() * Q, steady_T_ = T;
+      steady_valid_ = true;
+    }
   }
   summary_.increment_seconds += since(t0);
   summary_.last_increment = static_cast<int>(Q.cols());
   summary_.largest_increment = std::max(summary_.largest_increment, summary_.last_increment);
   summary_.increment_columns += summary_.last_increment;
   // The deficit D⁺ = M⁻¹ D M⁻ᵀ + E, so that P⁺ = M⁻¹ (P + W) M⁻ᵀ = P*_new − D⁺.
-  spare_ = std::move(ref_);
-  ref_ = std::move(fresh);
+  if (!unchanged) {
+    spare_ = std::move(ref_);
+    ref_ = std::move(fresh);
+  }
+  reference_current_ = true;
   map_ = std::move(new_map);
   h_ = new_h;
   last_M_ = M, last_W_ = W;
@@ -702,6 +740,7 @@ void LowRankFilter::restore(const FilterState& state) {
   summary_ = LowRankSummary{};
   summary_.predictions = count;
   spare_.reset();
+  reference_current_ = false, steady_valid_ = false;
 }
 
 }  // namespace fieldsense::filter

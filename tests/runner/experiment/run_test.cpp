@@ -512,7 +512,8 @@ TEST(Run, ResumeEqualsAnUninterruptedRun) {
   const fs::path dir = fs::temp_directory_path() / ("fieldsense_resume_test_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   for (const auto& [kind, policy] :
-       {std::pair{"sparse", "max_information"}, std::pair{"dense", "random"}, std::pair{"ensemble", "max_information"}}) {
+       {std::pair{"sparse", "max_information"}, std::pair{"dense", "random"}, std::pair{"ensemble", "max_information"},
+        std::pair{"lowrank", "max_information"}}) {
     SCOPED_TRACE(std::string(kind) + " filter, policy " + policy);
     const ScenarioConfig config = load_scenario(
         std::string(fieldsense::build_paths::source_dir()) + "/configs/small.yaml",

@@ -117,6 +117,11 @@ class LowRankFilter final : public Filter {
   Eigen::SparseMatrix<double> last_M_;
   Eigen::VectorXd last_W_;
   LowRankSummary summary_;
+  // The reference is the last prediction's, the state unchanged since; and
+  // the increment of a step whose reference equalled the one before
+  // (unscaled columns g∘Q and T), valid while the steps repeat.
+  bool reference_current_ = false, steady_valid_ = false;
+  Eigen::MatrixXd steady_cols_, steady_T_;
   // A reference kept for its analyses (the next step's, same pattern).
   std::shared_ptr<Reference> spare_;
 
