@@ -38,9 +38,6 @@ target_link_libraries(lumped_study PRIVATE Eigen3::Eigen)
 add_executable(deficit_study deficit_study.cpp)
 fieldsense_target_flags(deficit_study)
 target_link_libraries(deficit_study PRIVATE fieldsense_am_replay)
-# The prototype uses the core's CHOLMOD wrapper (core/src/filter).
-target_include_directories(deficit_study PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
-target_include_directories(deficit_study SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})
 fieldsense_add_bench(planning_bench SOURCES planning_bench.cpp LIBS fieldsense::core)
 
 # Runner-side suites: the ground-truth process, camera rendering, the

@@ -23,7 +23,11 @@
 //     and 1e-6 of the largest; its most negative eigenvalue relative to the
 //     largest (D ⪰ 0 would make truncation conservative).
 //
+// With --lattice N: the low-rank filter itself, its deficit capped at r
+// columns, against the dense filter on a time-invariant lattice (below).
+//
 //   deficit_study [--small] [--cycles N] [--interval S] [--footprint L W] [--layers L] [--ranks 50,100,200,400]
+//   deficit_study --lattice N [--steps K] [--q Q] [--cycles N] [--ranks …]
 #include <Eigen/Dense>
 #include <Eigen/SparseLU>
 
@@ -38,7 +42,6 @@
 #include <vector>
 
 #include "acceptance/am_replay.h"
-#include "acceptance/deficit_prototype.h"
 #include "support/lattice_step.h"
 #include "fieldsense/blas.h"
 #include "fieldsense/error.h"
@@ -249,9 +252,10 @@ class DeficitProjection final : public filter::Filter {
 };
 
 
-// The prototype (bench/acceptance/deficit_prototype.h) on the time-invariant
-// lattice against the exact dense filter, both with the reference noise
-// w̄ C⁻¹ (the prototype's exact case): a 12 × 12 window of the top layer,
+// The low-rank filter (filter::LowRankFilter, its deficit capped at r
+// columns, tolerance 1e-12) on the time-invariant lattice against the
+// exact dense filter, both started at the stationary P*, whose noise ω C⁻¹
+// is the lattice's white noise (uniform capacities): a 12 × 12 window of the top layer,
 // 3 K noise, every `interval` steps at a pseudo-random place; truth drawn
 // from the model. Printed per rank: the worst capture's σ errors after 5
 // captures, the mean error, NEES in the band (both filters).
@@ -264,10 +268,23 @@ void lattice_study(int n_request, const std::vector<int>& ranks, int captures, i
   std::printf("%6s %10s %10s %9s %10s %8s %8s %12s\n", "rank", "mean|σ-1|", "max|σ-1|", "min σ/σe", "mean|Δx|", "NEES_p",
               "NEES_d", "max columns");
   for (int rank : ranks) {
-    acceptance::DeficitPrototype proto(M, VectorXd::Constant(n, q * dt), dt, rank);
-    const VectorXd W = proto.reference_noise();
+    const VectorXd W = VectorXd::Constant(n, q * dt);
+    filter::LowRankOptions capped;
+    capped.tolerance = 1e-12, capped.max_rank = rank;
+    filter::LowRankFilter proto(capped);
+    filter::FilterState start;  // P = P*: the reference of M and W, no deficit
+    start.kind = "lowrank";
+    start.mean = VectorXd::Zero(n);
+    start.covariance.resize(n + 1, 0);
+    start.information = M, start.noise = W;
+    start.reference.resize(n, 2);
+    for (int i = 0; i < n; ++i) start.reference(i, 0) = i, start.reference(i, 1) = 0;
+    start.random_state = "0";
+    proto.restore(start);
+    std::vector<int> all(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) all[static_cast<size_t>(i)] = i;
     filter::DenseKalmanFilter dense;
-    const MatrixXd P0 = proto.covariance();
+    const MatrixXd P0 = proto.covariance_block(all);
     dense.restore(VectorXd::Zero(n), 0.5 * (P0 + P0.transpose()));
     std::mt19937_64 rng(7);
     std::normal_distribution<double> normal;
@@ -283,7 +300,7 @@ void lattice_study(int n_request, const std::vector<int>& ranks, int captures, i
       for (int k = 0; k < interval; ++k) {
         for (int i = 0; i < n; ++i) e[i] = std::sqrt(W[i]) * normal(rng);
         truth = lu.solve(VectorXd(truth + e));
-        proto.predict(VectorXd::Zero(n));
+        proto.predict(M, W, lu.solve(proto.mean()));
         dense.predict(M, W, lu.solve(dense.mean()));
       }
       const int i0 = corner(rng), j0 = corner(rng);
@@ -298,18 +315,17 @@ void lattice_study(int n_request, const std::vector<int>& ranks, int captures, i
       }
       Eigen::SparseMatrix<double> Cm(static_cast<Eigen::Index>(obs.size()), n);
       Cm.setFromTriplets(t.begin(), t.end());
-      proto.update(obs, V, z);
+      proto.update(Cm, VectorXd::Constant(z.size(), V), z);
       dense.update(Cm, VectorXd::Constant(z.size(), V), z);
-      max_cols = std::max(max_cols, proto.columns());
+      max_cols = std::max(max_cols, proto.rank());
       if (c <= 5) continue;
-      const Eigen::ArrayXd ratio = proto.variances().cwiseSqrt().array() / dense.marginal_variances().cwiseSqrt().array();
+      const Eigen::ArrayXd ratio = proto.marginal_variances().cwiseSqrt().array() / dense.marginal_variances().cwiseSqrt().array();
       worst_mean = std::max(worst_mean, (ratio - 1).abs().mean());
       worst_max = std::max(worst_max, (ratio - 1).abs().maxCoeff());
       worst_min = std::min(worst_min, ratio.minCoeff());
       worst_err = std::max(worst_err, ((proto.mean() - dense.mean()).array().abs() / dense.marginal_variances().cwiseSqrt().array()).mean());
       const double lo = filter::chi_squared_quantile(n, 0.025), hi = filter::chi_squared_quantile(n, 0.975);
-      const MatrixXd Pp = proto.covariance();
-      const double np = (truth - proto.mean()).dot(Eigen::LLT<MatrixXd>(0.5 * (Pp + Pp.transpose())).solve(truth - proto.mean()));
+      const double np = proto.nees(truth);
       const double nd = dense.nees(truth);
       in_p += np >= lo && np <= hi, in_d += nd >= lo && nd <= hi, ++counted;
     }

@@ -19,6 +19,7 @@
 #include <sstream>
 #include <string>
 #include <unistd.h>
+#include <tuple>
 #include <vector>
 
 #include "build_paths.h"
@@ -511,14 +512,18 @@ TEST(Run, PipelinedStepsEqualTheSerialOrder) {
 TEST(Run, ResumeEqualsAnUninterruptedRun) {
   const fs::path dir = fs::temp_directory_path() / ("fieldsense_resume_test_" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  for (const auto& [kind, policy] :
-       {std::pair{"sparse", "max_information"}, std::pair{"dense", "random"}, std::pair{"ensemble", "max_information"},
-        std::pair{"lowrank", "max_information"}}) {
+  // The low-rank filter at a looser tolerance: its increments dominate the
+  // test's time, and resuming is as exact at any tolerance.
+  for (const auto& [kind, policy, extra] :
+       {std::tuple{"sparse", "max_information", ""}, std::tuple{"dense", "random", ""},
+        std::tuple{"ensemble", "max_information", ""}, std::tuple{"lowrank", "max_information", "filter.lowrank_tolerance=1e-3"}}) {
     SCOPED_TRACE(std::string(kind) + " filter, policy " + policy);
-    const ScenarioConfig config = load_scenario(
-        std::string(fieldsense::build_paths::source_dir()) + "/configs/small.yaml",
-        {std::string("ground_truth.cache_dir=") + fieldsense::build_paths::truth_cache(), std::string("filter.kind=") + kind,
-         std::string("run.policy=") + policy, "run.checkpoint_every=4"});
+    std::vector<std::string> overrides{std::string("ground_truth.cache_dir=") + fieldsense::build_paths::truth_cache(),
+                                       std::string("filter.kind=") + kind, std::string("run.policy=") + policy,
+                                       "run.checkpoint_every=4"};
+    if (*extra) overrides.emplace_back(extra);
+    const ScenarioConfig config =
+        load_scenario(std::string(fieldsense::build_paths::source_dir()) + "/configs/small.yaml", overrides);
     std::ostringstream log;
     const auto truth = scenario_ground_truth(config, log, true);
     const fs::path full = dir / (std::string(kind) + "_full"), part = dir / (std::string(kind) + "_part");
