@@ -19,7 +19,7 @@ fieldsense_add_bench(cholmod_blas_bench
   LIBS fieldsense::core SuiteSparse::CHOLMOD)
 target_include_directories(cholmod_blas_bench SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})
 
-# Issue 5's acceptance replay (sparse vs dense filter on the AM model), a
+# The filter's acceptance replay (sparse vs dense filter on the AM model), a
 # library shared by bench/filter_acceptance and the acceptance test.
 add_library(fieldsense_am_replay STATIC acceptance/am_replay.cpp)
 fieldsense_target_flags(fieldsense_am_replay)

@@ -1,4 +1,4 @@
-// Issue 5's acceptance run on the default AM part (≈ 1,800 active control
+// The filter's acceptance run on the default AM part (≈ 1,800 active control
 // points, a capture every 6 s, 50 captures): the sparse information filter
 // against the exact dense filter on the same model steps, views and
 // measurements. Prints the accuracy bars and both filters' wall time per

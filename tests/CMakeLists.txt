@@ -49,7 +49,7 @@ fieldsense_add_test(core_filter_test
 # filter of bench/acceptance as an oracle.
 target_include_directories(core_filter_test PRIVATE ${PROJECT_SOURCE_DIR}/core/src ${PROJECT_SOURCE_DIR}/bench)
 
-# Issue 5's acceptance on the AM model (a small part; bench/filter_acceptance
+# The filter's acceptance on the AM model (a small part; bench/filter_acceptance
 # runs the default one). Needs the bench tree (not in the sanitizer build).
 if(TARGET fieldsense_am_replay)
   fieldsense_add_test(core_filter_acceptance_test

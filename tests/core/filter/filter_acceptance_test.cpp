@@ -1,4 +1,4 @@
-// Issue 5's acceptance bars on the AM scenario's own model, against the exact
+// The filter's accuracy bars on the AM scenario's own model, against the exact
 // dense filter (the reference): a small part — one bead per layer, 10 layers,
 // ≈ 330 active points, a capture every 1.5 s, 50 captures — so that it runs
 // in the test suite. bench/filter_acceptance runs the default part
