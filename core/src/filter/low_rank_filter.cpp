@@ -103,8 +103,6 @@ struct LowRankFilter::Reference {
   }
 };
 
-void LowRankOptions::validate() const { check_fields("filter", *this); }
-
 LowRankFilter::LowRankFilter(const LowRankOptions& options) : options_(options), ref_(std::make_shared<Reference>()) {
   options_.validate();
 }

@@ -28,7 +28,7 @@ struct LowRankOptions {
     v.field("lowrank_max_rank", o.max_rank, 1, 1000000);
     v.field("lowrank_seed", o.seed, 0, 2147483647);
   }
-  void validate() const;
+  void validate() const { check_fields("filter", *this); }
 };
 
 /// What the last steps cost the deficit.
