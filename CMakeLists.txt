@@ -10,6 +10,10 @@ option(FIELDSENSE_WERROR "Treat warnings in project code as errors" OFF)
 option(FIELDSENSE_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(FIELDSENSE_SHARED_CORE "Build libfieldsense_core as a shared library" ON)
 option(FIELDSENSE_USE_CCACHE "Use ccache when it is installed" ON)
+# The Python module (fieldsense._core, pybind11): on where Python 3 with its
+# headers and pybind11 are found (scripts/setup.sh installs them); ON
+# makes them required.
+set(FIELDSENSE_PYTHON "AUTO" CACHE STRING "Build the Python module: AUTO, ON or OFF")
 option(FIELDSENSE_FUZZ "Build only the libFuzzer targets of the input readers (clang; the fuzz preset)" OFF)
 # The data the tests and benchmarks read (the bunny mesh): data/ in the repository.
 set(FIELDSENSE_DATA_DIR "${PROJECT_SOURCE_DIR}/data")
@@ -69,6 +73,7 @@ endif()
 add_subdirectory(core)
 if(FIELDSENSE_BUILD_RUNNER)
   add_subdirectory(runner)
+  add_subdirectory(python)
 endif()
 # The paths the tests and benchmarks use, in one generated file
 # (tests/support/build_paths.h).

@@ -66,7 +66,10 @@ set_target_properties(fieldsense_core PROPERTIES
   OUTPUT_NAME fieldsense_core
   VERSION ${PROJECT_VERSION}
   SOVERSION ${PROJECT_VERSION_MAJOR}
-  POSITION_INDEPENDENT_CODE ON)
+  POSITION_INDEPENDENT_CODE ON
+  # No <target>_EXPORTS define (nothing reads it): the shared and the static
+  # core compile alike, so either build is served from the other's ccache.
+  DEFINE_SYMBOL "")
 fieldsense_target_flags(fieldsense_core)
 target_compile_definitions(fieldsense_core PRIVATE FIELDSENSE_VERSION="${PROJECT_VERSION}")
 target_include_directories(fieldsense_core

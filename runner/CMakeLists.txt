@@ -33,6 +33,8 @@ add_library(fieldsense_runner STATIC
   src/robot/emulated_ur.cpp
   src/robot/ur_kinematics.cpp)
 add_library(fieldsense::runner ALIAS fieldsense_runner)
+# Position-independent: the Python module links it into a shared object.
+set_target_properties(fieldsense_runner PROPERTIES POSITION_INDEPENDENT_CODE ON)
 fieldsense_target_flags(fieldsense_runner)
 target_include_directories(fieldsense_runner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

@@ -20,6 +20,9 @@ packages=(
   libcli11-dev libyaml-cpp-dev nlohmann-json3-dev libpugixml-dev zlib1g-dev libspdlog-dev
   # the benchmark report (bench/report.py, standard library only)
   python3
+  # the Python package (python/, pip install .), its tests and examples
+  python3-dev pybind11-dev python3-pybind11 python3-numpy python3-scipy python3-pytest python3-h5py
+  python3-setuptools python3-wheel python3-venv python3-pip python3-matplotlib
 )
 
 SUDO=""

@@ -166,3 +166,20 @@ if(FIELDSENSE_BUILD_BENCH AND FIELDSENSE_BUILD_RUNNER AND NOT FIELDSENSE_SANITIZ
     RESOURCE_LOCK small_truth_cache
     TIMEOUT 900)
 endif()
+
+# The Python package: the pytest suite against the build tree's module
+# (tests/python), and `pip install --no-build-isolation .` into a fresh
+# venv with the import that proves it.
+if(DEFINED FIELDSENSE_PYTHON_TEST_DIR)
+  string(TOUPPER "${CMAKE_BUILD_TYPE}" _fs_bt)
+  add_test(NAME python_suite
+           COMMAND "${FIELDSENSE_PYTHON_EXECUTABLE}" -m pytest -q -p no:cacheprovider "${PROJECT_SOURCE_DIR}/tests/python")
+  set_tests_properties(python_suite PROPERTIES
+    ENVIRONMENT "PYTHONPATH=${FIELDSENSE_PYTHON_TEST_DIR};FIELDSENSE_SOURCE_DIR=${PROJECT_SOURCE_DIR};FIELDSENSE_EXECUTABLE=$<TARGET_FILE:fieldsense>;FIELDSENSE_TRUTH_CACHE=${PROJECT_BINARY_DIR}/bench_cache;FIELDSENSE_VERSION=${PROJECT_VERSION};OMP_NUM_THREADS=2")
+  add_test(NAME python_pip_install
+           COMMAND bash "${PROJECT_SOURCE_DIR}/tests/python/pip_install.sh" "${FIELDSENSE_PYTHON_EXECUTABLE}"
+                   "${CMAKE_CURRENT_BINARY_DIR}/pip_install" "${PROJECT_VERSION}")
+  # The build's own flags: the pip build's compile is served from its ccache.
+  set_tests_properties(python_pip_install PROPERTIES ENVIRONMENT
+    "FIELDSENSE_CMAKE_ARGS=-DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE} '-DCMAKE_CXX_FLAGS_${_fs_bt}=${CMAKE_CXX_FLAGS_${_fs_bt}}' '-DCMAKE_C_FLAGS_${_fs_bt}=${CMAKE_C_FLAGS_${_fs_bt}}' -DFIELDSENSE_WERROR=${FIELDSENSE_WERROR}")
+endif()

@@ -94,38 +94,7 @@ std::unique_ptr<filter::ParameterFilter> make_belief(const ScenarioConfig& confi
   Eigen::MatrixXd P_theta0 = Eigen::MatrixXd::Zero(np, np);
   for (Eigen::Index k = 0; k < np; ++k)
     theta0[k] = params[static_cast<size_t>(k)].prior_mean, P_theta0(k, k) = std::pow(params[static_cast<size_t>(k)].prior_std, 2);
-  std::unique_ptr<filter::Filter> state_filter;
-  if (config.filter_kind == FilterKind::kDense) state_filter = std::make_unique<filter::DenseKalmanFilter>();
-  else if (config.filter_kind == FilterKind::kEnsemble) state_filter = std::make_unique<filter::EnsembleKalmanFilter>(config.ensemble);
-  else if (config.filter_kind == FilterKind::kLowRank) state_filter = std::make_unique<filter::LowRankFilter>(config.low_rank);
-  else state_filter = std::make_unique<filter::InformationFilter>(config.filter);
-  return std::make_unique<filter::ParameterFilter>(std::move(state_filter), theta0, P_theta0);
-}
-
-// The part's cell grown by the robot's keep-out margin.
-Eigen::AlignedBox3d cell_keep_out(const ScenarioConfig& config, const ScenarioPart& part) {
-  return {part.cell().min() - Eigen::Vector3d::Constant(config.robot.keep_out_margin),
-          part.cell().max() + Eigen::Vector3d::Constant(config.robot.keep_out_margin)};
-}
-
-// Robot B: the emulated UR at its base, the camera on its flange.
-robot::EmulatedUrOptions robot_options(const ScenarioConfig& config, const ScenarioPart& part) {
-  robot::EmulatedUrOptions ro;
-  ro.model = config.robot.model;
-  ro.X_WBase = Eigen::Isometry3d::Identity();
-  ro.X_WBase.translation() << config.robot.base[0], config.robot.base[1], config.robot.base[2];
-  ro.X_WBase.linear() = Eigen::AngleAxisd(config.robot.base_yaw_deg * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  ro.X_FlangeCamera = Eigen::Isometry3d::Identity();
-  ro.X_FlangeCamera.translation() << 0, 0, config.robot.camera_offset;
-  ro.limits = config.robot.limits;
-  ro.keep_out = {cell_keep_out(config, part)};
-  return ro;
-}
-
-camera::IrCameraOptions camera_options(const ScenarioConfig& config) {
-  camera::IrCameraOptions co = config.camera;
-  co.seed = static_cast<unsigned>(config.run.seed);
-  return co;
+  return std::make_unique<filter::ParameterFilter>(make_state_filter(config), theta0, P_theta0);
 }
 
 // What summary.json holds beyond the RunSummary.
@@ -605,9 +574,7 @@ void RunLoop::step_to(double target) {
 std::shared_ptr<const sensing::RaycastScene> RunLoop::raycast_scene(double t) {
   const double tg = part_->geometry_time(t);
   if (tg != scene_time_ || !scene_) {
-    std::vector<geometry::TriangleMesh> occluders;
-    for (const auto& b : part_->occluders(tg)) occluders.push_back(geometry::union_of_boxes_mesh({b}));
-    scene_ = std::make_shared<const sensing::RaycastScene>(part_->surface(tg), occluders);
+    scene_ = raycast_scene_at(*part_, tg);
     scene_time_ = tg;
   }
   return scene_;

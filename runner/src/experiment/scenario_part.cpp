@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "fieldsense/error.h"
+#include "fieldsense/filter/filter.h"
 #include "fieldsense/geometry/am_part.h"
 #include "fieldsense/geometry/mesh_io.h"
 #include "fieldsense/geometry/mesh_part.h"
@@ -134,6 +135,46 @@ process::ProcessScenario scenario_process(const ScenarioConfig& config) {
 std::unique_ptr<ScenarioPart> make_scenario_part(const ScenarioConfig& config) {
   if (config.part_kind == PartKind::kMesh) return std::make_unique<MeshScenarioPart>(config);
   return std::make_unique<AmScenarioPart>(config);
+}
+
+Eigen::AlignedBox3d cell_keep_out(const ScenarioConfig& config, const ScenarioPart& part) {
+  return {part.cell().min() - Eigen::Vector3d::Constant(config.robot.keep_out_margin),
+          part.cell().max() + Eigen::Vector3d::Constant(config.robot.keep_out_margin)};
+}
+
+robot::EmulatedUrOptions robot_options(const ScenarioConfig& config, const ScenarioPart& part) {
+  robot::EmulatedUrOptions ro;
+  ro.model = config.robot.model;
+  ro.X_WBase = Eigen::Isometry3d::Identity();
+  ro.X_WBase.translation() << config.robot.base[0], config.robot.base[1], config.robot.base[2];
+  ro.X_WBase.linear() = Eigen::AngleAxisd(config.robot.base_yaw_deg * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  ro.X_FlangeCamera = Eigen::Isometry3d::Identity();
+  ro.X_FlangeCamera.translation() << 0, 0, config.robot.camera_offset;
+  ro.limits = config.robot.limits;
+  ro.keep_out = {cell_keep_out(config, part)};
+  return ro;
+}
+
+camera::IrCameraOptions camera_options(const ScenarioConfig& config) {
+  camera::IrCameraOptions co = config.camera;
+  co.seed = static_cast<unsigned>(config.run.seed);
+  return co;
+}
+
+std::unique_ptr<filter::Filter> make_state_filter(const ScenarioConfig& config) {
+  switch (config.filter_kind) {
+    case FilterKind::kDense: return std::make_unique<filter::DenseKalmanFilter>();
+    case FilterKind::kEnsemble: return std::make_unique<filter::EnsembleKalmanFilter>(config.ensemble);
+    case FilterKind::kLowRank: return std::make_unique<filter::LowRankFilter>(config.low_rank);
+    case FilterKind::kSparse: break;
+  }
+  return std::make_unique<filter::InformationFilter>(config.filter);
+}
+
+std::shared_ptr<const sensing::RaycastScene> raycast_scene_at(const ScenarioPart& part, double t) {
+  std::vector<geometry::TriangleMesh> occluders;
+  for (const auto& b : part.occluders(t)) occluders.push_back(geometry::union_of_boxes_mesh({b}));
+  return std::make_shared<const sensing::RaycastScene>(part.surface(t), occluders);
 }
 
 }  // namespace fieldsense::runner

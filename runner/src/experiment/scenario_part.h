@@ -10,10 +10,14 @@
 #include <memory>
 #include <vector>
 
+#include "fieldsense/filter/belief.h"
 #include "fieldsense/geometry/control_points.h"
 #include "fieldsense/geometry/mesh.h"
 #include "fieldsense/model/heat_model.h"
+#include "fieldsense/runner/camera/thermal_camera.h"
+#include "fieldsense/sensing/visibility.h"
 #include "fieldsense/runner/experiment/scenario_config.h"
+#include "fieldsense/runner/robot/robot_driver.h"
 #include "fieldsense/runner/process/voxel_simulator.h"
 
 namespace fieldsense::runner {
@@ -56,5 +60,18 @@ process::ProcessScenario scenario_process(const ScenarioConfig& config);
 /// axis turned to +z, centred on the origin in x and y, standing on z = 0,
 /// then subdivided.
 geometry::TriangleMesh scenario_mesh(const MeshPartConfig& mesh);
+
+/// The part's cell grown by the robot's keep-out margin.
+Eigen::AlignedBox3d cell_keep_out(const ScenarioConfig& config, const ScenarioPart& part);
+/// Robot B as the scenario places it: the emulated UR at its base, the
+/// camera on its flange, the cell kept out.
+robot::EmulatedUrOptions robot_options(const ScenarioConfig& config, const ScenarioPart& part);
+/// The IR camera's options, seeded by run.seed.
+camera::IrCameraOptions camera_options(const ScenarioConfig& config);
+/// The state's filter of filter.kind with its options.
+std::unique_ptr<filter::Filter> make_state_filter(const ScenarioConfig& config);
+
+/// The ray-casting scene of the part's surface and its occluders at t.
+std::shared_ptr<const sensing::RaycastScene> raycast_scene_at(const ScenarioPart& part, double t);
 
 }  // namespace fieldsense::runner
