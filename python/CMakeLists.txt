@@ -42,8 +42,7 @@ pybind11_add_module(fieldsense_python MODULE NO_EXTRAS
 fieldsense_target_flags(fieldsense_python)
 set_target_properties(fieldsense_python PROPERTIES
   OUTPUT_NAME _core
-  LIBRARY_OUTPUT_DIRECTORY "${FIELDSENSE_PYTHON_OUTPUT_DIR}"
-  INSTALL_RPATH "${CMAKE_INSTALL_FULL_LIBDIR}")
+  LIBRARY_OUTPUT_DIRECTORY "${FIELDSENSE_PYTHON_OUTPUT_DIR}")
 target_include_directories(fieldsense_python PRIVATE "${PROJECT_SOURCE_DIR}/runner/src")
 target_link_libraries(fieldsense_python PRIVATE fieldsense::runner CLI11::CLI11)
 
@@ -53,9 +52,12 @@ foreach(f IN LISTS _fs_py_files)
 endforeach()
 
 execute_process(
-  COMMAND "${Python3_EXECUTABLE}" -c "import sysconfig; print(sysconfig.get_path('platlib', 'posix_prefix', vars={'platbase': '.', 'base': '.'})[2:])"
+  COMMAND "${Python3_EXECUTABLE}" -c "import os, sysconfig; print(os.path.normpath(sysconfig.get_path('platlib', 'posix_prefix', vars={'platbase': '.', 'base': '.'})))"
   OUTPUT_VARIABLE _fs_site OUTPUT_STRIP_TRAILING_WHITESPACE)
 set(FIELDSENSE_PYTHON_INSTALL_DIR "${_fs_site}" CACHE STRING "site-packages under the install prefix")
+# The installed module finds the installed core relative to itself, under any prefix.
+file(RELATIVE_PATH _fs_to_lib "/prefix/${FIELDSENSE_PYTHON_INSTALL_DIR}/fieldsense" "/prefix/${CMAKE_INSTALL_LIBDIR}")
+set_target_properties(fieldsense_python PROPERTIES INSTALL_RPATH "$ORIGIN/${_fs_to_lib}")
 install(TARGETS fieldsense_python LIBRARY DESTINATION "${FIELDSENSE_PYTHON_INSTALL_DIR}/fieldsense")
 foreach(f IN LISTS _fs_py_files)
   install(FILES fieldsense/${f} DESTINATION "${FIELDSENSE_PYTHON_INSTALL_DIR}/fieldsense")

@@ -141,7 +141,8 @@ if(FIELDSENSE_BUILD_RUNNER)
 endif()
 
 # Others plug the core into their own runners: install the package into a
-# scratch prefix and build examples/minimal_runner against it, then run it.
+# scratch prefix and build examples/minimal_runner against it, then run it;
+# with the Python module, import it from the prefix's site-packages.
 # (Not under sanitizers: the example is built without them.)
 if(NOT FIELDSENSE_SANITIZE)
   add_test(NAME installed_package_minimal_runner
@@ -149,6 +150,7 @@ if(NOT FIELDSENSE_SANITIZE)
       -DBUILD_DIR=${PROJECT_BINARY_DIR}
       -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
       -DPREFIX=${PROJECT_BINARY_DIR}/_install_test
+      "-DPYTHON=${FIELDSENSE_PYTHON_EXECUTABLE}" "-DPYTHON_SITE=${FIELDSENSE_PYTHON_INSTALL_DIR}"
       -P ${CMAKE_CURRENT_SOURCE_DIR}/installed_package.cmake)
   set_tests_properties(installed_package_minimal_runner PROPERTIES TIMEOUT 600)
 endif()

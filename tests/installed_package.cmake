@@ -23,3 +23,14 @@ message(STATUS "${out}")
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "minimal_runner failed (${rc})")
 endif()
+
+# The Python package installed beside it: imported from the prefix alone.
+if(PYTHON AND PYTHON_SITE)
+  execute_process(COMMAND ${CMAKE_COMMAND} -E env "PYTHONPATH=${PREFIX}/${PYTHON_SITE}"
+    "${PYTHON}" -c "import fieldsense, pathlib; p = pathlib.Path(fieldsense._core.__file__).resolve(); assert str(p).startswith(str(pathlib.Path('${PREFIX}').resolve())), p; print('fieldsense', fieldsense.__version__, 'from', p)"
+    WORKING_DIRECTORY "${PREFIX}" RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  message(STATUS "${out}")
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "importing the installed Python package from ${PREFIX}/${PYTHON_SITE} failed (${rc}): ${err}")
+  endif()
+endif()

@@ -1,8 +1,8 @@
 // fieldsense.filter: every filter kind behind one interface — predict,
 // update, marginal variances, covariance blocks, NEES, snapshots — and
-// checkpoints as bytes. The mean is a read-only view of the filter's own
-// memory; vectors and matrices passed in are read in place when they are
-// contiguous float64.
+// checkpoints as bytes. A filter's mean comes out as a copy (its vector is
+// reallocated when the state changes size, which would leave a view
+// dangling); a snapshot's, which never changes, as a view.
 #include <cstring>
 
 #include "common.h"
@@ -167,15 +167,17 @@ using Indices = std::vector<int>;
 
 void bind_filter(py::module_& m) {
   py::class_<Snapshot>(m, "BeliefSnapshot", "The belief at one instant, independent of the filter's later steps.")
-      .def_property_readonly("mean", [](const Snapshot& s) -> const Eigen::VectorXd& { return s.s->mean(); }, py::return_value_policy::reference_internal)
+      .def_property_readonly("mean", [](const Snapshot& s) -> const Eigen::VectorXd& { return s.s->mean(); }, py::return_value_policy::reference_internal,
+                             "x̂ at the snapshot's instant, K: a read-only view of the snapshot's memory.")
       .def("marginal_variances", [](const Snapshot& s) { return s.s->marginal_variances(); }, py::call_guard<py::gil_scoped_release>())
       .def("nees", [](const Snapshot& s, const Eigen::VectorXd& x) { return s.s->nees(x); }, py::arg("x_true"), py::call_guard<py::gil_scoped_release>());
 
   py::class_<Filter>(m, "Filter", "The belief N(mean, P) over the state, in the form its kind keeps it.")
       .def_property_readonly("size", &Filter::size)
       .def("__len__", &Filter::size)
-      .def_property_readonly("mean", &Filter::mean, py::return_value_policy::reference_internal,
-                             "x̂, K: a read-only view of the filter's memory (valid until its next step).")
+      .def_property_readonly("mean", [](const Filter& f) -> Eigen::VectorXd { return f.mean(); },
+                             "x̂, K (a copy: the filter's own vector moves when the state changes size; "
+                             "snapshot().mean is a view).")
       .def("add_variables", &Filter::add_variables, py::arg("mean"), py::arg("variance"), "Appends independent variables N(mean, variance).")
       .def("remove_variables", &Filter::remove_variables, py::arg("indices"), "Marginalizes the variables at indices (ascending) out.")
       .def("reset_variables", &Filter::reset_variables, py::arg("indices"), py::arg("mean"), py::arg("variance"),
@@ -216,12 +218,13 @@ void bind_filter(py::module_& m) {
       });
   py::class_<DenseKalmanFilter, Filter>(m, "DenseKalmanFilter", "The exact dense Kalman filter (filter.kind = dense).")
       .def(py::init<>())
-      .def_property_readonly("covariance", &DenseKalmanFilter::covariance, py::return_value_policy::reference_internal,
-                             "P: a read-only view of the filter's memory.");
+      .def_property_readonly("covariance", [](const DenseKalmanFilter& f) -> Eigen::MatrixXd { return f.covariance(); },
+                             "P (a copy).");
   py::class_<EnsembleKalmanFilter, Filter>(m, "EnsembleKalmanFilter", "The localized ensemble filter (filter.kind = ensemble).")
       .def(py::init([](const py::kwargs& kw) { return std::make_unique<EnsembleKalmanFilter>(options_from<EnsembleOptions>(kw, "filter")); }),
            "Keyword arguments: ensemble_members, ensemble_radius, ensemble_inflation, ensemble_seed.")
-      .def_property_readonly("anomalies", &EnsembleKalmanFilter::anomalies, py::return_value_policy::reference_internal);
+      .def_property_readonly("anomalies", [](const EnsembleKalmanFilter& f) -> Eigen::MatrixXd { return f.anomalies(); },
+                             "The members' deviations from the mean, n × N (a copy).");
   py::class_<LowRankFilter, Filter>(m, "LowRankFilter", "The stationary reference minus a low-rank deficit (filter.kind = lowrank).")
       .def(py::init([](const py::kwargs& kw) { return std::make_unique<LowRankFilter>(options_from<LowRankOptions>(kw, "filter")); }),
            "Keyword arguments: lowrank_tolerance, lowrank_max_rank, lowrank_seed.")

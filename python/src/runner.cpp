@@ -194,7 +194,7 @@ void bind_runner(py::module_& m) {
       .def("scene", [](const Scenario& s, double t) {
         return std::const_pointer_cast<sensing::RaycastScene>(raycast_scene_at(*s.part, s.part->geometry_time(t)));
       }, py::arg("t"), "The ray-casting scene at t (surface and Robot A's torch).")
-      .def("make_model", [](const Scenario& s) { return s.part->make_model(); }, "The scenario's heat model.")
+      .def("make_model", [](const Scenario& s) { return s.part->make_model(); }, py::keep_alive<0, 1>(), "The scenario's heat model.")
       .def("make_filter", [](const Scenario& s) { return make_state_filter(s.config); }, "A filter of filter.kind with its options.")
       .def("robot", [](const Scenario& s) { return std::make_unique<robot::EmulatedUr>(robot_options(s.config, *s.part)); },
            "The emulated UR at the scenario's base, at home, with the cell kept out.")

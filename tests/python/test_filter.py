@@ -64,6 +64,8 @@ def test_exact_kinds_equal_the_textbook_filter(kind, kw, tol):
     f, ref = new(kind, **kw)
     drive(f, ref)
     assert f.kind == kind and f.size == N and len(f) == N
+    if kind == "lowrank":
+        assert 0 < f.rank <= N and f.summary["predictions"] == 12
     assert np.allclose(f.mean, ref.x, rtol=0, atol=1e-9 * 300)
     assert np.allclose(f.marginal_variances(), np.diag(ref.P), rtol=tol)
     idx = [5, 0, 3]
@@ -105,14 +107,15 @@ def test_ensemble_runs_every_query():
     assert np.allclose(f.marginal_variances(), np.diag(ref.P), rtol=0.5)
 
 
-def test_the_mean_and_the_covariance_are_views_of_the_filter():
-    f, _ = new("dense")
-    a, b = f.mean, f.mean
-    assert np.shares_memory(a, b) and not a.flags.writeable
-    assert np.shares_memory(f.covariance, f.covariance)
-    x = np.full(N, 300.0)
+def test_a_filters_mean_is_a_copy_and_a_snapshots_a_view():
+    f, ref = new("dense")
+    a = f.mean
     f.shift_mean(np.ones(N))
-    assert np.array_equal(a, x + 1)  # the view sees the filter's memory
+    assert np.array_equal(f.mean, a + 1)  # a copy: unchanged by the step
+    f.add_variables(np.zeros(100), np.ones(100))  # the filter's vector reallocated: no view to dangle
+    assert f.size == N + 100 and f.covariance.shape == (N + 100, N + 100)
+    s = f.snapshot()
+    assert np.shares_memory(s.mean, s.mean) and not s.mean.flags.writeable
 
 
 @pytest.mark.parametrize("kind", ["dense", "sparse", "lowrank", "ensemble"])

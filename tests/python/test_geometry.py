@@ -71,7 +71,7 @@ def test_paper_control_points_meet_the_target_count(bunny):
 def test_am_part_follows_its_options():
     part = geometry.make_am_part(layers=2, beads_per_layer=1)
     assert part.options["layers"] == 2 and geometry.am_part_defaults()["layers"] == 12
-    assert set(part.layer) == {0, 1}
+    assert set(part.layer) == {0, 1} and set(part.bead) == {0}
     t = part.deposition_time
     assert (np.diff(np.sort(t)) >= 0).all() and t.max() <= part.path.end_time
     seg = part.path.segments[0]

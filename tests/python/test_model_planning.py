@@ -22,7 +22,10 @@ def test_deposition_model_steps_and_apply_step_predicts_as_numpy(part):
     m = model.DepositionHeatModel(part, active_layers=2, radiation=False)
     assert m.num_points == len(part.points) and m.options["active_layers"] == 2
     assert model.heat_model_defaults()["dt"] == 0.15
-    assert [p["name"] for p in m.parameters]  # the model's estimable parameters
+    names = [p["name"] for p in m.parameters]  # the model's estimable parameters
+    assert names == ["model.material.deposition_temperature", "model.heat_input_efficiency"]
+    m.set_parameters(np.array([1650.0, 0.75]))
+    assert m.deposition_temperature == 1650.0 and m.heat_input_efficiency == 0.75
     f = ff.DenseKalmanFilter()
     t, P = 0.0, np.zeros((0, 0))
     grew = False
@@ -41,18 +44,33 @@ def test_deposition_model_steps_and_apply_step_predicts_as_numpy(part):
         P = Mi @ (P + np.diag(st.W)) @ Mi.T
         model.apply_step(f, st)
         grew |= k > 0
+        assert st.t0 == pytest.approx(t) and len(st.entering_mean) == k and len(st.reset_mean) == len(st.reset)
         assert sp.issparse(st.M) and st.M.shape == (f.size, f.size) and st.t1 == pytest.approx(t + 0.15)
         assert len(m.active) == f.size and np.array_equal(f.mean, st.mean)
         if f.size:
             assert np.allclose(f.covariance, P, rtol=1e-9, atol=1e-9 * P.max())
+            assert np.shares_memory(st.mean, st.mean) and not st.W.flags.writeable  # views of the step
         assert st.cvode["steps"] >= 0
         t += 0.15
-    assert grew and f.size > 0
+    assert grew and f.size > 0 and m.top_layer >= 0
+
+
+def test_mesh_model_holds_the_region_around_the_spot(source_dir):
+    s = fieldsense.Scenario(str(source_dir / "configs" / "bunny.yaml"),
+                            ["part.control_point_spacing=0.012", "part.mesh_subdivisions=0"])
+    m = s.make_model()
+    assert isinstance(m, model.MeshHeatModel) and m.absorbed_fraction == pytest.approx(0.8)
+    region = m.region(5.0)
+    assert 0 < len(region) < m.num_points
+    spot = np.array(region)
+    assert (np.diff(spot) > 0).all()  # ascending global ids
 
 
 def test_camera_projects_its_axis_to_the_principal_point():
     cam = sensing.PinholeCamera()
-    assert (cam.width, cam.height) == (382, 288)
+    assert (cam.width, cam.height) == (382, 288) and (cam.near, cam.far) == (0.1, 2.0)
+    # 53° × 38° fields of view: f = (w/2) / tan(hfov/2).
+    assert cam.fx == pytest.approx(191 / np.tan(np.radians(26.5))) and cam.fy == pytest.approx(144 / np.tan(np.radians(19.0)))
     u, v = cam.project(np.array([0.0, 0.0, 1.0]))
     assert (u, v) == pytest.approx((cam.cx, cam.cy))
     assert cam.project(np.array([0.0, 0.0, -1.0])) is None
@@ -113,6 +131,9 @@ def test_views_and_a_policy_choose_through_python_callbacks():
     center = np.zeros(3)
     views = planning.sphere_views(center, 0.4, 12, True)
     assert len(views) == 12 and all(np.linalg.norm(v.X_WC[:3, 3]) == pytest.approx(0.4) for v in views)
+    assert all(v.target == -1 and v.travel_time == 0 for v in views)
+    c = planning.CandidateView(views[0].X_WC, target=3, travel_time=1.5)
+    assert (c.target, c.travel_time) == (3, 1.5) and np.allclose(c.X_WC, views[0].X_WC)
     v = planning.paper_view(np.array([0.01, 0.0, 0.0]), center, 0.3)
     assert np.linalg.norm(v.X_WC[:3, 3] - [0.01, 0, 0]) == pytest.approx(0.3)
     assert "max_information" in planning.policy_names()

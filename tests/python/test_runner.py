@@ -14,6 +14,8 @@ from fieldsense import runner, sensing
 def test_ik_inverts_fk_for_every_solution():
     ur5 = runner.UrModel("ur5")
     assert ur5.name == "ur5" and ur5.d1 == pytest.approx(0.089159)
+    # The UR5 (CB3) DH table: a2 = −0.425, a3 = −0.39225, d4 = 0.10915, d5 = 0.09465, d6 = 0.0823 m.
+    assert (ur5.a2, ur5.a3, ur5.d4, ur5.d5, ur5.d6) == pytest.approx((-0.425, -0.39225, 0.10915, 0.09465, 0.0823))
     q = [0.3, -1.2, 1.4, -1.7, -1.5, 0.4]
     X = runner.forward_kinematics(ur5, q)
     sols = runner.inverse_kinematics(ur5, X, q[5])
@@ -48,13 +50,21 @@ def test_the_scenario_builds_what_the_run_uses(small_scenario):
     plan = robot.plan_camera(view)
     assert plan["ok"] and plan["duration"] > 0 and plan["waypoints"]
     q0 = list(robot.joints)
+    there = robot.move_j(q0)  # to where it is: no motion
+    assert there["ok"] and there["duration"] == 0
     move = robot.move_camera(view)
     assert move["duration"] == pytest.approx(plan["duration"])
     assert robot.move_j_time(q0, list(robot.joints)) <= move["duration"] + 1e-9
     assert np.allclose(robot.flange_pose[:3, 3], runner.forward_kinematics(robot.model, list(robot.joints))[:3, 3], atol=0.5)
     truth = s.ground_truth()
     table = runner.TableGroundTruth(s.truth_file)
+    assert truth.start_time == table.times[0] == 0 and truth.end_time == table.times[-1]
+    born = table.activation_time
+    f0 = table.frame(0)  # the plate from the start; the part's cells NaN until born
+    assert len(born) == table.nodes.shape[0] and np.isfinite(f0[born <= 0]).all() and np.isnan(f0[born > 1e-9]).all()
+    assert "process" in table.config_yaml and "part" in runner.scenario_defaults()
     assert table.complete and len(table.times) > 1 and table.nodes.shape[1] == 3
+    assert np.shares_memory(table.nodes, table.nodes) and np.shares_memory(s.points.p_WP, s.points.p_WP)
     assert table.frame(0).dtype == np.float32 and table.frame(0).shape == (table.nodes.shape[0],)
     p = s.points.p_WP[ids[:5]]
     assert np.allclose(truth.temperatures(p, t), [truth.temperature(x, t) for x in p])
@@ -62,6 +72,7 @@ def test_the_scenario_builds_what_the_run_uses(small_scenario):
     frame = cam.capture(view, t)
     assert frame.kelvin.shape == (cam.intrinsics.height, cam.intrinsics.width) and frame.kelvin.dtype == np.float32
     assert np.shares_memory(frame.kelvin, frame.kelvin) and frame.time == t
+    assert abs(frame.offset) <= 2.0 and frame.saturated >= 0  # the offset band, ±2 K
     P = s.points.p_WP[ids]
     N = np.array([s.normal(i, t) for i in ids])
     seen = sensing.raycast_visibility(s.scene(t), P, N, view, cam.intrinsics)

@@ -12,6 +12,21 @@
 namespace fieldsense::runner {
 namespace {
 
+// Options that apply to one filter kind only, set (not at their defaults)
+// under another: refused rather than ignored, naming the first such key.
+template <typename Options>
+void refuse_unless_kind(const Options& given, FilterKind kind, FilterKind actual) {
+  if (actual == kind) return;
+  ConfigKeyLister set, defaults;
+  Options::fields(set, given);
+  const Options d;
+  Options::fields(defaults, d);
+  for (size_t k = 0; k < set.keys.size(); ++k)
+    if (set.keys[k].value != defaults.keys[k].value)
+      throw InputError("filter." + set.keys[k].path + " is set: applies to filter.kind = " + enum_name(kFilterKindNames, kind) +
+                       " only (filter.kind = " + enum_name(kFilterKindNames, actual) + ")");
+}
+
 // The config's sections in file order: the option structs list their own
 // keys and ranges (fields); what is listed here is the runner's own.
 template <typename V, typename C>
@@ -173,31 +188,9 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
   c.adaptation.validate();
   c.filter.validate();
   c.ensemble.validate();
-  if (c.filter_kind != FilterKind::kEnsemble) {
-    // The ensemble's options set for another filter kind: refused rather than ignored.
-    const filter::EnsembleOptions d;
-    const auto& e = c.ensemble;
-    const char* key = e.members != d.members       ? "ensemble_members"
-                      : e.radius != d.radius       ? "ensemble_radius"
-                      : e.inflation != d.inflation ? "ensemble_inflation"
-                      : e.seed != d.seed           ? "ensemble_seed"
-                                                   : nullptr;
-    if (key)
-      throw InputError(std::string("filter.") + key + " is set: applies to filter.kind = ensemble only (filter.kind = " +
-                       enum_name(kFilterKindNames, c.filter_kind) + ")");
-  }
+  refuse_unless_kind(c.ensemble, FilterKind::kEnsemble, c.filter_kind);
   c.low_rank.validate();
-  if (c.filter_kind != FilterKind::kLowRank) {
-    const filter::LowRankOptions d;
-    const auto& l = c.low_rank;
-    const char* key = l.tolerance != d.tolerance ? "lowrank_tolerance"
-                      : l.max_rank != d.max_rank ? "lowrank_max_rank"
-                      : l.seed != d.seed         ? "lowrank_seed"
-                                                 : nullptr;
-    if (key)
-      throw InputError(std::string("filter.") + key + " is set: applies to filter.kind = lowrank only (filter.kind = " +
-                       enum_name(kFilterKindNames, c.filter_kind) + ")");
-  }
+  refuse_unless_kind(c.low_rank, FilterKind::kLowRank, c.filter_kind);
   c.process.validate();
   c.camera.validate();
   c.planning.validate();
