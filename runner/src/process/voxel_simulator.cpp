@@ -251,6 +251,9 @@ struct VoxelSimulator::Impl {
     char kind;     // 0 interior/exposed, 1 plate bottom
   };
   std::vector<std::array<Face, 6>> faces;
+  std::vector<std::array<int, 3>> ijk;  // node → its cell's grid indices
+  // The source's 3-point sums per grid line and axis, for a grid-aligned source (rhs).
+  std::vector<double> line_sum[3];
   std::vector<double> half[3];          // half-widths per axis index
   // Enthalpy table at 1 K.
   std::vector<double> Htab;
@@ -273,6 +276,17 @@ struct VoxelSimulator::Impl {
     if (H <= Htab.front()) return 0.0;
     if (H >= Htab.back()) return Tmax;
     const size_t i = static_cast<size_t>(std::upper_bound(Htab.begin(), Htab.end(), H) - Htab.begin()) - 1;
+    return static_cast<double>(i) + (H - Htab[i]) / (Htab[i + 1] - Htab[i]);
+  }
+  // temperature(H) found by walking from a guess (the cell's last
+  // temperature: O(1) between evaluations instead of a binary search over
+  // the 1 K table); the same bracket, so the same value.
+  double temperature_from(double H, double guess) const {
+    if (H <= Htab.front()) return 0.0;
+    if (H >= Htab.back()) return Tmax;
+    size_t i = static_cast<size_t>(std::clamp(guess, 0.0, static_cast<double>(Htab.size() - 2)));
+    while (H < Htab[i]) --i;
+    while (H >= Htab[i + 1]) ++i;
     return static_cast<double>(i) + (H - Htab[i]) / (Htab[i + 1] - Htab[i]);
   }
   double capacity(double t) const {  // dH/dT = ρ c_app
@@ -308,9 +322,11 @@ struct VoxelSimulator::Impl {
     activation.resize(static_cast<size_t>(n));
     h_start.resize(static_cast<size_t>(n));
     faces.resize(static_cast<size_t>(n));
+    ijk.resize(static_cast<size_t>(n));
     for (int p = 0; p < n; ++p) {
       const long c = cells[static_cast<size_t>(p)];
       const int i = static_cast<int>(c % g.nx()), j = static_cast<int>((c / g.nx()) % g.ny()), kk = static_cast<int>(c / (static_cast<long>(g.nx()) * g.ny()));
+      ijk[static_cast<size_t>(p)] = {i, j, kk};
       const double dx = g.x[static_cast<size_t>(i) + 1] - g.x[static_cast<size_t>(i)];
       const double dy = g.y[static_cast<size_t>(j) + 1] - g.y[static_cast<size_t>(j)];
       const double dz = g.z[static_cast<size_t>(kk) + 1] - g.z[static_cast<size_t>(kk)];
@@ -338,12 +354,18 @@ struct VoxelSimulator::Impl {
 
   // Heat (W) the source puts into cell i: the Goldak density integrated
   // over the cell with 3 × 3 × 3 midpoints (cells far from the source skip).
+  // Cells farther than three semi-axes from the source get none of it.
+  bool in_reach(size_t i, const Eigen::Vector3d& ps) const {
+    const GoldakSource& g = opt.source;
+    const Eigen::Vector3d d = center[i] - ps;
+    const Eigen::Vector3d h(2 * faces[i][0].d, 2 * faces[i][2].d, 2 * faces[i][4].d);
+    return (d.cwiseAbs() - 0.5 * h).maxCoeff() <= 3.0 * std::max({g.a_front, g.a_rear, g.b, g.c});
+  }
   double source_power(size_t i, const Eigen::Vector3d& ps, const Eigen::Vector3d& u, const Eigen::Vector3d& nrm, double power) const {
     const GoldakSource& g = opt.source;
     const Eigen::Vector3d d = center[i] - ps;
     const Eigen::Vector3d h(2 * faces[i][0].d, 2 * faces[i][2].d, 2 * faces[i][4].d);
-    const double reach = 3.0 * std::max({g.a_front, g.a_rear, g.b, g.c});
-    if ((d.cwiseAbs() - 0.5 * h).maxCoeff() > reach) return 0.0;
+    if (!in_reach(i, ps)) return 0.0;
     double sum = 0;
     for (int a = -1; a <= 1; ++a)
       for (int b = -1; b <= 1; ++b)
@@ -351,32 +373,108 @@ struct VoxelSimulator::Impl {
     return sum / 27.0 * volume[i];
   }
 
+  // The grid axis a unit vector lies along (0, 1, 2), with its sign; −1
+  // when it is along none.
+  static int grid_axis(const Eigen::Vector3d& v, double* sign) {
+    for (int a = 0; a < 3; ++a)
+      if (std::abs(std::abs(v[a]) - 1.0) < 1e-12 && v.cwiseAbs().sum() - std::abs(v[a]) < 1e-12) {
+        *sign = v[a] > 0 ? 1.0 : -1.0;
+        return a;
+      }
+    return -1;
+  }
+
+  // When the travel direction u and the normal n are grid axes (the AM
+  // parts: beads along x or y, the normal z), Goldak's density is a product
+  // of one factor per axis — front/rear prefactor and exp(−3ξ²/a²) along u,
+  // exp(−3η²/b²) across, exp(−3ζ²/c²) for ζ ≤ 0 along n — so the 3 × 3 × 3
+  // midpoint rule of a cell is the product of three 3-point sums, one per
+  // grid line: nx + ny + nz sums per evaluation instead of 27 densities
+  // per cell near the source (the same quadrature, summed in another
+  // order). Fills line_sum; false when the source is not grid-aligned.
+  bool separable_source(const Eigen::Vector3d& ps, const Eigen::Vector3d& u, const Eigen::Vector3d& nrm, double power) {
+    double su = 0, sn = 0, sc_ = 0;
+    const int au = grid_axis(u, &su), an = grid_axis(nrm, &sn);
+    const Eigen::Vector3d across = nrm.cross(u);
+    const int ac = grid_axis(across, &sc_);
+    if (au < 0 || an < 0 || ac < 0) return false;
+    const GoldakSource& g = opt.source;
+    const double pre = 6.0 * std::sqrt(3.0) * g.efficiency * power / (g.b * g.c * std::numbers::pi * std::sqrt(std::numbers::pi));
+    const std::vector<double>* edges[3] = {&sc.grid.x, &sc.grid.y, &sc.grid.z};
+    for (int axis = 0; axis < 3; ++axis) {
+      const std::vector<double>& e = *edges[axis];
+      std::vector<double>& out = line_sum[axis];
+      out.assign(e.size() - 1, 0.0);
+      for (size_t i = 0; i + 1 < e.size(); ++i) {
+        const double h = e[i + 1] - e[i], c0 = 0.5 * (e[i] + e[i + 1]) - ps[axis];
+        double sum = 0;
+        for (int m = -1; m <= 1; ++m) {
+          const double x = c0 + m * h / 3.0;
+          if (axis == au) {
+            const double xi = su * x;
+            const double a = xi >= 0 ? g.a_front : g.a_rear, f = xi >= 0 ? g.f_front : g.f_rear;
+            sum += pre * f / a * std::exp(-3 * xi * xi / (a * a));
+          } else if (axis == ac) {
+            const double eta = sc_ * x;
+            sum += std::exp(-3 * eta * eta / (g.b * g.b));
+          } else {
+            const double zeta = sn * x;
+            if (zeta <= 0) sum += std::exp(-3 * zeta * zeta / (g.c * g.c));
+          }
+        }
+        out[i] = sum;
+      }
+    }
+    return true;
+  }
+
   // ydot = f(t, y); y = [H (n), E_in, E_lost].
-  void rhs(double t, const double* y, double* ydot) {
-    const ProcessMaterial& m = opt.material;
-    const double Ta = m.ambient;
-    const int seg = sc.source_path.segment_at(t);
+  // The source at t: its power, position, travel direction and normal, and
+  // whether its quadrature is separable (line_sum filled).
+  struct SourceAt {
     double power = 0;
-    Eigen::Vector3d ps = Eigen::Vector3d::Zero(), u = Eigen::Vector3d::UnitX();
+    Eigen::Vector3d ps = Eigen::Vector3d::Zero(), u = Eigen::Vector3d::UnitX(), nrm = Eigen::Vector3d::UnitZ();
+    bool separable = false;
+  };
+  SourceAt source_at(double t) {
+    SourceAt src;
+    src.nrm = sc.source_normal;
+    const int seg = sc.source_path.segment_at(t);
     if (seg >= 0) {
       const geometry::PathSegment& s = sc.source_path.segments[static_cast<size_t>(seg)];
       if (s.depositing() && t >= s.t_start && t <= s.t_end) {
-        power = s.power;
-        ps = sc.source_path.position(t);
+        src.power = s.power;
+        src.ps = sc.source_path.position(t);
         // The ellipsoid's front axis: the travel direction in the surface's
         // tangent plane (a path climbing a slope moves the source along the
         // surface; its lateral extent must not depend on the slope).
         const Eigen::Vector3d& nrm0 = sc.source_normal;
         const Eigen::Vector3d dir = s.p_end - s.p_start;
         const Eigen::Vector3d tangent = dir - dir.dot(nrm0) * nrm0;
-        if (tangent.norm() > 1e-12 * std::max(1e-300, dir.norm())) u = tangent.normalized();
-        else u = nrm0.unitOrthogonal();  // straight down the normal: any tangent
+        if (tangent.norm() > 1e-12 * std::max(1e-300, dir.norm())) src.u = tangent.normalized();
+        else src.u = nrm0.unitOrthogonal();  // straight down the normal: any tangent
       }
     }
-    const Eigen::Vector3d nrm = sc.source_normal;
+    src.separable = src.power > 0 && separable_source(src.ps, src.u, src.nrm, src.power);
+    return src;
+  }
+  // Heat (W) the source puts into node i (the cell's material present or not).
+  double source_into(const SourceAt& src, size_t i) const {
+    if (src.power <= 0) return 0.0;
+    if (!src.separable) return source_power(i, src.ps, src.u, src.nrm, src.power);
+    if (!in_reach(i, src.ps)) return 0.0;
+    const auto& c = ijk[i];
+    return line_sum[0][static_cast<size_t>(c[0])] * line_sum[1][static_cast<size_t>(c[1])] * line_sum[2][static_cast<size_t>(c[2])] / 27.0 *
+           volume[i];
+  }
+
+  void rhs(double t, const double* y, double* ydot) {
+    const ProcessMaterial& m = opt.material;
+    const double Ta = m.ambient;
+    const SourceAt src = source_at(t);
 #pragma omp parallel for schedule(static)
     for (int p = 0; p < n; ++p) {
-      T[static_cast<size_t>(p)] = temperature(y[p]);
+      T[static_cast<size_t>(p)] = temperature_from(y[p], T[static_cast<size_t>(p)]);
       k[static_cast<size_t>(p)] = m.conductivity.at(T[static_cast<size_t>(p)]);
     }
     double e_in = 0, e_lost = 0;
@@ -408,8 +506,7 @@ struct VoxelSimulator::Impl {
           if (h_eff > 0) lost += f.area * (Ti - Ta) / (f.d / ki + 1.0 / h_eff);
         }
       }
-      double q_src = 0;
-      if (power > 0) q_src = source_power(i, ps, u, nrm, power);
+      const double q_src = source_into(src, i);
       ydot[p] = (flux - lost + q_src) / volume[i];
       e_in += q_src;
       e_lost += lost;
@@ -661,6 +758,12 @@ Eigen::Matrix<double, Eigen::Dynamic, 3> VoxelSimulator::node_positions() const 
   return P;
 }
 std::vector<double> VoxelSimulator::node_activation() const { return impl_->activation; }
+std::vector<double> VoxelSimulator::source_powers(double t) {
+  const Impl::SourceAt src = impl_->source_at(t);
+  std::vector<double> q(static_cast<size_t>(impl_->n));
+  for (size_t i = 0; i < q.size(); ++i) q[i] = impl_->source_into(src, i);
+  return q;
+}
 ProcessSummary VoxelSimulator::run(const std::function<void(const ProcessFrame&)>& sink, const ProcessFrame* resume_from,
                                    double until, const std::function<void(double, double)>& progress) {
   return impl_->run(sink, resume_from, until, progress);

@@ -167,6 +167,55 @@ TEST(VoxelSimulator, DepositionConservesEnergyAndBirthFollowsTheDeposit) {
   EXPECT_GT(s.peak_temperature, 1700);
 }
 
+// The source's heat per cell, as the simulation computes it (separable
+// per grid line when the torch runs along a grid axis), against Goldak's
+// density summed over each cell's 27 midpoints here, at times on beads
+// along x and along y (a path off the grid axes takes the general rule,
+// which SourceOnASteepPathDeliversItsPower covers).
+TEST(VoxelSimulator, SourceHeatPerCellIsGoldaksMidpointRule) {
+  const geometry::AmPart part = small_part();
+  ProcessOptions o;
+  VoxelSimulator sim(am_part_scenario(part, o), o);
+  const auto X = sim.node_positions();
+  const auto& g = sim.scenario().grid;
+  const auto& path = sim.scenario().source_path;
+  const Eigen::Vector3d nrm = sim.scenario().source_normal;
+  int along_x = 0, along_y = 0;
+  for (const auto& seg : path.segments) {
+    if (!seg.depositing()) continue;
+    const Eigen::Vector3d dir = (seg.p_end - seg.p_start).normalized();
+    int& seen = std::abs(dir.x()) > 0.99 ? along_x : along_y;
+    if (seen >= 2) continue;
+    ++seen;
+    const double t = 0.5 * (seg.t_start + seg.t_end);
+    const Eigen::Vector3d ps = path.position(t);
+    const std::vector<double> q = sim.source_powers(t);
+    double max_q = 0, max_diff = 0, sum = 0;
+    for (size_t i = 0; i < q.size(); ++i) {
+      const long c = sim.node_cells()[i];
+      const int a = static_cast<int>(c % g.nx()), b = static_cast<int>((c / g.nx()) % g.ny()),
+                kk = static_cast<int>(c / (static_cast<long>(g.nx()) * g.ny()));
+      const Eigen::Vector3d h(g.x[static_cast<size_t>(a) + 1] - g.x[static_cast<size_t>(a)], g.y[static_cast<size_t>(b) + 1] - g.y[static_cast<size_t>(b)],
+                              g.z[static_cast<size_t>(kk) + 1] - g.z[static_cast<size_t>(kk)]);
+      const Eigen::Vector3d d = X.row(static_cast<Eigen::Index>(i)).transpose() - ps;
+      double ref = 0;
+      if ((d.cwiseAbs() - 0.5 * h).maxCoeff() <= 3.0 * std::max({o.source.a_front, o.source.a_rear, o.source.b, o.source.c}))
+        for (int u = -1; u <= 1; ++u)
+          for (int v = -1; v <= 1; ++v)
+            for (int w = -1; w <= 1; ++w)
+              ref += o.source.density(d + Eigen::Vector3d(u * h.x(), v * h.y(), w * h.z()) / 3.0, dir, nrm, seg.power) / 27.0 * h.prod();
+      max_q = std::max(max_q, ref);
+      max_diff = std::max(max_diff, std::abs(q[i] - ref));
+      sum += q[i];
+    }
+    EXPECT_GT(max_q, 0) << "t = " << t;
+    EXPECT_LT(max_diff, 1e-12 * max_q) << "t = " << t;
+    EXPECT_NEAR(sum, o.source.efficiency * seg.power, 0.05 * o.source.efficiency * seg.power) << "t = " << t;  // the quadrature of η P
+  }
+  EXPECT_EQ(along_x, 2);
+  EXPECT_EQ(along_y, 2);
+}
+
 // An absurd heat input (1e30 W on a 2 cm block) is too stiff to integrate:
 // CVODE's step collapses, and that ends in an error naming the time, the
 // step and the hottest cell — not in a loop of "t + h = t" warnings.

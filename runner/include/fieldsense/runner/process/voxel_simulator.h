@@ -223,6 +223,10 @@ class VoxelSimulator {
   const std::vector<long>& node_cells() const;
   Eigen::Matrix<double, Eigen::Dynamic, 3> node_positions() const;
   std::vector<double> node_activation() const;
+  /// W per node: the heat the source puts into each node's cell at t (the
+  /// Goldak density integrated with 3 × 3 × 3 midpoints, as the
+  /// simulation does), whether or not the cell's material exists yet.
+  std::vector<double> source_powers(double t);
   const ProcessScenario& scenario() const;
   ProcessSummary run(const std::function<void(const ProcessFrame&)>& sink, const ProcessFrame* resume_from = nullptr,
                      double until = 0, const std::function<void(double, double)>& progress = {});
