@@ -62,11 +62,13 @@ void BM_TableQueries(benchmark::State& state) {
 BENCHMARK(BM_TableQueries)->ArgNames({"threads", "order"})->ArgsProduct({{1, 2}, {0, 1}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The default scenario's ground truth (configs/default.yaml's part and
-// process sections) simulated from t = 0 to `sim_s` s.
+// process sections) simulated from t = 0 to `sim_s` s (0: the whole part,
+// 573 s) on `threads` threads (the cells' loops and CVODE's vectors).
 void BM_SimulateDefaultPart(benchmark::State& state) {
   const runner::ScenarioConfig config = runner::load_scenario("");
   const geometry::AmPart part = geometry::make_am_part(config.part);
-  const double until = static_cast<double>(state.range(0));
+  omp_set_num_threads(static_cast<int>(state.range(1)));
+  const double until = state.range(0) > 0 ? static_cast<double>(state.range(0)) : part.path.end_time();
   runner::process::ProcessSummary s;
   long nodes = 0;
   double end_time = 0;
@@ -83,9 +85,12 @@ void BM_SimulateDefaultPart(benchmark::State& state) {
   state.counters["newton_iters"] = static_cast<double>(s.newton_iters);
   state.counters["linear_setups"] = static_cast<double>(s.linear_setups);
   state.counters["linear_iters"] = static_cast<double>(s.linear_iters);
+  state.counters["restarts"] = static_cast<double>(s.restarts);
+  state.counters["threads"] = static_cast<double>(state.range(1));
   bench::report_peak_rss(state);
 }
-BENCHMARK(BM_SimulateDefaultPart)->ArgName("sim_s")->Arg(2)->Arg(30)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
+BENCHMARK(BM_SimulateDefaultPart)->ArgNames({"sim_s", "threads"})->ArgsProduct({{2, 30, 0}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
 // The bunny experiment's ground truth (`simulate --domain mesh`): the
 // Stanford bunny scaled to ≈ 7.5 cm, voxelized on `cell_um` cells, a 300 W

@@ -356,8 +356,16 @@ def main():
             target(f"ground-truth point queries {what}, {th} thread{'s' if th > 1 else ''}", "≥ 10⁷ /s on 2 cores",
                    f"{q:.3g} /s", q >= 1e7 if th == 2 else None,
                    "process_bench TableQueries, 10⁶ points, trilinear + linear in time")
-    sim = max((r for r in rows if r.family == "SimulateDefaultPart" and r.times), key=lambda r: r.params["sim_s"], default=None)
-    if sim:
+    sims = [r for r in rows if r.family == "SimulateDefaultPart" and r.times]
+    whole = [r for r in sims if r.params["sim_s"] == 0]
+    for r in sorted(whole, key=lambda r: -r.params.get("threads", 1)):
+        th = r.params.get("threads", 1)
+        target(f"ground truth of the default part, {th} thread{'s' if th > 1 else ''}", "≤ 10 min on 2 cores",
+               f"{r.median / 60000:.1f} min", r.median <= 600000 if th == 2 else None,
+               f"process_bench SimulateDefaultPart sim_s=0: the whole part ({r.counter('scenario_s'):.0f} s), "
+               f"{r.counter('cvode_steps'):,.0f} CVODE steps")
+    sim = max((r for r in sims if r.params["sim_s"] > 0), key=lambda r: (r.params["sim_s"], r.params.get("threads", 1)), default=None)
+    if sim and not whole:
         rate = sim.counter("sim_s_per_wall_s")
         full = sim.counter("scenario_s") / rate
         target("ground truth of the default part", "≤ 10 min", f"≈ {full / 60:.0f} min (projected)", full <= 600,

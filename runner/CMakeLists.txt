@@ -39,7 +39,7 @@ fieldsense_target_flags(fieldsense_runner)
 target_include_directories(fieldsense_runner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(fieldsense_runner PUBLIC fieldsense::core yaml-cpp
-  PRIVATE CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
+  PRIVATE CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::nvecopenmp_shared
     SUNDIALS::sunlinsolspgmr_shared HDF5::HDF5 pugixml::pugixml ZLIB::ZLIB)
 
 add_executable(fieldsense app/main.cpp)

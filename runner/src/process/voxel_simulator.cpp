@@ -1,7 +1,8 @@
 #include "fieldsense/runner/process/voxel_simulator.h"
 
 #include <cvode/cvode.h>
-#include <nvector/nvector_serial.h>
+#include <nvector/nvector_openmp.h>
+#include <omp.h>
 #include <sunlinsol/sunlinsol_spgmr.h>
 
 #include <algorithm>
@@ -570,6 +571,7 @@ int cv_psolve(sunrealtype, N_Vector, N_Vector, N_Vector r, N_Vector z, sunrealty
   auto* s = static_cast<VoxelSimulator::Impl*>(data);
   const double* rv = N_VGetArrayPointer(r);
   double* zv = N_VGetArrayPointer(z);
+#pragma omp parallel for schedule(static)
   for (int i = 0; i < s->n; ++i) zv[i] = rv[i] / s->pdiag[static_cast<size_t>(i)];
   zv[s->n] = rv[s->n];
   zv[s->n + 1] = rv[s->n + 1];
@@ -621,8 +623,11 @@ ProcessSummary VoxelSimulator::Impl::run(const std::function<void(const ProcessF
   sum.nodes = n;
   if (!ctx) check(SUNContext_Create(nullptr, &ctx), "SUNContext_Create", 0);
   CvodeRun cv;
-  N_Vector y = cv.y = check_ptr(N_VNew_Serial(n + 2, ctx), "N_VNew_Serial");
-  N_Vector atol = cv.atol = check_ptr(N_VNew_Serial(n + 2, ctx), "N_VNew_Serial");
+  // OpenMP vectors: CVODE's and SPGMR's norms, dot products and linear
+  // sums over the ~10⁵ cells were the serial half of a step on two cores.
+  const int vector_threads = omp_get_max_threads();
+  N_Vector y = cv.y = check_ptr(N_VNew_OpenMP(n + 2, vector_threads, ctx), "N_VNew_OpenMP");
+  N_Vector atol = cv.atol = check_ptr(N_VNew_OpenMP(n + 2, vector_threads, ctx), "N_VNew_OpenMP");
   double* yv = N_VGetArrayPointer(y);
   double* av = N_VGetArrayPointer(atol);
   const double atolH = opt.absolute_tolerance * capacity(opt.material.ambient);

@@ -36,10 +36,10 @@ class SimulationWork {
 /// The simulator's rates measured on this project's 2-core machine
 /// (Release, 2 OpenMP threads; docs/ground_truth.md), node-seconds per wall
 /// second, for an up-front estimate. A part built by deposition (nodes born
-/// during the run: CVODE restarts at every birth window) ran at 2,300
-/// (configs/small.yaml) to 7,000 (the default scenario); a part present
-/// from the start (a mesh under a moving spot) at about 84,000.
-inline constexpr double kBuiltNodeSecondsPerWallSecond[2] = {2300.0, 7000.0};
+/// during the run: CVODE restarts at every birth window) ran at 29,000
+/// (configs/small.yaml, 13 s) to 45,500 (the default scenario, 9.1 min); a
+/// part present from the start (a mesh under a moving spot) at about 84,000.
+inline constexpr double kBuiltNodeSecondsPerWallSecond[2] = {29000.0, 45500.0};
 inline constexpr double kPresentNodeSecondsPerWallSecond[2] = {40000.0, 90000.0};
 
 /// "42 s", "3.4 min", "1.2 h".
