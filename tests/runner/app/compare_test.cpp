@@ -118,8 +118,21 @@ TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
   ASSERT_EQ(resumed.code, 0) << resumed.output;
   EXPECT_NE(resumed.output.find("1 to run (1 resumed), 3 reused"), std::string::npos) << resumed.output;
   {
-    std::ifstream in(one / "metrics.csv");
-    EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), metrics_before);
+    // The first pass ran this job beside another on one thread, the
+    // stopped run and its resume on two: the belief agrees to rounding
+    // (≈ 2e-15 relative), so the 6-digit cells agree to their last digit.
+    const fs::path before = dir / "metrics_before.csv";
+    std::ofstream(before) << metrics_before;
+    const auto a = csv(one / "metrics.csv"), b = csv(before);
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t r = 0; r < a.size(); ++r) {
+      ASSERT_EQ(a[r].size(), b[r].size()) << "row " << r;
+      for (size_t c = 0; c < a[r].size(); ++c) {
+        if (a[r][c] == b[r][c]) continue;
+        const double x = std::stod(a[r][c]), y = std::stod(b[r][c]);
+        EXPECT_LE(std::abs(x - y), 2e-6 * std::abs(y)) << "row " << r << ", column " << c << ": " << a[r][c] << " vs " << b[r][c];
+      }
+    }
   }
 
   // Another config in the same directory: not reused.
