@@ -120,7 +120,8 @@ TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
   {
     // The first pass ran this job beside another on one thread, the
     // stopped run and its resume on two: the belief agrees to rounding
-    // (≈ 2e-15 relative), so the 6-digit cells agree to their last digit.
+    // (≈ 2e-15 relative), so the 6-digit cells agree to one unit of their
+    // last digit (at most 1e-5 of the value).
     const fs::path before = dir / "metrics_before.csv";
     std::ofstream(before) << metrics_before;
     const auto a = csv(one / "metrics.csv"), b = csv(before);
@@ -130,7 +131,7 @@ TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
       for (size_t c = 0; c < a[r].size(); ++c) {
         if (a[r][c] == b[r][c]) continue;
         const double x = std::stod(a[r][c]), y = std::stod(b[r][c]);
-        EXPECT_LE(std::abs(x - y), 2e-6 * std::abs(y)) << "row " << r << ", column " << c << ": " << a[r][c] << " vs " << b[r][c];
+        EXPECT_LE(std::abs(x - y), 1.1e-5 * std::abs(y)) << "row " << r << ", column " << c << ": " << a[r][c] << " vs " << b[r][c];
       }
     }
   }
