@@ -66,7 +66,7 @@ target_include_directories(fieldsense_fuzz_readers
 target_include_directories(fieldsense_fuzz_readers SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})
 target_link_libraries(fieldsense_fuzz_readers
   PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX yaml-cpp SuiteSparse::CHOLMOD LAPACK::LAPACK BLAS::BLAS
-    SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunmatrixsparse_shared SUNDIALS::sunlinsolklu_shared
+    SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::nvecopenmp_shared SUNDIALS::sunmatrixsparse_shared SUNDIALS::sunlinsolklu_shared
     SUNDIALS::sunlinsolspgmr_shared nanoflann::nanoflann embree tinyobjloader::tinyobjloader_double HDF5::HDF5
     pugixml::pugixml ZLIB::ZLIB spdlog::spdlog nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
 
