@@ -338,7 +338,7 @@ void BM_DenseUpdateJoseph(benchmark::State& state) {
 // The low-rank deficit filter at its own cadence, one iteration = 6
 // simulated seconds: 40 predictions and one capture of a 12 × 12 window
 // of the top layer (144 points, 3 K noise) at a place that moves each
-// capture; untimed cycles first build the deficit. torch = 0: the
+// capture, from the stationary belief after two untimed cycles. torch = 0: the
 // lattice's white noise, which the reference's ω C⁻¹ matches exactly
 // (uniform capacities), so a prediction is r solves; torch = 1: plus
 // 820,000 K²/s within 3 mm of a point moving 10 mm/s along the top (the
@@ -380,9 +380,14 @@ void BM_LowRankCycle(benchmark::State& state) {
     C.setFromTriplets(trip.begin(), trip.end());
     f.update(C, Eigen::VectorXd::Constant(144, 9.0), Eigen::VectorXd::Constant(144, 990));
   };
-  // Three untimed cycles build the deficit to its steady rank (one from
-  // 64k on, where a cycle takes minutes; the rank counter shows where it is).
-  for (int w = 0, warm = n >= 65536 ? 1 : 3; w < warm; ++w) cycle();
+  // The belief starts at the step's stationary covariance (one prediction,
+  // then the deficit dropped), and two untimed cycles build the deficit the
+  // captures leave (the rank counter shows where it is). From independent
+  // priors the deficit would have full rank for the first cycles, at
+  // O(n r²) each.
+  f.predict(M, Eigen::VectorXd::Constant(n, 1300 * 0.15), x);
+  f.adopt_reference();
+  for (int w = 0; w < 2; ++w) cycle();
   const filter::LowRankSummary before = f.summary();
   for (auto _ : state) cycle();
   const filter::LowRankSummary after = f.summary();

@@ -133,6 +133,11 @@ LowRankSummary LowRankFilter::summary() const {
   return s;
 }
 
+void LowRankFilter::adopt_reference() {
+  U_.resize(size(), 0);
+  s_.resize(0);
+}
+
 void LowRankFilter::add_variables(const VectorXd& mean, const VectorXd& variance) {
   if (mean.size() != variance.size() || !(variance.array() > 0).all() || !mean.allFinite())
     throw InputError("add_variables: variances must be > 0, one per finite mean");

@@ -137,6 +137,45 @@ TEST(LowRankFilter, TheIncrementVanishesForATimeInvariantModelWithNoiseOmegaOver
   EXPECT_EQ(f.summary().last_increment, 0);  // nothing but rounding to add
 }
 
+TEST(LowRankFilter, AdoptingTheReferenceGivesTheStationaryCovarianceOfTheStep) {
+  // After one prediction the belief is dropped to the reference: on the
+  // coupled points the stationary covariance of x⁺ = M⁻¹(x + w), w ~ N(0,
+  // W = ω C⁻¹), computed here independently by Smith's doubling
+  // (P = Σ A^k Q A^kᵀ, A = M⁻¹, Q = A W Aᵀ); the held points keep their
+  // own variance, uncorrelated. A further prediction leaves it unchanged.
+  const int n = 40, held = 5, m = n - held;
+  const SpMat M = varying_step(n, held, 0);
+  VectorXd c(n);
+  for (int i = 0; i < n; ++i) c[i] = 1.0 + 0.5 * std::sin(0.7 * i);
+  const VectorXd W = 3.0 * c.cwiseInverse();
+  LowRankOptions o;
+  o.tolerance = 1e-10;
+  LowRankFilter f(o);
+  f.add_variables(VectorXd::Constant(n, 1000), VectorXd::Constant(n, 100));
+  f.predict(M, W, f.mean());
+  ASSERT_GT(f.rank(), 0);  // from independent priors the deficit has full rank
+  f.adopt_reference();
+  EXPECT_EQ(f.rank(), 0);
+  const MatrixXd Mc = MatrixXd(M).topLeftCorner(m, m);
+  MatrixXd A = Mc.inverse();
+  MatrixXd P = A * W.head(m).asDiagonal() * A.transpose();
+  for (int k = 0; k < 40; ++k) {
+    P += A * P * A.transpose();
+    A = A * A;
+  }
+  ASSERT_LT(A.cwiseAbs().maxCoeff(), 1e-12);  // the series has converged
+  std::vector<int> all(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) all[static_cast<size_t>(i)] = i;
+  const MatrixXd Pf = f.covariance_block(all);
+  EXPECT_LT((Pf.topLeftCorner(m, m) - P).cwiseAbs().maxCoeff() / P.diagonal().maxCoeff(), 1e-9);
+  EXPECT_LT((Pf.bottomRightCorner(held, held) - MatrixXd((VectorXd::Constant(held, 100) + W.tail(held)).asDiagonal())).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT(Pf.topRightCorner(m, held).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_EQ(f.mean(), VectorXd::Constant(n, 1000));
+  const VectorXd before = f.marginal_variances();
+  f.predict(M, W, f.mean());
+  EXPECT_LT((f.marginal_variances() - before).head(m).cwiseAbs().maxCoeff() / before.maxCoeff(), 1e-9);
+}
+
 TEST(LowRankFilter, RefusesAModelItCannotRepresentNamingWhy) {
   LowRankFilter f;
   f.add_variables(VectorXd::Constant(3, 1000), VectorXd::Constant(3, 100));

@@ -100,6 +100,14 @@ class LowRankFilter final : public Filter {
   const LowRankOptions& options() const { return options_; }
   LowRankSummary summary() const;
   int rank() const { return static_cast<int>(s_.size()); }
+  /// Drops the deficit: the belief becomes the reference — the stationary
+  /// covariance of the last prediction's step on its coupled points, the
+  /// independent points' own variances — and the mean stays. For a state
+  /// whose spread is the process's own (temperatures known no better than
+  /// the noise makes them) and for measuring the filter in steady state;
+  /// before the first prediction every point is independent and nothing
+  /// changes.
+  void adopt_reference();
 
  private:
   struct Reference;
