@@ -27,7 +27,9 @@ const std::vector<std::pair<std::string, Factory>>& registry() {
 void ViewOptions::validate() const {
   check_fields("planning", *this);
   if (ranked_targets < 1) throw InputError("ranked_targets = " + std::to_string(ranked_targets) + ": must be ≥ 1");
-  if (fixed_search < 1) throw InputError("fixed_search = " + std::to_string(fixed_search) + ": must be ≥ 1");
+  if (fixed_view >= fixed_search)
+    throw InputError("planning.fixed_view = " + std::to_string(fixed_view) + ": must be < planning.fixed_search = " +
+                     std::to_string(fixed_search) + " (the views are numbered from 0), or −1 for the first reachable one");
 }
 
 void Policy::restore(const std::vector<double>& state) {

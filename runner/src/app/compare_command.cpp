@@ -5,6 +5,11 @@
 // Runs already complete in the output directory are reused and interrupted
 // ones with a checkpoint resumed (`run --resume`), so an interrupted
 // comparison continues where it stopped.
+//
+// `fixed_best` is the strongest passive peer, chosen in hindsight: `fixed`
+// at each of the planning.fixed_search hemisphere views (planning.fixed_view
+// = 0, 1, ...), every seed, and its row the one view whose mean exterior
+// error over the seeds is lowest.
 #include <fcntl.h>
 #include <omp.h>
 #include <spawn.h>
@@ -41,10 +46,13 @@ namespace {
 namespace fs = std::filesystem;
 
 const std::vector<std::string>& kPolicies = planning::policy_names();
+const std::string kFixedBest = "fixed_best";
 
 struct Job {
   std::string config_yaml;  ///< the run's resolved config
-  std::string policy;
+  std::vector<std::string> sets;  ///< the --set overrides it runs with
+  std::string policy;  ///< as run (fixed_best's runs are `fixed`)
+  int fixed_view = -1;  ///< fixed_best: the hemisphere view of this run
   std::string filter;  ///< the filter.kind set for this run; empty: the config's
   std::string label;   ///< policy, or policy/filter when the filters vary
   int seed = 0;
@@ -167,7 +175,9 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
   auto a = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand("compare", "Run several policies × seeds on the same ground truth and compare their errors");
   cmd->add_option("CONFIG", a->config, "Scenario YAML (default: the embedded default scenario)");
-  cmd->add_option("--policies", a->policies, "Comma-separated policies")->capture_default_str();
+  cmd->add_option("--policies", a->policies,
+                  "Comma-separated policies; fixed_best: fixed at every one of the planning.fixed_search hemisphere views, "
+                  "the best in hindsight")->capture_default_str();
   cmd->add_option("--filters", a->filters,
                   "Comma-separated filter kinds (sparse, dense, ensemble): every policy runs with each (default: the config's filter.kind)");
   cmd->add_option("--seeds", a->seeds, "Seeds per policy (1..N)")->check(CLI::Range(1, 1000))->capture_default_str();
@@ -188,9 +198,9 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       }
       if (policies.empty()) throw InputError("compare --policies: empty (expected some of fixed,random,...)");
       for (const auto& p : policies)
-        if (std::find(kPolicies.begin(), kPolicies.end(), p) == kPolicies.end())
-          throw InputError("compare --policies: '" + p + "' is not a policy (expected fixed, random, max_value, max_uncertainty, "
-                           "max_information or information_rate)");
+        if (p != kFixedBest && std::find(kPolicies.begin(), kPolicies.end(), p) == kPolicies.end())
+          throw InputError("compare --policies: '" + p + "' is not a policy (expected fixed, fixed_best, random, max_value, "
+                           "max_uncertainty, max_information or information_rate)");
       std::vector<std::string> filters;
       {
         std::stringstream ss(a->filters);
@@ -222,21 +232,26 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
 
       std::vector<Job> jobs;
       for (const auto& p : policies)
-        for (const auto& f : filters)
-        for (int s = 1; s <= a->seeds; ++s) {
-          Job j;
-          j.policy = p, j.filter = f, j.label = label(p, f), j.seed = s;
-          const std::string stem = p + (f.empty() ? "" : "-" + f) + "-seed" + std::to_string(s);
-          j.dir = dir / stem;
-          j.log = dir / "logs" / (stem + ".log");
-          std::vector<std::string> sets = a->set;
-          sets.insert(sets.end(), {"run.policy=" + p, "run.seed=" + std::to_string(s)});
-          if (!f.empty()) sets.push_back("filter.kind=" + f);
-          j.config_yaml = to_yaml(load_scenario(a->config, sets));
-          j.reused = complete_run(j.dir, j.config_yaml, j.summary);
-          if (j.reused) j.status = 0;
-          else j.resume = resumable_run(j.dir, j.config_yaml);
-          jobs.push_back(std::move(j));
+        for (const auto& f : filters) {
+          const bool best = p == kFixedBest;
+          for (int k = best ? 0 : -1; k < (best ? config.planning.fixed_search : 0); ++k)
+            for (int s = 1; s <= a->seeds; ++s) {
+              Job j;
+              j.policy = best ? "fixed" : p, j.fixed_view = k, j.filter = f, j.label = label(p, f), j.seed = s;
+              const std::string stem =
+                  (best ? "fixed-view" + std::to_string(k) : p) + (f.empty() ? "" : "-" + f) + "-seed" + std::to_string(s);
+              j.dir = dir / stem;
+              j.log = dir / "logs" / (stem + ".log");
+              j.sets = a->set;
+              j.sets.insert(j.sets.end(), {"run.policy=" + j.policy, "run.seed=" + std::to_string(s)});
+              if (best) j.sets.push_back("planning.fixed_view=" + std::to_string(k));
+              if (!f.empty()) j.sets.push_back("filter.kind=" + f);
+              j.config_yaml = to_yaml(load_scenario(a->config, j.sets));
+              j.reused = complete_run(j.dir, j.config_yaml, j.summary);
+              if (j.reused) j.status = 0;
+              else j.resume = resumable_run(j.dir, j.config_yaml);
+              jobs.push_back(std::move(j));
+            }
         }
       const int procs = std::max(1, omp_get_num_procs());
       int todo = 0;
@@ -267,9 +282,7 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
         fs::remove_all(j.dir);  // an interrupted run without a checkpoint: start it again
         std::vector<std::string> argv = {exe, "run"};
         if (!a->config.empty()) argv.push_back(a->config);
-        for (const auto& s : a->set) argv.insert(argv.end(), {"--set", s});
-        argv.insert(argv.end(), {"--set", "run.policy=" + j.policy, "--set", "run.seed=" + std::to_string(j.seed)});
-        if (!j.filter.empty()) argv.insert(argv.end(), {"--set", "filter.kind=" + j.filter});
+        for (const auto& s : j.sets) argv.insert(argv.end(), {"--set", s});
         argv.insert(argv.end(), {"-o", j.dir.string(), "-q"});
         running[spawn_run(exe, argv, j.log, threads)] = i;
       };
@@ -292,7 +305,8 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
         if (!a->quiet) {
           const double w = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
           char b[300];
-          std::snprintf(b, sizeof b, "compare [%d/%d] %s seed %d %s after %.0f s wall", done, todo, j.label.c_str(), j.seed,
+          const std::string what = j.fixed_view >= 0 ? j.label + " view " + std::to_string(j.fixed_view) : j.label;
+          std::snprintf(b, sizeof b, "compare [%d/%d] %s seed %d %s after %.0f s wall", done, todo, what.c_str(), j.seed,
                         j.status == 0 ? "done" : "FAILED", w);
           std::ostringstream m;
           m << b;
@@ -309,13 +323,13 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       // compare.csv: one row per run.
       {
         std::ofstream csv(dir / "compare.csv");
-        csv << "policy,filter,seed,status,mean_abs_err_ext_K,mean_abs_err_int_K,max_abs_err_ext_K,max_abs_err_int_K,mean_var_K2,"
+        csv << "policy,fixed_view,filter,seed,status,mean_abs_err_ext_K,mean_abs_err_int_K,max_abs_err_ext_K,max_abs_err_int_K,mean_var_K2,"
                "nees_per_dof,nees_per_dof_median,nis_per_dof,captures,wall_s,real_time_factor,run_dir\n";
         for (const auto& j : jobs) {
           const auto num = [&](const char* k) {
             return j.summary.contains(k) && j.summary[k].is_number() ? j.summary[k].get<double>() : NAN;
           };
-          csv << j.policy << "," << (j.filter.empty() ? enum_name(kFilterKindNames, config.filter_kind) : j.filter) << "," << j.seed << "," << (j.status == 0 ? "ok" : "failed") << "," << field(j.summary, "mean_abs_err_ext_K")
+          csv << j.policy << "," << (j.fixed_view >= 0 ? std::to_string(j.fixed_view) : "") << "," << (j.filter.empty() ? enum_name(kFilterKindNames, config.filter_kind) : j.filter) << "," << j.seed << "," << (j.status == 0 ? "ok" : "failed") << "," << field(j.summary, "mean_abs_err_ext_K")
               << "," << field(j.summary, "mean_abs_err_int_K") << "," << field(j.summary, "max_abs_err_ext_K") << ","
               << field(j.summary, "max_abs_err_int_K") << "," << field(j.summary, "mean_var_K2") << ","
               << consistency(j.summary, "nees_per_dof") << "," << consistency(j.summary, "nees_per_dof_median") << ","
@@ -327,11 +341,35 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       struct PolicyStats {
         Stat ext, in, var, captures, nees, nis;
       };
+      // fixed_best's view per label: the lowest mean exterior error over the
+      // seeds among the views whose every run succeeded (−1: none did).
+      std::map<std::string, int> best_view;
+      for (const auto& p : labels) {
+        std::map<int, std::vector<double>> by_view;
+        std::map<int, bool> failed_view;
+        for (const auto& j : jobs)
+          if (j.label == p && j.fixed_view >= 0) {
+            if (j.status == 0) by_view[j.fixed_view].push_back(field(j.summary, "mean_abs_err_ext_K"));
+            else failed_view[j.fixed_view] = true;
+          }
+        int best = -1;
+        double best_err = INFINITY;
+        for (const auto& [k, errs] : by_view) {
+          const Stat e = stat(errs);
+          if (failed_view.count(k) || e.n != static_cast<int>(errs.size()) || !(e.mean < best_err)) continue;
+          best = k, best_err = e.mean;
+        }
+        if (!by_view.empty() || failed_view.size()) best_view[p] = best;
+      }
+      const auto counts = [&](const Job& j) {
+        const auto it = best_view.find(j.label);
+        return j.status == 0 && (it == best_view.end() || j.fixed_view == it->second);
+      };
       std::map<std::string, PolicyStats> st;
       for (const auto& p : labels) {
         std::vector<double> e, i, v, c, ne, ni;
         for (const auto& j : jobs)
-          if (j.label == p && j.status == 0) {
+          if (j.label == p && counts(j)) {
             e.push_back(field(j.summary, "mean_abs_err_ext_K"));
             i.push_back(field(j.summary, "mean_abs_err_int_K"));
             v.push_back(field(j.summary, "mean_var_K2"));
@@ -353,10 +391,35 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
          << "|---|---|---|---|---|---|---|---|\n";
       for (const auto& p : labels) {
         const PolicyStats& s = st[p];
-        md << "| " << p << " | " << s.ext.n << " | " << pm(s.ext) << " | " << pm(s.in) << " | " << pm(s.var, 1) << " | " << pm(s.nees) << " | "
+        const auto bv = best_view.find(p);
+        md << "| " << p << (bv != best_view.end() && bv->second >= 0 ? " (view " + std::to_string(bv->second) + ")" : "") << " | " << s.ext.n << " | " << pm(s.ext) << " | " << pm(s.in) << " | " << pm(s.var, 1) << " | " << pm(s.nees) << " | "
            << pm(s.nis) << " | " << pm(s.captures, 1) << " |\n";
       }
       md << "\nNEES/dof against the truth and NIS/dof at the captures are 1 for a consistent belief (`docs/outputs.md`).\n";
+      if (!best_view.empty()) {
+        md << "\n**fixed_best** is `fixed` at the one of the " << config.planning.fixed_search
+           << " hemisphere views (`planning.fixed_view` 0.." << config.planning.fixed_search - 1
+           << ", from the top down) whose mean exterior error over the seeds is lowest: the best static camera in hindsight. "
+              "Mean exterior error per view:";
+        for (const auto& p : labels) {
+          if (!best_view.count(p)) continue;
+          std::map<int, std::vector<double>> by_view;
+          for (const auto& j : jobs)
+            if (j.label == p && j.fixed_view >= 0) by_view[j.fixed_view].push_back(j.status == 0 ? field(j.summary, "mean_abs_err_ext_K") : NAN);
+          md << (vary_filters ? " " + p + ":" : "");
+          const char* sep = " ";
+          for (const auto& [k, errs] : by_view) {
+            const Stat e = stat(errs);
+            char b[64];
+            if (e.n == static_cast<int>(errs.size())) std::snprintf(b, sizeof b, "%s%d: %.2f K", sep, k, e.mean);
+            else std::snprintf(b, sizeof b, "%s%d: failed", sep, k);
+            md << b;
+            sep = "; ";
+          }
+          md << ".";
+        }
+        md << "\n";
+      }
       // The information policies against the paper's max_uncertainty and
       // against the fixed camera.
       const auto reduction = [&](const std::string& p, const std::string& base, bool ext) -> double {
@@ -370,7 +433,7 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       for (const std::string policy : {"max_information", "information_rate"}) {
         const std::string p = label(policy, f);
         if (!st.count(p)) continue;
-        for (const std::string base_policy : {"max_uncertainty", "fixed"}) {
+        for (const std::string base_policy : {"max_uncertainty", "fixed", "fixed_best"}) {
           const std::string base = label(base_policy, f);
           if (!st.count(base)) continue;
           any = true;
@@ -398,7 +461,8 @@ void add_compare_command(CLI::App& app, CommandContext& ctx) {
       if (failed) {
         md << "\n## Failed runs\n\n";
         for (const auto& j : jobs)
-          if (j.status != 0) md << "- " << j.label << " seed " << j.seed << ": exit " << j.status << ", log `logs/" << j.log.filename().string() << "`\n";
+          if (j.status != 0)
+            md << "- " << j.label << (j.fixed_view >= 0 ? " view " + std::to_string(j.fixed_view) : "") << " seed " << j.seed << ": exit " << j.status << ", log `logs/" << j.log.filename().string() << "`\n";
       }
       md << "\n![errors by policy](compare.png)\n";
       std::ofstream(dir / "compare.md") << md.str();

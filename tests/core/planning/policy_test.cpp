@@ -119,7 +119,7 @@ TEST(Policy, InformationPoliciesPickTheClosedFormBest) {
   EXPECT_GT(best_ig, 0.0);
 }
 
-// fixed keeps the first reachable hemisphere view for good, and carries it
+// fixed keeps the first reachable hemisphere view (or the one fixed_view names) for good, and carries it
 // through a checkpoint; random picks among the reachable candidates,
 // repeatably for a given generator.
 TEST(Policy, FixedKeepsItsPoseAndRandomIsRepeatable) {
@@ -134,6 +134,20 @@ TEST(Policy, FixedKeepsItsPoseAndRandomIsRepeatable) {
   EXPECT_TRUE(resumed->choose(r.problem)->view.X_WC.isApprox(first));
   EXPECT_THROW(resumed->restore({1, 2, 3}), InputError);
   EXPECT_THROW(make_policy("random")->restore({1}), InputError);
+
+  // planning.fixed_view picks one of the fixed_search views by number,
+  // reachable or not; a number past them is refused, naming both keys.
+  ViewOptions numbered;
+  numbered.fixed_search = 5, numbered.fixed_view = 3;
+  EXPECT_TRUE(make_policy("fixed", numbered)->choose(r.problem)->view.X_WC.isApprox(
+      sphere_views(r.problem.center, numbered.standoff, 5, true)[3].X_WC));
+  numbered.fixed_view = 5;
+  try {
+    make_policy("fixed", numbered);
+    ADD_FAILURE() << "fixed_view 5 of 5 accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("planning.fixed_view = 5: must be < planning.fixed_search = 5"), std::string::npos) << e.what();
+  }
 
   const std::vector<CandidateView> all = spread_candidates(r.problem, ViewOptions{});
   std::mt19937_64 again{7};

@@ -3,7 +3,8 @@
 // one row per policy × seed whose numbers are the runs' own summary.json;
 // compare.md's mean ± std are recomputed here from those rows; a second
 // call reuses every complete run of the same config (and reruns them for
-// another); a bad policy is named.
+// another); a bad policy is named. fixed_best against brute force over
+// its runs.
 #include "build_paths.h"
 #include <gtest/gtest.h>
 
@@ -169,6 +170,59 @@ TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
   EXPECT_EQ(bad.code, 1) << bad.output;
   EXPECT_NE(bad.output.find("'greedy' is not a policy"), std::string::npos) << bad.output;
   EXPECT_FALSE(fs::exists(dir / "bad"));
+  fs::remove_all(dir);
+}
+
+// fixed_best runs `fixed` at each of the planning.fixed_search hemisphere
+// views and keeps, as its row, the view with the lowest mean exterior
+// error over the seeds: checked here by brute force over the runs' own
+// summary.json files (3 views × 2 seeds). The runs are planning.fixed_view
+// 0, 1, 2 (their configs say so), and the information policy's reduction
+// against fixed_best is tabled.
+TEST(Compare, FixedBestIsTheBestFixedViewInHindsight) {
+  const fs::path dir = fs::temp_directory_path() / ("fs_compare_best_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const Result r = sh(std::string(fieldsense::build_paths::executable()) + " compare " + fieldsense::build_paths::source_dir() +
+                      "/configs/small.yaml --policies fixed_best,max_information --seeds 2 --set run.end_time=40 --set planning.fixed_search=3"
+                      " --set ground_truth.cache_dir=" + fieldsense::build_paths::truth_cache() + " -q -o " + dir.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto rows = csv(dir / "compare.csv");
+  ASSERT_EQ(rows.size(), 9u);  // header + 3 views × 2 seeds + max_information × 2
+  const auto& h = rows[0];
+  const auto col = [&](const std::string& name) { return static_cast<size_t>(std::find(h.begin(), h.end(), name) - h.begin()); };
+  std::map<int, std::vector<double>> by_view;
+  for (size_t i = 1; i < rows.size(); ++i) {
+    ASSERT_EQ(rows[i][col("status")], "ok");
+    if (rows[i][col("fixed_view")].empty()) continue;
+    const int k = std::stoi(rows[i][col("fixed_view")]);
+    EXPECT_EQ(rows[i][col("policy")], "fixed");
+    const fs::path run = dir / rows[i][col("run_dir")];
+    std::ifstream cfg(run / "config.yaml");
+    const std::string yaml((std::istreambuf_iterator<char>(cfg)), {});
+    EXPECT_NE(yaml.find("fixed_view: " + std::to_string(k)), std::string::npos) << yaml;
+    const nlohmann::json s = nlohmann::json::parse(std::ifstream(run / "summary.json"));
+    by_view[k].push_back(s["after_initialization"]["mean_abs_err_ext_K"].get<double>());
+  }
+  ASSERT_EQ(by_view.size(), 3u);
+  int best = -1;
+  double best_mean = INFINITY;
+  std::vector<double> means;
+  for (const auto& [k, v] : by_view) {
+    ASSERT_EQ(v.size(), 2u);
+    means.push_back((v[0] + v[1]) / 2);
+    if (means.back() < best_mean) best = k, best_mean = means.back();
+  }
+  // The views differ (else the test could not tell them apart).
+  EXPECT_GT(*std::max_element(means.begin(), means.end()) - *std::min_element(means.begin(), means.end()), 0.05);
+  std::ifstream md_in(dir / "compare.md");
+  const std::string md((std::istreambuf_iterator<char>(md_in)), std::istreambuf_iterator<char>());
+  const std::string head = "| fixed_best (view " + std::to_string(best) + ") | 2 | ";
+  const size_t at = md.find(head);
+  ASSERT_NE(at, std::string::npos) << md;
+  double md_mean = NAN;
+  ASSERT_EQ(std::sscanf(md.c_str() + at + head.size(), "%lf", &md_mean), 1) << md.substr(at, 80);
+  EXPECT_NEAR(md_mean, best_mean, 0.0051) << md;
+  EXPECT_NE(md.find("| max_information | fixed_best |"), std::string::npos) << md;
   fs::remove_all(dir);
 }
 

@@ -36,14 +36,20 @@ struct ViewOptions {
   /// The paper's rules: the best-scoring points tried in order until one
   /// has a reachable view (not a config key).
   int ranked_targets = 20;
-  /// fixed: the hemisphere views searched, once, for the static camera (not a config key).
+  /// fixed: the hemisphere views (at `standoff` around the part's centre,
+  /// from the top down) searched, once, for the static camera.
   int fixed_search = 24;
+  /// fixed: which of them (0-based); −1, the first reachable one. A view
+  /// that cannot be reached leaves the camera where it is, without captures.
+  int fixed_view = -1;
   /// The config keys under planning, with their ranges.
   template <typename V, typename O>
   static void fields(V& v, O& o) {
     v.field("standoff", o.standoff, 0.0, 2.0, true);
     v.field("targets", o.targets, 1, 10000);
     v.field("sphere_views", o.sphere_views, 0, 100000);
+    v.field("fixed_search", o.fixed_search, 1, 10000);
+    v.field("fixed_view", o.fixed_view, -1, 9999);
   }
   /// Throws InputError naming the key ("planning.standoff = 0: must be
   /// finite and in (0, 2]").

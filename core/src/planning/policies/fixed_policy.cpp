@@ -1,6 +1,7 @@
 // fixed: one static camera. At the first choice the hemisphere views around
-// the part are tried in order and the first reachable one is kept; every
-// later choice is that pose again (a capture each time the camera settles).
+// the part are tried in order and the first reachable one is kept (or the
+// one `fixed_view` names); every later choice is that pose again (a capture
+// each time the camera settles).
 #include "fieldsense/error.h"
 #include "policies.h"
 
@@ -13,12 +14,17 @@ class FixedPolicy final : public Policy {
   std::string name() const override { return "fixed"; }
 
   std::optional<ViewChoice> choose(const PlanningProblem& problem) override {
-    if (!pose_)
-      for (const auto& v : sphere_views(problem.center, options_.standoff, options_.fixed_search, true))
-        if (problem.reach(v.X_WC)) {
-          pose_ = v.X_WC;
-          break;
-        }
+    if (!pose_) {
+      const std::vector<CandidateView> views = sphere_views(problem.center, options_.standoff, options_.fixed_search, true);
+      if (options_.fixed_view >= 0)
+        pose_ = views[static_cast<size_t>(options_.fixed_view)].X_WC;
+      else
+        for (const auto& v : views)
+          if (problem.reach(v.X_WC)) {
+            pose_ = v.X_WC;
+            break;
+          }
+    }
     if (!pose_) return std::nullopt;
     const std::vector<CandidateView> kept = filter_views({{*pose_, -1, 0}}, problem.reach);
     if (kept.empty()) return std::nullopt;
