@@ -122,6 +122,8 @@ planning:
   standoff: 0.3                # m
   targets: 24
   sphere_views: 24
+  fixed_search: 24             # fixed: the hemisphere views it chooses among (compare's fixed_best runs each)
+  fixed_view: -1               # fixed: which of them, from 0; -1 = the first reachable
   predict_to_arrival: true     # score views on the belief predicted to the arrival time
 ground_truth:
   file: ""                     # empty: simulate and cache
