@@ -380,13 +380,11 @@ void BM_LowRankCycle(benchmark::State& state) {
     C.setFromTriplets(trip.begin(), trip.end());
     f.update(C, Eigen::VectorXd::Constant(144, 9.0), Eigen::VectorXd::Constant(144, 990));
   };
-  // The belief starts at the step's stationary covariance (one prediction,
-  // then the deficit dropped), and two untimed cycles build the deficit the
-  // captures leave (the rank counter shows where it is). From independent
-  // priors the deficit would have full rank for the first cycles, at
-  // O(n r²) each.
-  f.predict(M, Eigen::VectorXd::Constant(n, 1300 * 0.15), x);
-  f.adopt_reference();
+  // The belief starts at the step's stationary covariance, and two untimed
+  // cycles build the deficit the captures leave (the rank counter shows
+  // where it is). From independent priors the deficit would have full rank
+  // for the first cycles, at O(n r²) each.
+  f.set_stationary(M, Eigen::VectorXd::Constant(n, 1300 * 0.15));
   for (int w = 0; w < 2; ++w) cycle();
   const filter::LowRankSummary before = f.summary();
   for (auto _ : state) cycle();

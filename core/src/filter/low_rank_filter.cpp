@@ -133,9 +133,24 @@ LowRankSummary LowRankFilter::summary() const {
   return s;
 }
 
-void LowRankFilter::adopt_reference() {
-  U_.resize(size(), 0);
-  s_.resize(0);
+void LowRankFilter::set_stationary(const SpMat& M, const VectorXd& W) {
+  const int n = size();
+  if (M.rows() != n || M.cols() != n || W.size() != n)
+    throw InputError("set_stationary: M and W must match the state size " + std::to_string(n));
+  if (!(W.array() >= 0).all()) throw InputError("set_stationary: the process noise W must be ≥ 0");
+  auto fresh = std::make_shared<Reference>();
+  rebuild_reference(M, W, *fresh);
+  std::vector<int> map(static_cast<size_t>(n), -1);
+  for (int a = 0; a < fresh->n; ++a) map[static_cast<size_t>(fresh->coupled[static_cast<size_t>(a)])] = a;
+  const VectorXd own = marginal_variances();  // the uncoupled points keep theirs
+  for (int i = 0; i < n; ++i) h_[i] = map[static_cast<size_t>(i)] < 0 ? own[i] : 0.0;
+  ref_ = std::move(fresh);
+  spare_.reset();
+  map_ = std::move(map);
+  U_.resize(n, 0), s_.resize(0);
+  last_M_ = M, last_W_ = W;
+  reference_current_ = true;  // the next prediction with this step keeps it
+  steady_valid_ = false;
 }
 
 void LowRankFilter::add_variables(const VectorXd& mean, const VectorXd& variance) {

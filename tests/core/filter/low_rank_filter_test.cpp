@@ -137,12 +137,12 @@ TEST(LowRankFilter, TheIncrementVanishesForATimeInvariantModelWithNoiseOmegaOver
   EXPECT_EQ(f.summary().last_increment, 0);  // nothing but rounding to add
 }
 
-TEST(LowRankFilter, AdoptingTheReferenceGivesTheStationaryCovarianceOfTheStep) {
-  // After one prediction the belief is dropped to the reference: on the
-  // coupled points the stationary covariance of x⁺ = M⁻¹(x + w), w ~ N(0,
-  // W = ω C⁻¹), computed here independently by Smith's doubling
+TEST(LowRankFilter, SetStationaryGivesTheStationaryCovarianceOfTheStep) {
+  // On the coupled points the stationary covariance of x⁺ = M⁻¹(x + w),
+  // w ~ N(0, W = ω C⁻¹), computed here independently by Smith's doubling
   // (P = Σ A^k Q A^kᵀ, A = M⁻¹, Q = A W Aᵀ); the held points keep their
-  // own variance, uncorrelated. A further prediction leaves it unchanged.
+  // own variance, uncorrelated. A prediction with the step leaves the
+  // coupled part as it is and adds nothing to the deficit.
   const int n = 40, held = 5, m = n - held;
   const SpMat M = varying_step(n, held, 0);
   VectorXd c(n);
@@ -152,9 +152,7 @@ TEST(LowRankFilter, AdoptingTheReferenceGivesTheStationaryCovarianceOfTheStep) {
   o.tolerance = 1e-10;
   LowRankFilter f(o);
   f.add_variables(VectorXd::Constant(n, 1000), VectorXd::Constant(n, 100));
-  f.predict(M, W, f.mean());
-  ASSERT_GT(f.rank(), 0);  // from independent priors the deficit has full rank
-  f.adopt_reference();
+  f.set_stationary(M, W);
   EXPECT_EQ(f.rank(), 0);
   const MatrixXd Mc = MatrixXd(M).topLeftCorner(m, m);
   MatrixXd A = Mc.inverse();
@@ -168,12 +166,15 @@ TEST(LowRankFilter, AdoptingTheReferenceGivesTheStationaryCovarianceOfTheStep) {
   for (int i = 0; i < n; ++i) all[static_cast<size_t>(i)] = i;
   const MatrixXd Pf = f.covariance_block(all);
   EXPECT_LT((Pf.topLeftCorner(m, m) - P).cwiseAbs().maxCoeff() / P.diagonal().maxCoeff(), 1e-9);
-  EXPECT_LT((Pf.bottomRightCorner(held, held) - MatrixXd((VectorXd::Constant(held, 100) + W.tail(held)).asDiagonal())).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((Pf.bottomRightCorner(held, held) - MatrixXd(VectorXd::Constant(held, 100).asDiagonal())).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_LT(Pf.topRightCorner(m, held).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_EQ(f.mean(), VectorXd::Constant(n, 1000));
   const VectorXd before = f.marginal_variances();
   f.predict(M, W, f.mean());
   EXPECT_LT((f.marginal_variances() - before).head(m).cwiseAbs().maxCoeff() / before.maxCoeff(), 1e-9);
+  EXPECT_LT((f.marginal_variances() - before - W).tail(held).cwiseAbs().maxCoeff(), 1e-9);  // the held points gain W
+  EXPECT_EQ(f.rank(), 0);
+  EXPECT_THROW(f.set_stationary(M, W.head(n - 1)), InputError);
 }
 
 TEST(LowRankFilter, RefusesAModelItCannotRepresentNamingWhy) {

@@ -100,14 +100,14 @@ class LowRankFilter final : public Filter {
   const LowRankOptions& options() const { return options_; }
   LowRankSummary summary() const;
   int rank() const { return static_cast<int>(s_.size()); }
-  /// Drops the deficit: the belief becomes the reference — the stationary
-  /// covariance of the last prediction's step on its coupled points, the
-  /// independent points' own variances — and the mean stays. For a state
-  /// whose spread is the process's own (temperatures known no better than
-  /// the noise makes them) and for measuring the filter in steady state;
-  /// before the first prediction every point is independent and nothing
-  /// changes.
-  void adopt_reference();
+  /// The belief becomes the stationary covariance of the step (M, W) on
+  /// the points M couples (the reference a prediction with this step would
+  /// build, with no deficit); the points M leaves alone keep their
+  /// variance, uncorrelated; the mean stays. For a state whose spread is
+  /// the process's own (temperatures known no better than the noise makes
+  /// them) and for measuring the filter in steady state: a prediction with
+  /// the same step then adds nothing. InputError when M or W does not fit.
+  void set_stationary(const Eigen::SparseMatrix<double>& M, const Eigen::VectorXd& W);
 
  private:
   struct Reference;
