@@ -21,14 +21,21 @@ using Eigen::MatrixXd;
 using Eigen::VectorXd;
 using SpMat = Eigen::SparseMatrix<double>;
 
+// The chain's capacities c_i, unequal.
+VectorXd chain_capacities(int n) {
+  VectorXd c(n);
+  for (int i = 0; i < n; ++i) c[i] = 1.0 + 0.5 * std::sin(0.7 * i);
+  return c;
+}
+
 // M = I + dt C⁻¹ K for a chain with capacities c_i and losses that change
 // with the step (like a linearized radiation), the last `held` cells
 // uncoupled (identity rows and columns, explicit zeros kept).
 SpMat varying_step(int n, int held, int step) {
   std::vector<Eigen::Triplet<double>> t;
   const int m = n - held;
-  VectorXd c(n), d = VectorXd::Zero(n);
-  for (int i = 0; i < n; ++i) c[i] = 1.0 + 0.5 * std::sin(0.7 * i);
+  const VectorXd c = chain_capacities(n);
+  VectorXd d = VectorXd::Zero(n);
   const double a = 0.3;
   for (int i = 0; i < m; ++i) {
     d[i] += 0.01 + 0.02 * (1 + std::cos(0.3 * i + 0.2 * step));  // losses, varying
@@ -120,9 +127,7 @@ TEST(LowRankFilter, TheIncrementVanishesForATimeInvariantModelWithNoiseOmegaOver
   // so a prediction from P* adds nothing to the deficit.
   const int n = 40;
   const SpMat M = varying_step(n, 0, 0);
-  VectorXd c(n);
-  for (int i = 0; i < n; ++i) c[i] = 1.0 + 0.5 * std::sin(0.7 * i);
-  const VectorXd W = 3.0 * c.cwiseInverse();
+  const VectorXd W = 3.0 * chain_capacities(n).cwiseInverse();
   LowRankOptions o;
   o.tolerance = 1e-9;
   LowRankFilter f(o);
@@ -145,9 +150,7 @@ TEST(LowRankFilter, SetStationaryGivesTheStationaryCovarianceOfTheStep) {
   // coupled part as it is and adds nothing to the deficit.
   const int n = 40, held = 5, m = n - held;
   const SpMat M = varying_step(n, held, 0);
-  VectorXd c(n);
-  for (int i = 0; i < n; ++i) c[i] = 1.0 + 0.5 * std::sin(0.7 * i);
-  const VectorXd W = 3.0 * c.cwiseInverse();
+  const VectorXd W = 3.0 * chain_capacities(n).cwiseInverse();
   LowRankOptions o;
   o.tolerance = 1e-10;
   LowRankFilter f(o);
