@@ -3,6 +3,7 @@
 #include <embree3/rtcore.h>
 
 #include <algorithm>
+#include <map>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -189,6 +190,28 @@ Observation raycast_visibility(const RaycastScene& scene, const geometry::Vertic
     o.variance[static_cast<Eigen::Index>(k)] = options.noise.variance(cosines[static_cast<size_t>(i)], (eye - p_WP.row(i).transpose()).norm());
   }
   return o;
+}
+
+Observation combine(const std::vector<Observation>& parts) {
+  std::map<int, double> information;  // point → Σ 1/v, ascending by point
+  for (const Observation& o : parts) {
+    if (o.variance.size() != static_cast<Eigen::Index>(o.indices.size()))
+      throw InputError("combine: an observation has " + std::to_string(o.indices.size()) + " points and " + std::to_string(o.variance.size()) +
+                       " variances");
+    for (size_t r = 0; r < o.indices.size(); ++r) {
+      const double v = o.variance[static_cast<Eigen::Index>(r)];
+      if (!(v > 0)) throw InputError("combine: point " + std::to_string(o.indices[r]) + " has variance " + std::to_string(v) + " (must be > 0)");
+      information[o.indices[r]] += 1 / v;
+    }
+  }
+  Observation out;
+  out.indices.reserve(information.size());
+  out.variance.resize(static_cast<Eigen::Index>(information.size()));
+  for (const auto& [k, info] : information) {
+    out.variance[static_cast<Eigen::Index>(out.indices.size())] = 1 / info;
+    out.indices.push_back(k);
+  }
+  return out;
 }
 
 }  // namespace fieldsense::sensing

@@ -14,6 +14,9 @@ void IrCameraOptions::validate() const {
   check_fields("camera", *this);
   if (!(range_max > range_min))
     throw InputError("camera.range_max = " + std::to_string(range_max) + ": must be > range_min (" + std::to_string(range_min) + " K) > 0");
+  if (moving_capture_period > 0 && moving_capture_period * frame_rate < 1 - 1e-9)
+    throw InputError("camera.moving_capture_period = " + std::to_string(moving_capture_period) + ": must be 0 or at least one frame period (" +
+                     std::to_string(1 / frame_rate) + " s at " + std::to_string(frame_rate) + " Hz)");
   if (!(emissivity > 0 && emissivity <= 1)) throw InputError("camera.emissivity = " + std::to_string(emissivity) + ": must be in (0, 1]");
 }
 

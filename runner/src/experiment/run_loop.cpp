@@ -223,7 +223,7 @@ class RunLoop {
       const std::optional<robot::MoveResult> move = move_to(choice->view);  // refused: 1 s has passed
       if (!move) continue;
       if (!settle(*move)) break;  // the run ends before the camera is there
-      capture_and_update(*choice, *move);
+      capture_and_update(choice->predicted_gain, move->duration);
     }
     return finish();
   }
@@ -247,7 +247,10 @@ class RunLoop {
   std::optional<planning::ViewChoice> plan(const Scene& scene);
   std::optional<robot::MoveResult> move_to(const planning::CandidateView& view);
   bool settle(const robot::MoveResult& move);
-  void capture_and_update(const planning::ViewChoice& choice, const robot::MoveResult& move);
+  // One capture from where the camera is (moving_: on the way).
+  void capture_and_update(double predicted_gain, double travel_time);
+  // When a move of this duration captures on the way, s after its start.
+  std::vector<double> moving_capture_offsets(double duration) const;
   RunSummary finish();
   // What a camera pose sees of the state's points at t.
   sensing::Observation observe(const Eigen::Isometry3d& X_WC, const geometry::Vertices& p, const geometry::Vertices& normals);
@@ -298,6 +301,9 @@ class RunLoop {
   std::mt19937_64 rng_;
   const planning::ReachabilityFn reach_;
   std::unique_ptr<RunOutputs> outputs_;
+  // The arm's joints at a capture on the way to a view (nothing: it is
+  // where its last move ended).
+  std::optional<robot::Joints> moving_;
 
   // The loop's state (what a checkpoint holds besides the components').
   LoopState loop_;  // the loop's own state (t, counters, sums, the last linearization, the last view)
@@ -348,7 +354,7 @@ RunLoop::RunLoop(const ScenarioConfig& config, const std::string& directory, std
       cell_box_(cell_keep_out(config, *part_)),
       ur_(robot_options(config, *part_)),
       camera_options_(camera_options(config)),
-      cam_(camera_options_, truth_, [this](double t) { return raycast_scene(t); }, [this] { return ur_.camera_pose(ur_.joints()); }),
+      cam_(camera_options_, truth_, [this](double t) { return raycast_scene(t); }, [this] { return ur_.camera_pose(moving_ ? *moving_ : ur_.joints()); }),
       vis_(config.sensing),
       rng_(static_cast<uint64_t>(config.run.seed) * 7919u + 1),
       reach_([this](const Eigen::Isometry3d& X_WC) -> std::optional<double> {
@@ -644,6 +650,14 @@ std::optional<planning::ViewChoice> RunLoop::plan(const Scene& scene) {
   problem.observe = [this, &scene](const Eigen::Isometry3d& X_WC) { return observe(X_WC, scene.p, scene.normals); };
   problem.settle_time = config_.robot.settle_time;
   problem.rng = &rng_;
+  if (camera_options_.moving_capture_period > 0)
+    problem.on_the_way = [this](const Eigen::Isometry3d& X_WC) {
+      std::vector<Eigen::Isometry3d> poses;
+      const robot::MoveResult m = ur_.plan_camera(X_WC);
+      if (m.ok)
+        for (double s : moving_capture_offsets(m.duration)) poses.push_back(ur_.camera_pose(ur_.joints_during(m, s)));
+      return poses;
+    };
   std::optional<planning::ViewChoice> choice = policy_->choose(problem);
   if (!choice) wait(1.0);  // nothing reachable now: wait and look again
   return choice;
@@ -660,17 +674,36 @@ std::optional<robot::MoveResult> RunLoop::move_to(const planning::CandidateView&
   return move;
 }
 
+std::vector<double> RunLoop::moving_capture_offsets(double duration) const {
+  std::vector<double> offsets;
+  const double period = camera_options_.moving_capture_period;
+  if (!(period > 0)) return offsets;
+  const long every = std::max(1L, static_cast<long>(std::ceil(period / dt_ - 1e-9)));  // filter steps
+  for (long k = every; static_cast<double>(k) * dt_ < duration - 1e-9; k += every) offsets.push_back(static_cast<double>(k) * dt_);
+  return offsets;
+}
+
 // Travel and settle while the deposition and the filter go on; the capture
-// is at the first filter step after arrival + settle. False when the run
-// ends (or stops) before the camera is there.
+// is at the first filter step after arrival + settle, and with
+// camera.moving_capture_period at that period's steps during the travel,
+// from the pose the trajectory has then. False when the run ends (or
+// stops) before the camera is there.
 bool RunLoop::settle(const robot::MoveResult& move) {
-  const double capture_time = loop_.t + std::ceil((move.duration + config_.robot.settle_time) / dt_ - 1e-9) * dt_;
+  const double start = loop_.t;
+  const double capture_time = start + std::ceil((move.duration + config_.robot.settle_time) / dt_ - 1e-9) * dt_;
+  for (double s : moving_capture_offsets(move.duration)) {
+    step_to(start + s);
+    if (stop_ || loop_.t + 1e-9 < start + s || loop_.t + 1e-9 >= t_end_) return false;
+    moving_ = ur_.joints_during(move, loop_.t - start);
+    capture_and_update(std::nan(""), move.duration);
+    moving_.reset();
+  }
   step_to(capture_time);
   return !(stop_ || loop_.t + 1e-9 < capture_time || loop_.t + 1e-9 >= t_end_);
 }
 
 // Capture, measure, update; then the capture's rows and files.
-void RunLoop::capture_and_update(const planning::ViewChoice& choice, const robot::MoveResult& move) {
+void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
   const camera::ThermalFrame frame = cam_.capture(loop_.t);
   const auto& ids = model_->active();
   const int n = static_cast<int>(ids.size());
@@ -683,7 +716,7 @@ void RunLoop::capture_and_update(const planning::ViewChoice& choice, const robot
   }
   const sensing::Observation seen = observe(frame.X_WC, p, normals);
   const camera::Measurement meas = camera::assemble_measurement(frame, cam_.intrinsics(), p, seen, camera_options_);
-  double predicted_ig = choice.predicted_gain;
+  double predicted_ig = predicted_gain;
   if (std::isnan(predicted_ig) && !seen.indices.empty()) predicted_ig = planning::information_gains(*belief_, {seen})[0];
   const SpMat C = sensing::observation_matrix(meas.indices, n);
   // The measurement variance: the sensor's and the learned rest. The
@@ -729,8 +762,9 @@ void RunLoop::capture_and_update(const planning::ViewChoice& choice, const robot
   ViewRecord rec;
   rec.capture = loop_.captures, rec.t = loop_.t, rec.policy = config_.run.policy;
   rec.position = frame.X_WC.translation(), rec.rotation_vector = robot::rotation_vector(frame.X_WC.linear());
-  rec.joints = ur_.joints();
-  rec.travel_time = move.duration, rec.waited = waited_, rec.predicted_gain = predicted_ig;
+  rec.joints = moving_ ? *moving_ : ur_.joints();
+  rec.moving = moving_.has_value();
+  rec.travel_time = travel_time, rec.waited = waited_, rec.predicted_gain = predicted_ig;
   rec.points_observed = seen.indices.size(), rec.points_measured = meas.indices.size(), rec.points_saturated = meas.saturated;
   rec.nis = innov.dof() ? innov.nis : NAN, rec.nis_dof = innov.dof();
   rec.innovation_mean = innov.dof() ? innov.nu.mean() : NAN;
@@ -756,7 +790,8 @@ void RunLoop::capture_and_update(const planning::ViewChoice& choice, const robot
     cb.mean[i] = belief_->mean()[k], cb.sd[i] = std::sqrt(var[k]), cb.truth[i] = T[k];
   }
   outputs_->belief(loop_.captures, cb, part_->surface(loop_.t), frame.X_WC, cam_.intrinsics(), config_.planning.standoff * 1.2);
-  if (!meas.indices.empty() && config_.run.checkpoint_every > 0 && ++since_checkpoint_ >= config_.run.checkpoint_every) {
+  // Not on the way: a resumed run plans afresh from where the move ends.
+  if (!moving_ && !meas.indices.empty() && config_.run.checkpoint_every > 0 && ++since_checkpoint_ >= config_.run.checkpoint_every) {
     checkpoint();
     since_checkpoint_ = 0;
   }

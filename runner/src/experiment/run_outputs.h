@@ -43,6 +43,7 @@ struct ViewRecord {
   double innovation_mean = 0, innovation_rms = 0, predicted_rms = 0;
   double noise_scale = 0, torch_noise_scale = 0, measurement_variance = 0;
   double measurement_error_mean = 0, measurement_error_rms = 0;  ///< against the truth, K
+  bool moving = false;  ///< taken on the way to a view (camera.moving_capture_period), not after settling
 };
 
 /// The belief at one capture over every control point (NaN where a point

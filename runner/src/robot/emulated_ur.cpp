@@ -43,6 +43,20 @@ double trapezoid_time(double d, double v, double a) {
   return d >= v * v / a ? d / v + v / a : 2 * std::sqrt(d / a);
 }
 
+double trapezoid_distance(double d, double v, double a, double t) {
+  if (!(v > 0) || !(a > 0)) throw InputError("motion: speed and acceleration must be > 0");
+  d = std::abs(d);
+  const double T = trapezoid_time(d, v, a);
+  if (!(t > 0) || d <= 0) return 0;
+  if (t >= T) return d;
+  const double peak = std::min(v, std::sqrt(d * a));  // the top speed (triangular below v)
+  const double ramp = peak / a;                       // s to reach it, and to stop from it
+  if (t <= ramp) return 0.5 * a * t * t;
+  if (t <= T - ramp) return 0.5 * a * ramp * ramp + peak * (t - ramp);
+  const double left = T - t;
+  return d - 0.5 * a * left * left;
+}
+
 EmulatedUr::EmulatedUr(const EmulatedUrOptions& o) : model_(UrModel::by_name(o.model)), o_(o), q_(o.home) {
   if (!(o.limits.joint_speed > 0 && o.limits.joint_speed <= std::numbers::pi))
     throw InputError("robot.joint_speed = " + std::to_string(o.limits.joint_speed) + ": must be in (0, π] rad/s");
@@ -63,6 +77,25 @@ double EmulatedUr::move_j_time(const Joints& a, const Joints& b) const {
 
 double EmulatedUr::move_l_time(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) const {
   return trapezoid_time((b.translation() - a.translation()).norm(), o_.limits.linear_speed, o_.limits.linear_accel);
+}
+
+Joints EmulatedUr::joints_during(const MoveResult& move, double s) const {
+  if (move.linear) throw InputError("robot: joints along a moveL are not sampled (only moveJ segments are)");
+  Joints a = move.start;
+  for (const Joints& b : move.waypoints) {
+    double lead = 0;
+    for (int i = 0; i < 6; ++i) lead = std::max(lead, std::abs(b[static_cast<size_t>(i)] - a[static_cast<size_t>(i)]));
+    const double T = trapezoid_time(lead, o_.limits.joint_speed, o_.limits.joint_accel);
+    if (s < T) {
+      const double f = lead > 0 ? trapezoid_distance(lead, o_.limits.joint_speed, o_.limits.joint_accel, s) / lead : 1.0;
+      Joints q;
+      for (size_t i = 0; i < 6; ++i) q[i] = a[i] + f * (b[i] - a[i]);
+      return q;
+    }
+    s -= T;
+    a = b;
+  }
+  return a;
 }
 
 bool EmulatedUr::configuration_clear(const Joints& q) const {
@@ -95,6 +128,7 @@ bool EmulatedUr::segment_clear(const Joints& a, const Joints& b) const {
 
 MoveResult EmulatedUr::plan_from(const Joints& from, const Eigen::Isometry3d& X_WC) const {
   MoveResult r;
+  r.start = from;
   const Eigen::Isometry3d X_BT = o_.X_WBase.inverse() * X_WC * o_.X_FlangeCamera.inverse();
   const std::vector<Joints> sols = inverse_kinematics(model_, X_BT, from[5]);
   if (sols.empty()) {
@@ -143,6 +177,7 @@ MoveResult EmulatedUr::plan_camera(const Eigen::Isometry3d& X_WC) const { return
 
 MoveResult EmulatedUr::move_j(const Joints& q) {
   MoveResult r;
+  r.start = q_;
   for (double v : q)
     if (std::abs(v) > o_.limits.joint_limit) {
       r.reason = Unreachable::kJointLimit;
@@ -167,6 +202,8 @@ MoveResult EmulatedUr::move_camera(const Eigen::Isometry3d& X_WC) {
 
 MoveResult EmulatedUr::move_l(const Eigen::Isometry3d& X_WF) {
   MoveResult r;
+  r.start = q_;
+  r.linear = true;
   const Eigen::Isometry3d from = flange_pose();
   const Eigen::Quaterniond qa(from.linear()), qb(X_WF.linear());
   const double length = (X_WF.translation() - from.translation()).norm();

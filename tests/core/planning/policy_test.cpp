@@ -119,6 +119,66 @@ TEST(Policy, InformationPoliciesPickTheClosedFormBest) {
   EXPECT_GT(best_ig, 0.0);
 }
 
+// With frames on the way (PlanningProblem::on_the_way), a view is scored by
+// what it and its path see together: on the diagonal belief a point seen m
+// times gains ½ log(1 + m σ²/V). The path here: the view of the point
+// opposite the one the view looks at, and the top view.
+TEST(Policy, InformationPoliciesScoreWhatThePathSeesToo) {
+  RingProblem r;
+  const Eigen::Isometry3d top = sensing::look_at(Eigen::Vector3d(0, 0, 0.5), Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX());
+  const auto path = [&](const Eigen::Isometry3d& X_WC) {
+    Eigen::Isometry3d opposite = X_WC;
+    opposite.translation().head<2>() *= -1;
+    opposite.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix() * X_WC.linear();
+    return std::vector<Eigen::Isometry3d>{opposite, top};
+  };
+  r.problem.on_the_way = path;
+  const Eigen::VectorXd var = r.belief.marginal_variances();
+  const auto together = [&](const Eigen::Isometry3d& X_WC) {
+    std::vector<int> times(kPoints, 0);
+    for (int k : r.seen(X_WC).indices) ++times[static_cast<size_t>(k)];
+    for (const auto& X : path(X_WC))
+      for (int k : r.seen(X).indices) ++times[static_cast<size_t>(k)];
+    double g = 0;
+    for (int k = 0; k < kPoints; ++k) g += 0.5 * std::log(1 + times[static_cast<size_t>(k)] * var[k] / kVar);
+    return g;
+  };
+  double best = -1, best_alone = -1;
+  int twice = 0;  // views whose path sees a point again (a gain unlike the sum of the parts')
+  for (const auto& v : spread_candidates(r.problem, ViewOptions{})) {
+    best = std::max(best, together(v.X_WC));
+    best_alone = std::max(best_alone, r.gain(v.X_WC));
+    std::set<int> seen;
+    for (int k : r.seen(v.X_WC).indices) twice += !seen.insert(k).second;
+    for (const auto& X : path(v.X_WC))
+      for (int k : r.seen(X).indices) twice += !seen.insert(k).second;
+  }
+  EXPECT_GT(twice, 0);
+  EXPECT_GT(best, best_alone + 0.1);
+  const std::optional<ViewChoice> info = make_policy("max_information")->choose(r.problem);
+  ASSERT_TRUE(info);
+  EXPECT_NEAR(info->predicted_gain, best, 1e-12);
+  EXPECT_NEAR(together(info->view.X_WC), best, 1e-12);
+}
+
+// sensing::combine: the union of the points, ascending, information added
+// where a point is in more than one; malformed parts refused.
+TEST(Policy, CombinedObservationsAddTheirInformation) {
+  sensing::Observation a{{1, 4, 7}, Eigen::Vector3d(2.0, 4.0, 1.0)}, b{{0, 4}, Eigen::Vector2d(3.0, 4.0)};
+  const sensing::Observation c = sensing::combine({a, b, a});
+  EXPECT_EQ(c.indices, (std::vector<int>{0, 1, 4, 7}));
+  ASSERT_EQ(c.variance.size(), 4);
+  EXPECT_NEAR(c.variance[0], 3.0, 1e-15);
+  EXPECT_NEAR(c.variance[1], 1.0, 1e-15);        // 1 / (1/2 + 1/2)
+  EXPECT_NEAR(c.variance[2], 4.0 / 3.0, 1e-15);  // 1 / (3 · 1/4)
+  EXPECT_NEAR(c.variance[3], 0.5, 1e-15);
+  EXPECT_TRUE(sensing::combine({}).indices.empty());
+  sensing::Observation bad{{2}, Eigen::Vector2d(1.0, 1.0)};
+  EXPECT_THROW(sensing::combine({a, bad}), InputError);
+  bad.variance = Eigen::VectorXd::Constant(1, 0.0);
+  EXPECT_THROW(sensing::combine({bad}), InputError);
+}
+
 // fixed keeps the first reachable hemisphere view (or the one fixed_view names) for good, and carries it
 // through a checkpoint; random picks among the reachable candidates,
 // repeatably for a given generator.

@@ -30,6 +30,8 @@
 #include "fieldsense/runner/experiment/scenario_config.h"
 #include "fieldsense/runner/experiment/stop_request.h"
 #include "experiment/run_directory.h"
+#include "experiment/scenario_part.h"
+#include "fieldsense/runner/robot/robot_driver.h"
 
 namespace fs = std::filesystem;
 
@@ -506,6 +508,91 @@ TEST(Run, PipelinedStepsEqualTheSerialOrder) {
   EXPECT_EQ(b.captures, a.captures);
   EXPECT_EQ(file_text(dir / "pipelined" / "metrics.csv"), file_text(dir / "serial" / "metrics.csv"));
   EXPECT_EQ(file_text(dir / "pipelined" / "views.csv"), file_text(dir / "serial" / "views.csv"));
+  fs::remove_all(dir);
+}
+
+// Captures on the move (camera.moving_capture_period): every such frame is
+// at the period's filter steps after the move's start, from the camera pose
+// forward kinematics gives for the joints the moveJ trapezoid has at that
+// instant (computed here from the move's ends, the settled captures before
+// and after it); the settled capture comes as it would without them.
+TEST(Run, CapturesOnTheMoveUseThePoseAtTheirInstant) {
+  const fs::path dir = fs::temp_directory_path() / ("fieldsense_moving_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const ScenarioConfig config = load_scenario(std::string(fieldsense::build_paths::source_dir()) + "/configs/small.yaml",
+                                              {std::string("ground_truth.cache_dir=") + fieldsense::build_paths::truth_cache(),
+                                               "run.end_time=40", "run.policy=max_uncertainty", "camera.moving_capture_period=0.3"});
+  std::ostringstream log;
+  const auto truth = scenario_ground_truth(config, log, true);
+  const RunSummary summary = run_experiment(config, dir.string(), truth);
+  ASSERT_TRUE(summary.complete);
+  const Csv v = read_csv(dir / "views.csv");
+  ASSERT_GE(v.column("moving"), 0);
+  const robot::EmulatedUrOptions ro = robot_options(config, *make_scenario_part(config));
+  const robot::UrModel model = robot::UrModel::by_name(ro.model);
+  const double dt = config.model.dt, speed = ro.limits.joint_speed, accel = ro.limits.joint_accel;
+  const auto joints = [&](size_t r) {
+    robot::Joints q;
+    for (size_t i = 0; i < 6; ++i) q[i] = v.at(r, "q" + std::to_string(i + 1));
+    return q;
+  };
+  int checked = 0, moving = 0;
+  constexpr size_t kNone = static_cast<size_t>(-1);
+  size_t settled = kNone;  // the last capture after a move (the arm at rest there)
+  for (size_t r = 0; r < v.rows.size(); ++r) {
+    if (v.at(r, "moving") == 0) {
+      settled = r;
+      continue;
+    }
+    ++moving;
+    // The pose is forward kinematics of the joints logged with it.
+    const robot::Joints q = joints(r);
+    const Eigen::Isometry3d X = ro.X_WBase * robot::forward_kinematics(model, q) * ro.X_FlangeCamera;
+    EXPECT_NEAR((X.translation() - Eigen::Vector3d(v.at(r, "x_m"), v.at(r, "y_m"), v.at(r, "z_m"))).norm(), 0, 1e-5) << "capture " << r;
+    EXPECT_NEAR((robot::rotation_vector(X.linear()) - Eigen::Vector3d(v.at(r, "rx"), v.at(r, "ry"), v.at(r, "rz"))).norm(), 0, 1e-5);
+    if (settled == kNone) continue;  // on the first move, from the home posture
+    // The move's end: the next settled capture.
+    size_t end = r;
+    while (end < v.rows.size() && v.at(end, "moving") != 0) ++end;
+    if (end == v.rows.size()) break;  // the run ended on the way
+    const robot::Joints q0 = joints(settled), q1 = joints(end);
+    double lead = 0;
+    for (size_t i = 0; i < 6; ++i) lead = std::max(lead, std::abs(q1[i] - q0[i]));
+    const double T = v.at(r, "travel_time_s");
+    const bool direct = std::abs(T - robot::trapezoid_time(lead, speed, accel)) < 1e-6;  // no via points
+    // The move starts at the settled capture (planning takes no virtual time).
+    const double t0 = v.at(settled, "time_s") + (r == settled + 1 ? v.at(r, "waited_s") : 0.0), s = v.at(r, "time_s") - t0;
+    const double steps = s / dt;
+    EXPECT_GT(s, 0);
+    EXPECT_LT(s, T);
+    if (r == settled + 1) {
+      EXPECT_NEAR(steps, 2, 1e-3) << "the first frame on the way, one period (2 steps) after the start";
+    } else {
+      EXPECT_NEAR(v.at(r, "time_s") - v.at(r - 1, "time_s"), 2 * dt, 1e-3);
+    }
+    if (!direct || v.at(r, "waited_s") > 0) continue;
+    // The trapezoid by hand: accelerate, cruise, brake.
+    const double peak = std::min(speed, std::sqrt(lead * accel)), ramp = peak / accel;
+    const double d = s <= ramp ? 0.5 * accel * s * s
+                   : s <= T - ramp ? 0.5 * accel * ramp * ramp + peak * (s - ramp)
+                                   : lead - 0.5 * accel * (T - s) * (T - s);
+    for (size_t i = 0; i < 6; ++i) EXPECT_NEAR(q[i], q0[i] + d / lead * (q1[i] - q0[i]), 1e-5) << "capture " << r << ", joint " << i;
+    // Truly on the way: away from both ends.
+    const Eigen::Vector3d p0 = (ro.X_WBase * robot::forward_kinematics(model, q0) * ro.X_FlangeCamera).translation();
+    const Eigen::Vector3d p1 = (ro.X_WBase * robot::forward_kinematics(model, q1) * ro.X_FlangeCamera).translation();
+    if ((p1 - p0).norm() > 0.05) {
+      EXPECT_GT((X.translation() - p0).norm(), 1e-3);
+      EXPECT_GT((X.translation() - p1).norm(), 1e-3);
+    }
+    ++checked;
+  }
+  EXPECT_GE(moving, 5);
+  EXPECT_GE(checked, 3);
+  // They measure and update: points mapped on the way.
+  double measured = 0;
+  for (size_t r = 0; r < v.rows.size(); ++r)
+    if (v.at(r, "moving") != 0) measured += v.at(r, "points_measured");
+  EXPECT_GT(measured, 0);
   fs::remove_all(dir);
 }
 

@@ -113,6 +113,50 @@ TEST(EmulatedUr, MoveJFollowsTheLeadingJointTrapezoid) {
   EXPECT_NEAR(trapezoid_time(0.5, 0.25, 1.2), 0.5 / 0.25 + 0.25 / 1.2, 1e-12);  // moveL defaults
 }
 
+// Where the arm is during a move: every joint at the leading joint's
+// trapezoid fraction, segment after segment; the profile's phases by hand.
+TEST(EmulatedUr, JointsDuringAMoveFollowTheTrapezoidThroughItsViaPoints) {
+  EmulatedUrOptions o;
+  EmulatedUr ur(o);
+  const double v = o.limits.joint_speed, a = o.limits.joint_accel;
+  Joints q = o.home;
+  q[0] += 2.0;  // leading: cruises (2 > v²/a)
+  q[1] += 0.5;
+  const MoveResult m = ur.move_j(q);
+  ASSERT_TRUE(m.ok);
+  EXPECT_EQ(m.start, o.home);
+  const double ramp = v / a, T = m.duration;
+  const auto expect_at = [&](double s, double covered) {
+    const Joints at = ur.joints_during(m, s);
+    for (size_t i = 0; i < 6; ++i) EXPECT_NEAR(at[i], o.home[i] + covered / 2.0 * (q[i] - o.home[i]), 1e-12) << "s = " << s << ", joint " << i;
+  };
+  expect_at(-1, 0);
+  expect_at(0.5, 0.5 * a * 0.25);                              // accelerating
+  expect_at(ramp + 0.4, 0.5 * a * ramp * ramp + v * 0.4);       // cruising
+  expect_at(T - 0.3, 2.0 - 0.5 * a * 0.09);                     // braking
+  expect_at(T, 2.0);
+  expect_at(T + 5, 2.0);
+  EXPECT_NEAR(trapezoid_distance(2.0, v, a, ramp), 0.5 * v * v / a, 1e-12);
+  // A triangular profile, and a move through via points: each segment in
+  // turn, symmetric (halfway at half its time), the via point at its end.
+  Joints w1 = q, w2 = q;
+  w1[3] += 0.2;  // triangular (0.2 < v²/a)
+  w2[3] += 0.2, w2[0] -= 1.0;
+  MoveResult via;
+  via.start = q, via.waypoints = {w1, w2};
+  const double T1 = ur.move_j_time(q, w1), T2 = ur.move_j_time(w1, w2);
+  EXPECT_NEAR(T1, 2 * std::sqrt(0.2 / a), 1e-12);
+  EXPECT_NEAR(ur.joints_during(via, T1 / 2)[3], q[3] + 0.1, 1e-12);
+  EXPECT_NEAR(ur.joints_during(via, 0.25 * T1)[3], q[3] + 0.5 * a * std::pow(0.25 * T1, 2), 1e-12);
+  EXPECT_EQ(ur.joints_during(via, T1), w1);
+  EXPECT_NEAR(ur.joints_during(via, T1 + T2 / 2)[0], q[0] - 0.5, 1e-12);
+  EXPECT_EQ(ur.joints_during(via, T1 + T2), w2);
+  // A moveL's joints are not interpolated in joint space: refused.
+  MoveResult line = via;
+  line.linear = true;
+  EXPECT_THROW(ur.joints_during(line, 0.1), InputError);
+}
+
 TEST(EmulatedUr, MoveLIsAStraightLineWithTheLinearTrapezoid) {
   EmulatedUrOptions o;
   EmulatedUr ur(o);

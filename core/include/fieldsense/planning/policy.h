@@ -66,6 +66,10 @@ struct PlanningProblem {
   ReachabilityFn reach;                           ///< travel time to a pose, nothing if unreachable
   /// What a camera pose would see (the information policies' gains).
   std::function<sensing::Observation(const Eigen::Isometry3d& X_WC)> observe;
+  /// The camera poses of the frames a move to X_WC would capture on the
+  /// way (unset or empty: none): the information policies score a view by
+  /// what it and its path see together (sensing::combine).
+  std::function<std::vector<Eigen::Isometry3d>(const Eigen::Isometry3d& X_WC)> on_the_way;
   double settle_time = 0.5;          ///< s, after each move (information_rate's cost)
   std::mt19937_64* rng = nullptr;    ///< random's generator (its state is the caller's to checkpoint)
 };

@@ -100,4 +100,9 @@ Observation raycast_visibility(const RaycastScene& scene, const geometry::Vertic
 Observation with_variances(const std::vector<int>& indices, const geometry::Vertices& p_WP,
                            const geometry::Vertices& normal_W, const Eigen::Vector3d& p_WCamera, const NoiseModel& noise);
 
+/// Several observations as one: the union of their points, a point seen in
+/// more than one with its measurements' information added (variance
+/// 1 / Σ 1/v), as if its independent readings were averaged.
+Observation combine(const std::vector<Observation>& parts);
+
 }  // namespace fieldsense::sensing

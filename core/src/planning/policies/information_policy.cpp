@@ -1,6 +1,8 @@
 // max_information and information_rate: every reachable view of the spread
 // candidate set scored by its exact information gain on the belief (in
-// parallel), the best by gain or by gain per second of travel and settle.
+// parallel), the best by gain or by gain per second of travel and settle. A
+// view's observation includes the frames its path captures, when the
+// problem says which.
 #include "policies.h"
 
 namespace fieldsense::planning::policies {
@@ -16,7 +18,12 @@ class InformationPolicy final : public Policy {
     if (reachable.empty()) return std::nullopt;
     std::vector<sensing::Observation> seen;
     seen.reserve(reachable.size());
-    for (const auto& v : reachable) seen.push_back(problem.observe(v.X_WC));
+    for (const auto& v : reachable) {
+      std::vector<sensing::Observation> parts = {problem.observe(v.X_WC)};
+      if (problem.on_the_way)
+        for (const Eigen::Isometry3d& X : problem.on_the_way(v.X_WC)) parts.push_back(problem.observe(X));
+      seen.push_back(parts.size() == 1 ? std::move(parts[0]) : sensing::combine(parts));
+    }
     const std::vector<double> gains = information_gains(*problem.belief, seen);
     const int best = best_view(gains, reachable, rule_, problem.settle_time);
     return ViewChoice{reachable[static_cast<size_t>(best)], gains[static_cast<size_t>(best)]};

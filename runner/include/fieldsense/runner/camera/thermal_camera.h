@@ -39,7 +39,10 @@ class ThermalCamera {
 
 struct IrCameraOptions {
   sensing::PinholeCamera intrinsics = sensing::PinholeCamera::ir_default();
-  double frame_rate = 27;            ///< Hz (metadata; one frame per capture is rendered)
+  double frame_rate = 27;            ///< Hz: the fastest the camera frames (one frame per capture is rendered)
+  /// s between the frames used along a move (0: a capture only after the
+  /// move and settling); at least one frame period.
+  double moving_capture_period = 0;
   double netd = 0.08;                ///< K, per-pixel Gaussian noise
   double offset_band = 2.0;          ///< K, per-frame offset uniform in ±band
   double range_min = 423, range_max = 2173;  ///< K, measurement range (saturation)
@@ -53,6 +56,7 @@ struct IrCameraOptions {
     v.field("offset_band", o.offset_band, 0.0, 100.0);
     v.field("range_min", o.range_min, 1.0, 1e4);
     v.field("range_max", o.range_max, 1.0, 1e4);
+    v.field("moving_capture_period", o.moving_capture_period, 0.0, 60.0);
   }
   /// The keys' ranges, then the intrinsics, range_min < range_max and the
   /// options that are not keys.

@@ -22,7 +22,9 @@ struct MoveResult {
   bool ok = false;
   Unreachable reason = Unreachable::kNone;
   double duration = 0;              ///< s, travel only (settling apart)
+  Joints start{};                   ///< the joints where the move starts
   std::vector<Joints> waypoints;    ///< joint targets in order (via points, then the target)
+  bool linear = false;              ///< a moveL (the flange on a line), not moveJ segments
 };
 
 /// What a real or emulated robot offers the runner. A real UR (e.g.
@@ -62,6 +64,9 @@ struct MotionLimits {
 
 /// Duration of a trapezoidal (or triangular) profile over distance d.
 double trapezoid_time(double d, double v, double a);
+/// Distance covered t s into that profile (0 before it starts, |d| after it
+/// ends): accelerating at a, cruising at v, braking at a.
+double trapezoid_distance(double d, double v, double a, double t);
 
 struct EmulatedUrOptions {
   std::string model = "ur5";
@@ -97,6 +102,11 @@ class EmulatedUr final : public RobotDriver {
   const EmulatedUrOptions& options() const { return o_; }
   /// moveJ duration from a to b (the leading joint's trapezoid).
   double move_j_time(const Joints& a, const Joints& b) const;
+  /// The joints `s` seconds into a moveJ move (move_camera, move_j): along
+  /// each segment start → via points → target, every joint at the leading
+  /// joint's trapezoid fraction (URScript's synchronised moveJ). The start
+  /// before 0, the target after the duration; InputError for a moveL.
+  Joints joints_during(const MoveResult& move, double s) const;
   /// moveL duration over a straight flange path a → b.
   double move_l_time(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) const;
   /// First keep-out collision along the joint-space segment a → b (sampled).
