@@ -8,6 +8,7 @@
 #include "build_paths.h"
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -267,3 +268,73 @@ TEST(Compare, VariesTheFilterKind) {
 }
 
 }  // namespace
+
+// Several scenarios in one call: each compared into its folder (its file's
+// stem), scenarios.csv holding each scenario's per-policy mean as its own
+// compare.csv gives it, scenarios.md the best active policy's reduction
+// against fixed_best and max_uncertainty recomputed here; two configs that
+// would share a folder are refused before any run.
+TEST(Compare, OverScenariosTablesEachScenarioAndTheBestActivePolicy) {
+  const fs::path dir = fs::temp_directory_path() / ("fs_compare_scenarios_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string src = fieldsense::build_paths::source_dir();
+  {  // a second scenario: the small part with a slower camera (same truth)
+    std::ifstream in(src + "/configs/small.yaml");
+    std::string yaml((std::istreambuf_iterator<char>(in)), {});
+    const size_t at = yaml.find("name: small");
+    ASSERT_NE(at, std::string::npos);
+    yaml.replace(at, 11, "name: small_slow");
+    std::ofstream(dir / "small_slow.yaml") << yaml << "\nrobot:\n  joint_speed: 0.5\n";
+  }
+  const std::string exe = fieldsense::build_paths::executable();
+  const std::string common = " --policies fixed_best,max_uncertainty,max_information --seeds 1 --set run.end_time=40 --set planning.fixed_search=2 --allow-short"
+                             " --set ground_truth.cache_dir=" + std::string(fieldsense::build_paths::truth_cache()) + " -q";
+  const Result r = sh(exe + " compare " + src + "/configs/small.yaml " + (dir / "small_slow.yaml").string() + common + " -o " + (dir / "out").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  // Each scenario's mean exterior error per policy from its own compare.csv
+  // (fixed_best: its best view).
+  std::map<std::string, std::map<std::string, double>> err;
+  for (const std::string folder : {"small", "small_slow"}) {
+    const auto rows = csv(dir / "out" / folder / "compare.csv");
+    ASSERT_EQ(rows.size(), 5u) << folder;  // header + 2 views + 2 policies
+    const auto& h = rows[0];
+    const auto col = [&](const std::string& name) { return static_cast<size_t>(std::find(h.begin(), h.end(), name) - h.begin()); };
+    double best = INFINITY;
+    for (size_t i = 1; i < rows.size(); ++i) {
+      ASSERT_EQ(rows[i][col("status")], "ok");
+      const double e = std::stod(rows[i][col("mean_abs_err_ext_K")]);
+      if (!rows[i][col("fixed_view")].empty()) best = std::min(best, e);
+      else err[folder][rows[i][col("policy")]] = e;
+    }
+    err[folder]["fixed_best"] = best;
+  }
+  const auto rows = csv(dir / "out" / "scenarios.csv");
+  ASSERT_EQ(rows.size(), 7u);  // header + 2 scenarios × 3 policies
+  const auto& h = rows[0];
+  const auto col = [&](const std::string& name) { return static_cast<size_t>(std::find(h.begin(), h.end(), name) - h.begin()); };
+  for (size_t i = 1; i < rows.size(); ++i)
+    EXPECT_NEAR(std::stod(rows[i][col("mean_abs_err_ext_K")]), err[rows[i][col("folder")]][rows[i][col("policy")]], 1e-3)
+        << rows[i][col("folder")] << " " << rows[i][col("policy")];
+  std::ifstream md_in(dir / "out" / "scenarios.md");
+  const std::string md((std::istreambuf_iterator<char>(md_in)), {});
+  for (const std::string name : {"small", "small_slow"}) {  // each scenario's name is its folder's here
+    const auto& e = err[name];
+    const std::string best = e.at("max_information") < e.at("max_uncertainty") ? "max_information" : "max_uncertainty";
+    char b[200];
+    std::snprintf(b, sizeof b, "| %s | %s | %.2f | %.1f %% | %.1f %% |", name.c_str(), best.c_str(), e.at(best),
+                  100 * (e.at("fixed_best") - e.at(best)) / e.at("fixed_best"), 100 * (e.at("max_uncertainty") - e.at(best)) / e.at("max_uncertainty"));
+    EXPECT_NE(md.find(b), std::string::npos) << b << "\n" << md;
+  }
+  EXPECT_TRUE(fs::exists(dir / "out" / "scenarios.png"));
+  EXPECT_NE(err["small"]["max_information"], err["small_slow"]["max_information"]);  // the scenarios differ
+  // Two configs with one stem.
+  fs::create_directories(dir / "other");
+  fs::copy_file(src + "/configs/small.yaml", dir / "other" / "small.yaml");
+  const Result dup = sh(exe + " compare " + src + "/configs/small.yaml " + (dir / "other" / "small.yaml").string() + common + " -o " +
+                        (dir / "dup").string());
+  EXPECT_NE(dup.code, 0);
+  EXPECT_NE(dup.output.find("would share the folder 'small'"), std::string::npos) << dup.output;
+  EXPECT_FALSE(fs::exists(dir / "dup" / "small"));
+  fs::remove_all(dir);
+}
