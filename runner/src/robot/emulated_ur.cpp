@@ -155,16 +155,28 @@ MoveResult EmulatedUr::plan_from(const Joints& from, const Eigen::Isometry3d& X_
       r.duration = move_j_time(from, q);
       return r;
     }
-    // Via point: retract (shoulder and elbow to the home's), turn the base,
-    // then approach.
+    // Via points, the fastest clear one: halfway with the shoulder and
+    // elbow lifted part of the way toward the home's (a quarter, half,
+    // three quarters), else the full retract (shoulder and elbow to the
+    // home's, turn the base, approach).
+    double best = INFINITY;
+    for (double lift : {0.25, 0.5, 0.75}) {
+      Joints mid;
+      for (size_t i = 0; i < 6; ++i) mid[i] = 0.5 * (from[i] + q[i]);
+      for (size_t i : {size_t{1}, size_t{2}}) mid[i] += lift * (o_.home[i] - mid[i]);
+      const double t = move_j_time(from, mid) + move_j_time(mid, q);
+      if (t < best && segment_clear(from, mid) && segment_clear(mid, q)) best = t, r.waypoints = {mid, q};
+    }
     Joints up = o_.home;
     up[0] = from[0];
     Joints over = o_.home;
     over[0] = q[0];
-    if (segment_clear(from, up) && segment_clear(up, over) && segment_clear(over, q)) {
+    const double t_retract = move_j_time(from, up) + move_j_time(up, over) + move_j_time(over, q);
+    if (t_retract < best && segment_clear(from, up) && segment_clear(up, over) && segment_clear(over, q))
+      best = t_retract, r.waypoints = {up, over, q};
+    if (std::isfinite(best)) {
       r.ok = true;
-      r.waypoints = {up, over, q};
-      r.duration = move_j_time(from, up) + move_j_time(up, over) + move_j_time(over, q);
+      r.duration = best;
       return r;
     }
     why = Unreachable::kPathBlocked;

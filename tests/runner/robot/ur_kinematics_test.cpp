@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <numbers>
+#include <optional>
 #include <random>
 
 #include "fieldsense/error.h"
@@ -155,6 +156,60 @@ TEST(EmulatedUr, JointsDuringAMoveFollowTheTrapezoidThroughItsViaPoints) {
   MoveResult line = via;
   line.linear = true;
   EXPECT_THROW(ur.joints_during(line, 0.1), InputError);
+}
+
+// Blocked direct paths take the fastest clear via-point path: every segment
+// clear, the duration the segments' sum, never slower than the full retract
+// (home's shoulder and elbow, base turned) when that is clear, and faster
+// than it on some of the cases (random targets behind a box).
+TEST(EmulatedUr, ViaPointsAreTheFastestClearPathNotAlwaysTheRetract) {
+  EmulatedUrOptions o;
+  EmulatedUr free_ur(o);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  int via = 0, shorter = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    Joints a = o.home, b = o.home;
+    for (size_t i = 0; i < 6; ++i) a[i] += 0.6 * u(rng), b[i] += 0.6 * u(rng);
+    a[0] += 1.2 * u(rng), b[0] += 1.2 * u(rng);
+    const Eigen::Vector3d pa = free_ur.camera_pose(a).translation(), pb = free_ur.camera_pose(b).translation();
+    const Eigen::Vector3d mid = 0.5 * (pa + pb);
+    EmulatedUrOptions w = o;
+    w.keep_out.push_back(Eigen::AlignedBox3d(mid - Eigen::Vector3d::Constant(0.03), mid + Eigen::Vector3d::Constant(0.03)));
+    w.home = a;  // the arm starts at a (home's shoulder and elbow stay the retract's)
+    w.home[1] = o.home[1], w.home[2] = o.home[2];
+    if (!EmulatedUr(o).configuration_clear(w.home)) continue;
+    std::optional<EmulatedUr> made;
+    try {
+      made.emplace(w);
+    } catch (const InputError&) {  // the retract posture inside the box
+      continue;
+    }
+    EmulatedUr& ur = *made;
+    if (!ur.configuration_clear(a) || !ur.configuration_clear(b)) continue;
+    ur.set_joints(a);
+    const MoveResult m = ur.plan_camera(ur.camera_pose(b));
+    if (!m.ok || m.waypoints.size() < 2) continue;
+    ++via;
+    Joints from = a;
+    double sum = 0;
+    for (const Joints& p : m.waypoints) {
+      EXPECT_TRUE(ur.segment_clear(from, p)) << "trial " << trial;
+      sum += ur.move_j_time(from, p);
+      from = p;
+    }
+    EXPECT_NEAR(m.duration, sum, 1e-12);
+    const Joints& q = m.waypoints.back();
+    Joints up = w.home, over = w.home;
+    up[0] = a[0], over[0] = q[0];
+    if (ur.segment_clear(a, up) && ur.segment_clear(up, over) && ur.segment_clear(over, q)) {
+      const double retract = ur.move_j_time(a, up) + ur.move_j_time(up, over) + ur.move_j_time(over, q);
+      EXPECT_LE(m.duration, retract + 1e-12) << "trial " << trial;
+      shorter += m.duration < retract - 1e-6;
+    }
+  }
+  EXPECT_GE(via, 5);
+  EXPECT_GE(shorter, 1);
 }
 
 TEST(EmulatedUr, MoveLIsAStraightLineWithTheLinearTrapezoid) {
