@@ -561,7 +561,9 @@ TEST(Run, CapturesOnTheMoveUseThePoseAtTheirInstant) {
     const double T = v.at(r, "travel_time_s");
     const bool direct = std::abs(T - robot::trapezoid_time(lead, speed, accel)) < 1e-6;  // no via points
     // The move starts at the settled capture (planning takes no virtual time).
-    const double t0 = v.at(settled, "time_s") + (r == settled + 1 ? v.at(r, "waited_s") : 0.0), s = v.at(r, "time_s") - t0;
+    // (Any wait for a reachable view comes before it: the move's first frame logs it.)
+    const double waited = v.at(settled + 1, "waited_s");
+    const double t0 = v.at(settled, "time_s") + waited, s = v.at(r, "time_s") - t0;
     const double steps = s / dt;
     EXPECT_GT(s, 0);
     EXPECT_LT(s, T);
@@ -570,7 +572,7 @@ TEST(Run, CapturesOnTheMoveUseThePoseAtTheirInstant) {
     } else {
       EXPECT_NEAR(v.at(r, "time_s") - v.at(r - 1, "time_s"), 2 * dt, 1e-3);
     }
-    if (!direct || v.at(r, "waited_s") > 0) continue;
+    if (!direct) continue;
     // The trapezoid by hand: accelerate, cruise, brake.
     const double peak = std::min(speed, std::sqrt(lead * accel)), ramp = peak / accel;
     const double d = s <= ramp ? 0.5 * accel * s * s
