@@ -163,6 +163,23 @@ double consistency(const nlohmann::json& summary, const char* key) {
   return c.contains(key) && c[key].is_number() ? c[key].get<double>() : NAN;
 }
 
+// <stem>.png and <stem>.svg by gnuplot: grouped bars with error bars, the
+// script's own settings and plot command after the common style.
+void draw_bars(CommandContext& ctx, const fs::path& stem, int width, const std::string& script) {
+  for (const std::string fmt : {"png", "svg"}) {
+    std::ostringstream gp;
+    gp << "set terminal " << (fmt == "png" ? "pngcairo" : "svg") << " size " << width << ",500\n"
+       << "set output '" << stem.string() << "." << fmt << "'\n"
+       << "set style data histograms\nset style histogram errorbars gap 2 lw 1\nset style fill solid 0.6 border -1\n"
+       << "set boxwidth 0.9\nset grid ytics\n"
+       << script;
+    FILE* g = ::popen("gnuplot", "w");
+    if (!g) throw Error("compare: cannot start gnuplot");
+    std::fputs(gp.str().c_str(), g);
+    if (::pclose(g) != 0) ctx.log->warn("compare: gnuplot failed drawing " + stem.filename().string() + "." + fmt);
+  }
+}
+
 struct CompareArgs {
   std::vector<std::string> configs;
   std::string out, policies = "fixed,random,max_value,max_uncertainty,max_information,information_rate", filters;
@@ -475,18 +492,12 @@ int compare_scenario(CommandContext& ctx, const CompareArgs& a, const std::strin
       dat << p << " " << s.ext.mean << " " << s.ext.std << " " << s.in.mean << " " << s.in.std << "\n";
     }
   }
-  for (const char* fmt : {"png", "svg"}) {
+  {
     std::ostringstream gp;
-    gp << (std::string(fmt) == "png" ? "set terminal pngcairo size 900,500\n" : "set terminal svg size 900,500\n")
-       << "set output '" << (dir / (std::string("compare.") + fmt)).string() << "'\n"
-       << "set style data histograms\nset style histogram errorbars gap 2 lw 1\nset style fill solid 0.6 border -1\n"
-       << "set boxwidth 0.9\nset yrange [0:*]\nset grid ytics\nset ylabel 'mean abs error after initialization, K'\n"
+    gp << "set yrange [0:*]\nset ylabel 'mean abs error after initialization, K'\n"
        << "set title '" << config.name << ": " << a.seeds << " seed(s) per policy, mean ± std' noenhanced\nset xtics noenhanced\n"
        << "plot '" << (dir / "compare.dat").string() << "' using 2:3:xtic(1) title 'exterior', '' using 4:5 title 'interior'\n";
-    FILE* g = ::popen("gnuplot", "w");
-    if (!g) throw Error("compare: cannot start gnuplot");
-    std::fputs(gp.str().c_str(), g);
-    if (::pclose(g) != 0) ctx.log->warn("compare: gnuplot failed drawing compare." + std::string(fmt));
+    draw_bars(ctx, dir / "compare", 900, gp.str());
   }
   ctx.out << (dir / "compare.md").string() << ", " << (dir / "compare.csv").string() << ", " << (dir / "compare.png").string() << "\n";
   if (result) {
@@ -602,22 +613,16 @@ int compare_scenarios(CommandContext& ctx, const CompareArgs& a) {
       dat << "\n";
     }
   }
-  for (const char* fmt : {"png", "svg"}) {
+  {
     std::ostringstream gp;
-    gp << (std::string(fmt) == "png" ? "set terminal pngcairo size 1000,500\n" : "set terminal svg size 1000,500\n")
-       << "set output '" << (base / (std::string("scenarios.") + fmt)).string() << "'\n"
-       << "set style data histograms\nset style histogram errorbars gap 2 lw 1\nset style fill solid 0.6 border -1\n"
-       << "set boxwidth 0.9\nset yrange [0:*]\nset grid ytics\nset key outside right noenhanced\nset xtics noenhanced\n"
+    gp << "set yrange [0:*]\nset key outside right noenhanced\nset xtics noenhanced\n"
        << "set ylabel 'mean abs error after initialization, exterior, K'\n"
        << "set title '" << a.seeds << " seed(s) per policy and scenario, mean ± std' noenhanced\nplot ";
     for (size_t k = 0; k < labels.size(); ++k)
       gp << (k ? ", ''" : "'" + (base / "scenarios.dat").string() + "'") << " using " << 2 + 2 * k << ":" << 3 + 2 * k
          << (k ? "" : ":xtic(1)") << " title '" << labels[k] << "'";
     gp << "\n";
-    FILE* g = ::popen("gnuplot", "w");
-    if (!g) throw Error("compare: cannot start gnuplot");
-    std::fputs(gp.str().c_str(), g);
-    if (::pclose(g) != 0) ctx.log->warn("compare: gnuplot failed drawing scenarios." + std::string(fmt));
+    draw_bars(ctx, base / "scenarios", 1000, gp.str());
   }
   ctx.out << (base / "scenarios.md").string() << ", " << (base / "scenarios.csv").string() << ", " << (base / "scenarios.png").string() << "\n";
   return rc;
