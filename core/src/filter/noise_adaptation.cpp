@@ -70,13 +70,17 @@ void NoiseAdaptation::observe(const Innovation& in, const std::vector<int>& grou
   }
 }
 
-void NoiseAdaptation::observe_update(const Innovation& in, const Eigen::VectorXd& residual_after) {
+void NoiseAdaptation::observe_update(const Innovation& in, const Eigen::VectorXd& residual_after, const Eigen::VectorXd& r_factor) {
   const Eigen::Index m = in.nu.size();
   if (m == 0 || !options_.enabled || !options_.measurement) return;
   if (residual_after.size() != m)
     throw InputError("NoiseAdaptation::observe_update: " + std::to_string(residual_after.size()) + " residuals for " +
                      std::to_string(m) + " measurements");
-  const double r_k = residual_after.dot(in.nu) / static_cast<double>(m) - (in.V.mean() - r_);
+  if (r_factor.size() != 0 && (r_factor.size() != m || !r_factor.allFinite() || !(r_factor.minCoeff() >= 1)))
+    throw InputError("NoiseAdaptation::observe_update: " + std::to_string(r_factor.size()) + " factors on r for " + std::to_string(m) +
+                     " measurements (each finite and ≥ 1)");
+  const double f = r_factor.size() ? r_factor.mean() : 1.0;
+  const double r_k = (residual_after.dot(in.nu) / static_cast<double>(m) - (in.V.mean() - r_ * f)) / f;
   if (!std::isfinite(r_k)) return;
   const double w = options_.forgetting * r_weight_;
   r_weight_ = w + static_cast<double>(m);

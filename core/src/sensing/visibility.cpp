@@ -50,6 +50,12 @@ std::vector<int> paper_visibility(const geometry::Vertices& p_WP, const Eigen::I
   return seen;
 }
 
+double NoiseModel::persistence(double since) const {
+  if (!(correlation_time > 0) || !(since < std::numeric_limits<double>::infinity())) return 1;
+  const double rho = std::exp(-std::max(since, 0.0) / correlation_time);
+  return rho >= 1 ? std::numeric_limits<double>::infinity() : (1 + rho) / (1 - rho);
+}
+
 double NoiseModel::variance(double cos_theta, double distance) const {
   double v = sigma * sigma;
   if (angle_scaling) v /= std::max(cos_theta, 1e-3);
@@ -192,16 +198,22 @@ Observation raycast_visibility(const RaycastScene& scene, const geometry::Vertic
   return o;
 }
 
-Observation combine(const std::vector<Observation>& parts) {
+namespace {
+
+// The parts' readings with their information added, reading r of part k
+// with its variance times factor(k, point).
+template <class Factor>
+Observation combine_with(const std::vector<Observation>& parts, Factor&& factor) {
   std::map<int, double> information;  // point → Σ 1/v, ascending by point
-  for (const Observation& o : parts) {
+  for (size_t k = 0; k < parts.size(); ++k) {
+    const Observation& o = parts[k];
     if (o.variance.size() != static_cast<Eigen::Index>(o.indices.size()))
       throw InputError("combine: an observation has " + std::to_string(o.indices.size()) + " points and " + std::to_string(o.variance.size()) +
                        " variances");
     for (size_t r = 0; r < o.indices.size(); ++r) {
       const double v = o.variance[static_cast<Eigen::Index>(r)];
       if (!(v > 0)) throw InputError("combine: point " + std::to_string(o.indices[r]) + " has variance " + std::to_string(v) + " (must be > 0)");
-      information[o.indices[r]] += 1 / v;
+      information[o.indices[r]] += 1 / (v * factor(k, o.indices[r]));
     }
   }
   Observation out;
@@ -212,6 +224,34 @@ Observation combine(const std::vector<Observation>& parts) {
     out.indices.push_back(k);
   }
   return out;
+}
+
+}  // namespace
+
+Observation combine(const std::vector<Observation>& parts) {
+  return combine_with(parts, [](size_t, int) { return 1.0; });
+}
+
+Observation combine(const std::vector<Observation>& parts, const std::vector<double>& times, const std::vector<double>& measured_at,
+                    const NoiseModel& noise) {
+  if (times.size() != parts.size())
+    throw InputError("combine: " + std::to_string(times.size()) + " times for " + std::to_string(parts.size()) + " observations");
+  for (size_t k = 0; k < times.size(); ++k)
+    if (!std::isfinite(times[k]) || (k > 0 && times[k] < times[k - 1]))
+      throw InputError("combine: time " + std::to_string(k) + " = " + std::to_string(times[k]) + ": must be finite and not before the one before");
+  std::map<int, double> last;  // point → its latest reading so far
+  return combine_with(parts, [&](size_t k, int i) {
+    auto it = last.find(i);
+    double before = -std::numeric_limits<double>::infinity();
+    if (it != last.end()) before = it->second;
+    else if (!measured_at.empty()) {
+      if (i < 0 || static_cast<size_t>(i) >= measured_at.size())
+        throw InputError("combine: point " + std::to_string(i) + " outside the " + std::to_string(measured_at.size()) + " measurement times");
+      before = measured_at[static_cast<size_t>(i)];
+    }
+    last[i] = times[k];
+    return noise.persistence(times[k] - before);
+  });
 }
 
 }  // namespace fieldsense::sensing

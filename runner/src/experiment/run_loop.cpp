@@ -650,13 +650,19 @@ std::optional<planning::ViewChoice> RunLoop::plan(const Scene& scene) {
   problem.observe = [this, &scene](const Eigen::Isometry3d& X_WC) { return observe(X_WC, scene.p, scene.normals); };
   problem.settle_time = config_.robot.settle_time;
   problem.rng = &rng_;
+  problem.now = loop_.t;
+  problem.noise = vis_.noise;
+  if (vis_.noise.correlation_time > 0) {
+    problem.measured_at.resize(static_cast<size_t>(n));
+    for (int k = 0; k < n; ++k) problem.measured_at[static_cast<size_t>(k)] = loop_.last_measured[static_cast<size_t>(state_ids_[static_cast<size_t>(k)])];
+  }
   if (camera_options_.moving_capture_period > 0)
     problem.on_the_way = [this](const Eigen::Isometry3d& X_WC) {
-      std::vector<Eigen::Isometry3d> poses;
+      std::vector<planning::PathFrame> frames;
       const robot::MoveResult m = ur_.plan_camera(X_WC);
       if (m.ok)
-        for (double s : moving_capture_offsets(m.duration)) poses.push_back(ur_.camera_pose(ur_.joints_during(m, s)));
-      return poses;
+        for (double s : moving_capture_offsets(m.duration)) frames.push_back({s, ur_.camera_pose(ur_.joints_during(m, s))});
+      return frames;
     };
   std::optional<planning::ViewChoice> choice = policy_->choose(problem);
   if (!choice) wait(1.0);  // nothing reachable now: wait and look again
@@ -714,7 +720,15 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
     if (!part_->exterior(id, loop_.t)) continue;
     normals.row(k) = part_->normal(id, loop_.t);
   }
-  const sensing::Observation seen = observe(frame.X_WC, p, normals);
+  sensing::Observation seen = observe(frame.X_WC, p, normals);
+  // A reading's error persists (sensing.correlation_time): its variance and
+  // the learned one grow with how recently the point was read.
+  std::vector<double> persistence(static_cast<size_t>(n), 1.0);
+  for (size_t r = 0; r < seen.indices.size(); ++r) {
+    const int k = seen.indices[r];
+    persistence[static_cast<size_t>(k)] = vis_.noise.persistence(loop_.t - loop_.last_measured[static_cast<size_t>(ids[static_cast<size_t>(k)])]);
+    seen.variance[static_cast<Eigen::Index>(r)] *= persistence[static_cast<size_t>(k)];
+  }
   const camera::Measurement meas = camera::assemble_measurement(frame, cam_.intrinsics(), p, seen, camera_options_);
   double predicted_ig = predicted_gain;
   if (std::isnan(predicted_ig) && !seen.indices.empty()) predicted_ig = planning::information_gains(*belief_, {seen})[0];
@@ -722,7 +736,9 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
   // The measurement variance: the sensor's and the learned rest. The
   // innovation before the update gives the NIS (consistency without the
   // truth) and the adaptation's step.
-  const Eigen::VectorXd V = meas.variance.array() + adaptation_.measurement_variance();
+  Eigen::VectorXd r_factor(static_cast<Eigen::Index>(meas.indices.size()));
+  for (size_t r = 0; r < meas.indices.size(); ++r) r_factor[static_cast<Eigen::Index>(r)] = persistence[static_cast<size_t>(meas.indices[r])];
+  const Eigen::VectorXd V = meas.variance + adaptation_.measurement_variance() * r_factor;
   // What the emulation alone can tell: the measurement's error against the
   // truth at the control points it is mapped to (the surface a pixel sees
   // is not the point's temperature).
@@ -741,12 +757,22 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
   // larger one).
   filter::Innovation innov;
   Eigen::VectorXd V_used = V;
+  std::vector<int> fresh;
   if (!meas.indices.empty()) {
     innov = filter::innovation(*belief_, C, V, meas.z);
     filter::Innovation robust = innov;
     if (config_.adaptation.robust_dof > 0) robust.V = V_used = filter::robust_measurement_variances(innov, config_.adaptation.robust_dof);
-    std::vector<int> group(meas.indices.size(), 0);
-    for (size_t r = 0; r < meas.indices.size(); ++r) noise_since_.row(ids[static_cast<size_t>(meas.indices[r])]).maxCoeff(&group[r]);
+    // The noise is learned from the fresh readings only (a point's first,
+    // or one at least a correlation time after its previous): a persistent
+    // error is in the prior too, and its innovation says too little.
+    std::vector<int> group(meas.indices.size(), -1);
+    for (size_t r = 0; r < meas.indices.size(); ++r) {
+      const int id = ids[static_cast<size_t>(meas.indices[r])];
+      if (loop_.t - loop_.last_measured[static_cast<size_t>(id)] >= vis_.noise.correlation_time) {
+        noise_since_.row(id).maxCoeff(&group[r]);
+        fresh.push_back(static_cast<int>(r));
+      }
+    }
     adaptation_.observe(robust, group);
     noise_since_.setZero();
   }
@@ -755,7 +781,12 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
     loop_.last_capture = loop_.t;
     for (int k : meas.indices) loop_.last_measured[static_cast<size_t>(ids[static_cast<size_t>(k)])] = loop_.t;
   }
-  if (innov.dof()) adaptation_.observe_update(innov, meas.z - C * belief_->mean());
+  if (!fresh.empty()) {
+    filter::Innovation f;
+    f.nu = innov.nu(fresh), f.V = innov.V(fresh);
+    const Eigen::VectorXd residual = meas.z - C * belief_->mean();
+    adaptation_.observe_update(f, residual(fresh), r_factor(fresh));
+  }
   ++loop_.captures;
   log_row(loop_.t, true, true);
 

@@ -35,7 +35,10 @@ struct Recovered {
 // the second half of the captures (Polyak averaging; of log α, the scale
 // the steps are taken on), which is the truth when the estimating
 // equations are unbiased there.
-Recovered run_adaptation(double r_true, unsigned seed, int captures) {
+// With `inflated`, measurement r's error variance is r_true · fᵣ, fᵣ drawn
+// in [1, 4] per reading (as a persistent error's inflation), and the filter
+// is told fᵣ (observe_update's r_factor).
+Recovered run_adaptation(double r_true, unsigned seed, int captures, bool inflated = false) {
   const int n = 60, steps_between = 5, measured = 15;
   const double alpha_true[2] = {4.0, 0.25};
   std::mt19937 rng(seed);
@@ -71,14 +74,17 @@ Recovered run_adaptation(double r_true, unsigned seed, int captures) {
     std::sort(idx.begin(), idx.end());
     const SpMat C = selection(idx, n);
     Eigen::VectorXd z = C * x;
-    for (int r = 0; r < measured; ++r) z[r] += std::sqrt(V[r] + r_true) * g(rng);
-    const Eigen::VectorXd Vf = V.array() + a.measurement_variance();
+    Eigen::VectorXd factor = Eigen::VectorXd::Ones(measured);
+    if (inflated)
+      for (int r = 0; r < measured; ++r) factor[r] = 1 + 3 * std::uniform_real_distribution<double>(0, 1)(rng);
+    for (int r = 0; r < measured; ++r) z[r] += std::sqrt(V[r] + r_true * factor[r]) * g(rng);
+    const Eigen::VectorXd Vf = V + a.measurement_variance() * factor;
     const Innovation in = innovation(f, C, Vf, z);
     std::vector<int> group(static_cast<size_t>(measured));
     for (int r = 0; r < measured; ++r) since.row(idx[static_cast<size_t>(r)]).maxCoeff(&group[static_cast<size_t>(r)]);
     a.observe(in, group);
     f.update(C, Vf, z);
-    a.observe_update(in, z - C * f.mean());
+    a.observe_update(in, z - C * f.mean(), inflated ? factor : Eigen::VectorXd());
     since.setZero();
     if (2 * c >= captures)
       mean.white += std::log(a.scale(0)), mean.torch += std::log(a.scale(1)), mean.r += a.measurement_variance(), ++averaged;
@@ -102,6 +108,21 @@ TEST(NoiseAdaptation, RecoversAMeasurementVarianceTheSensorModelLeavesOut) {
   std::cout << "white × " << r.white << " (4), torch × " << r.torch << " (0.25), r " << r.r << " K² (9)\n";
   EXPECT_NEAR(r.r / 9.0, 1.0, 0.15);
   EXPECT_NEAR(r.white / 4.0, 1.0, 0.15);
+}
+
+// Desroziers' diagnostic with a per-reading factor on r: r_true = 9 K²
+// recovered when each reading's share is 9 fᵣ; a factor below 1 or of the
+// wrong length is refused.
+TEST(NoiseAdaptation, RecoversAMeasurementVarianceInflatedPerReading) {
+  const Recovered r = run_adaptation(9.0, 5, 2400, true);
+  std::cout << "white × " << r.white << " (4), torch × " << r.torch << " (0.25), r " << r.r << " K² (9)\n";
+  EXPECT_NEAR(r.r / 9.0, 1.0, 0.15);
+  EXPECT_NEAR(r.white / 4.0, 1.0, 0.15);
+  NoiseAdaptation a;
+  Innovation in;
+  in.nu = Eigen::VectorXd::Ones(2), in.D = Eigen::MatrixXd::Identity(2, 2), in.V = Eigen::VectorXd::Ones(2);
+  EXPECT_THROW(a.observe_update(in, in.nu, Eigen::VectorXd::Constant(2, 0.5)), InputError);
+  EXPECT_THROW(a.observe_update(in, in.nu, Eigen::VectorXd::Ones(3)), InputError);
 }
 
 TEST(NoiseAdaptation, OffLeavesTheNoiseAsConfigured) {

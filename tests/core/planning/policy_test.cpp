@@ -9,6 +9,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <Eigen/Cholesky>
+#include <limits>
 #include <set>
 
 #include "fieldsense/error.h"
@@ -130,15 +132,15 @@ TEST(Policy, InformationPoliciesScoreWhatThePathSeesToo) {
     Eigen::Isometry3d opposite = X_WC;
     opposite.translation().head<2>() *= -1;
     opposite.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix() * X_WC.linear();
-    return std::vector<Eigen::Isometry3d>{opposite, top};
+    return std::vector<PathFrame>{{0.5, opposite}, {1.0, top}};
   };
   r.problem.on_the_way = path;
   const Eigen::VectorXd var = r.belief.marginal_variances();
   const auto together = [&](const Eigen::Isometry3d& X_WC) {
     std::vector<int> times(kPoints, 0);
     for (int k : r.seen(X_WC).indices) ++times[static_cast<size_t>(k)];
-    for (const auto& X : path(X_WC))
-      for (int k : r.seen(X).indices) ++times[static_cast<size_t>(k)];
+    for (const auto& f : path(X_WC))
+      for (int k : r.seen(f.X_WC).indices) ++times[static_cast<size_t>(k)];
     double g = 0;
     for (int k = 0; k < kPoints; ++k) g += 0.5 * std::log(1 + times[static_cast<size_t>(k)] * var[k] / kVar);
     return g;
@@ -150,8 +152,8 @@ TEST(Policy, InformationPoliciesScoreWhatThePathSeesToo) {
     best_alone = std::max(best_alone, r.gain(v.X_WC));
     std::set<int> seen;
     for (int k : r.seen(v.X_WC).indices) twice += !seen.insert(k).second;
-    for (const auto& X : path(v.X_WC))
-      for (int k : r.seen(X).indices) twice += !seen.insert(k).second;
+    for (const auto& f : path(v.X_WC))
+      for (int k : r.seen(f.X_WC).indices) twice += !seen.insert(k).second;
   }
   EXPECT_GT(twice, 0);
   EXPECT_GT(best, best_alone + 0.1);
@@ -177,6 +179,75 @@ TEST(Policy, CombinedObservationsAddTheirInformation) {
   EXPECT_THROW(sensing::combine({a, bad}), InputError);
   bad.variance = Eigen::VectorXd::Constant(1, 0.0);
   EXPECT_THROW(sensing::combine({bad}), InputError);
+}
+
+// Persistent reading errors (sensing::NoiseModel::correlation_time): an
+// Ornstein–Uhlenbeck error read at times t₁ < … < t_N holds 1ᵀΣ⁻¹1 of
+// information about a constant, Σᵢⱼ = V e^{−|tᵢ−tⱼ|/τ}; each reading counted
+// with its variance times (1 + ρ)/(1 − ρ), ρ of the time since the one
+// before, adds up to exactly that (the OU conditionals), for any spacing.
+TEST(Policy, PersistentReadingsCountAsTheCorrelatedErrorsInformation) {
+  sensing::NoiseModel noise;
+  noise.correlation_time = 2.0;
+  EXPECT_EQ(noise.persistence(std::numeric_limits<double>::infinity()), 1.0);
+  EXPECT_NEAR(noise.persistence(2.0 * std::log(3.0)), 2.0, 1e-12);  // ρ = 1/3
+  EXPECT_EQ(sensing::NoiseModel{}.persistence(0.1), 1.0);           // τ = 0: independent
+  const double V = 4.0;
+  const std::vector<double> times = {0.0, 0.15, 0.45, 1.6, 1.75, 6.0};
+  Eigen::MatrixXd Sigma(6, 6);
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) Sigma(i, j) = V * std::exp(-std::abs(times[static_cast<size_t>(i)] - times[static_cast<size_t>(j)]) / 2.0);
+  const double exact = Eigen::VectorXd::Ones(6).dot(Sigma.ldlt().solve(Eigen::VectorXd::Ones(6)));
+  // Point 3 read in every part; point 1 in the first and the last only;
+  // point 0 once, and before, at measured_at = −0.5.
+  std::vector<sensing::Observation> parts;
+  for (size_t k = 0; k < times.size(); ++k) {
+    sensing::Observation o;
+    if (k == 0) o.indices.push_back(0);
+    if (k == 0 || k + 1 == times.size()) o.indices.push_back(1);
+    o.indices.push_back(3);
+    o.variance = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(o.indices.size()), V);
+    parts.push_back(o);
+  }
+  const std::vector<double> measured_at = {-0.5, -std::numeric_limits<double>::infinity(), 0.0, -std::numeric_limits<double>::infinity()};
+  const sensing::Observation c = sensing::combine(parts, times, measured_at, noise);
+  ASSERT_EQ(c.indices, (std::vector<int>{0, 1, 3}));
+  EXPECT_NEAR(1 / c.variance[2], exact, 1e-12 * exact);
+  const double rho0 = std::exp(-0.5 / 2.0), rho1 = std::exp(-6.0 / 2.0);
+  EXPECT_NEAR(c.variance[0], V * (1 + rho0) / (1 - rho0), 1e-12);
+  EXPECT_NEAR(1 / c.variance[1], (1 + (1 - rho1) / (1 + rho1)) / V, 1e-12);
+  // τ = 0 is the plain sum of the information; bad times are refused.
+  const sensing::Observation plain = sensing::combine(parts, times, {}, sensing::NoiseModel{});
+  EXPECT_NEAR(plain.variance[2], V / 6, 1e-12);
+  EXPECT_THROW(sensing::combine(parts, {0.0, 1.0}, {}, noise), InputError);
+  EXPECT_THROW(sensing::combine(parts, {0.0, 0.15, 0.1, 1.6, 1.75, 6.0}, {}, noise), InputError);
+  EXPECT_THROW(sensing::combine(parts, times, {0.0}, noise), InputError);
+
+  // The information policies score a view's readings the same way: on the
+  // diagonal belief the gain of a point read `since` after its last
+  // reading is ½ log(1 + σ²/(V f)); points read just now are worth less.
+  RingProblem r;
+  r.problem.noise = noise;
+  r.problem.now = 10.0;
+  r.problem.measured_at.assign(kPoints, -std::numeric_limits<double>::infinity());
+  for (int k = 0; k < kPoints; k += 2) r.problem.measured_at[static_cast<size_t>(k)] = 9.9;  // the even points
+  const Eigen::VectorXd var = r.belief.marginal_variances();
+  const auto gain = [&](const CandidateView& v) {
+    double g = 0;
+    const double arrival = r.problem.now + *r.problem.reach(v.X_WC) + r.problem.settle_time;
+    for (int k : r.seen(v.X_WC).indices) {
+      const double f = noise.persistence(arrival - r.problem.measured_at[static_cast<size_t>(k)]);
+      g += 0.5 * std::log(1 + var[k] / (kVar * f));
+    }
+    return g;
+  };
+  double best = -1, best_independent = -1;
+  for (const auto& v : spread_candidates(r.problem, ViewOptions{})) best = std::max(best, gain(v)), best_independent = std::max(best_independent, r.gain(v.X_WC));
+  const std::optional<ViewChoice> info = make_policy("max_information")->choose(r.problem);
+  ASSERT_TRUE(info);
+  EXPECT_NEAR(info->predicted_gain, best, 1e-12);
+  EXPECT_NEAR(gain(info->view), best, 1e-12);
+  EXPECT_LT(best, best_independent - 0.05);
 }
 
 // fixed keeps the first reachable hemisphere view (or the one fixed_view names) for good, and carries it

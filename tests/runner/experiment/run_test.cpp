@@ -511,6 +511,46 @@ TEST(Run, PipelinedStepsEqualTheSerialOrder) {
   fs::remove_all(dir);
 }
 
+// sensing.correlation_time: the same fixed camera with and without
+// persistent errors reads the same points at the same times; a point's
+// first reading counts in full (the first capture's predicted innovation
+// spread is the same), each re-reading less, so the belief stays wider
+// (with the noise as configured: learned, it would differ between them).
+TEST(Run, PersistentReadingsWeighLessWhenReadAgain) {
+  const fs::path base = fs::temp_directory_path() / ("fieldsense_persistent_test_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  RunSummary summary[2];
+  Csv views[2];
+  for (int k = 0; k < 2; ++k) {
+    const ScenarioConfig config = load_scenario(std::string(fieldsense::build_paths::source_dir()) + "/configs/small.yaml",
+                                                {std::string("ground_truth.cache_dir=") + fieldsense::build_paths::truth_cache(), "run.end_time=25",
+                                                 "run.policy=fixed", "model.adaptive=false", std::string("sensing.correlation_time=") + (k ? "5" : "0")});
+    std::ostringstream log;
+    summary[k] = run_experiment(config, (base / std::to_string(k)).string(), scenario_ground_truth(config, log, true));
+    ASSERT_TRUE(summary[k].complete);
+    views[k] = read_csv(base / std::to_string(k) / "views.csv");
+  }
+  ASSERT_EQ(views[0].rows.size(), views[1].rows.size());
+  ASSERT_GE(views[0].rows.size(), 5u);
+  size_t first = 0;  // the first capture that measures anything
+  while (first < views[0].rows.size() && std::isnan(views[0].at(first, "predicted_rms_K"))) ++first;
+  ASSERT_LT(first + 4, views[0].rows.size());
+  EXPECT_NEAR(views[1].at(first, "predicted_rms_K"), views[0].at(first, "predicted_rms_K"), 1e-9);
+  EXPECT_EQ(views[1].at(first, "points_measured"), views[0].at(first, "points_measured"));
+  int wider = 0;
+  for (size_t r = first + 1; r < views[0].rows.size(); ++r) {
+    EXPECT_EQ(views[1].at(r, "time_s"), views[0].at(r, "time_s"));
+    const double a = views[0].at(r, "predicted_rms_K"), b = views[1].at(r, "predicted_rms_K");
+    EXPECT_EQ(std::isnan(a), std::isnan(b)) << "capture " << r + 1;  // nothing measured in both
+    if (std::isnan(a)) continue;
+    EXPECT_GE(b, a * (1 - 1e-12)) << "capture " << r + 1;
+    wider += b > a * 1.01;
+  }
+  EXPECT_GE(wider, 3);
+  EXPECT_GT(summary[1].mean_var, summary[0].mean_var);
+  fs::remove_all(base);
+}
+
 // Captures on the move (camera.moving_capture_period): every such frame is
 // at the period's filter steps after the move's start, from the camera pose
 // forward kinematics gives for the joints the moveJ trapezoid has at that

@@ -77,8 +77,11 @@ class NoiseAdaptation {
   void observe(const Innovation& in, const std::vector<int>& group);
   /// Moves r by the same capture after its update: E[(z − C x̂⁺)ᵢ νᵢ] = Vᵢ,
   /// so r_k = mean((z − C x̂⁺) ∘ ν) − mean(V − r), averaged over the captures
-  /// with their point counts as weights and the same forgetting.
-  void observe_update(const Innovation& in, const Eigen::VectorXd& residual_after);
+  /// with their point counts as weights and the same forgetting. With
+  /// `r_factor` (one per measurement, empty: all 1) Vᵢ holds r · r_factorᵢ
+  /// (a persistent error's inflation, sensing::NoiseModel::persistence):
+  /// r_k = (mean((z − C x̂⁺) ∘ ν) − mean(V − r · r_factor)) / mean(r_factor).
+  void observe_update(const Innovation& in, const Eigen::VectorXd& residual_after, const Eigen::VectorXd& r_factor = {});
   /// The estimator's state (for a checkpoint): log α, their J, r, r's
   /// weight, captures, as one vector.
   Eigen::VectorXd state() const;

@@ -57,6 +57,13 @@ struct ViewOptions {
 };
 
 /// What a policy decides on at one planning instant.
+/// A frame captured on the way to a view: its camera pose (optical) and
+/// when, in seconds from the plan.
+struct PathFrame {
+  double offset = 0;
+  Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
+};
+
 struct PlanningProblem {
   const filter::Filter* belief = nullptr;         ///< predicted to the camera's arrival
   const geometry::Vertices* positions = nullptr;  ///< the state's points, world frame (n × 3)
@@ -66,11 +73,19 @@ struct PlanningProblem {
   ReachabilityFn reach;                           ///< travel time to a pose, nothing if unreachable
   /// What a camera pose would see (the information policies' gains).
   std::function<sensing::Observation(const Eigen::Isometry3d& X_WC)> observe;
-  /// The camera poses of the frames a move to X_WC would capture on the
-  /// way (unset or empty: none): the information policies score a view by
-  /// what it and its path see together (sensing::combine).
-  std::function<std::vector<Eigen::Isometry3d>(const Eigen::Isometry3d& X_WC)> on_the_way;
+  /// The frames a move to X_WC would capture on the way, in time order
+  /// (unset or empty: none): the information policies score a view by what
+  /// it and its path see together (sensing::combine over time).
+  std::function<std::vector<PathFrame>(const Eigen::Isometry3d& X_WC)> on_the_way;
   double settle_time = 0.5;          ///< s, after each move (information_rate's cost)
+  /// When a reading's error persists (noise.correlation_time > 0), a view's
+  /// readings count by the time since their point's previous one: at
+  /// `measured_at` (per state point, s, −inf: never; empty: never), the
+  /// frames on the way at now + their offset, the view at now + travel +
+  /// settle.
+  double now = 0;                    ///< s
+  std::vector<double> measured_at;
+  sensing::NoiseModel noise;
   std::mt19937_64* rng = nullptr;    ///< random's generator (its state is the caller's to checkpoint)
 };
 

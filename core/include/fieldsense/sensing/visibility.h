@@ -26,15 +26,30 @@ std::vector<int> paper_visibility(const geometry::Vertices& p_WP, const Eigen::I
 /// Measurement variance per observed point (K²):
 ///   V = σ² · (1 / cos θ if angle_scaling) · max(1, d / d_ref)²,
 /// θ the incidence angle, d the distance to the camera.
+///
+/// That error is not white in time: the surface a pixel sees is not the
+/// control point it stands for, and the same view of a slowly changing
+/// field errs the same way frame after frame. With a correlation time τ > 0
+/// the error is AR(1), ρ = exp(−Δt/τ) between two readings of a point Δt
+/// apart, and a reading carries the information of an independent one of
+/// variance V · (1 + ρ)/(1 − ρ) (`persistence`): two readings then hold
+/// exactly the information the correlated pair has about a constant, and
+/// N readings its limit N (1 − ρ)/(1 + ρ) / V.
 struct NoiseModel {
   double sigma = 2.0;               ///< K at normal incidence within d_ref
   bool angle_scaling = true;
   double reference_distance = 0.5;  ///< m
+  double correlation_time = 0;      ///< τ, s (0: readings independent)
   double variance(double cos_theta, double distance) const;
-  /// The config key (sensing.sigma), with its range.
+  /// (1 + ρ)/(1 − ρ), ρ = exp(−since/τ): the factor on the variance of a
+  /// reading `since` seconds after the point's previous one (+inf: never
+  /// read before, or τ = 0: 1).
+  double persistence(double since) const;
+  /// The config keys (sensing.sigma, sensing.correlation_time), with their ranges.
   template <typename V, typename O>
   static void fields(V& v, O& o) {
     v.field("sigma", o.sigma, 0.0, 100.0, true);
+    v.field("correlation_time", o.correlation_time, 0.0, 1e6);
   }
 };
 
@@ -104,5 +119,13 @@ Observation with_variances(const std::vector<int>& indices, const geometry::Vert
 /// more than one with its measurements' information added (variance
 /// 1 / Σ 1/v), as if its independent readings were averaged.
 Observation combine(const std::vector<Observation>& parts);
+
+/// The same for readings taken in time order, part k at `times[k]` (s,
+/// ascending), with persistent errors: each reading's variance times
+/// `noise.persistence` of the time since the point's previous reading —
+/// in an earlier part, or `measured_at[i]` (s, −inf: never; empty: never for
+/// every point) for the first.
+Observation combine(const std::vector<Observation>& parts, const std::vector<double>& times,
+                    const std::vector<double>& measured_at, const NoiseModel& noise);
 
 }  // namespace fieldsense::sensing

@@ -2,7 +2,8 @@
 // candidate set scored by its exact information gain on the belief (in
 // parallel), the best by gain or by gain per second of travel and settle. A
 // view's observation includes the frames its path captures, when the
-// problem says which.
+// problem says which; with persistent reading errors each reading counts by
+// the time since its point's previous one.
 #include "policies.h"
 
 namespace fieldsense::planning::policies {
@@ -19,10 +20,13 @@ class InformationPolicy final : public Policy {
     std::vector<sensing::Observation> seen;
     seen.reserve(reachable.size());
     for (const auto& v : reachable) {
-      std::vector<sensing::Observation> parts = {problem.observe(v.X_WC)};
+      std::vector<sensing::Observation> parts;
+      std::vector<double> times;
       if (problem.on_the_way)
-        for (const Eigen::Isometry3d& X : problem.on_the_way(v.X_WC)) parts.push_back(problem.observe(X));
-      seen.push_back(parts.size() == 1 ? std::move(parts[0]) : sensing::combine(parts));
+        for (const PathFrame& f : problem.on_the_way(v.X_WC)) parts.push_back(problem.observe(f.X_WC)), times.push_back(problem.now + f.offset);
+      parts.push_back(problem.observe(v.X_WC));
+      times.push_back(problem.now + v.travel_time + problem.settle_time);
+      seen.push_back(sensing::combine(parts, times, problem.measured_at, problem.noise));
     }
     const std::vector<double> gains = information_gains(*problem.belief, seen);
     const int best = best_view(gains, reachable, rule_, problem.settle_time);
