@@ -205,7 +205,7 @@ AmReplayResult run_am_replay(const AmReplayOptions& o) {
         r.nees_in_band_reference += rec.nees_reference >= rec.nees_lo && rec.nees_reference <= rec.nees_hi;
       }
       r.nees_in_band_candidate += rec.nees_candidate >= rec.nees_lo && rec.nees_candidate <= rec.nees_hi;
-      if (o.adaptive && innov.dof() > 0) adaptation.observe_update(innov, z - C * reference.mean());
+      if (o.adaptive && innov.dof() > 0) adaptation.observe_measurement(innov);
       r.cycles.push_back(rec);
     }
     r.reference_seconds += td;

@@ -751,17 +751,16 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
       if (std::isfinite(Tm[r])) s1 += meas.z[r] - Tm[r], s2 += std::pow(meas.z[r] - Tm[r], 2), ++cnt;
     if (cnt) meas_err_mean = s1 / cnt, meas_err_rms = std::sqrt(s2 / cnt);
   }
-  // The innovation with the nominal variances gives the NIS; with
-  // model.robust_dof the update and the noise scales use per-measurement
-  // variances (a pixel far off what the belief and the sensor expect gets a
-  // larger one).
+  // The innovation with the nominal variances gives the NIS and α's score
+  // (NoiseAdaptation: within model.adaptive_gate); with model.robust_dof the
+  // update uses per-measurement variances (a pixel far off what the belief
+  // and the sensor expect gets a larger one).
   filter::Innovation innov;
   Eigen::VectorXd V_used = V;
   std::vector<int> fresh;
   if (!meas.indices.empty()) {
     innov = filter::innovation(*belief_, C, V, meas.z);
-    filter::Innovation robust = innov;
-    if (config_.adaptation.robust_dof > 0) robust.V = V_used = filter::robust_measurement_variances(innov, config_.adaptation.robust_dof);
+    if (config_.adaptation.robust_dof > 0) V_used = filter::robust_measurement_variances(innov, config_.adaptation.robust_dof);
     // The noise is learned from the fresh readings only (a point's first,
     // or one at least a correlation time after its previous): a persistent
     // error is in the prior too, and its innovation says too little.
@@ -773,7 +772,7 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
         fresh.push_back(static_cast<int>(r));
       }
     }
-    adaptation_.observe(robust, group);
+    adaptation_.observe(innov, group);
     noise_since_.setZero();
   }
   belief_->update(C, V_used, meas.z);
@@ -781,11 +780,11 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
     loop_.last_capture = loop_.t;
     for (int k : meas.indices) loop_.last_measured[static_cast<size_t>(ids[static_cast<size_t>(k)])] = loop_.t;
   }
+  // r by Desroziers' diagnostic of the fresh readings' nominal update.
   if (!fresh.empty()) {
     filter::Innovation f;
-    f.nu = innov.nu(fresh), f.V = innov.V(fresh);
-    const Eigen::VectorXd residual = meas.z - C * belief_->mean();
-    adaptation_.observe_update(f, residual(fresh), r_factor(fresh));
+    f.nu = innov.nu(fresh), f.V = innov.V(fresh), f.D = innov.D(fresh, fresh);
+    adaptation_.observe_measurement(f, r_factor(fresh));
   }
   ++loop_.captures;
   log_row(loop_.t, true, true);

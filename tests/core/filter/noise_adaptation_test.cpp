@@ -11,6 +11,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/SparseLU>
 #include <iostream>
+#include <limits>
 #include <random>
 
 #include "fieldsense/error.h"
@@ -37,15 +38,20 @@ struct Recovered {
 // equations are unbiased there.
 // With `inflated`, measurement r's error variance is r_true · fᵣ, fᵣ drawn
 // in [1, 4] per reading (as a persistent error's inflation), and the filter
-// is told fᵣ (observe_update's r_factor).
-Recovered run_adaptation(double r_true, unsigned seed, int captures, bool inflated = false) {
+// is told fᵣ (observe_measurement's r_factor).
+// With `outliers` > 0, that fraction of the readings is off by a further
+// ±60 K and the update uses the robust variances (dof 5), as a run does;
+// `gate` is the adaptation's (model.adaptive_gate).
+Recovered run_adaptation(double r_true, unsigned seed, int captures, bool inflated = false, double outliers = 0, double gate = 4) {
   const int n = 60, steps_between = 5, measured = 15;
   const double alpha_true[2] = {4.0, 0.25};
   std::mt19937 rng(seed);
   std::normal_distribution<double> g(0, 1);
   const SpMat M = chain(n, 0.4);
   const Eigen::SparseLU<SpMat> lu(M);
-  NoiseAdaptation a(NoiseAdaptationOptions{}, 2);
+  NoiseAdaptationOptions options;
+  options.gate = gate;
+  NoiseAdaptation a(options, 2);
   Recovered mean{0, 0, 0};
   int averaged = 0;
   DenseKalmanFilter f;
@@ -78,13 +84,16 @@ Recovered run_adaptation(double r_true, unsigned seed, int captures, bool inflat
     if (inflated)
       for (int r = 0; r < measured; ++r) factor[r] = 1 + 3 * std::uniform_real_distribution<double>(0, 1)(rng);
     for (int r = 0; r < measured; ++r) z[r] += std::sqrt(V[r] + r_true * factor[r]) * g(rng);
+    for (int r = 0; r < measured; ++r)
+      if (outliers > 0 && std::uniform_real_distribution<double>(0, 1)(rng) < outliers) z[r] += g(rng) > 0 ? 60 : -60;
     const Eigen::VectorXd Vf = V + a.measurement_variance() * factor;
     const Innovation in = innovation(f, C, Vf, z);
     std::vector<int> group(static_cast<size_t>(measured));
     for (int r = 0; r < measured; ++r) since.row(idx[static_cast<size_t>(r)]).maxCoeff(&group[static_cast<size_t>(r)]);
+    const Eigen::VectorXd used = outliers > 0 ? robust_measurement_variances(in, 5) : Vf;
     a.observe(in, group);
-    f.update(C, Vf, z);
-    a.observe_update(in, z - C * f.mean(), inflated ? factor : Eigen::VectorXd());
+    f.update(C, used, z);
+    a.observe_measurement(in, inflated ? factor : Eigen::VectorXd());
     since.setZero();
     if (2 * c >= captures)
       mean.white += std::log(a.scale(0)), mean.torch += std::log(a.scale(1)), mean.r += a.measurement_variance(), ++averaged;
@@ -110,6 +119,38 @@ TEST(NoiseAdaptation, RecoversAMeasurementVarianceTheSensorModelLeavesOut) {
   EXPECT_NEAR(r.white / 4.0, 1.0, 0.15);
 }
 
+// Outliers (3 % of the readings off by ±60 K) with the robust update: the
+// gate (4 σ of each innovation's own S) keeps them out of α and r, which
+// stay near 4 and 9 K²; without it they count as noise of every reading.
+// The gate's calibration against the χ²₁ mean within it, by brute force.
+TEST(NoiseAdaptation, TheGateKeepsOutliersOutOfTheNoise) {
+  const Recovered gated = run_adaptation(9.0, 6, 2400, false, 0.03, 4);
+  const Recovered open = run_adaptation(9.0, 6, 2400, false, 0.03, 0);
+  std::cout << "gate 4: white × " << gated.white << " (4), torch × " << gated.torch << " (0.25), r " << gated.r
+            << " K² (9); no gate: white × " << open.white << ", torch × " << open.torch << ", r " << open.r << " K²\n";
+  EXPECT_NEAR(gated.r / 9.0, 1.0, 0.15);
+  EXPECT_NEAR(gated.white / 4.0, 1.0, 0.15);
+  EXPECT_NEAR(gated.torch / 0.25, 1.0, 0.15);
+  EXPECT_GT(std::abs(std::log(open.r / 9.0)) + std::abs(std::log(open.white / 4.0)), 1.0);
+  for (double g : {1.0, 2.0, 4.0}) {
+    // E[t | t < g²], t = x², x ~ N(0, 1), by the midpoint rule on [0, g].
+    const int n = 200000;
+    double num = 0, den = 0;
+    for (int i = 0; i < n; ++i) {
+      const double x = (i + 0.5) * g / n, phi = std::exp(-0.5 * x * x);
+      num += x * x * phi, den += phi;
+    }
+    EXPECT_NEAR(gated_chi_squared_mean(g), num / den, 1e-9) << "gate " << g;
+  }
+  EXPECT_EQ(gated_chi_squared_mean(std::numeric_limits<double>::infinity()), 1.0);
+  EXPECT_THROW(gated_chi_squared_mean(0), InputError);
+  NoiseAdaptationOptions o;
+  o.gate = 0.5;
+  EXPECT_THROW(NoiseAdaptation(o, 2), InputError);
+  o.gate = 0;
+  EXPECT_NO_THROW(NoiseAdaptation(o, 2));
+}
+
 // Desroziers' diagnostic with a per-reading factor on r: r_true = 9 K²
 // recovered when each reading's share is 9 fᵣ; a factor below 1 or of the
 // wrong length is refused.
@@ -121,8 +162,10 @@ TEST(NoiseAdaptation, RecoversAMeasurementVarianceInflatedPerReading) {
   NoiseAdaptation a;
   Innovation in;
   in.nu = Eigen::VectorXd::Ones(2), in.D = Eigen::MatrixXd::Identity(2, 2), in.V = Eigen::VectorXd::Ones(2);
-  EXPECT_THROW(a.observe_update(in, in.nu, Eigen::VectorXd::Constant(2, 0.5)), InputError);
-  EXPECT_THROW(a.observe_update(in, in.nu, Eigen::VectorXd::Ones(3)), InputError);
+  EXPECT_THROW(a.observe_measurement(in, Eigen::VectorXd::Constant(2, 0.5)), InputError);
+  EXPECT_THROW(a.observe_measurement(in, Eigen::VectorXd::Ones(3)), InputError);
+  in.D = Eigen::MatrixXd::Identity(3, 3);
+  EXPECT_THROW(a.observe_measurement(in), InputError);
 }
 
 TEST(NoiseAdaptation, OffLeavesTheNoiseAsConfigured) {
@@ -134,7 +177,7 @@ TEST(NoiseAdaptation, OffLeavesTheNoiseAsConfigured) {
   in.D = Eigen::MatrixXd::Identity(3, 3);
   in.V = Eigen::VectorXd::Ones(3);
   a.observe(in, {0, 1, 1});
-  a.observe_update(in, in.nu);
+  a.observe_measurement(in);
   EXPECT_EQ(a.scale(0), 1.0);
   EXPECT_EQ(a.scale(1), 1.0);
   EXPECT_EQ(a.measurement_variance(), 0.0);

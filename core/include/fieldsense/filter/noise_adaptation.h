@@ -32,6 +32,10 @@ struct NoiseAdaptationOptions {
   /// (robust_measurement_variances) with this many degrees of freedom about
   /// their nominal values; 0: the nominal values.
   double robust_dof = 5;
+  /// > 0: a measurement whose innovation is beyond this many standard
+  /// deviations of its own (|νᵢ| ≥ gate √Sᵢᵢ, S = D + V nominal) is left out
+  /// of the α and r estimates; 0: every measurement counts.
+  double gate = 4;
   /// The config keys (in the model section), with their ranges.
   template <typename V, typename O>
   static void fields(V& v, O& o) {
@@ -41,6 +45,7 @@ struct NoiseAdaptationOptions {
     v.field("adaptive_measurement", o.measurement);
     v.field("adaptive_measurement_variance", o.initial_measurement, 0.0, 1e8);
     v.field("robust_dof", o.robust_dof, 0.0, 1e6);
+    v.field("adaptive_gate", o.gate, 0.0, 1e3);
   }
   /// The keys' ranges ("model.adaptive_forgetting = 0: must be finite and
   /// in (0, 1]"), then the scale bounds; without `enabled`, a forgetting,
@@ -58,9 +63,18 @@ struct NoiseAdaptationOptions {
 /// a valid estimating equation: the true α_j is a fixed point (E g = 0 when
 /// its innovations are consistent) whatever share of P the noise makes;
 /// where the prior's own variance dominates D the step is smaller than a
-/// Newton step, which only slows it. r: Desroziers' diagnostic after the
-/// update (observe_update) — the innovation's likelihood alone barely
-/// separates r from α when D ≫ r.
+/// Newton step, which only slows it. r: Desroziers' diagnostic of the
+/// nominal update (observe_measurement) — the innovation's likelihood alone
+/// barely separates r from α when D ≫ r.
+/// Both are scored on the nominal innovation (V without the robust
+/// update's inflation, which would absorb what a too-small α leaves out of
+/// D and let α drift to its floor) within a gate: measurements with
+/// νᵢ² ≥ gate² Sᵢᵢ are left out, and the kept ones' squares divided by
+/// their mean under the gate (gated_chi_squared_mean), so the true α and r
+/// stay a fixed point for Gaussian innovations while an outlier counts
+/// nothing. Below the truth the gated mean still exceeds the calibration
+/// (E[t | t < a] → a/3 as the scale shrinks), so a too-small α cannot be
+/// locked out by its own gate.
 class NoiseAdaptation {
  public:
   explicit NoiseAdaptation(const NoiseAdaptationOptions& options = {}, int components = 2);
@@ -71,17 +85,22 @@ class NoiseAdaptation {
   Eigen::VectorXd noise(const Eigen::MatrixXd& W_components) const;
   /// r, the learned measurement variance (K²) to add to the sensor's.
   double measurement_variance() const { return r_; }
-  /// Moves the α's by one capture's innovation (computed with V including
-  /// the current r), before the update; `group[i]` is the component that
+  /// Moves the α's by one capture's innovation (computed with the nominal V,
+  /// including the current r), before the update; `group[i]` is the component that
   /// dominates measurement i's prior.
   void observe(const Innovation& in, const std::vector<int>& group);
-  /// Moves r by the same capture after its update: E[(z − C x̂⁺)ᵢ νᵢ] = Vᵢ,
-  /// so r_k = mean((z − C x̂⁺) ∘ ν) − mean(V − r), averaged over the captures
-  /// with their point counts as weights and the same forgetting. With
-  /// `r_factor` (one per measurement, empty: all 1) Vᵢ holds r · r_factorᵢ
-  /// (a persistent error's inflation, sensing::NoiseModel::persistence):
-  /// r_k = (mean((z − C x̂⁺) ∘ ν) − mean(V − r · r_factor)) / mean(r_factor).
-  void observe_update(const Innovation& in, const Eigen::VectorXd& residual_after, const Eigen::VectorXd& r_factor = {});
+  /// Moves r by the same capture's innovation (nominal V, with the current
+  /// r): Desroziers' E[eᵢ νᵢ] = Vᵢ for the residual after the nominal
+  /// update, e = z − C x̂⁺ = V ∘ S⁻¹ν, here of the measurements within the
+  /// gate alone (S their block); r_k = mean(e ∘ ν) / gated mean − mean(V − r),
+  /// averaged over the captures with their point counts as weights and the
+  /// same forgetting. With `r_factor` (one per measurement, empty: all 1) Vᵢ
+  /// holds r · r_factorᵢ (a persistent error's inflation,
+  /// sensing::NoiseModel::persistence): r_k = (mean(e ∘ ν) / gated mean −
+  /// mean(V − r · r_factor)) / mean(r_factor). It needs no update: the
+  /// robust update's own residual (robust variances σ² rising with |ν|)
+  /// would make E[eᵢνᵢ] < Vᵢ and r too small.
+  void observe_measurement(const Innovation& in, const Eigen::VectorXd& r_factor = {});
   /// The estimator's state (for a checkpoint): log α, their J, r, r's
   /// weight, captures, as one vector.
   Eigen::VectorXd state() const;
@@ -93,6 +112,12 @@ class NoiseAdaptation {
   std::vector<double> log_scale_, J_;
   double r_ = 0, r_weight_ = 0;
   long captures_ = 0;
+  double gated_mean_ = 1;
+  std::vector<int> within_gate(const Innovation& in, const std::vector<int>& idx) const;
 };
+
+/// E[t | t < g²] for t ~ χ²₁: the mean square of a standard Gaussian within
+/// g standard deviations (1 for g = ∞); InputError unless g > 0.
+double gated_chi_squared_mean(double gate);
 
 }  // namespace fieldsense::filter
