@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -70,11 +71,58 @@ ThermalFrame EmulatedIrCamera::capture(double t) {
   return f;
 }
 
+namespace {
+
+// Catmull–Rom weights at t ∈ [0, 1) for the samples at −1, 0, 1, 2.
+std::array<double, 4> catmull_rom(double t) {
+  const double t2 = t * t, t3 = t2 * t;
+  return {0.5 * (-t + 2 * t2 - t3), 0.5 * (2 - 5 * t2 + 3 * t3), 0.5 * (t + 4 * t2 - 3 * t3), 0.5 * (t3 - t2)};
+}
+
+// The frame at the projection `px` (pixel u spans [u, u + 1), its centre
+// u + ½): Catmull–Rom over the 4 × 4 pixel centres around it when all 16
+// are readings (exact for a quadratic field), else bilinear over the 2 × 2
+// (exact for a linear one), else `value` stays the nearest pixel's. The
+// point is rarely at its pixel's centre, and over a steep gradient that
+// offset is the larger error (on the bunny, nearest pixel 12.6 K RMS
+// against the truth at the points, bicubic 5.5 K). `noise` becomes the
+// per-pixel variance times the weights' Σ w².
+template <typename Usable>
+void interpolate(const ThermalFrame& frame, const Eigen::Vector2d& px, const Usable& usable, double pixel_variance, double& value,
+                 double& noise) {
+  const double a = px.x() - 0.5, b = px.y() - 0.5;
+  const int u0 = static_cast<int>(std::floor(a)), v0 = static_cast<int>(std::floor(b));
+  const double tx = a - u0, ty = b - v0;
+  bool all16 = true;
+  for (int dv = -1; dv <= 2 && all16; ++dv)
+    for (int du = -1; du <= 2 && all16; ++du) all16 = usable(u0 + du, v0 + dv);
+  if (all16) {
+    const std::array<double, 4> wu = catmull_rom(tx), wv = catmull_rom(ty);
+    double sum = 0, su = 0, sv = 0;
+    for (int q = 0; q < 4; ++q) su += wu[q] * wu[q], sv += wv[q] * wv[q];
+    for (int dv = 0; dv < 4; ++dv)
+      for (int du = 0; du < 4; ++du) sum += wu[du] * wv[dv] * frame.at(u0 + du - 1, v0 + dv - 1);
+    value = sum, noise = pixel_variance * su * sv;
+  } else if (usable(u0, v0) && usable(u0 + 1, v0) && usable(u0, v0 + 1) && usable(u0 + 1, v0 + 1)) {
+    value = (1 - ty) * ((1 - tx) * frame.at(u0, v0) + tx * frame.at(u0 + 1, v0)) +
+            ty * ((1 - tx) * frame.at(u0, v0 + 1) + tx * frame.at(u0 + 1, v0 + 1));
+    noise = pixel_variance * ((1 - tx) * (1 - tx) + tx * tx) * ((1 - ty) * (1 - ty) + ty * ty);
+  }
+}
+
+}  // namespace
+
 Measurement assemble_measurement(const ThermalFrame& frame, const sensing::PinholeCamera& camera, const geometry::Vertices& p_WP,
                                  const sensing::Observation& observed, const IrCameraOptions& noise, int radius) {
   Measurement m;
   const Eigen::Isometry3d X_CW = frame.X_WC.inverse();
-  const double extra = noise.netd * noise.netd + noise.offset_band * noise.offset_band / 3.0;
+  const double netd2 = noise.netd * noise.netd, band2 = noise.offset_band * noise.offset_band / 3.0;
+  const auto lo = static_cast<float>(noise.range_min), hi = static_cast<float>(noise.range_max);
+  const auto usable = [&](int u, int v) {
+    if (u < 0 || v < 0 || u >= frame.width || v >= frame.height) return false;
+    const float val = frame.at(u, v);
+    return std::isfinite(val) && val > lo && val < hi;
+  };
   std::vector<double> z, var;
   for (size_t k = 0; k < observed.indices.size(); ++k) {
     const int i = observed.indices[k];
@@ -83,7 +131,6 @@ Measurement assemble_measurement(const ThermalFrame& frame, const sensing::Pinho
     const int u0 = static_cast<int>(std::floor(px->x())), v0 = static_cast<int>(std::floor(px->y()));
     double sum = 0;
     int count = 0, saturated = 0;
-    const auto lo = static_cast<float>(noise.range_min), hi = static_cast<float>(noise.range_max);
     for (int dv = -radius; dv <= radius; ++dv)
       for (int du = -radius; du <= radius; ++du) {
         const int u = u0 + du, v = v0 + dv;
@@ -97,9 +144,11 @@ Measurement assemble_measurement(const ThermalFrame& frame, const sensing::Pinho
       if (saturated > 0) ++m.saturated;
       continue;
     }
+    double value = sum / count, pixel_noise = netd2 / count;
+    if (radius == 0) interpolate(frame, *px, usable, netd2, value, pixel_noise);
     m.indices.push_back(i);
-    z.push_back(sum / count);
-    var.push_back(observed.variance[static_cast<Eigen::Index>(k)] + extra / count);
+    z.push_back(value);
+    var.push_back(observed.variance[static_cast<Eigen::Index>(k)] + pixel_noise + band2);
   }
   m.z = Eigen::Map<Eigen::VectorXd>(z.data(), static_cast<Eigen::Index>(z.size()));
   m.variance = Eigen::Map<Eigen::VectorXd>(var.data(), static_cast<Eigen::Index>(var.size()));

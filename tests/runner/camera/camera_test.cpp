@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "../../core/geometry/test_meshes.h"
 #include "fieldsense/runner/camera/thermal_camera.h"
@@ -50,7 +51,7 @@ TEST(EmulatedIrCamera, FlatPlateRendersItsTemperatureWithTheConfiguredNoise) {
   EXPECT_NEAR(g.at(10, 10), 1000.0 + g.offset, 1e-3);
 }
 
-TEST(EmulatedIrCamera, OccluderHidesThePlateAndMeasurementsUseTheNearestPixel) {
+TEST(EmulatedIrCamera, OccluderHidesThePlateAndMeasurementsReadThePlate) {
   Rig rig(true);
   IrCameraOptions o;
   o.netd = 0;
@@ -82,6 +83,68 @@ TEST(EmulatedIrCamera, OccluderHidesThePlateAndMeasurementsUseTheNearestPixel) {
   const Measurement ml = assemble_measurement(fl, low.intrinsics, P, obs, low);
   EXPECT_TRUE(ml.indices.empty());
   EXPECT_EQ(ml.saturated, 1);
+}
+
+// The reading at a point's projection: a frame holding a quadratic field
+// of the pixel centres is read exactly by the 4 × 4 Catmull–Rom, a linear
+// one next to a NaN pixel by the 2 × 2 bilinear, and next to a NaN on the
+// 2 × 2 too the nearest pixel is taken; a saturated pixel is never
+// interpolated over. The noise term is NETD² Σ w² (analytic weights).
+TEST(AssembleMeasurement, InterpolatesTheFrameAtTheProjection) {
+  IrCameraOptions o;
+  o.netd = 0.5;
+  o.offset_band = 0;
+  const sensing::PinholeCamera cam = o.intrinsics;
+  ThermalFrame f;
+  f.width = cam.width, f.height = cam.height;
+  f.kelvin.resize(static_cast<size_t>(f.width * f.height));
+  const auto quadratic = [](double x, double y) { return 900 + 0.8 * x - 0.5 * y + 0.004 * x * x - 0.003 * x * y + 0.002 * y * y; };
+  const auto fill = [&](const auto& field) {
+    for (int v = 0; v < f.height; ++v)
+      for (int u = 0; u < f.width; ++u) f.kelvin[static_cast<size_t>(v * f.width + u)] = static_cast<float>(field(u + 0.5, v + 0.5));
+  };
+  // Points at chosen pixel positions, 0.5 m in front of the camera (C = W).
+  const std::vector<Eigen::Vector2d> at = {{100.3, 80.7}, {200.85, 150.1}, {52.25, 41.25}};
+  geometry::Vertices P(static_cast<Eigen::Index>(at.size()), 3);
+  for (size_t k = 0; k < at.size(); ++k)
+    P.row(static_cast<Eigen::Index>(k)) << (at[k].x() - cam.cx) / cam.fx * 0.5, (at[k].y() - cam.cy) / cam.fy * 0.5, 0.5;
+  sensing::Observation obs;
+  obs.indices = {0, 1, 2};
+  obs.variance = Eigen::VectorXd::Zero(3);
+  fill(quadratic);
+  Measurement m = assemble_measurement(f, cam, P, obs, o);
+  ASSERT_EQ(m.indices.size(), 3u);
+  for (size_t k = 0; k < at.size(); ++k) {
+    // float storage: ≈ 1e-4 K at 900 K
+    EXPECT_NEAR(m.z[static_cast<Eigen::Index>(k)], quadratic(at[k].x(), at[k].y()), 2e-3) << k;
+  }
+  // Σ w² of the Catmull–Rom weights per axis (t = 0.5: 164/256).
+  const auto w2 = [](double x) {
+    const double x2 = x * x, x3 = x2 * x;
+    const double w[4] = {0.5 * (-x + 2 * x2 - x3), 0.5 * (2 - 5 * x2 + 3 * x3), 0.5 * (x + 4 * x2 - 3 * x3), 0.5 * (x3 - x2)};
+    return w[0] * w[0] + w[1] * w[1] + w[2] * w[2] + w[3] * w[3];
+  };
+  EXPECT_NEAR(w2(0.5), 164.0 / 256, 1e-15);
+  EXPECT_NEAR(m.variance[0], 0.25 * w2(0.8) * w2(0.2), 1e-9);
+  EXPECT_NEAR(m.variance[2], 0.25 * w2(0.75) * w2(0.75), 1e-9);
+  // A linear field with a NaN two pixels off: bilinear, still exact.
+  const auto linear = [](double x, double y) { return 700 + 2 * x + 1.5 * y; };
+  fill(linear);
+  f.kelvin[static_cast<size_t>(82 * f.width + 101)] = std::numeric_limits<float>::quiet_NaN();  // in the 4 × 4 of point 0
+  m = assemble_measurement(f, cam, P, obs, o);
+  EXPECT_NEAR(m.z[0], linear(100.3, 80.7), 2e-3);
+  const double wx = 100.3 - 0.5 - 99, wy = 80.7 - 0.5 - 80;
+  EXPECT_NEAR(m.variance[0], 0.25 * ((1 - wx) * (1 - wx) + wx * wx) * ((1 - wy) * (1 - wy) + wy * wy), 1e-9);
+  // A NaN in its 2 × 2 as well: the nearest pixel (100, 80), NETD².
+  f.kelvin[static_cast<size_t>(81 * f.width + 100)] = std::numeric_limits<float>::quiet_NaN();
+  m = assemble_measurement(f, cam, P, obs, o);
+  EXPECT_NEAR(m.z[0], linear(100.5, 80.5), 2e-3);
+  EXPECT_NEAR(m.variance[0], 0.25, 1e-12);
+  // A saturated neighbour of point 1: not read through (the nearest pixel).
+  fill(linear);
+  f.kelvin[static_cast<size_t>(150 * f.width + 201)] = static_cast<float>(o.range_max);
+  m = assemble_measurement(f, cam, P, obs, o);
+  EXPECT_NEAR(m.z[1], linear(200.5, 150.5), 2e-3);
 }
 
 }  // namespace

@@ -86,12 +86,15 @@ class EmulatedIrCamera final : public ThermalCamera {
 };
 
 /// Paper Algorithm 3, line 3: the measurement of each observed control point
-/// from the frame — the pixel nearest to its projection (`footprint_radius`
-/// 0) or the mean of the finite pixels within that many pixels of it.
-/// Points whose pixel is NaN are dropped, and so are saturated pixels (at
-/// `range_min` or `range_max`: a bound, not a reading of the temperature).
-/// Variance: the visibility's model plus NETD² + band²/3 (the offset as if
-/// it were independent noise).
+/// from the frame — with `footprint_radius` 0 the frame interpolated at its
+/// projection (Catmull–Rom over the 4 × 4 pixels around it when all are
+/// readings, else bilinear over the 2 × 2, else the nearest pixel), or the
+/// mean of the finite pixels within that many pixels of it. Points whose
+/// nearest pixel (or whose whole footprint) is NaN are dropped, and so are
+/// saturated pixels (at `range_min` or `range_max`: a bound, not a reading
+/// of the temperature) and never interpolated over. Variance: the
+/// visibility's model plus NETD² Σ w² (w the pixels' weights) + band²/3
+/// (the frame's offset as if it were independent noise).
 struct Measurement {
   std::vector<int> indices;  ///< state indices
   Eigen::VectorXd z, variance;
