@@ -136,20 +136,24 @@ double gain_from_block(const Eigen::MatrixXd& B, const std::vector<int>& w, cons
 
 }  // namespace
 
-std::vector<double> information_gains(const filter::Filter& belief, const std::vector<sensing::Observation>& views) {
+namespace {
+
+void check_variances(const std::vector<sensing::Observation>& views) {
   for (const auto& v : views)
     for (Eigen::Index k = 0; k < v.variance.size(); ++k)
       if (!(v.variance[k] > 0 && std::isfinite(v.variance[k])))
         throw InputError("information gain: variance " + std::to_string(v.variance[k]) + " of point " +
                          std::to_string(v.indices[static_cast<size_t>(k)]) + " must be finite and > 0");
-  const UnionBlock u = union_of(views, belief.size());
-  std::vector<double> gains(views.size(), 0.0);
-  if (u.indices.empty()) return gains;
-  const Eigen::MatrixXd B = belief.covariance_block(u.indices);
+}
+
+// gains[v] = the gain of views[v] (at u.where[first + v]) on the block B,
+// in parallel when the factorizations are worth it.
+void score_views(const Eigen::MatrixXd& B, const UnionBlock& u, size_t first, const std::vector<sensing::Observation>& views,
+                 double* gains) {
   const long nv = static_cast<long>(views.size());
   // One team only when the views' factorizations are worth it (~m³/3 flops each).
   double flops = 0;
-  for (const auto& w : u.where) flops += std::pow(static_cast<double>(w.size()), 3) / 3;
+  for (long v = 0; v < nv; ++v) flops += std::pow(static_cast<double>(u.where[first + static_cast<size_t>(v)].size()), 3) / 3;
   // Serial: BLAS on one thread too (OpenBLAS' OpenMP build follows the
   // calling thread's team size), so the result does not depend on it.
   const fieldsense::detail::ThreadScope serial(!(flops > 2e7));
@@ -157,14 +161,59 @@ std::vector<double> information_gains(const filter::Filter& belief, const std::v
 #pragma omp parallel for schedule(dynamic, 1) if (flops > 2e7)
   for (long v = 0; v < nv; ++v) {
     try {
-      gains[static_cast<size_t>(v)] = gain_from_block(B, u.where[static_cast<size_t>(v)], views[static_cast<size_t>(v)].variance);
+      gains[v] = gain_from_block(B, u.where[first + static_cast<size_t>(v)], views[static_cast<size_t>(v)].variance);
     } catch (...) {
 #pragma omp critical
       if (!error) error = std::current_exception();
     }
   }
   if (error) std::rethrow_exception(error);
+}
+
+// B conditioned on observing the points at w with variances var:
+// B − B_:w (B_ww + V)⁻¹ B_w: (the exact Kalman update of the block).
+void condition_block(Eigen::MatrixXd& B, const std::vector<int>& w, const Eigen::VectorXd& var) {
+  const Eigen::Index m = static_cast<Eigen::Index>(w.size());
+  if (m == 0) return;
+  Eigen::MatrixXd Bw(B.rows(), m), Sww(m, m);
+  for (Eigen::Index a = 0; a < m; ++a) Bw.col(a) = B.col(w[static_cast<size_t>(a)]);
+  for (Eigen::Index a = 0; a < m; ++a) Sww.row(a) = Bw.row(w[static_cast<size_t>(a)]);
+  Sww.diagonal() += var;
+  const Eigen::LLT<Eigen::MatrixXd> llt(Sww);
+  if (llt.info() != Eigen::Success) throw NumericalError("information gain: C P Cᵀ + V of a conditioning view is not positive definite");
+  B -= Bw * llt.solve(Bw.transpose());
+  B = 0.5 * (B + B.transpose()).eval();
+}
+
+}  // namespace
+
+std::vector<double> information_gains(const filter::Filter& belief, const std::vector<sensing::Observation>& views) {
+  check_variances(views);
+  const UnionBlock u = union_of(views, belief.size());
+  std::vector<double> gains(views.size(), 0.0);
+  if (u.indices.empty()) return gains;
+  score_views(belief.covariance_block(u.indices), u, 0, views, gains.data());
   return gains;
+}
+
+Eigen::MatrixXd conditional_information_gains(const filter::Filter& belief, const std::vector<sensing::Observation>& given,
+                                              const std::vector<sensing::Observation>& views) {
+  check_variances(given);
+  check_variances(views);
+  std::vector<sensing::Observation> all = given;
+  all.insert(all.end(), views.begin(), views.end());
+  const UnionBlock u = union_of(all, belief.size());
+  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(given.size()), static_cast<Eigen::Index>(views.size()));
+  if (u.indices.empty()) return G;
+  const Eigen::MatrixXd B = belief.covariance_block(u.indices);
+  std::vector<double> row(views.size());
+  for (size_t g = 0; g < given.size(); ++g) {
+    Eigen::MatrixXd Bg = B;
+    condition_block(Bg, u.where[g], given[g].variance);
+    score_views(Bg, u, given.size(), views, row.data());
+    for (size_t v = 0; v < views.size(); ++v) G(static_cast<Eigen::Index>(g), static_cast<Eigen::Index>(v)) = row[v];
+  }
+  return G;
 }
 
 BatchSelection greedy_batch(const filter::Filter& belief, const std::vector<sensing::Observation>& views, int count) {
@@ -191,16 +240,7 @@ BatchSelection greedy_batch(const filter::Filter& belief, const std::vector<sens
     }
     sel.views.push_back(v);
     sel.gains.push_back(bound);
-    // Condition B on view v: B ← B − B_:w (B_ww + V)⁻¹ B_w: (exact Kalman update of the block).
-    const auto& w = u.where[static_cast<size_t>(v)];
-    const Eigen::Index m = static_cast<Eigen::Index>(w.size());
-    Eigen::MatrixXd Bw(B.rows(), m), Sww(m, m);
-    for (Eigen::Index a = 0; a < m; ++a) Bw.col(a) = B.col(w[static_cast<size_t>(a)]);
-    for (Eigen::Index a = 0; a < m; ++a) Sww.row(a) = Bw.row(w[static_cast<size_t>(a)]);
-    Sww.diagonal() += views[static_cast<size_t>(v)].variance;
-    const Eigen::LLT<Eigen::MatrixXd> llt(Sww);
-    B -= Bw * llt.solve(Bw.transpose());
-    B = 0.5 * (B + B.transpose()).eval();
+    condition_block(B, u.where[static_cast<size_t>(v)], views[static_cast<size_t>(v)].variance);
     ++round;
   }
   return sel;

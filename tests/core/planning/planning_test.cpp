@@ -109,6 +109,40 @@ TEST(InformationGain, BitIdenticalWithOneAndTwoThreads) {
   for (size_t v = 0; v < one.size(); ++v) EXPECT_EQ(one[v], two[v]) << "view " << v;
 }
 
+// The gain of a view once another is observed, against the dense
+// information form with both views' readings added (the chain rule
+// IG(v | g) = IG(g ∪ v) − IG(g)); a view given itself is its second,
+// independent reading.
+TEST(InformationGain, ConditionalGainsEqualTheDenseTwoViewReference) {
+  const filter::InformationFilter& f = correlated_belief();
+  const std::vector<Observation> given = random_views(f.size(), 3, 60, 11);
+  std::vector<Observation> views = random_views(f.size(), 6, 50, 12);
+  views.push_back(given[1]);
+  const Eigen::MatrixXd G = conditional_information_gains(f, given, views);
+  ASSERT_EQ(G.rows(), 3);
+  ASSERT_EQ(G.cols(), 7);
+  const Eigen::MatrixXd Y(f.information());
+  const auto add = [](Eigen::MatrixXd& A, const Observation& o) {
+    for (size_t k = 0; k < o.indices.size(); ++k) A(o.indices[k], o.indices[k]) += 1.0 / o.variance[static_cast<Eigen::Index>(k)];
+  };
+  for (size_t g = 0; g < given.size(); ++g) {
+    Eigen::MatrixXd Yg = Y;
+    add(Yg, given[g]);
+    const double ldg = dense_log_det(Yg);
+    for (size_t v = 0; v < views.size(); ++v) {
+      Eigen::MatrixXd Ygv = Yg;
+      add(Ygv, views[v]);
+      const double ref = 0.5 * (dense_log_det(Ygv) - ldg);
+      EXPECT_NEAR(G(static_cast<Eigen::Index>(g), static_cast<Eigen::Index>(v)), ref, 1e-7 * std::abs(ref)) << g << ", " << v;
+    }
+  }
+  // Conditioning only lowers a gain (submodularity), and nothing given: the plain gains.
+  const std::vector<double> ig = information_gains(f, views);
+  for (Eigen::Index g = 0; g < G.rows(); ++g)
+    for (Eigen::Index v = 0; v < G.cols(); ++v) EXPECT_LE(G(g, v), ig[static_cast<size_t>(v)] * (1 + 1e-12));
+  EXPECT_EQ(conditional_information_gains(f, {}, views).size(), 0);
+}
+
 // A diagonal belief: variances 1, 4, 9, 16 K², means 500, 900, 700, 600 K.
 filter::DenseKalmanFilter diagonal_belief() {
   filter::DenseKalmanFilter f;

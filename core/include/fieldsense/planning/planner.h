@@ -63,6 +63,16 @@ std::vector<CandidateView> filter_views(const std::vector<CandidateView>& views,
 /// results do not depend on the thread count).
 std::vector<double> information_gains(const filter::Filter& belief, const std::vector<sensing::Observation>& views);
 
+/// Exact gains of each view given that another is observed first:
+/// G(g, v) = IG(views[v] | given[g]) = IG(given[g] ∪ views[v]) − IG(given[g])
+/// (the chain rule; the two views' readings with independent noise, a
+/// point in both read twice). One covariance block over the union of all
+/// their points, conditioned on each given view in turn (an exact Kalman
+/// update of the block), then the views scored on it as in
+/// information_gains.
+Eigen::MatrixXd conditional_information_gains(const filter::Filter& belief, const std::vector<sensing::Observation>& given,
+                                              const std::vector<sensing::Observation>& views);
+
 /// Lazy-greedy batch of `count` views maximizing the joint information gain
 /// (submodular for independent view noise): returns the chosen view indices
 /// in selection order and each one's marginal gain.
