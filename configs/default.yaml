@@ -125,6 +125,8 @@ planning:
   sphere_views: 24
   fixed_search: 24             # fixed: the hemisphere views it chooses among (compare's fixed_best runs each)
   fixed_view: -1               # fixed: which of them, from 0; -1 = the first reachable
+  lookahead: 1                 # information policies: 2 = score a view by the best two-view plan it starts
+  lookahead_views: 8           # lookahead 2: the first views tried (the best by the one-step score)
   predict_to_arrival: true     # score views on the belief predicted to the arrival time
 ground_truth:
   file: ""                     # empty: simulate and cache

@@ -664,6 +664,17 @@ std::optional<planning::ViewChoice> RunLoop::plan(const Scene& scene) {
         for (double s : moving_capture_offsets(m.duration)) frames.push_back({s, ur_.camera_pose(ur_.joints_during(m, s))});
       return frames;
     };
+  if (config_.planning.lookahead >= 2)
+    problem.travel_between = [this](const Eigen::Isometry3d& from, const std::vector<planning::CandidateView>& to) {
+      std::vector<std::optional<double>> times(to.size());
+      const robot::MoveResult first = ur_.plan_from(ur_.joints(), from);
+      if (!first.ok) return times;
+      for (size_t j = 0; j < to.size(); ++j) {
+        const robot::MoveResult m = ur_.plan_from(first.waypoints.back(), to[j].X_WC);
+        if (m.ok) times[j] = m.duration;
+      }
+      return times;
+    };
   std::optional<planning::ViewChoice> choice = policy_->choose(problem);
   if (!choice) wait(1.0);  // nothing reachable now: wait and look again
   return choice;

@@ -121,6 +121,66 @@ TEST(Policy, InformationPoliciesPickTheClosedFormBest) {
   EXPECT_GT(best_ig, 0.0);
 }
 
+// planning.lookahead 2: the first view of the best two-view plan, by brute
+// force over every pair in closed form (diagonal belief: a point seen m
+// times gains ½ log(1 + m σ²/V)); second moves cost 30 s per metre between
+// the camera centres, and 1,000 s more from the one-step best view (as if
+// the arm had to unwind there), so following the one-step rule fails.
+TEST(Policy, LookaheadPicksTheFirstViewOfTheBestTwoViewPlan) {
+  RingProblem r;
+  r.problem.current_view = sensing::look_at(Eigen::Vector3d(0, 0, 0.5), Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX());
+  const std::vector<CandidateView> all = filter_views(spread_candidates(r.problem, ViewOptions{}), r.problem.reach);
+  const Eigen::VectorXd var = r.belief.marginal_variances();
+  const double s = r.problem.settle_time;
+  for (const std::string name : {"information_rate", "max_information"}) {
+    SCOPED_TRACE(name);
+    const bool rate = name == "information_rate";
+    const std::optional<ViewChoice> one_step = make_policy(name)->choose(r.problem);
+    ASSERT_TRUE(one_step);
+    const Eigen::Vector3d stuck = one_step->view.X_WC.translation();
+    const auto between = [&](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+      return 30 * (a.translation() - b.translation()).norm() + ((a.translation() - stuck).norm() < 1e-12 ? 1000 : 0);
+    };
+    r.problem.travel_between = [&](const Eigen::Isometry3d& from, const std::vector<CandidateView>& to) {
+      std::vector<std::optional<double>> t;
+      for (const auto& v : to) t.emplace_back(between(from, v.X_WC));
+      return t;
+    };
+    double best = -1, plan_of_one_best = -1;
+    std::vector<double> plan(all.size(), -1);
+    for (size_t a = 0; a < all.size(); ++a) {
+      const double ta = all[a].travel_time + s;
+      for (const auto& b : all) {
+        std::vector<int> m(kPoints, 0);
+        for (int k : r.seen(all[a].X_WC).indices) ++m[static_cast<size_t>(k)];
+        for (int k : r.seen(b.X_WC).indices) ++m[static_cast<size_t>(k)];
+        double g = 0;
+        for (int k = 0; k < kPoints; ++k) g += 0.5 * std::log(1 + m[static_cast<size_t>(k)] * var[k] / kVar);
+        const double value = rate ? g / (ta + between(all[a].X_WC, b.X_WC) + s) : g;
+        plan[a] = std::max(plan[a], value);
+      }
+      best = std::max(best, plan[a]);
+      if ((all[a].X_WC.translation() - stuck).norm() < 1e-12) plan_of_one_best = plan[a];
+    }
+    ViewOptions o;
+    o.lookahead = 2;
+    o.lookahead_views = 1000;  // every view a first one
+    const std::optional<ViewChoice> c = make_policy(name, o)->choose(r.problem);
+    ASSERT_TRUE(c);
+    size_t chosen = all.size();
+    for (size_t a = 0; a < all.size(); ++a)
+      if ((all[a].X_WC.matrix() - c->view.X_WC.matrix()).norm() < 1e-12) chosen = a;
+    ASSERT_LT(chosen, all.size());
+    EXPECT_NEAR(plan[chosen], best, 1e-12);
+    EXPECT_NEAR(c->predicted_gain, r.gain(c->view.X_WC), 1e-12);  // the first view's own gain
+    if (rate) {  // max_information counts no time: the penalty does not move it
+      EXPECT_LT(plan_of_one_best, best - 1e-6) << "the one-step best would also be the plan's: the test would not tell";
+      EXPECT_GT((c->view.X_WC.translation() - stuck).norm(), 1e-9);
+    }
+    r.problem.travel_between = nullptr;
+  }
+}
+
 // With frames on the way (PlanningProblem::on_the_way), a view is scored by
 // what it and its path see together: on the diagonal belief a point seen m
 // times gains ½ log(1 + m σ²/V). The path here: the view of the point

@@ -42,6 +42,13 @@ struct ViewOptions {
   /// fixed: which of them (0-based); −1, the first reachable one. A view
   /// that cannot be reached leaves the camera where it is, without captures.
   int fixed_view = -1;
+  /// max_information, information_rate: 1 scores each view alone; 2 scores
+  /// a view by the best two-view plan it starts (itself, then any
+  /// candidate, the second's gain conditioned on the first: total gain, or
+  /// total gain per second of both moves and settles), over its
+  /// `lookahead_views` best views by the one-step score.
+  int lookahead = 1;
+  int lookahead_views = 8;
   /// The config keys under planning, with their ranges.
   template <typename V, typename O>
   static void fields(V& v, O& o) {
@@ -50,6 +57,8 @@ struct ViewOptions {
     v.field("sphere_views", o.sphere_views, 0, 100000);
     v.field("fixed_search", o.fixed_search, 1, 10000);
     v.field("fixed_view", o.fixed_view, -1, 9999);
+    v.field("lookahead", o.lookahead, 1, 2);
+    v.field("lookahead_views", o.lookahead_views, 1, 1000);
   }
   /// Throws InputError naming the key ("planning.standoff = 0: must be
   /// finite and in (0, 2]").
@@ -77,6 +86,11 @@ struct PlanningProblem {
   /// (unset or empty: none): the information policies score a view by what
   /// it and its path see together (sensing::combine over time).
   std::function<std::vector<PathFrame>(const Eigen::Isometry3d& X_WC)> on_the_way;
+  /// Travel times from the pose `from` (reached from the camera's current
+  /// pose) to each of `to`, nothing where unreachable (planning.lookahead 2;
+  /// unset: one step only).
+  std::function<std::vector<std::optional<double>>(const Eigen::Isometry3d& from, const std::vector<CandidateView>& to)>
+      travel_between;
   double settle_time = 0.5;          ///< s, after each move (information_rate's cost)
   /// When a reading's error persists (noise.correlation_time > 0), a view's
   /// readings count by the time since their point's previous one: at

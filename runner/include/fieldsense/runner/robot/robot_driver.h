@@ -118,12 +118,13 @@ class EmulatedUr final : public RobotDriver {
   void set_keep_out(std::vector<Eigen::AlignedBox3d> boxes) { o_.keep_out = std::move(boxes); }
   /// Puts the emulated arm at q without a motion (resuming a run).
   void set_joints(const Joints& q) { q_ = q; }
+  /// plan_camera as if the arm were at `from` (a lookahead's second move).
+  MoveResult plan_from(const Joints& from, const Eigen::Isometry3d& X_WC) const;
 
  private:
   UrModel model_;
   EmulatedUrOptions o_;
   Joints q_;
-  MoveResult plan_from(const Joints& from, const Eigen::Isometry3d& X_WC) const;
 };
 
 }  // namespace fieldsense::runner::robot
