@@ -47,11 +47,19 @@ NoiseAdaptation::NoiseAdaptation(const NoiseAdaptationOptions& options, int comp
   gated_mean_ = options_.gate > 0 ? gated_chi_squared_mean(options_.gate) : 1.0;
 }
 
+namespace {
+
+void check_fits(const Innovation& in, const char* who) {
+  const Eigen::Index m = in.nu.size();
+  if (in.D.rows() != m || in.D.cols() != m || in.V.size() != m)
+    throw InputError(std::string(who) + ": the innovation's D (" + std::to_string(in.D.rows()) + " × " + std::to_string(in.D.cols()) +
+                     ") and V (" + std::to_string(in.V.size()) + ") do not fit its " + std::to_string(m) + " measurements");
+}
+
+}  // namespace
+
 std::vector<int> NoiseAdaptation::within_gate(const Innovation& in, const std::vector<int>& idx) const {
   if (!(options_.gate > 0)) return idx;
-  if (in.D.rows() != in.nu.size() || in.D.cols() != in.nu.size() || in.V.size() != in.nu.size())
-    throw InputError("NoiseAdaptation: the innovation's D (" + std::to_string(in.D.rows()) + " × " + std::to_string(in.D.cols()) +
-                     ") and V (" + std::to_string(in.V.size()) + ") do not fit its " + std::to_string(in.nu.size()) + " measurements");
   const double a = options_.gate * options_.gate;
   std::vector<int> kept;
   for (int i : idx)
@@ -73,6 +81,7 @@ void NoiseAdaptation::observe(const Innovation& in, const std::vector<int>& grou
     throw InputError("NoiseAdaptation::observe: " + std::to_string(group.size()) + " groups for " + std::to_string(m) + " measurements");
   ++captures_;
   if (m == 0 || !options_.enabled) return;
+  check_fits(in, "NoiseAdaptation::observe");
   for (int j = 0; j < components(); ++j) {
     std::vector<int> idx;
     for (Eigen::Index i = 0; i < m; ++i)
@@ -102,10 +111,7 @@ void NoiseAdaptation::observe(const Innovation& in, const std::vector<int>& grou
 void NoiseAdaptation::observe_measurement(const Innovation& in, const Eigen::VectorXd& r_factor) {
   const Eigen::Index m = in.nu.size();
   if (m == 0 || !options_.enabled || !options_.measurement) return;
-  if (in.D.rows() != m || in.D.cols() != m || in.V.size() != m)
-    throw InputError("NoiseAdaptation::observe_measurement: the innovation's D (" + std::to_string(in.D.rows()) + " × " +
-                     std::to_string(in.D.cols()) + ") and V (" + std::to_string(in.V.size()) + ") do not fit its " + std::to_string(m) +
-                     " measurements");
+  check_fits(in, "NoiseAdaptation::observe_measurement");
   if (r_factor.size() != 0 && (r_factor.size() != m || !r_factor.allFinite() || !(r_factor.minCoeff() >= 1)))
     throw InputError("NoiseAdaptation::observe_measurement: " + std::to_string(r_factor.size()) + " factors on r for " +
                      std::to_string(m) + " measurements (each finite and ≥ 1)");

@@ -134,10 +134,6 @@ double gain_from_block(const Eigen::MatrixXd& B, const std::vector<int>& w, cons
   return S.diagonal().array().log().sum();  // ½ log det = Σ log L_ii
 }
 
-}  // namespace
-
-namespace {
-
 void check_variances(const std::vector<sensing::Observation>& views) {
   for (const auto& v : views)
     for (Eigen::Index k = 0; k < v.variance.size(); ++k)
@@ -282,15 +278,18 @@ int paper_target(const filter::Filter& belief, Rule rule, const std::vector<int>
   return best.empty() ? -1 : best[0];
 }
 
+double view_score(double gain, double seconds, Rule rule) {
+  if (rule == Rule::kInformationRate) return gain / std::max(seconds, 1e-9);
+  if (rule != Rule::kMaxInformation) throw InputError("best_view: rule " + to_string(rule) + " does not score views");
+  return gain;
+}
+
 int best_view(const std::vector<double>& gains, const std::vector<CandidateView>& views, Rule rule, double settle_time) {
   if (gains.size() != views.size()) throw InputError("best_view: one gain per view");
   int best = -1;
   double best_score = -1;
   for (size_t v = 0; v < gains.size(); ++v) {
-    double s = gains[v];
-    if (rule == Rule::kInformationRate) s /= std::max(views[v].travel_time + settle_time, 1e-9);
-    else if (rule != Rule::kMaxInformation)
-      throw InputError("best_view: rule " + to_string(rule) + " does not score views");
+    const double s = view_score(gains[v], views[v].travel_time + settle_time, rule);
     if (best < 0 || s > best_score) best = static_cast<int>(v), best_score = s;
   }
   return best;

@@ -94,6 +94,10 @@ std::vector<int> paper_targets(const filter::Filter& belief, Rule rule, const st
 /// The first of paper_targets (−1 if there is none).
 int paper_target(const filter::Filter& belief, Rule rule, const std::vector<int>& eligible = {});
 
+/// What best_view ranks by: `gain` (kMaxInformation) or gain per second of
+/// `seconds` (kInformationRate); InputError for the paper's rules.
+double view_score(double gain, double seconds, Rule rule);
+
 /// Index of the best view by information (kMaxInformation: argmax IG) or
 /// information rate (kInformationRate: IG / (travel_time + settle)); ties go
 /// to the lower index. −1 if there are no views.

@@ -52,7 +52,7 @@ class InformationPolicy final : public Policy {
   int two_step(const PlanningProblem& problem, const std::vector<CandidateView>& reachable, const std::vector<sensing::Observation>& seen,
                const std::vector<sensing::Observation>& settled, const std::vector<double>& gains) const {
     const double s = problem.settle_time;
-    const auto one_step = [&](size_t v) { return rule_ == Rule::kInformationRate ? gains[v] / std::max(reachable[v].travel_time + s, 1e-9) : gains[v]; };
+    const auto one_step = [&](size_t v) { return view_score(gains[v], reachable[v].travel_time + s, rule_); };
     std::vector<int> order(reachable.size());
     for (size_t v = 0; v < order.size(); ++v) order[v] = static_cast<int>(v);
     const size_t K = std::min(order.size(), static_cast<size_t>(options_.lookahead_views));
@@ -74,7 +74,7 @@ class InformationPolicy final : public Policy {
       for (size_t j = 0; j < reachable.size(); ++j) {
         if (!t2[j]) continue;
         const double total = gains[f] + G(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(j));
-        const double value = rule_ == Rule::kInformationRate ? total / std::max(reachable[f].travel_time + s + *t2[j] + s, 1e-9) : total;
+        const double value = view_score(total, reachable[f].travel_time + s + *t2[j] + s, rule_);
         if (value > best_value) best_value = value, best = order[k];
       }
     }
