@@ -33,6 +33,10 @@ void AmPartOptions::validate() const {
     throw InputError("part.beads_per_layer = " + std::to_string(beads_per_layer) + " with bead_width = " +
                      std::to_string(bead_width) + " m leaves no pocket in a " + std::to_string(outer_length) + " × " +
                      std::to_string(outer_width) + " m footprint: need 2·beads·bead_width < both sides");
+  if (ribs > 0 && !(pocket_width() > bead_width && rib_gap() > 0))
+    throw InputError("part.ribs = " + std::to_string(ribs) + " with bead_width = " + std::to_string(bead_width) + " m does not fit the " +
+                     std::to_string(pocket_length()) + " × " + std::to_string(pocket_width()) +
+                     " m pocket: need ribs·bead_width < the pocket's length and bead_width < its width");
   if (control_point_spacing > bead_width)
     throw InputError("part.control_point_spacing = " + std::to_string(control_point_spacing) +
                      ": must be ≤ part.bead_width = " + std::to_string(bead_width) + " (at least one row per bead)");
@@ -47,6 +51,24 @@ void AmPartOptions::validate() const {
   if (substrate_length < outer_length || substrate_width < outer_width)
     throw InputError("part.substrate_length/width = " + std::to_string(substrate_length) + " × " +
                      std::to_string(substrate_width) + ": must cover the part's footprint");
+}
+
+double AmPartOptions::rib_x(int k) const {
+  const double start = -0.5 * outer_length + beads_per_layer * bead_width;
+  return start + (k + 1) * rib_gap() + (k + 0.5) * bead_width;
+}
+
+int AmPartOptions::bead_at(double x, double y) const {
+  const double x0 = -0.5 * outer_length, x1 = 0.5 * outer_length, y0 = -0.5 * outer_width, y1 = 0.5 * outer_width;
+  const double inset = std::min({x - x0, x1 - x, y - y0, y1 - y});
+  if (!(inset >= 0)) return -1;
+  const int b = static_cast<int>(std::floor(inset / bead_width));
+  if (b < beads_per_layer) return b;
+  // In the pocket: on a rib if within half a bead of its centre line (the
+  // gap between ribs is positive, so at most one rib holds the point).
+  for (int k = 0; k < ribs; ++k)
+    if (std::abs(x - rib_x(k)) <= 0.5 * bead_width) return beads_per_layer + k;
+  return -1;
 }
 
 AmPart make_am_part(const AmPartOptions& o) {
@@ -78,6 +100,15 @@ AmPart make_am_part(const AmPartOptions& o) {
       if (b > 0) rows.push_back({0, corner(b, 0, z), 0.0, v});
       for (int c = 1; c <= 4; ++c) rows.push_back({0, corner(b, c, z), o.power, v});
     }
+    // Ribs: a segment's deposit runs from w/2 behind its start to w/2
+    // behind the torch, so a rib from half a bead inside the pocket's −y
+    // wall to the innermost loop's centre line at +y fills the pocket's
+    // width exactly and meets the loop on both ends.
+    const double ry0 = y0 + (o.beads_per_layer + 0.5) * w, ry1 = y1 - (o.beads_per_layer - 0.5) * w;
+    for (int k = 0; k < o.ribs; ++k) {
+      rows.push_back({0, Eigen::Vector3d(o.rib_x(k), ry0, z), 0.0, v});
+      rows.push_back({0, Eigen::Vector3d(o.rib_x(k), ry1, z), o.power, v});
+    }
   }
   part.path = tool_path_from_rows(rows);
 
@@ -92,9 +123,8 @@ AmPart make_am_part(const AmPartOptions& o) {
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i < nx; ++i) {
         const double x = x0 + (i + 0.5) * sx, y = y0 + (j + 0.5) * sy, z = (l + 0.5) * o.layer_height;
-        const double inset = std::min({x - x0, x1 - x, y - y0, y1 - y});
-        const int b = static_cast<int>(std::floor(inset / w));
-        if (b >= o.beads_per_layer) continue;  // in the pocket
+        const int b = o.bead_at(x, y);
+        if (b < 0) continue;  // in the pocket
         const double t_dep = part.deposition_time_at(Eigen::Vector3d(x, y, z));
         FIELDSENSE_DEMAND(std::isfinite(t_dep));
         index[{i, j, l}] = static_cast<int>(pts.size());
@@ -116,10 +146,16 @@ AmPart make_am_part(const AmPartOptions& o) {
   for (Eigen::Index p = 0; p < n; ++p) {
     cp.p_WP.row(p) = pts[static_cast<size_t>(p)].transpose();
     const auto [i, j, l] = part.ijk[static_cast<size_t>(p)];
-    Eigen::Vector3d out = Eigen::Vector3d::Zero();
+    Eigen::Vector3d out = Eigen::Vector3d::Zero(), first_open = Eigen::Vector3d::Zero();
     const int di[4] = {1, -1, 0, 0}, dj[4] = {0, 0, 1, -1};
     for (int k = 0; k < 4; ++k)
-      if (!index.count({i + di[k], j + dj[k], l})) out += Eigen::Vector3d(di[k], dj[k], 0);
+      if (!index.count({i + di[k], j + dj[k], l})) {
+        out += Eigen::Vector3d(di[k], dj[k], 0);
+        if (first_open.squaredNorm() == 0) first_open = Eigen::Vector3d(di[k], dj[k], 0);
+      }
+    // A wall one lattice row thin is open on two opposite sides: its normal
+    // is the first open side's.
+    if (out.squaredNorm() == 0) out = first_open;
     part.wall[static_cast<size_t>(p)] = out.squaredNorm() > 0 ? 1 : 0;
     cp.normal.row(p) = (out.squaredNorm() > 0 ? out.normalized() : Eigen::Vector3d::UnitZ()).transpose();
     auto up = index.find({i, j, l + 1});
@@ -130,13 +166,10 @@ AmPart make_am_part(const AmPartOptions& o) {
 
 double AmPart::deposition_time_at(const Eigen::Vector3d& p) const {
   const AmPartOptions& o = options;
-  const double x0 = -0.5 * o.outer_length, x1 = 0.5 * o.outer_length;
-  const double y0 = -0.5 * o.outer_width, y1 = 0.5 * o.outer_width;
   const double w = o.bead_width;
-  const double inset = std::min({p.x() - x0, x1 - p.x(), p.y() - y0, y1 - p.y()});
-  if (!(inset >= 0) || !(p.z() >= 0) || !(p.z() <= o.layers * o.layer_height)) return INFINITY;
-  const int b = static_cast<int>(std::floor(inset / w));
-  if (b >= o.beads_per_layer) return INFINITY;
+  if (!(p.z() >= 0) || !(p.z() <= o.layers * o.layer_height)) return INFINITY;
+  const int b = o.bead_at(p.x(), p.y());
+  if (b < 0) return INFINITY;
   const int l = std::min(o.layers - 1, static_cast<int>(std::floor(p.z() / o.layer_height)));
   // The layer's box test uses the bead's mid-height (boxes are closed, so a
   // point on a layer boundary belongs to the lower layer's box as well).
@@ -181,7 +214,8 @@ double AmPart::deposited_volume(double t) const {
 
 double AmPart::final_volume() const {
   const AmPartOptions& o = options;
-  return (o.outer_length * o.outer_width - o.pocket_length() * o.pocket_width()) * o.layer_height * o.layers;
+  const double footprint = o.outer_length * o.outer_width - o.pocket_length() * o.pocket_width() + o.ribs * o.bead_width * o.pocket_width();
+  return footprint * o.layer_height * o.layers;
 }
 
 TriangleMesh AmPart::deposited_mesh(double t, bool include_substrate) const {

@@ -1,7 +1,8 @@
 // References: the analytic ring-prism volume (outer − pocket footprint ×
-// height), the default part's layout (3 beads × 12 layers, a 36 × 16 mm
-// pocket), hand-picked lattice points with known flags, and an exact
-// write/read round trip of the scan path.
+// height, plus the ribs' bead × pocket width), the default part's layout
+// (3 beads × 12 layers, a 36 × 16 mm pocket), lattice counts and
+// hand-picked lattice points with known flags, and an exact write/read
+// round trip of the scan path.
 #include "fieldsense/geometry/am_part.h"
 
 #include <gtest/gtest.h>
@@ -159,6 +160,66 @@ TEST(AmPart, InvalidOptionsNameTheKey) {
   o = AmPartOptions{};
   o.control_point_spacing = 0.005;
   EXPECT_THROW(make_am_part(o), InputError);
+  o = AmPartOptions{};
+  o.ribs = 9;  // 9 · 4 mm = 36 mm: no gap left in the 36 mm pocket
+  try {
+    make_am_part(o);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("part.ribs = 9"), std::string::npos) << e.what();
+  }
+}
+
+// A 40 × 30 mm single-bead ring with one rib across its 32 × 22 mm pocket:
+// the rib is the bead at x ∈ [−2, 2] mm, y ∈ [−11, 11] mm, laid after the loop.
+TEST(AmPart, ARibCrossesThePocketAndMeetsTheLoop) {
+  AmPartOptions o;
+  o.outer_length = 0.040;
+  o.outer_width = 0.030;
+  o.beads_per_layer = 1;
+  o.ribs = 1;
+  o.layers = 3;
+  o.substrate_length = 0.070;
+  o.substrate_width = 0.060;
+  const AmPart p = make_am_part(o);
+  EXPECT_NEAR(o.rib_x(0), 0.0, 1e-15);
+  EXPECT_NEAR(o.rib_gap(), 0.014, 1e-15);
+  const double analytic = (40 * 30 - 32 * 22 + 4 * 22) * 1e-6 * 0.0015 * 3;
+  EXPECT_NEAR(p.final_volume(), analytic, 1e-9 * analytic);
+  EXPECT_NEAR(p.deposited_volume(p.path.end_time()), analytic, 1e-9 * analytic);
+  const TriangleMesh m = p.deposited_mesh(p.path.end_time(), false);
+  EXPECT_TRUE(analyze_topology(m).closed());
+  EXPECT_NEAR(signed_volume(m), analytic, 1e-9 * analytic);
+  // Per layer: the loop's four sides then the rib, 22 mm long, as bead 1.
+  int rib_segments = 0;
+  for (const auto& s : p.path.segments)
+    if (s.depositing() && s.bead == 1) {
+      ++rib_segments;
+      EXPECT_NEAR(s.p_start.x(), 0.0, 1e-15);
+      EXPECT_NEAR((s.p_end - s.p_start).norm(), 0.022, 1e-12);  // the pocket's width
+    }
+  EXPECT_EQ(rib_segments, 3);
+  // Lattice 20 × 15 per layer: 124 ring points (the 16 × 11 pocket cut out)
+  // and 2 × 11 rib points.
+  EXPECT_EQ(p.points.size(), 3 * (124 + 22));
+  const int right = find_point(p, 1, 0, 1), left = find_point(p, -1, 0, 1), end = find_point(p, 1, 10, 1);
+  ASSERT_GE(right, 0);
+  ASSERT_GE(left, 0);
+  ASSERT_GE(end, 0);
+  EXPECT_EQ(p.bead[static_cast<size_t>(right)], 1);
+  EXPECT_TRUE(p.wall[static_cast<size_t>(right)]);
+  EXPECT_DOUBLE_EQ(p.points.normal(right, 0), 1.0);
+  EXPECT_DOUBLE_EQ(p.points.normal(left, 0), -1.0);
+  EXPECT_EQ(find_point(p, 3, 0, 1), -1);  // the pocket's free space
+  // The rib's end touches the loop (its +y neighbour is loop point (1, 12)).
+  EXPECT_EQ(p.bead[static_cast<size_t>(find_point(p, 1, 12, 1))], 0);
+  // Laid after the loop, in order along the rib.
+  const double loop_done = p.deposition_time[static_cast<size_t>(find_point(p, -19, 0, 1))];
+  EXPECT_GT(p.deposition_time[static_cast<size_t>(right)], loop_done);
+  EXPECT_GT(p.deposition_time[static_cast<size_t>(end)], p.deposition_time[static_cast<size_t>(right)]);
+  // Every point lies in the final solid.
+  const std::vector<char> in = InsideTester(m).inside(p.points.p_WP);
+  EXPECT_EQ(std::count(in.begin(), in.end(), 1), p.points.size());
 }
 
 }  // namespace

@@ -1,6 +1,6 @@
 // The reference AM part of Sehr et al. §IV: a rectangular part with a
 // concentric rectangular pocket, built by concentric beads per layer on a
-// substrate plate. Its tool path, deposited geometry at any time, and its
+// substrate plate, optionally with straight ribs across the pocket. Its tool path, deposited geometry at any time, and its
 // volumetric control points with deposition times and exterior flags.
 #pragma once
 
@@ -23,6 +23,7 @@ struct AmPartOptions {
   double outer_width = 0.040;      ///< footprint along y, m
   double bead_width = 0.004;       ///< m
   int beads_per_layer = 3;         ///< concentric loops, outermost first
+  int ribs = 0;                    ///< straight beads across the pocket along y, evenly spaced in x, laid after the loops
   double layer_height = 0.0015;    ///< m
   int layers = 12;
   double torch_speed = 0.010;      ///< m/s, depositing and travel moves alike
@@ -39,6 +40,7 @@ struct AmPartOptions {
     v.field("outer_width", o.outer_width, 0.0, kInf, true);
     v.field("bead_width", o.bead_width, 0.0, kInf, true);
     v.field("beads_per_layer", o.beads_per_layer, 1, 100);
+    v.field("ribs", o.ribs, 0, 100);
     v.field("layer_height", o.layer_height, 0.0, kInf, true);
     v.field("layers", o.layers, 1, 10000);
     v.field("torch_speed", o.torch_speed, 0.0, kInf, true);
@@ -50,10 +52,18 @@ struct AmPartOptions {
     v.field("control_point_spacing", o.control_point_spacing, 0.0, kInf, true);
   }
   /// The keys' ranges ("part.<key> = value: must be ..."), then the
-  /// cross-field rules (a pocket left, the lattice's size, the plate under it).
+  /// cross-field rules (a pocket left, room for the ribs, the lattice's
+  /// size, the plate under it).
   void validate() const;
   double pocket_length() const { return outer_length - 2 * beads_per_layer * bead_width; }
   double pocket_width() const { return outer_width - 2 * beads_per_layer * bead_width; }
+  /// The pocket's free width between two ribs (or a rib and the pocket wall) along x.
+  double rib_gap() const { return (pocket_length() - ribs * bead_width) / (ribs + 1); }
+  /// Centre line of rib k (0 ≤ k < ribs) at x, m.
+  double rib_x(int k) const;
+  /// The bead whose cross-section holds (x, y): a loop 0 … beads−1 by its
+  /// inset, rib k as beads + k, −1 in the pocket's free space or outside.
+  int bead_at(double x, double y) const;
 };
 
 struct AmPart {
@@ -89,7 +99,7 @@ struct AmPart {
   /// Closed surface mesh of the deposited material at time t (union of the
   /// boxes), optionally with the substrate plate; faces outward.
   TriangleMesh deposited_mesh(double t, bool include_substrate = true) const;
-  /// Volume of the finished ring prism, analytic.
+  /// Volume of the finished part (ring prism plus ribs), analytic.
   double final_volume() const;
   /// Lattice neighbourhood graph over all points.
   NeighbourGraph graph() const { return lattice_graph(ijk, lattice_spacing); }
