@@ -112,6 +112,16 @@ void interpolate(const ThermalFrame& frame, const Eigen::Vector2d& px, const Usa
 
 }  // namespace
 
+void append(Measurement& into, const Measurement& more) {
+  const Eigen::Index a = into.z.size(), b = more.z.size();
+  into.indices.insert(into.indices.end(), more.indices.begin(), more.indices.end());
+  into.z.conservativeResize(a + b);
+  into.z.tail(b) = more.z;
+  into.variance.conservativeResize(a + b);
+  into.variance.tail(b) = more.variance;
+  into.saturated += more.saturated;
+}
+
 Measurement assemble_measurement(const ThermalFrame& frame, const sensing::PinholeCamera& camera, const geometry::Vertices& p_WP,
                                  const sensing::Observation& observed, const IrCameraOptions& noise, int radius) {
   Measurement m;

@@ -147,6 +147,26 @@ void ConfigReader::field(const std::string& key, std::vector<double>& value, dou
   value = out;
 }
 
+void ConfigReader::field(const std::string& key, std::vector<int>& value, int lo, int hi) {
+  const YAML::Node n = get(key);
+  if (!n) return;
+  if (!n.IsSequence()) throw InputError(at(key, n) + ": expected a list of integers, e.g. [3, 7] (or [] for none)");
+  std::vector<int> out;
+  for (size_t i = 0; i < n.size(); ++i) {
+    int v = 0;
+    try {
+      v = n[i].as<int>();
+    } catch (const YAML::Exception&) {
+      throw InputError(at(key, n[i]) + "[" + std::to_string(i) + "] = '" + scalar_text(n[i]) + "': expected an integer");
+    }
+    if (v < lo || v > hi)
+      throw InputError(at(key, n[i]) + "[" + std::to_string(i) + "] = " + std::to_string(v) + ": must be in [" + std::to_string(lo) + ", " +
+                       std::to_string(hi) + "]");
+    out.push_back(v);
+  }
+  value = out;
+}
+
 void ConfigReader::begin_section(const std::string& key) {
   const YAML::Node n = get(key);
   if (n && !n.IsNull() && !n.IsMap())
@@ -225,6 +245,12 @@ void ConfigKeyLister::field(const std::string& key, const std::vector<double>& v
   add(key, "list, each " + range_for_docs(lo, hi, lo_open), "[" + d + "]");
 }
 
+void ConfigKeyLister::field(const std::string& key, const std::vector<int>& v, int lo, int hi) {
+  std::string d;
+  for (int x : v) d += (d.empty() ? "" : ", ") + std::to_string(x);
+  add(key, "list, each " + range_for_docs(lo, hi, false), "[" + d + "]");
+}
+
 ConfigWriter::ConfigWriter() {
   out_.SetDoublePrecision(17);
   out_ << YAML::BeginMap;
@@ -240,6 +266,11 @@ void ConfigWriter::field(const std::string& key, const std::string& v, const std
 void ConfigWriter::field(const std::string& key, const std::vector<double>& v, double, double, bool) {
   out_ << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq;
   for (double x : v) out_ << x;
+  out_ << YAML::EndSeq;
+}
+void ConfigWriter::field(const std::string& key, const std::vector<int>& v, int, int) {
+  out_ << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (int x : v) out_ << x;
   out_ << YAML::EndSeq;
 }
 void ConfigWriter::begin_section(const std::string& key) { out_ << YAML::Key << key << YAML::Value << YAML::BeginMap; }

@@ -183,6 +183,11 @@ void write_run_checkpoint(const std::string& path, const RunState& c) {
     write_string(f, "policy_rng", c.policy_rng);
     write_doubles(f, "joints", std::vector<double>(c.joints.begin(), c.joints.end()));
     write_doubles(f, "policy_state", c.policy_state);
+    if (!c.static_poses.empty()) write_doubles(f, "static_poses", c.static_poses);
+    for (size_t k = 0; k < c.static_camera_noise.size(); ++k) {
+      const std::string name = "static_camera_noise_" + std::to_string(k);
+      write_string(f, name.c_str(), c.static_camera_noise[k]);
+    }
     if (c.loop.current_view) write_doubles(f, "current_view", as_vector(c.loop.current_view->matrix().data(), 16));
   } catch (const std::exception& e) {
     H5Fclose(f);
@@ -296,6 +301,16 @@ RunState read_run_checkpoint(const std::string& path) {
   std::copy(q.begin(), q.end(), c.joints.begin());
   if (r.has("policy_state")) c.policy_state = r.doubles("policy_state");
   else if (r.has("fixed_pose")) c.policy_state = r.doubles("fixed_pose");  // older checkpoints: the fixed policy's pose
+  if (r.has("static_poses")) {
+    c.static_poses = r.doubles("static_poses");
+    if (c.static_poses.size() % 16 != 0)
+      throw InputError(path + ": static_poses has " + std::to_string(c.static_poses.size()) + " entries, expected 16 per camera");
+  }
+  for (size_t k = 0;; ++k) {
+    const std::string name = "static_camera_noise_" + std::to_string(k);
+    if (!r.has(name.c_str())) break;
+    c.static_camera_noise.push_back(r.string(name.c_str()));
+  }
   if (r.has("current_view")) {
     const std::vector<double> m = r.doubles("current_view");
     if (m.size() != 16) throw InputError(path + ": current_view has " + std::to_string(m.size()) + " entries, expected 16");

@@ -52,6 +52,8 @@ struct RunState {
   std::string camera_noise, policy_rng;  ///< generator states (text form)
   std::array<double, 6> joints{};
   std::vector<double> policy_state;  ///< planning::Policy::state()
+  std::vector<double> static_poses;  ///< run.static_views' camera poses, 16 numbers each (column-major); empty before they are placed
+  std::vector<std::string> static_camera_noise;  ///< their generator states, one per camera
 };
 
 /// FNV-1a of `s` as 16 hex digits (the config's hash in a checkpoint, the

@@ -297,6 +297,10 @@ class RunLoop {
   double scene_time_ = -1;
   std::shared_ptr<const sensing::RaycastScene> scene_;
   camera::EmulatedIrCamera cam_;
+  // Static cameras (run.static_views): placed at the first scene, like the
+  // fixed policy's camera; each frames with the robot's.
+  std::vector<Eigen::Isometry3d> static_poses_;
+  std::vector<std::unique_ptr<camera::EmulatedIrCamera>> static_cams_;
   const sensing::RaycastOptions vis_;
   std::mt19937_64 rng_;
   const planning::ReachabilityFn reach_;
@@ -364,6 +368,12 @@ RunLoop::RunLoop(const ScenarioConfig& config, const std::string& directory, std
       }),
       state_ids_(model_->active()) {
   loop_.horizon = config.robot.settle_time;
+  for (size_t k = 0; k < config.run.static_views.size(); ++k) {
+    camera::IrCameraOptions o = camera_options_;
+    o.seed = camera_options_.seed + 7919u * static_cast<unsigned>(k + 1);  // its own noise
+    static_cams_.push_back(std::make_unique<camera::EmulatedIrCamera>(o, truth_, [this](double t) { return raycast_scene(t); },
+                                                                      [this, k] { return static_poses_.at(k); }));
+  }
   loop_.last_measured.assign(static_cast<size_t>(part_->points().size()), -std::numeric_limits<double>::infinity());
   check_truth_fits(config, *part_, *truth_);  // before the first output
   if (!resume_from_) write_config(dir_, config);
@@ -406,6 +416,13 @@ void RunLoop::resume(const RunState& c) {
     throw InputError(directory_ + "/checkpoint.h5: holds no valid state (" + e.what() + "); a damaged checkpoint: the run can only start over");
   }
   cam_.set_noise_state(c.camera_noise);
+  if (c.static_poses.size() != 16 * (c.static_poses.empty() ? 0 : static_cams_.size()) ||
+      c.static_camera_noise.size() != static_cams_.size())
+    throw InputError(directory_ + "/checkpoint.h5: holds " + std::to_string(c.static_camera_noise.size()) + " static cameras' states and " +
+                     std::to_string(c.static_poses.size() / 16) + " poses; run.static_views has " + std::to_string(static_cams_.size()));
+  for (size_t k = 0; k < c.static_poses.size() / 16; ++k)
+    static_poses_.emplace_back(Eigen::Map<const Eigen::Matrix4d>(c.static_poses.data() + 16 * k));
+  for (size_t k = 0; k < static_cams_.size(); ++k) static_cams_[k]->set_noise_state(c.static_camera_noise[k]);
   std::istringstream(c.policy_rng) >> rng_;
   ur_.set_joints(c.joints);
   policy_->restore(c.policy_state);
@@ -434,6 +451,8 @@ void RunLoop::checkpoint() {
   c.policy_rng = r.str();
   c.joints = ur_.joints();
   c.policy_state = policy_->state();
+  for (const auto& X : static_poses_) c.static_poses.insert(c.static_poses.end(), X.matrix().data(), X.matrix().data() + 16);
+  for (const auto& cam : static_cams_) c.static_camera_noise.push_back(cam->noise_state());
   write_run_checkpoint((dir_ / "checkpoint.h5").string(), c);
 }
 
@@ -624,6 +643,11 @@ std::optional<Scene> RunLoop::scene_now() {
     return std::nullopt;
   }
   s.center = P(present, Eigen::all).colwise().mean().transpose();
+  if (static_poses_.empty() && !static_cams_.empty()) {
+    const std::vector<planning::CandidateView> views =
+        planning::sphere_views(s.center, config_.planning.standoff, config_.planning.fixed_search, true);
+    for (int v : config_.run.static_views) static_poses_.push_back(views[static_cast<size_t>(v)].X_WC);
+  }
   std::vector<Eigen::AlignedBox3d> keep_out = {cell_box_};
   for (const auto& b : part_->occluders(loop_.t)) keep_out.push_back(b);
   ur_.set_keep_out(keep_out);
@@ -735,12 +759,24 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
   // A reading's error persists (sensing.correlation_time): its variance and
   // the learned one grow with how recently the point was read.
   std::vector<double> persistence(static_cast<size_t>(n), 1.0);
-  for (size_t r = 0; r < seen.indices.size(); ++r) {
-    const int k = seen.indices[r];
+  auto persistence_of = [&](int k) {
     persistence[static_cast<size_t>(k)] = vis_.noise.persistence(loop_.t - loop_.last_measured[static_cast<size_t>(ids[static_cast<size_t>(k)])]);
-    seen.variance[static_cast<Eigen::Index>(r)] *= persistence[static_cast<size_t>(k)];
+    return persistence[static_cast<size_t>(k)];
+  };
+  for (size_t r = 0; r < seen.indices.size(); ++r) seen.variance[static_cast<Eigen::Index>(r)] *= persistence_of(seen.indices[r]);
+  camera::Measurement meas = camera::assemble_measurement(frame, cam_.intrinsics(), p, seen, camera_options_);
+  const size_t robot_readings = meas.indices.size();
+  const int robot_saturated = meas.saturated;
+  // The static cameras' readings join the same update (a point two cameras
+  // read is two rows of C: their information adds).
+  for (const auto& cam : static_cams_) {
+    if (static_poses_.empty()) break;  // not placed before the first scene
+    const camera::ThermalFrame f = cam->capture(loop_.t);
+    sensing::Observation o = observe(f.X_WC, p, normals);
+    for (size_t r = 0; r < o.indices.size(); ++r)
+      o.variance[static_cast<Eigen::Index>(r)] *= persistence_of(o.indices[r]);
+    camera::append(meas, camera::assemble_measurement(f, cam->intrinsics(), p, o, camera_options_));
   }
-  const camera::Measurement meas = camera::assemble_measurement(frame, cam_.intrinsics(), p, seen, camera_options_);
   double predicted_ig = predicted_gain;
   if (std::isnan(predicted_ig) && !seen.indices.empty()) predicted_ig = planning::information_gains(*belief_, {seen})[0];
   const SpMat C = sensing::observation_matrix(meas.indices, n);
@@ -805,8 +841,9 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
   rec.position = frame.X_WC.translation(), rec.rotation_vector = robot::rotation_vector(frame.X_WC.linear());
   rec.joints = moving_ ? *moving_ : ur_.joints();
   rec.moving = moving_.has_value();
+  rec.static_points_measured = meas.indices.size() - robot_readings;
   rec.travel_time = travel_time, rec.waited = waited_, rec.predicted_gain = predicted_ig;
-  rec.points_observed = seen.indices.size(), rec.points_measured = meas.indices.size(), rec.points_saturated = meas.saturated;
+  rec.points_observed = seen.indices.size(), rec.points_measured = robot_readings, rec.points_saturated = robot_saturated;
   rec.nis = innov.dof() ? innov.nis : NAN, rec.nis_dof = innov.dof();
   rec.innovation_mean = innov.dof() ? innov.nu.mean() : NAN;
   rec.innovation_rms = innov.dof() ? std::sqrt(innov.nu.squaredNorm() / innov.dof()) : NAN;

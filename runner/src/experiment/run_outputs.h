@@ -44,6 +44,7 @@ struct ViewRecord {
   double noise_scale = 0, torch_noise_scale = 0, measurement_variance = 0;
   double measurement_error_mean = 0, measurement_error_rms = 0;  ///< against the truth, K
   bool moving = false;  ///< taken on the way to a view (camera.moving_capture_period), not after settling
+  size_t static_points_measured = 0;  ///< readings the static cameras (run.static_views) added to this update
 };
 
 /// The belief at one capture over every control point (NaN where a point

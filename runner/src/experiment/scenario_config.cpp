@@ -37,6 +37,7 @@ void visit_experiment(V& v, C& c) {
   v.field("seed", c.run.seed, 0, 2147483647);
   v.field("end_time", c.run.end_time, 0.0, 1e7);
   v.field("checkpoint_every", c.run.checkpoint_every, 0, 1000000);
+  v.field("static_views", c.run.static_views, 0, 100000);
   v.end_section();
   v.begin_section("robot");
   static const std::set<std::string> kModels = {"ur5", "ur5e", "ur10"};
@@ -194,6 +195,10 @@ ScenarioConfig parse_scenario(const std::string& yaml_text, const std::string& s
   c.process.validate();
   c.camera.validate();
   c.planning.validate();
+  for (size_t k = 0; k < c.run.static_views.size(); ++k)
+    if (c.run.static_views[k] >= c.planning.fixed_search)
+      throw InputError(source + ": run.static_views[" + std::to_string(k) + "] = " + std::to_string(c.run.static_views[k]) +
+                       ": must be < planning.fixed_search = " + std::to_string(c.planning.fixed_search) + " (the hemisphere views are numbered from 0)");
   return c;
 }
 

@@ -103,5 +103,7 @@ struct Measurement {
 Measurement assemble_measurement(const ThermalFrame& frame, const sensing::PinholeCamera& camera,
                                  const geometry::Vertices& p_WP, const sensing::Observation& observed,
                                  const IrCameraOptions& noise, int footprint_radius = 0);
+/// `more`'s readings after `into`'s (indices, values, variances; saturated counts add).
+void append(Measurement& into, const Measurement& more);
 
 }  // namespace fieldsense::runner::camera

@@ -39,6 +39,8 @@ class ConfigReader {
   void field(const std::string& key, std::string& value, const std::set<std::string>& allowed = {});
   /// A non-empty list of numbers, each in [lo, hi] (lo < v with lo_open).
   void field(const std::string& key, std::vector<double>& value, double lo = -kInf, double hi = kInf, bool lo_open = false);
+  /// A list of integers, each in [lo, hi]; [] allowed.
+  void field(const std::string& key, std::vector<int>& value, int lo, int hi);
   /// An enum given by its name.
   template <typename E>
   void field(const std::string& key, E& value, const EnumNames<E>& names) {
@@ -79,6 +81,7 @@ class ConfigWriter {
   void field(const std::string& key, const bool& value);
   void field(const std::string& key, const std::string& value, const std::set<std::string>& = {});
   void field(const std::string& key, const std::vector<double>& value, double = 0, double = 0, bool = false);
+  void field(const std::string& key, const std::vector<int>& value, int, int);
   template <typename E>
   void field(const std::string& key, const E& value, const EnumNames<E>& names) {
     field(key, enum_name(names, value));
@@ -114,6 +117,7 @@ class ConfigKeyLister {
   void field(const std::string& key, const bool& v) { add(key, "bool", v ? "true" : "false"); }
   void field(const std::string& key, const std::string& v, const std::set<std::string>& allowed = {});
   void field(const std::string& key, const std::vector<double>& v, double lo = -kInf, double hi = kInf, bool lo_open = false);
+  void field(const std::string& key, const std::vector<int>& v, int lo, int hi);
   template <typename E>
   void field(const std::string& key, const E& v, const EnumNames<E>& names) {
     std::string r;

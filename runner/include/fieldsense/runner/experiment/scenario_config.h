@@ -42,6 +42,10 @@ struct RunConfig {
   int seed = 1;
   double end_time = 0;                     ///< s; 0: when the tool path ends
   int checkpoint_every = 10;               ///< captures between checkpoints (run --resume); 0: none
+  /// Static cameras besides the robot's, at these hemisphere views
+  /// (numbered as planning.fixed_view, aimed like the fixed policy's); each
+  /// frames whenever the robot's camera does, in the same update.
+  std::vector<int> static_views;
 };
 struct RobotConfig {
   std::string model = "ur5";
