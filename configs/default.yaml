@@ -7,6 +7,7 @@ part:
   outer_width: 0.040           # m, footprint along y
   bead_width: 0.004            # m
   beads_per_layer: 3           # concentric loops, outermost first
+  ribs: 0                      # straight beads across the pocket along y (configs/ribbed_wall.yaml)
   layer_height: 0.0015         # m
   layers: 12
   torch_speed: 0.010           # m/s
@@ -97,6 +98,7 @@ run:
   seed: 1
   end_time: 0.0                # s, 0 = when the tool path ends
   checkpoint_every: 10         # captures between checkpoints (fieldsense run --resume); 0 = none
+  static_views: []             # static cameras besides the robot's, at these hemisphere views (as planning.fixed_view)
 robot:                         # Robot B, the UR5 carrying the IR camera
   model: ur5                   # ur5 | ur5e | ur10
   base: [0.45, 0.0, 0.0]       # m, in the world (the part is centred on the origin)

@@ -551,6 +551,50 @@ TEST(Run, PersistentReadingsWeighLessWhenReadAgain) {
   fs::remove_all(base);
 }
 
+// Static cameras (run.static_views): one at the very view the fixed robot
+// camera holds sees what it sees, so it adds as many readings at every
+// capture (a saturated pixel aside); the capture times stay, the variance
+// falls. A view beyond planning.fixed_search is refused, naming the key.
+TEST(Run, StaticCamerasAddTheirReadingsToTheUpdate) {
+  const fs::path base = fs::temp_directory_path() / ("fieldsense_static_test_" + std::to_string(::getpid()));
+  fs::remove_all(base);
+  const std::string cfg = std::string(fieldsense::build_paths::source_dir()) + "/configs/small.yaml";
+  const std::string cache = std::string("ground_truth.cache_dir=") + fieldsense::build_paths::truth_cache();
+  RunSummary summary[2];
+  Csv views[2];
+  for (int k = 0; k < 2; ++k) {
+    const ScenarioConfig config = load_scenario(cfg, {cache, "run.end_time=25", "run.policy=fixed", "planning.fixed_view=2",
+                                                      k ? "run.static_views=[2]" : "run.static_views=[]"});
+    std::ostringstream log;
+    summary[k] = run_experiment(config, (base / std::to_string(k)).string(), scenario_ground_truth(config, log, true));
+    ASSERT_TRUE(summary[k].complete);
+    views[k] = read_csv(base / std::to_string(k) / "views.csv");
+  }
+  ASSERT_EQ(views[0].rows.size(), views[1].rows.size());
+  long added = 0;
+  for (size_t r = 0; r < views[1].rows.size(); ++r) {
+    EXPECT_EQ(views[1].at(r, "time_s"), views[0].at(r, "time_s"));
+    EXPECT_EQ(views[0].at(r, "static_points_measured"), 0);
+    EXPECT_NEAR(views[1].at(r, "static_points_measured"), views[1].at(r, "points_measured"), views[1].at(r, "points_saturated") + 2) << r;
+    added += static_cast<long>(views[1].at(r, "static_points_measured"));
+  }
+  EXPECT_GT(added, 100);
+  EXPECT_LT(summary[1].mean_var, summary[0].mean_var);
+  try {
+    load_scenario(cfg, {"run.static_views=[0, 40]", "planning.fixed_search=12"});
+    ADD_FAILURE() << "a static view beyond planning.fixed_search was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("run.static_views[1] = 40: must be < planning.fixed_search = 12"), std::string::npos) << e.what();
+  }
+  try {
+    load_scenario(cfg, {"run.static_views=[top]"});
+    ADD_FAILURE() << "a non-integer static view was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("run.static_views[0] = 'top': expected an integer"), std::string::npos) << e.what();
+  }
+  if (!::testing::Test::HasFailure()) fs::remove_all(base);
+}
+
 // Captures on the move (camera.moving_capture_period): every such frame is
 // at the period's filter steps after the move's start, from the camera pose
 // forward kinematics gives for the joints the moveJ trapezoid has at that
@@ -645,8 +689,9 @@ TEST(Run, ResumeEqualsAnUninterruptedRun) {
   // test's time, and resuming is as exact at any tolerance.
   for (const auto& [kind, policy, extra] :
        {std::tuple{"sparse", "max_information", ""}, std::tuple{"dense", "random", ""},
-        std::tuple{"ensemble", "max_information", ""}, std::tuple{"lowrank", "max_information", "filter.lowrank_tolerance=1e-3"}}) {
-    SCOPED_TRACE(std::string(kind) + " filter, policy " + policy);
+        std::tuple{"ensemble", "max_information", ""}, std::tuple{"lowrank", "max_information", "filter.lowrank_tolerance=1e-3"},
+        std::tuple{"sparse", "information_rate", "run.static_views=[0, 3]"}}) {
+    SCOPED_TRACE(std::string(kind) + " filter, policy " + policy + " " + extra);
     std::vector<std::string> overrides{std::string("ground_truth.cache_dir=") + fieldsense::build_paths::truth_cache(),
                                        std::string("filter.kind=") + kind, std::string("run.policy=") + policy,
                                        "run.checkpoint_every=4"};
@@ -655,7 +700,8 @@ TEST(Run, ResumeEqualsAnUninterruptedRun) {
         load_scenario(std::string(fieldsense::build_paths::source_dir()) + "/configs/small.yaml", overrides);
     std::ostringstream log;
     const auto truth = scenario_ground_truth(config, log, true);
-    const fs::path full = dir / (std::string(kind) + "_full"), part = dir / (std::string(kind) + "_part");
+    const std::string tag = std::string(kind) + (*extra == 'r' ? "_static" : "");
+    const fs::path full = dir / (tag + "_full"), part = dir / (tag + "_part");
     const RunSummary a = run_experiment(config, full.string(), truth);
     ASSERT_TRUE(a.complete);
     EXPECT_FALSE(fs::exists(full / "checkpoint.h5"));  // removed when complete
