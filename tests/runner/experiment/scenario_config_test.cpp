@@ -229,6 +229,28 @@ TEST(ScenarioConfig, DocumentedRangesAreTheCodes) {
   EXPECT_EQ(find("filter.prediction").value, "`maxdet`");
 }
 
+// The walls: each named as its file; the ribbed wall is the tall wall with
+// a rib (its own ground truth), the torch wall the tall wall with a bigger
+// torch (the same ground truth: the torch is not in the heat simulation).
+TEST(ScenarioConfig, ShippedWallConfigsDifferWhereTheySay) {
+  const std::string dir = std::string(fieldsense::build_paths::source_dir()) + "/configs/";
+  const ScenarioConfig tall = load_scenario(dir + "tall_wall.yaml"), ribbed = load_scenario(dir + "ribbed_wall.yaml"),
+                       torch = load_scenario(dir + "torch_wall.yaml");
+  EXPECT_EQ(tall.name, "tall_wall");
+  EXPECT_EQ(ribbed.name, "ribbed_wall");
+  EXPECT_EQ(torch.name, "torch_wall");
+  EXPECT_EQ(tall.part.ribs, 0);
+  EXPECT_EQ(ribbed.part.ribs, 1);
+  EXPECT_NE(ground_truth_yaml(ribbed), ground_truth_yaml(tall));
+  ScenarioConfig ribless = ribbed;
+  ribless.part.ribs = 0;
+  EXPECT_EQ(ground_truth_yaml(ribless), ground_truth_yaml(tall));
+  EXPECT_EQ(ground_truth_yaml(torch), ground_truth_yaml(tall));
+  EXPECT_GT(torch.robot.torch_radius, tall.robot.torch_radius);
+  EXPECT_GT(torch.robot.torch_height, tall.robot.torch_height);
+  for (const ScenarioConfig* c : {&tall, &ribbed, &torch}) EXPECT_EQ(to_yaml(parse_scenario(to_yaml(*c), "resolved")), to_yaml(*c));
+}
+
 TEST(ScenarioConfig, ShippedBunnyConfigsLoadWithTheirMeshResolved) {
   for (const char* name : {"bunny", "bunny_large"}) {
     const ScenarioConfig c = load_scenario(std::string(fieldsense::build_paths::source_dir()) + "/configs/" + name + ".yaml");
