@@ -311,6 +311,7 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
         j["end_time_s"] = p.path.end_time();
         j["layers"] = p.path.num_layers();
         j["beads_per_layer"] = config.part.beads_per_layer;
+        j["ribs"] = config.part.ribs;
         j["deposited_volume_m3"] = p.deposited_volume(t);
         j["final_volume_m3"] = p.final_volume();
         j["points"] = rows_json(p.points.p_WP);
@@ -323,8 +324,9 @@ void add_inspect_command(CLI::App& app, CommandContext& ctx) {
         j["kind"] = kinds;
         ctx.out << j.dump() << "\n";
       } else {
-        ctx.out << "part '" << config.name << "': " << p.path.num_layers() << " layers × " << config.part.beads_per_layer
-                << " beads, built in " << p.path.end_time() << " s\n"
+        ctx.out << "part '" << config.name << "': " << p.path.num_layers() << " layers × " << config.part.beads_per_layer << " beads"
+                << (config.part.ribs > 0 ? " and " + std::to_string(config.part.ribs) + (config.part.ribs > 1 ? " ribs" : " rib") : "")
+                << ", built in " << p.path.end_time() << " s\n"
                 << "at t = " << t << " s: " << deposited << " of " << p.points.size() << " control points deposited ("
                 << exterior << " exterior), deposited volume " << p.deposited_volume(t) << " m³ of "
                 << p.final_volume() << " m³\n";
