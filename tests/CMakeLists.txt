@@ -71,7 +71,7 @@ if(FIELDSENSE_BUILD_RUNNER)
     LIBS fieldsense::runner nlohmann_json::nlohmann_json)
   target_include_directories(runner_cli_test PRIVATE ${PROJECT_SOURCE_DIR}/runner/src)  # experiment/scenario_part.h
   fieldsense_add_test(runner_experiment_test
-    SOURCES runner/experiment/scenario_config_test.cpp runner/io/vtk_writer_test.cpp
+    SOURCES runner/experiment/scenario_config_test.cpp runner/experiment/run_statistics_test.cpp runner/io/vtk_writer_test.cpp
     LIBS fieldsense::runner)
 
   # The simulator's small grids: one thread each (no test here is about threads).

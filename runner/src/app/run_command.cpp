@@ -154,6 +154,10 @@ void add_run_command(CLI::App& app, CommandContext& ctx) {
           std::snprintf(buf, sizeof buf, "%s NIS/dof %.2f over %ld captures (%.2f–%.2f when consistent)", std::isfinite(c.nees_per_dof) ? "," : "",
                         c.nis_per_dof, c.nis_captures, c.nis_band_low, c.nis_band_high);
           line += buf;
+          if (std::isfinite(c.nis_gated_per_dof)) {
+            std::snprintf(buf, sizeof buf, "; each reading's own square within the gate %.2f (%.1f %% of the readings beyond it)", c.nis_gated_per_dof, 100 * c.beyond_gate);
+            line += buf;
+          }
         } else {
           line += std::string(std::isfinite(c.nees_per_dof) ? "," : "") + " no captures for NIS";
         }

@@ -141,6 +141,8 @@ nlohmann::json summary_json(const RunSummary& s, const RunSummaryInputs& in) {
                       {"nis_band_95", {num(rc.nis_band_low), num(rc.nis_band_high)}},
                       {"nis_captures", rc.nis_captures},
                       {"nis_outside_band", num(rc.nis_outside)},
+                      {"nis_gated_per_dof", num(rc.nis_gated_per_dof)},
+                      {"readings_beyond_gate", num(rc.beyond_gate)},
                       {"innovation_mean_K", num(rc.innovation_mean)},
                       {"noise_scale", num(rc.noise_scale)},
                       {"torch_noise_scale", num(rc.torch_noise_scale)},
@@ -845,6 +847,20 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
   rec.travel_time = travel_time, rec.waited = waited_, rec.predicted_gain = predicted_ig;
   rec.points_observed = seen.indices.size(), rec.points_measured = robot_readings, rec.points_saturated = robot_saturated;
   rec.nis = innov.dof() ? innov.nis : NAN, rec.nis_dof = innov.dof();
+  {
+    // The readings within the gate (model.adaptive_gate; 0: all), each
+    // square calibrated by its mean under the gate: 1 per reading when the
+    // belief is consistent, whatever the outliers beyond it.
+    const double g = config_.adaptation.gate, calibration = g > 0 ? filter::gated_chi_squared_mean(g) : 1.0;
+    double sum = 0;
+    int kept = 0;
+    for (int r = 0; r < innov.dof(); ++r) {
+      const double t = innov.nu[r] * innov.nu[r] / (innov.D(r, r) + innov.V[r]);
+      if (g > 0 && !(t < g * g)) continue;
+      sum += t, ++kept;
+    }
+    rec.nis_gated = kept ? sum / calibration : NAN, rec.nis_gated_dof = kept;
+  }
   rec.innovation_mean = innov.dof() ? innov.nu.mean() : NAN;
   rec.innovation_rms = innov.dof() ? std::sqrt(innov.nu.squaredNorm() / innov.dof()) : NAN;
   rec.predicted_rms = innov.dof() ? std::sqrt((innov.D.diagonal() + innov.V).mean()) : NAN;

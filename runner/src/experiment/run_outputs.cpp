@@ -81,7 +81,7 @@ RunOutputs::RunOutputs(const fs::path& dir, const geometry::Vertices& points, co
   metrics_ << "time_s,n_active,max_abs_err_ext_K,mean_abs_err_ext_K,max_abs_err_int_K,mean_abs_err_int_K,mean_var_K2,nees,nees_dof,measured\n";
   views_ << "capture,time_s,policy,x_m,y_m,z_m,rx,ry,rz,q1,q2,q3,q4,q5,q6,travel_time_s,waited_s,predicted_ig,points_observed,points_measured,points_saturated,"
             "nis,nis_dof,innovation_mean_K,innovation_rms_K,predicted_rms_K,noise_scale,torch_noise_scale,measurement_variance_K2,"
-            "measurement_error_mean_K,measurement_error_rms_K,moving,static_points_measured\n";
+            "measurement_error_mean_K,measurement_error_rms_K,moving,static_points_measured,nis_gated,nis_gated_dof\n";
   belief_ = std::make_unique<BeliefFile>((dir / "belief.h5").string(), points);
   if (with_parameters_) {
     // The estimated parameters after each capture: value and standard deviation.
@@ -102,12 +102,12 @@ void RunOutputs::metrics_row(const std::string& line) { append_line(metrics_, li
 void RunOutputs::view_row(const ViewRecord& v) {
   char buf[512];
   std::snprintf(buf, sizeof buf,
-                "%ld,%.4f,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f,%.6g,%zu,%zu,%d,%.6g,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%zu\n",
+                "%ld,%.4f,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.4f,%.6g,%zu,%zu,%d,%.6g,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%zu,%.6g,%d\n",
                 v.capture, v.t, v.policy.c_str(), v.position.x(), v.position.y(), v.position.z(), v.rotation_vector.x(),
                 v.rotation_vector.y(), v.rotation_vector.z(), v.joints[0], v.joints[1], v.joints[2], v.joints[3], v.joints[4],
                 v.joints[5], v.travel_time, v.waited, v.predicted_gain, v.points_observed, v.points_measured, v.points_saturated, v.nis,
                 v.nis_dof, v.innovation_mean, v.innovation_rms, v.predicted_rms, v.noise_scale, v.torch_noise_scale,
-                v.measurement_variance, v.measurement_error_mean, v.measurement_error_rms, v.moving ? 1 : 0, v.static_points_measured);
+                v.measurement_variance, v.measurement_error_mean, v.measurement_error_rms, v.moving ? 1 : 0, v.static_points_measured, v.nis_gated, v.nis_gated_dof);
   append_line(views_, buf, dir_ / "views.csv");
 }
 

@@ -45,6 +45,10 @@ struct ViewRecord {
   double measurement_error_mean = 0, measurement_error_rms = 0;  ///< against the truth, K
   bool moving = false;  ///< taken on the way to a view (camera.moving_capture_period), not after settling
   size_t static_points_measured = 0;  ///< readings the static cameras (run.static_views) added to this update
+  /// Σ νᵢ²/Sᵢᵢ over the readings within the gate (νᵢ² < gate² Sᵢᵢ), divided
+  /// by that ratio's mean under the gate for a consistent belief, and their count.
+  double nis_gated = 0;
+  int nis_gated_dof = 0;
 };
 
 /// The belief at one capture over every control point (NaN where a point

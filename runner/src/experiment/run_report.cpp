@@ -123,6 +123,8 @@ void write_report(const std::string& directory) {
                : std::string("–"))
        << " (95 %) |\n"
        << "| captures outside their 95 % χ² band | " << fmt(100 * number(c, "nis_outside_band"), "%") << " | 5 % |\n"
+       << "| each reading's own normalized square within the gate (" << fmt(100 * number(c, "readings_beyond_gate"), "%")
+       << " of the readings beyond it) | " << fmt(number(c, "nis_gated_per_dof")) << " | 1 |\n"
        << "| mean innovation (the model's bias where it is measured) | " << fmt(number(c, "innovation_mean_K"), "K") << " | 0 |\n"
        << "\nLearned from the captures: process noise × " << fmt(number(c, "noise_scale")) << " (white), × " << fmt(number(c, "torch_noise_scale"))
        << " (at the torch); measurement variance beyond the camera's " << fmt(number(c, "measurement_variance_K2"), "K²") << ".\n";

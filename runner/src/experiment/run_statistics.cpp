@@ -126,8 +126,8 @@ RunConsistency run_consistency(const std::string& directory, double after) {
   const auto v = read_columns(directory + "/views.csv");
   if (v.count("nis") && v.count("nis_dof") && v.count("time_s")) {
     std::vector<double> r;
-    double nis = 0, mean = 0;
-    long out = 0, dof_sum = 0, means = 0;
+    double nis = 0, mean = 0, gated = 0;
+    long out = 0, dof_sum = 0, means = 0, gated_dof = 0;
     const auto& t = v.at("time_s");
     for (size_t i = 0; i < t.size(); ++i) {
       const double x = v.at("nis")[i], dof = v.at("nis_dof")[i];
@@ -136,7 +136,11 @@ RunConsistency run_consistency(const std::string& directory, double after) {
       nis += x, dof_sum += static_cast<long>(dof);
       out += outside_band(x, static_cast<int>(dof));
       if (v.count("innovation_mean_K") && std::isfinite(v.at("innovation_mean_K")[i])) mean += v.at("innovation_mean_K")[i], ++means;
+      if (v.count("nis_gated") && v.count("nis_gated_dof") && std::isfinite(v.at("nis_gated")[i]))
+        gated += v.at("nis_gated")[i], gated_dof += static_cast<long>(v.at("nis_gated_dof")[i]);
     }
+    if (gated_dof > 0) c.nis_gated_per_dof = gated / static_cast<double>(gated_dof);
+    if (dof_sum > 0 && v.count("nis_gated_dof")) c.beyond_gate = 1.0 - static_cast<double>(gated_dof) / static_cast<double>(dof_sum);
     c.nis_captures = static_cast<long>(r.size());
     c.nis_dof = dof_sum;
     if (!r.empty()) {
@@ -160,6 +164,16 @@ RunConsistency run_consistency(const std::string& directory, double after) {
 
 std::string consistency_warning(const RunConsistency& c) {
   char buf[400];
+  const bool gated_ok = std::isfinite(c.nis_gated_per_dof) && c.nis_gated_per_dof >= 0.5 && c.nis_gated_per_dof <= 2;
+  const bool nees_off = std::isfinite(c.nees_per_dof) && (c.nees_per_dof > 2 || c.nees_per_dof < 0.5);
+  if (std::isfinite(c.nis_per_dof) && (c.nis_per_dof > 2 || c.nis_per_dof < 0.5) && gated_ok && !nees_off) {
+    std::snprintf(buf, sizeof buf,
+                  "the innovations hold outliers: NIS/dof %.2f over %ld captures (%.2f–%.2f expected for a consistent filter), "
+                  "%.1f %% of the readings beyond the gate (model.adaptive_gate); within it their normalized squares average %.2f "
+                  "(1 when consistent)",
+                  c.nis_per_dof, c.nis_captures, c.nis_band_low, c.nis_band_high, 100 * c.beyond_gate, c.nis_gated_per_dof);
+    return buf;
+  }
   if (std::isfinite(c.nis_per_dof) && (c.nis_per_dof > 2 || c.nis_per_dof < 0.5)) {
     std::snprintf(buf, sizeof buf,
                   "the belief is %s: its innovations' NIS/dof is %.2f over %ld captures (%.2f–%.2f expected for a consistent filter); "

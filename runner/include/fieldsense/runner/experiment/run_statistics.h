@@ -46,13 +46,18 @@ struct RunConsistency {
   double nis_per_dof_median = NAN;   ///< of the captures' NIS / dof
   double nis_band_low = NAN, nis_band_high = NAN;  ///< the 95 % band of Σ NIS / Σ dof
   double nis_outside = NAN;          ///< share of captures outside their own 95 % band
+  /// Within the gate (views.csv nis_gated): Σ calibrated squares / Σ readings
+  /// kept, 1 when consistent; and the share of readings beyond the gate.
+  double nis_gated_per_dof = NAN, beyond_gate = NAN;
   double innovation_mean = NAN;      ///< K, mean over captures of the innovations' mean
   double noise_scale = NAN, torch_noise_scale = NAN, measurement_variance = NAN;  ///< as learned at the last capture
 };
 RunConsistency run_consistency(const std::string& directory, double after);
 
 /// A warning when the belief is far from consistent (NIS/dof or NEES/dof
-/// outside [0.5, 2]); empty otherwise.
+/// outside [0.5, 2]); a NIS/dof that is off only through readings beyond
+/// the gate (within it in [0.5, 2]) is named as outliers, not as an
+/// untrustworthy uncertainty. Empty otherwise.
 std::string consistency_warning(const RunConsistency& c);
 
 /// A run's time averages need this much simulated time after the
