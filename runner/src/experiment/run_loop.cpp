@@ -255,7 +255,9 @@ class RunLoop {
   std::vector<double> moving_capture_offsets(double duration) const;
   RunSummary finish();
   // What a camera pose sees of the state's points at t.
-  sensing::Observation observe(const Eigen::Isometry3d& X_WC, const geometry::Vertices& p, const geometry::Vertices& normals);
+  // At time t (NaN: now); the planner looks at the scene of the camera's expected arrival.
+  sensing::Observation observe(const Eigen::Isometry3d& X_WC, const geometry::Vertices& p, const geometry::Vertices& normals,
+                               double t = std::nan(""));
   std::shared_ptr<const sensing::RaycastScene> raycast_scene(double t);
   // metrics.csv.
   Eigen::Matrix<double, Eigen::Dynamic, 3> active_positions() const;
@@ -607,7 +609,8 @@ std::shared_ptr<const sensing::RaycastScene> RunLoop::raycast_scene(double t) {
   return scene_;
 }
 
-sensing::Observation RunLoop::observe(const Eigen::Isometry3d& X_WC, const geometry::Vertices& p, const geometry::Vertices& normals) {
+sensing::Observation RunLoop::observe(const Eigen::Isometry3d& X_WC, const geometry::Vertices& p, const geometry::Vertices& normals,
+                                     double t) {
   if (config_.sensing.visibility == Visibility::kPaper) {
     const std::vector<int> sub = sensing::paper_visibility(p, sensing::paper_from_optical(X_WC), config_.sensing.gbar);
     std::vector<int> ext;
@@ -615,7 +618,7 @@ sensing::Observation RunLoop::observe(const Eigen::Isometry3d& X_WC, const geome
       if (normals.row(k).norm() > 0) ext.push_back(k);
     return sensing::with_variances(ext, p, normals, X_WC.translation(), vis_.noise);
   }
-  return sensing::raycast_visibility(*raycast_scene(loop_.t), p, normals, X_WC, cam_.intrinsics(), vis_);
+  return sensing::raycast_visibility(*raycast_scene(std::isnan(t) ? loop_.t : t), p, normals, X_WC, cam_.intrinsics(), vis_);
 }
 
 // The state's geometry at t, the robot's keep-out boxes set; nothing (a
@@ -673,7 +676,10 @@ std::optional<planning::ViewChoice> RunLoop::plan(const Scene& scene) {
   problem.center = scene.center;
   problem.current_view = loop_.current_view;
   problem.reach = reach_;
-  problem.observe = [this, &scene](const Eigen::Isometry3d& X_WC) { return observe(X_WC, scene.p, scene.normals); };
+  // The scene (Robot A's torch, the deposit) as it will be when the camera
+  // arrives, with planning.predict_to_arrival: the torch moves on meanwhile.
+  const double t_arrival = config_.planning.predict_to_arrival ? loop_.t + loop_.horizon : loop_.t;
+  problem.observe = [this, &scene, t_arrival](const Eigen::Isometry3d& X_WC) { return observe(X_WC, scene.p, scene.normals, t_arrival); };
   problem.settle_time = config_.robot.settle_time;
   problem.rng = &rng_;
   problem.now = loop_.t;
