@@ -57,7 +57,9 @@ TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
   const std::string base = std::string(fieldsense::build_paths::executable()) + " compare " + fieldsense::build_paths::source_dir() +
                            "/configs/small.yaml --policies fixed,max_information --seeds 2 --set run.end_time=40 --set run.checkpoint_every=2"
                            " --set ground_truth.cache_dir=" + fieldsense::build_paths::truth_cache() + " -o " + dir.string();
-  const Result first = sh(base);
+  // -j 1: every run on the machine's threads, as the resumed run below
+  // gets (alone, it gets them all); the same thread count, the same result.
+  const Result first = sh(base + " -j 1");
   ASSERT_EQ(first.code, 0) << first.output;
   EXPECT_NE(first.output.find("4 to run (0 resumed), 0 reused"), std::string::npos) << first.output;
   for (const char* f : {"compare.csv", "compare.md", "compare.png", "compare.svg"}) EXPECT_TRUE(fs::exists(dir / f)) << f;
@@ -120,10 +122,11 @@ TEST(Compare, RunsPoliciesTimesSeedsAggregatesAndResumes) {
   ASSERT_EQ(resumed.code, 0) << resumed.output;
   EXPECT_NE(resumed.output.find("1 to run (1 resumed), 3 reused"), std::string::npos) << resumed.output;
   {
-    // The first pass ran this job beside another on one thread, the
-    // stopped run and its resume on two: the belief agrees to rounding
-    // (≈ 2e-15 relative), so the 6-digit cells agree to one unit of their
-    // last digit (at most 1e-5 of the value).
+    // The first pass, the stopped run and its resume on the same threads:
+    // the 6-digit cells agree to one unit of their last digit (at most
+    // 1e-5 of the value). On another thread count the belief differs by
+    // rounding, and a discrete choice on it (a reading at the noise
+    // adaptation's gate, a near tie of two views) may then differ.
     const fs::path before = dir / "metrics_before.csv";
     std::ofstream(before) << metrics_before;
     const auto a = csv(one / "metrics.csv"), b = csv(before);

@@ -705,15 +705,15 @@ TEST(Run, ResumeEqualsAnUninterruptedRun) {
     const RunSummary a = run_experiment(config, full.string(), truth);
     ASSERT_TRUE(a.complete);
     EXPECT_FALSE(fs::exists(full / "checkpoint.h5"));  // removed when complete
-    const RunSummary stopped = run_experiment(config, part.string(), truth, {}, {}, RunControl{false, 31.5});
+    const RunSummary stopped = run_experiment(config, part.string(), truth, {}, {}, RunControl{false, 26.0});
     ASSERT_FALSE(stopped.complete);
-    EXPECT_NEAR(stopped.simulated_seconds, 31.5, config.model.dt);
+    EXPECT_NEAR(stopped.simulated_seconds, 26.0, config.model.dt);
     EXPECT_FALSE(fs::exists(part / "summary.json"));
     ASSERT_TRUE(fs::exists(part / "checkpoint.h5"));
     // Captures after the last checkpoint exist, so resuming must cut them.
     ASSERT_GT(stopped.captures, 4);
     EXPECT_NE(stopped.captures % 4, 0) << "the stop falls on a checkpoint: pick another --until";
-    std::ofstream(part / "metrics.csv", std::ios::app) << "31.65,12";  // a torn row
+    std::ofstream(part / "metrics.csv", std::ios::app) << "26.15,12";  // a torn row
     // Resumed with the config reloaded from the run directory, as `run --resume` does.
     const ScenarioConfig again = load_scenario((part / "config.yaml").string());
     const RunSummary b = run_experiment(again, part.string(), truth, {}, {}, RunControl{true, 0});
