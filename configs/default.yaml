@@ -46,7 +46,7 @@ model:
   adaptive_measurement: true
   adaptive_measurement_variance: 0.0  # K²
   adaptive_gate: 4.0           # σ: readings beyond it are not learned from (0: none)
-  robust_dof: 5.0              # per-measurement variances by variational Bayes (0: off)
+  robust_dof: 0.0              # > 0: per-measurement variances by variational Bayes with this many dof (0: off)
   cvode:
     relative_tolerance: 0.0001
     absolute_tolerance: 0.01   # K
@@ -115,6 +115,7 @@ camera:                        # emulated Optris-like IR camera, 382 × 288 px, 
   offset_band: 2.0             # K
   range_min: 423.0             # K
   range_max: 2173.0            # K
+  pixel_match_depth: 0.005     # m: a pixel reads a point only when its ray hits within this depth of it (0: off)
 sensing:
   visibility: raycast          # raycast | paper
   max_incidence_deg: 75.0

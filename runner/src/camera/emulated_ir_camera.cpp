@@ -123,22 +123,38 @@ void append(Measurement& into, const Measurement& more) {
 }
 
 Measurement assemble_measurement(const ThermalFrame& frame, const sensing::PinholeCamera& camera, const geometry::Vertices& p_WP,
-                                 const sensing::Observation& observed, const IrCameraOptions& noise, int radius) {
+                                 const sensing::Observation& observed, const IrCameraOptions& noise, int radius,
+                                 const sensing::RaycastScene* scene) {
   Measurement m;
   const Eigen::Isometry3d X_CW = frame.X_WC.inverse();
+  const Eigen::Vector3d eye = frame.X_WC.translation();
   const double netd2 = noise.netd * noise.netd, band2 = noise.offset_band * noise.offset_band / 3.0;
   const auto lo = static_cast<float>(noise.range_min), hi = static_cast<float>(noise.range_max);
+  const bool match = scene != nullptr && noise.pixel_match_depth > 0;
+  // The range of each pixel's first hit, cast when first asked (−1: not yet).
+  std::vector<double> range(match ? static_cast<size_t>(frame.width) * frame.height : 0, -1.0);
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();  // the point being read, in W
+  const auto sees_point = [&](int u, int v) {
+    if (!match) return true;
+    const Eigen::Vector3d d = frame.X_WC.linear() * camera.ray(u + 0.5, v + 0.5);
+    double& r = range[static_cast<size_t>(v) * frame.width + u];
+    if (r < 0) r = scene->first_hit(eye, d, camera.near, camera.far);
+    return std::abs(r - d.dot(point - eye)) <= noise.pixel_match_depth;
+  };
   const auto usable = [&](int u, int v) {
     if (u < 0 || v < 0 || u >= frame.width || v >= frame.height) return false;
     const float val = frame.at(u, v);
-    return std::isfinite(val) && val > lo && val < hi;
+    return std::isfinite(val) && val > lo && val < hi && sees_point(u, v);
   };
   std::vector<double> z, var;
   for (size_t k = 0; k < observed.indices.size(); ++k) {
     const int i = observed.indices[k];
-    const auto px = camera.project(X_CW * p_WP.row(i).transpose());
+    point = p_WP.row(i).transpose();
+    const auto px = camera.project(X_CW * point);
     if (!px) continue;
     const int u0 = static_cast<int>(std::floor(px->x())), v0 = static_cast<int>(std::floor(px->y()));
+    // The nearest pixel sees another surface: the point is not read at all.
+    if (u0 >= 0 && v0 >= 0 && u0 < frame.width && v0 < frame.height && std::isfinite(frame.at(u0, v0)) && !sees_point(u0, v0)) continue;
     double sum = 0;
     int count = 0, saturated = 0;
     for (int dv = -radius; dv <= radius; ++dv)
@@ -146,6 +162,7 @@ Measurement assemble_measurement(const ThermalFrame& frame, const sensing::Pinho
         const int u = u0 + du, v = v0 + dv;
         if (u < 0 || v < 0 || u >= frame.width || v >= frame.height || du * du + dv * dv > radius * radius) continue;
         const float val = frame.at(u, v);
+        if (std::isfinite(val) && !sees_point(u, v)) continue;
         if (!std::isfinite(val)) continue;
         if (val <= lo || val >= hi) ++saturated;
         else sum += val, ++count;

@@ -772,7 +772,10 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
     return persistence[static_cast<size_t>(k)];
   };
   for (size_t r = 0; r < seen.indices.size(); ++r) seen.variance[static_cast<Eigen::Index>(r)] *= persistence_of(seen.indices[r]);
-  camera::Measurement meas = camera::assemble_measurement(frame, cam_.intrinsics(), p, seen, camera_options_);
+  // The pixels that see another surface than a point's are not read for
+  // it (the frame's scene: what the camera saw).
+  const std::shared_ptr<const sensing::RaycastScene> frame_scene = raycast_scene(loop_.t);
+  camera::Measurement meas = camera::assemble_measurement(frame, cam_.intrinsics(), p, seen, camera_options_, 0, frame_scene.get());
   const size_t robot_readings = meas.indices.size();
   const int robot_saturated = meas.saturated;
   // The static cameras' readings join the same update (a point two cameras
@@ -783,7 +786,7 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
     sensing::Observation o = observe(f.X_WC, p, normals);
     for (size_t r = 0; r < o.indices.size(); ++r)
       o.variance[static_cast<Eigen::Index>(r)] *= persistence_of(o.indices[r]);
-    camera::append(meas, camera::assemble_measurement(f, cam->intrinsics(), p, o, camera_options_));
+    camera::append(meas, camera::assemble_measurement(f, cam->intrinsics(), p, o, camera_options_, 0, frame_scene.get()));
   }
   double predicted_ig = predicted_gain;
   if (std::isnan(predicted_ig) && !seen.indices.empty()) predicted_ig = planning::information_gains(*belief_, {seen})[0];

@@ -85,6 +85,49 @@ TEST(EmulatedIrCamera, OccluderHidesThePlateAndMeasurementsReadThePlate) {
   EXPECT_EQ(ml.saturated, 1);
 }
 
+// A point on the plate just beside the torch's silhouette: its 4 × 4
+// interpolation stencil holds pixels that see the torch (500 K, 0.3 m from
+// the camera where the point is 0.5 m away). Without the scene they are
+// interpolated over; with it they are not read, and the point reads the
+// plate's 1000 K. A point whose nearest pixel sees the torch is not read.
+TEST(AssembleMeasurement, PixelsThatSeeAnotherSurfaceAreNotRead) {
+  Rig rig(true);
+  IrCameraOptions o;
+  o.netd = 0;
+  o.offset_band = 0;
+  EmulatedIrCamera cam(o, std::make_shared<testing::TwoLevelTruth>(1000.0, 500.0), [&](double) { return rig.scene; }, [&] { return rig.X_WC; });
+  const ThermalFrame f = cam.capture(0.0);
+  const Eigen::Isometry3d X_CW = f.X_WC.inverse();
+  // Along +x on the plate: the first point whose nearest pixel sees the
+  // plate, a tenth of a pixel on: its neighbour towards the torch weighs
+  // about half in the interpolation.
+  const auto nearest_sees_plate = [&](double x) {
+    const auto px = o.intrinsics.project(X_CW * Eigen::Vector3d(x, 0, 0));
+    return std::abs(f.at(static_cast<int>(px->x()), static_cast<int>(px->y())) - 1000.0f) < 1e-3f;
+  };
+  double x = 0;
+  while (!nearest_sees_plate(x)) x += 1e-5;
+  const double pixel = 0.5 / o.intrinsics.fx;  // m per pixel on the plate
+  geometry::Vertices P(2, 3), N(2, 3);
+  P << x + 0.1 * pixel, 0, 0, x - 1.5 * pixel, 0, 0;
+  N << 0, 0, 1, 0, 0, 1;
+  sensing::Observation obs;
+  obs.indices = {0, 1};
+  obs.variance = Eigen::VectorXd::Zero(2);
+  const Measurement mixed = assemble_measurement(f, o.intrinsics, P, obs, o);
+  ASSERT_EQ(mixed.indices, (std::vector<int>{0, 1}));
+  EXPECT_GT(std::abs(mixed.z[0] - 1000.0), 10.0);  // the torch's pixels mixed in
+  const Measurement m = assemble_measurement(f, o.intrinsics, P, obs, o, 0, rig.scene.get());
+  ASSERT_EQ(m.indices, std::vector<int>{0});  // point 1's nearest pixel sees the torch
+  EXPECT_NEAR(m.z[0], 1000.0, 1e-3);
+  // Off (pixel_match_depth 0): as without the scene.
+  IrCameraOptions off = o;
+  off.pixel_match_depth = 0;
+  const Measurement n = assemble_measurement(f, o.intrinsics, P, obs, off, 0, rig.scene.get());
+  ASSERT_EQ(n.indices.size(), 2u);
+  EXPECT_DOUBLE_EQ(n.z[0], mixed.z[0]);
+}
+
 // The reading at a point's projection: a frame holding a quadratic field
 // of the pixel centres is read exactly by the 4 × 4 Catmull–Rom, a linear
 // one next to a NaN pixel by the 2 × 2 bilinear, and next to a NaN on the

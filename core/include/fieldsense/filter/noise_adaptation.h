@@ -31,7 +31,7 @@ struct NoiseAdaptationOptions {
   /// > 0: each capture's measurement variances by variational Bayes
   /// (robust_measurement_variances) with this many degrees of freedom about
   /// their nominal values; 0: the nominal values.
-  double robust_dof = 5;
+  double robust_dof = 0;
   /// > 0: a measurement whose innovation is beyond this many standard
   /// deviations of its own (|νᵢ| ≥ gate √Sᵢᵢ, S = D + V nominal) is left out
   /// of the α and r estimates; 0: every measurement counts.

@@ -48,6 +48,11 @@ struct IrCameraOptions {
   double range_min = 423, range_max = 2173;  ///< K, measurement range (saturation)
   double emissivity = 1.0;           ///< < 1: apparent temperature of a grey body (off by default)
   bool view_angle_effects = false;   ///< emissivity falling with incidence (cos θ law)
+  /// m: with the scene given to assemble_measurement, a pixel reads a point
+  /// only when its ray's first hit is within this depth of the point along
+  /// the ray (else it sees another surface: over an edge, down a step);
+  /// 0: every pixel around the projection reads it.
+  double pixel_match_depth = 0.005;
   unsigned seed = 1;
   /// The config keys under camera, with their ranges.
   template <typename V, typename O>
@@ -57,6 +62,7 @@ struct IrCameraOptions {
     v.field("range_min", o.range_min, 1.0, 1e4);
     v.field("range_max", o.range_max, 1.0, 1e4);
     v.field("moving_capture_period", o.moving_capture_period, 0.0, 60.0);
+    v.field("pixel_match_depth", o.pixel_match_depth, 0.0, 1.0);
   }
   /// The keys' ranges, then the intrinsics, range_min < range_max and the
   /// options that are not keys.
@@ -92,9 +98,13 @@ class EmulatedIrCamera final : public ThermalCamera {
 /// mean of the finite pixels within that many pixels of it. Points whose
 /// nearest pixel (or whose whole footprint) is NaN are dropped, and so are
 /// saturated pixels (at `range_min` or `range_max`: a bound, not a reading
-/// of the temperature) and never interpolated over. Variance: the
-/// visibility's model plus NETD² Σ w² (w the pixels' weights) + band²/3
-/// (the frame's offset as if it were independent noise).
+/// of the temperature) and never interpolated over. With `scene` (the
+/// geometry the frame was taken of) and `noise.pixel_match_depth` > 0, a
+/// pixel whose ray first hits the scene farther than that along the ray
+/// from the point sees another surface: it is neither interpolated over
+/// nor read (a point whose nearest pixel sees another surface is dropped).
+/// Variance: the visibility's model plus NETD² Σ w² (w the pixels'
+/// weights) + band²/3 (the frame's offset as if it were independent noise).
 struct Measurement {
   std::vector<int> indices;  ///< state indices
   Eigen::VectorXd z, variance;
@@ -102,7 +112,8 @@ struct Measurement {
 };
 Measurement assemble_measurement(const ThermalFrame& frame, const sensing::PinholeCamera& camera,
                                  const geometry::Vertices& p_WP, const sensing::Observation& observed,
-                                 const IrCameraOptions& noise, int footprint_radius = 0);
+                                 const IrCameraOptions& noise, int footprint_radius = 0,
+                                 const sensing::RaycastScene* scene = nullptr);
 /// `more`'s readings after `into`'s (indices, values, variances; saturated counts add).
 void append(Measurement& into, const Measurement& more);
 
