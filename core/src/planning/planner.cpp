@@ -68,6 +68,18 @@ std::unique_ptr<filter::Filter> predict_to_arrival(const filter::Filter& belief,
   return ahead;
 }
 
+std::unique_ptr<filter::Filter> given_readings(const filter::Filter& belief, const sensing::Observation& seen) {
+  const int n = belief.size();
+  for (int i : seen.indices)
+    if (i < 0 || i >= n) throw InputError("given_readings: index " + std::to_string(i) + " outside the belief of " + std::to_string(n));
+  std::unique_ptr<filter::Filter> given = belief.clone();
+  if (seen.indices.empty()) return given;
+  const Eigen::SparseMatrix<double> C = sensing::observation_matrix(seen.indices, n);
+  const Eigen::VectorXd z = C * given->mean();
+  given->update(C, seen.variance, z);
+  return given;
+}
+
 std::vector<CandidateView> filter_views(const std::vector<CandidateView>& views, const ReachabilityFn& reach,
                                         const std::vector<Eigen::AlignedBox3d>& keep_out, size_t max_count) {
   std::vector<CandidateView> out;

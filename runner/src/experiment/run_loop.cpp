@@ -669,6 +669,20 @@ std::optional<planning::ViewChoice> RunLoop::plan(const Scene& scene) {
     predicted = planning::predict_to_arrival(*belief_, loop_.last_M, loop_.last_W, dt_, loop_.horizon);
     planned = predicted.get();
   }
+  // The scene (Robot A's torch, the deposit) as it will be when the camera
+  // arrives, with planning.predict_to_arrival: the torch moves on meanwhile.
+  const double t_arrival = config_.planning.predict_to_arrival ? loop_.t + loop_.horizon : loop_.t;
+  // The static cameras frame when the robot's camera does: its views are
+  // scored on the belief given their readings (of one frame, at arrival).
+  if (!static_poses_.empty()) {
+    std::vector<sensing::Observation> seen;
+    for (const auto& X : static_poses_) seen.push_back(observe(X, scene.p, scene.normals, t_arrival));
+    const sensing::Observation all = sensing::combine(seen);
+    if (!all.indices.empty()) {
+      predicted = planning::given_readings(*planned, all);
+      planned = predicted.get();
+    }
+  }
   planning::PlanningProblem problem;
   problem.belief = planned;
   problem.positions = &scene.p;
@@ -676,9 +690,6 @@ std::optional<planning::ViewChoice> RunLoop::plan(const Scene& scene) {
   problem.center = scene.center;
   problem.current_view = loop_.current_view;
   problem.reach = reach_;
-  // The scene (Robot A's torch, the deposit) as it will be when the camera
-  // arrives, with planning.predict_to_arrival: the torch moves on meanwhile.
-  const double t_arrival = config_.planning.predict_to_arrival ? loop_.t + loop_.horizon : loop_.t;
   problem.observe = [this, &scene, t_arrival](const Eigen::Isometry3d& X_WC) { return observe(X_WC, scene.p, scene.normals, t_arrival); };
   problem.settle_time = config_.robot.settle_time;
   problem.rng = &rng_;

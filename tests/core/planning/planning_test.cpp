@@ -143,6 +143,25 @@ TEST(InformationGain, ConditionalGainsEqualTheDenseTwoViewReference) {
   EXPECT_EQ(conditional_information_gains(f, {}, views).size(), 0);
 }
 
+// A belief given other cameras' readings (what the static cameras add when
+// the robot's camera frames): its gains equal the conditional gains of the
+// dense two-view route above, and its mean stays.
+TEST(InformationGain, GivenReadingsGainsEqualTheConditionalGains) {
+  const filter::InformationFilter& f = correlated_belief();
+  const std::vector<Observation> given = random_views(f.size(), 1, 70, 21);
+  const std::vector<Observation> views = random_views(f.size(), 8, 50, 22);
+  const std::unique_ptr<filter::Filter> g = given_readings(f, given[0]);
+  const std::vector<double> on_given = information_gains(*g, views);
+  const Eigen::MatrixXd G = conditional_information_gains(f, given, views);
+  for (size_t v = 0; v < views.size(); ++v)
+    EXPECT_NEAR(on_given[v], G(0, static_cast<Eigen::Index>(v)), 1e-7 * G(0, static_cast<Eigen::Index>(v))) << "view " << v;
+  EXPECT_LT((g->mean() - f.mean()).cwiseAbs().maxCoeff(), 1e-9);
+  Observation outside;
+  outside.indices = {f.size()};
+  outside.variance = Eigen::VectorXd::Ones(1);
+  EXPECT_THROW(given_readings(f, outside), InputError);
+}
+
 // A diagonal belief: variances 1, 4, 9, 16 K², means 500, 900, 700, 600 K.
 filter::DenseKalmanFilter diagonal_belief() {
   filter::DenseKalmanFilter f;

@@ -47,6 +47,14 @@ std::vector<CandidateView> sphere_views(const Eigen::Vector3d& center, double ra
 std::unique_ptr<filter::Filter> predict_to_arrival(const filter::Filter& belief, const Eigen::SparseMatrix<double>& M,
                                                    const Eigen::VectorXd& W, double dt, double horizon);
 
+/// `belief` given readings of `seen` (their variances as the observation's):
+/// a copy updated on the readings the belief expects (z = C x̂, so the mean
+/// stays and the covariance is conditioned — the gains depend on the
+/// covariance alone; exact for the Kalman filters). What a policy scores
+/// its views on when other cameras read `seen` at the same time. InputError
+/// when an index is outside the belief.
+std::unique_ptr<filter::Filter> given_readings(const filter::Filter& belief, const sensing::Observation& seen);
+
 /// Travel time (s) to a camera pose, or nothing if it cannot be reached.
 using ReachabilityFn = std::function<std::optional<double>(const Eigen::Isometry3d& X_WC)>;
 
