@@ -162,8 +162,7 @@ Measurement assemble_measurement(const ThermalFrame& frame, const sensing::Pinho
         const int u = u0 + du, v = v0 + dv;
         if (u < 0 || v < 0 || u >= frame.width || v >= frame.height || du * du + dv * dv > radius * radius) continue;
         const float val = frame.at(u, v);
-        if (std::isfinite(val) && !sees_point(u, v)) continue;
-        if (!std::isfinite(val)) continue;
+        if (!std::isfinite(val) || !sees_point(u, v)) continue;
         if (val <= lo || val >= hi) ++saturated;
         else sum += val, ++count;
       }

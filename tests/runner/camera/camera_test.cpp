@@ -22,7 +22,21 @@ struct Rig {
     scene = std::make_shared<const sensing::RaycastScene>(plate, with_torch ? std::vector<geometry::TriangleMesh>{torch}
                                                                             : std::vector<geometry::TriangleMesh>{});
   }
+  /// A frame at t = 0 of the plate at 1000 K and the torch at 500 K.
+  ThermalFrame capture(const IrCameraOptions& o) const {
+    EmulatedIrCamera cam(o, std::make_shared<testing::TwoLevelTruth>(1000.0, 500.0), [this](double) { return scene; },
+                         [this] { return X_WC; });
+    return cam.capture(0.0);
+  }
 };
+
+// The camera without noise or offset.
+IrCameraOptions noiseless() {
+  IrCameraOptions o;
+  o.netd = 0;
+  o.offset_band = 0;
+  return o;
+}
 
 TEST(EmulatedIrCamera, FlatPlateRendersItsTemperatureWithTheConfiguredNoise) {
   Rig rig(false);
@@ -53,11 +67,8 @@ TEST(EmulatedIrCamera, FlatPlateRendersItsTemperatureWithTheConfiguredNoise) {
 
 TEST(EmulatedIrCamera, OccluderHidesThePlateAndMeasurementsReadThePlate) {
   Rig rig(true);
-  IrCameraOptions o;
-  o.netd = 0;
-  o.offset_band = 0;
-  EmulatedIrCamera cam(o, std::make_shared<testing::TwoLevelTruth>(1000.0, 500.0), [&](double) { return rig.scene; }, [&] { return rig.X_WC; });
-  const ThermalFrame f = cam.capture(0.0);
+  const IrCameraOptions o = noiseless();
+  const ThermalFrame f = rig.capture(o);
   EXPECT_NEAR(f.at(191, 144), 500.0, 1e-3);  // the centre pixel sees the torch
   EXPECT_NEAR(f.at(5, 5), 1000.0, 1e-3);     // a corner sees the plate
   // Measurement assembly: a point under the torch is not visible; a point
@@ -77,8 +88,7 @@ TEST(EmulatedIrCamera, OccluderHidesThePlateAndMeasurementsReadThePlate) {
   // reading is a bound, not a measurement, and is dropped.
   IrCameraOptions low = o;
   low.range_max = 900;
-  EmulatedIrCamera cam_low(low, std::make_shared<testing::TwoLevelTruth>(1000.0, 500.0), [&](double) { return rig.scene; }, [&] { return rig.X_WC; });
-  const ThermalFrame fl = cam_low.capture(0.0);
+  const ThermalFrame fl = rig.capture(low);
   EXPECT_FLOAT_EQ(fl.at(5, 5), 900.0f);  // clamped in the frame
   const Measurement ml = assemble_measurement(fl, low.intrinsics, P, obs, low);
   EXPECT_TRUE(ml.indices.empty());
@@ -92,11 +102,8 @@ TEST(EmulatedIrCamera, OccluderHidesThePlateAndMeasurementsReadThePlate) {
 // plate's 1000 K. A point whose nearest pixel sees the torch is not read.
 TEST(AssembleMeasurement, PixelsThatSeeAnotherSurfaceAreNotRead) {
   Rig rig(true);
-  IrCameraOptions o;
-  o.netd = 0;
-  o.offset_band = 0;
-  EmulatedIrCamera cam(o, std::make_shared<testing::TwoLevelTruth>(1000.0, 500.0), [&](double) { return rig.scene; }, [&] { return rig.X_WC; });
-  const ThermalFrame f = cam.capture(0.0);
+  const IrCameraOptions o = noiseless();
+  const ThermalFrame f = rig.capture(o);
   const Eigen::Isometry3d X_CW = f.X_WC.inverse();
   // Along +x on the plate: the first point whose nearest pixel sees the
   // plate, a tenth of a pixel on: its neighbour towards the torch weighs
