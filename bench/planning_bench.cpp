@@ -1,8 +1,9 @@
 // Planning speed: exact information gains of 1,000 candidate
-// views, each seeing ≈ 500 control points, on a 10,000-point belief (target
-// ≤ 1 s on 2 cores including the covariance block, speed-up 1 → 2 threads
+// views, each seeing ≈ 500 control points, on a 10,000-point belief (goal
+// ≤ 0.5 s on 2 cores including the covariance block, speed-up 1 → 2 threads
 // ≥ 1.8×), split into the covariance block of the union and the per-view
-// scoring; and raycast visibility of one view of the 3× refined bunny
+// scoring; the best of those views found with bounds (the same choice,
+// fewer views scored); and raycast visibility of one view of the 3× refined bunny
 // (≈ 118k vertices, every vertex a control point), BVH build apart.
 #include "build_paths.h"
 #include <benchmark/benchmark.h>
@@ -86,6 +87,56 @@ void BM_ScoreViews(benchmark::State& state) {
   fieldsense::bench::report_peak_rss(state);
 }
 BENCHMARK(BM_ScoreViews)->ArgNames({"threads", "views"})->ArgsProduct({{1, 2}, {100, 1000}})->Unit(benchmark::kMillisecond)
+    ->UseRealTime()->Iterations(1);
+
+// The belief once a frame has read the lattice's left half (every point,
+// variance 4 K²): the views there have little left to give, as in a run.
+const filter::Filter& belief_after_capture() {
+  static const std::unique_ptr<filter::Filter> f = [] {
+    std::unique_ptr<filter::Filter> b = belief().clone();
+    std::vector<Eigen::Triplet<double>> t;
+    int r = 0;
+    for (int j = 0; j < kSide; ++j)
+      for (int i = 0; i < kSide / 2; ++i) t.emplace_back(r++, j * kSide + i, 1.0);
+    SpMat C(r, b->size());
+    C.setFromTriplets(t.begin(), t.end());
+    b->update(C, Eigen::VectorXd::Constant(r, 4.0), C * b->mean());
+    return b;
+  }();
+  return *f;
+}
+
+// The best view by information found with bounds (best_view_bounded): the
+// same choice as scoring every view, on the belief above (after: 1) or on
+// the one every view's footprint resembles (after: 0).
+void BM_BestViewBounded(benchmark::State& state) {
+  set_blas_threads(1);
+  omp_set_num_threads(static_cast<int>(state.range(0)));
+  const filter::Filter& f = state.range(2) ? belief_after_capture() : static_cast<const filter::Filter&>(belief());
+  const std::vector<sensing::Observation> v(views().begin(), views().begin() + state.range(1));
+  const std::vector<planning::CandidateView> c(v.size());
+  planning::BoundedChoice best;
+  for (auto _ : state) best = planning::best_view_bounded(f, v, c, planning::Rule::kMaxInformation);
+  state.counters["views"] = static_cast<double>(v.size());
+  state.counters["scored"] = best.scored;
+  state.counters["completed"] = best.completed;
+  state.counters["columns"] = static_cast<double>(best.columns);
+  fieldsense::bench::report_peak_rss(state);
+}
+BENCHMARK(BM_BestViewBounded)->ArgNames({"threads", "views", "after"})->ArgsProduct({{1, 2}, {1000}, {0, 1}})
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
+
+// Every view scored on the belief after the capture (the bounded search's peer there).
+void BM_ScoreViewsAfterCapture(benchmark::State& state) {
+  set_blas_threads(1);
+  omp_set_num_threads(static_cast<int>(state.range(0)));
+  const auto& f = belief_after_capture();
+  const std::vector<sensing::Observation> v(views().begin(), views().begin() + state.range(1));
+  for (auto _ : state) benchmark::DoNotOptimize(planning::information_gains(f, v));
+  state.counters["views"] = static_cast<double>(v.size());
+  fieldsense::bench::report_peak_rss(state);
+}
+BENCHMARK(BM_ScoreViewsAfterCapture)->ArgNames({"threads", "views"})->ArgsProduct({{1, 2}, {1000}})->Unit(benchmark::kMillisecond)
     ->UseRealTime()->Iterations(1);
 
 // The covariance block of the union alone (the views cover every point).

@@ -348,6 +348,18 @@ def main():
     if v1 and v2:
         s = v1.median / v2.median
         target("planning speed-up 1 → 2 threads", "≥ 1.8×", f"{s:.2f}×", s >= 1.8, "ScoreViews views=1000")
+    for after, what in ((0, "the same views and belief"), (1, "the belief after a frame of half the lattice")):
+        b1, b2 = find(rows, "BestViewBounded", threads=1, views=1000, after=after), find(rows, "BestViewBounded", threads=2, views=1000, after=after)
+        peer = find(rows, "ScoreViews" if after == 0 else "ScoreViewsAfterCapture", threads=2, views=1000)
+        if b2:
+            how = (f"planning_bench BestViewBounded after={after}: the exhaustive choice, {b2.counter('scored'):.0f} views scored, "
+                   f"{b2.counter('completed'):.0f} to the end, {b2.counter('columns'):,.0f} covariance columns")
+            if peer:
+                how += f"; {peer.median / b2.median:.1f}× faster than scoring every view ({fmt_time(peer.median)})"
+            if b1:
+                how += f"; 1 → 2 threads {b1.median / b2.median:.2f}×"
+            target(f"best of 1,000 views × 484 points on a 10k-point belief, {what}, 2 threads", "≤ 0.5 s",
+                   fmt_time(b2.median), b2.median <= 500, how)
     for order, what in ((1, "in raster order (a camera's)"), (0, "at random points (worst case)")):
         q2 = find(rows, "TableQueries", threads=2, order=order) or find(rows, "TableQueries", threads=1, order=order)
         if q2:

@@ -103,4 +103,28 @@ inline bool potrf_lower(Mat& A) {
   return info == 0;
 }
 
+/// Raw-storage forms for blocks of a larger column-major matrix (leading
+/// dimension lda): the lower Cholesky of the n × n block at A (false if it
+/// is not positive definite), B = B Tᵀ⁻¹ for the m × n block at B with T
+/// lower triangular, and the lower triangle of C −= A Aᵀ (C n × n, A n × k).
+inline bool potrf_lower_raw(int n, double* A, int lda) {
+  if (n == 0) return true;
+  const char uplo = 'L';
+  int info = 0;
+  dpotrf_(&uplo, &n, A, &lda, &info, 1);
+  return info == 0;
+}
+inline void trsm_right_lower_transposed_raw(int m, int n, const double* T, int ldt, double* B, int ldb) {
+  if (m == 0 || n == 0) return;
+  const char side = 'R', uplo = 'L', ta = 'T', diag = 'N';
+  const double one = 1.0;
+  dtrsm_(&side, &uplo, &ta, &diag, &m, &n, &one, T, &ldt, B, &ldb, 1, 1, 1, 1);
+}
+inline void syrk_lower_subtract_raw(int n, int k, const double* A, int lda, double* C, int ldc) {
+  if (n == 0 || k == 0) return;
+  const char uplo = 'L', trans = 'N';
+  const double minus_one = -1.0, one = 1.0;
+  dsyrk_(&uplo, &trans, &n, &k, &minus_one, A, &lda, &one, C, &ldc, 1, 1);
+}
+
 }  // namespace fieldsense::filter::detail::blas

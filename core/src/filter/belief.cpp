@@ -39,6 +39,26 @@ class CloneSnapshot final : public BeliefSnapshot {
 
 std::unique_ptr<const BeliefSnapshot> Filter::snapshot() const { return std::make_unique<CloneSnapshot>(clone()); }
 
+void check_indices(const std::vector<int>& indices, int n, const char* what) {
+  for (int i : indices)
+    if (i < 0 || i >= n) throw InputError(std::string(what) + ": index " + std::to_string(i) + " outside the state of " + std::to_string(n));
+}
+
+Eigen::MatrixXd Filter::cross_covariance(const std::vector<int>& rows, const std::vector<int>& cols) const {
+  const int n = size();
+  check_indices(rows, n, "cross_covariance");
+  check_indices(cols, n, "cross_covariance");
+  const Eigen::Index m = static_cast<Eigen::Index>(rows.size()), k = static_cast<Eigen::Index>(cols.size());
+  Eigen::MatrixXd B(m, k);
+  if (m == 0 || k == 0) return B;
+  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(n, k);
+  for (Eigen::Index a = 0; a < k; ++a) E(cols[static_cast<size_t>(a)], a) = 1.0;
+  const Eigen::MatrixXd X = covariance_times(E);
+  for (Eigen::Index a = 0; a < k; ++a)
+    for (Eigen::Index r = 0; r < m; ++r) B(r, a) = X(rows[static_cast<size_t>(r)], a);
+  return B;
+}
+
 std::vector<int> known_entries(const Eigen::VectorXd& x_true, int n) {
   if (x_true.size() != n)
     throw InputError("nees: the true state has " + std::to_string(x_true.size()) + " entries, the state " + std::to_string(n));

@@ -183,6 +183,12 @@ Eigen::MatrixXd DenseKalmanFilter::covariance_block(const std::vector<int>& idx)
   return B;
 }
 
+Eigen::MatrixXd DenseKalmanFilter::cross_covariance(const std::vector<int>& rows, const std::vector<int>& cols) const {
+  check_indices(rows, size(), "cross_covariance");
+  check_indices(cols, size(), "cross_covariance");
+  return P_(rows, cols);
+}
+
 double DenseKalmanFilter::log_det_information() const {
   const Eigen::LLT<Eigen::MatrixXd> llt(P_);
   if (llt.info() != Eigen::Success) throw NumericalError("dense filter: covariance not positive definite");

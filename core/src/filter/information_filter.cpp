@@ -503,19 +503,31 @@ Eigen::VectorXd InformationFilter::marginal_variances() const {
 }
 
 Eigen::MatrixXd InformationFilter::covariance_block(const std::vector<int>& idx) const {
+  check_indices(idx, size(), "covariance_block");
+  const Eigen::MatrixXd B = cross_covariance(idx, idx);
+  return 0.5 * (B + B.transpose());
+}
+
+Eigen::MatrixXd InformationFilter::cross_covariance(const std::vector<int>& rows, const std::vector<int>& cols) const {
   const int n = size();
-  for (int i : idx)
-    if (i < 0 || i >= n) throw InputError("covariance_block: index " + std::to_string(i) + " outside the state of " + std::to_string(n));
+  check_indices(rows, n, "cross_covariance");
+  check_indices(cols, n, "cross_covariance");
   const Factor& F = [&]() -> const Factor& {
     const fieldsense::detail::ThreadScope threads(n < fieldsense::detail::kSerialBelow);
     return factor();  // before the parallel region: the factor is built once
   }();
-  const Eigen::Index m = static_cast<Eigen::Index>(idx.size());
-  Eigen::MatrixXd B(m, m);
+  const Eigen::Index m = static_cast<Eigen::Index>(rows.size()), k = static_cast<Eigen::Index>(cols.size());
+  Eigen::MatrixXd B(m, k);
   // Columns in chunks (memory n × chunk), the chunks shared among threads,
-  // each with its own cholmod_common.
-  const Eigen::Index chunk = 256;
-  const long chunks = static_cast<long>((m + chunk - 1) / chunk);
+  // each with its own cholmod_common: 256 columns each, or two halves of
+  // up to 512 (both threads busy on a few hundred columns); by the count
+  // alone, so that the result does not depend on the threads.
+  const Eigen::Index chunk = k > 512 ? 256 : std::max<Eigen::Index>(32, (k + 1) / 2);
+  const long chunks = static_cast<long>((k + chunk - 1) / chunk);
+  // One chunk: its solve on this thread alone. Outside an active region
+  // the solve's BLAS otherwise runs on the whole team (64 columns of a
+  // 10k-point belief took 136 ms on 2 threads, 14 ms on one).
+  const fieldsense::detail::ThreadScope serial(chunks <= 1);
   std::exception_ptr error;  // an exception may not leave a parallel region
 #pragma omp parallel if (chunks > 1)
   {
@@ -523,12 +535,12 @@ Eigen::MatrixXd InformationFilter::covariance_block(const std::vector<int>& idx)
 #pragma omp for schedule(dynamic, 1)
     for (long c = 0; c < chunks; ++c) {
       try {
-        const Eigen::Index c0 = c * chunk, cn = std::min(chunk, m - c0);
+        const Eigen::Index c0 = c * chunk, cn = std::min(chunk, k - c0);
         Eigen::MatrixXd E = Eigen::MatrixXd::Zero(n, cn);
-        for (Eigen::Index a = 0; a < cn; ++a) E(idx[static_cast<size_t>(c0 + a)], a) = 1.0;
+        for (Eigen::Index a = 0; a < cn; ++a) E(cols[static_cast<size_t>(c0 + a)], a) = 1.0;
         const Eigen::MatrixXd X = F.chol.solve(E, common);
         for (Eigen::Index a = 0; a < cn; ++a)
-          for (Eigen::Index r = 0; r < m; ++r) B(r, c0 + a) = X(idx[static_cast<size_t>(r)], a);
+          for (Eigen::Index r = 0; r < m; ++r) B(r, c0 + a) = X(rows[static_cast<size_t>(r)], a);
       } catch (...) {
 #pragma omp critical
         if (!error) error = std::current_exception();
@@ -536,7 +548,7 @@ Eigen::MatrixXd InformationFilter::covariance_block(const std::vector<int>& idx)
     }
   }
   if (error) std::rethrow_exception(error);
-  return 0.5 * (B + B.transpose());
+  return B;
 }
 
 std::unique_ptr<Filter> InformationFilter::clone() const {

@@ -222,6 +222,12 @@ Eigen::MatrixXd ParameterFilter::covariance_block(const std::vector<int>& indice
   return B;
 }
 
+Eigen::MatrixXd ParameterFilter::cross_covariance(const std::vector<int>& rows, const std::vector<int>& cols) const {
+  Eigen::MatrixXd B = inner_->cross_covariance(rows, cols);
+  if (num_parameters() == 0) return B;
+  return B + U_(rows, Eigen::all) * P_theta_ * U_(cols, Eigen::all).transpose();
+}
+
 double ParameterFilter::log_det_information() const {
   // log det (P̄ + U Pθ Uᵀ)⁻¹ = log det P̄⁻¹ − log det(I + Pθ Uᵀ P̄⁻¹ U); Uᵀ P̄⁻¹ U from the
   // inner NEES at x̂ − U ζ (a quadratic form in ζ).

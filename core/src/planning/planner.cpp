@@ -2,8 +2,11 @@
 
 #include "thread_scope.h"
 
+#include <omp.h>
+
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <numbers>
 #include <exception>
@@ -253,6 +256,200 @@ BatchSelection greedy_batch(const filter::Filter& belief, const std::vector<sens
   }
   return sel;
 }
+
+namespace {
+
+// The covariance columns solved so far, each at every point of the union:
+// the column of union position p is column slot[p].second of block
+// slot[p].first.
+struct ColumnCache {
+  std::vector<Eigen::MatrixXd> blocks;
+  std::vector<std::pair<int, int>> slot;
+  bool has(int p) const { return slot[static_cast<size_t>(p)].first >= 0; }
+  const double* column(int p) const {
+    const auto [b, c] = slot[static_cast<size_t>(p)];
+    return blocks[static_cast<size_t>(b)].col(c).data();
+  }
+};
+
+// One view's Cholesky of S = I + s P_ww s (s = V^{-1/2}), left-looking, in
+// steps over points whose columns are cached: L's rows are the view's
+// points (local order), its columns the factor's; `t` holds the diagonal
+// of the not-yet-factored points conditioned on the factored ones (the
+// Schur complement's), so done + ½ Σ log t bounds the gain (Hadamard).
+struct PartialFactor {
+  int view = -1;
+  std::vector<int> rest;  // local points not factored yet, in the order they are wanted
+  Eigen::MatrixXd L;
+  Eigen::VectorXd s, t;
+  int factored = 0;
+  double done = 0;
+
+  double bound() const {
+    double b = done;
+    for (int a : rest) b += 0.5 * std::log(t[a]);
+    return b * (1 + 1e-9) + 1e-12;  // a slack above rounding: a bound equal to the best must not stop
+  }
+
+  // Factors the points of `rest` whose columns are cached (at most `most`).
+  void step(const std::vector<int>& w, const ColumnCache& cache, int most) {
+    namespace blas = filter::detail::blas;
+    std::stable_partition(rest.begin(), rest.end(), [&](int a) { return cache.has(w[static_cast<size_t>(a)]); });
+    int kb = 0;
+    while (kb < static_cast<int>(rest.size()) && kb < most && cache.has(w[static_cast<size_t>(rest[static_cast<size_t>(kb)])])) ++kb;
+    if (kb == 0) return;
+    const int r = static_cast<int>(rest.size()), m = static_cast<int>(L.rows());
+    // Work space kept between steps (m × most and m × m, leading dimension m):
+    // large blocks freed and allocated again each step cost page faults.
+    if (X.size() == 0) X.resize(m, std::min(m, most)), G.resize(m, m);
+    double* x = X.data();
+    for (int b = 0; b < kb; ++b) {
+      const int q = rest[static_cast<size_t>(b)];
+      const double* col = cache.column(w[static_cast<size_t>(q)]);
+      for (int a = 0; a < r; ++a) {
+        const int i = rest[static_cast<size_t>(a)];
+        x[a + static_cast<Eigen::Index>(b) * m] = s[i] * col[w[static_cast<size_t>(i)]] * s[q] + (i == q ? 1.0 : 0.0);
+      }
+    }
+    if (factored > 0) {
+      double* g = G.data();
+      for (int c = 0; c < factored; ++c)
+        for (int a = 0; a < r; ++a) g[a + static_cast<Eigen::Index>(c) * m] = L(rest[static_cast<size_t>(a)], c);
+      blas::gemm_raw('N', 'T', r, kb, factored, -1.0, g, m, g, m, 1.0, x, m);
+    }
+    if (!blas::potrf_lower_raw(kb, x, m))
+      throw NumericalError("information gain: I + V^{-1/2} C P Cᵀ V^{-1/2} is not positive definite");
+    for (int b = 0; b < kb; ++b) done += std::log(x[b + static_cast<Eigen::Index>(b) * m]);
+    blas::trsm_right_lower_transposed_raw(r - kb, kb, x, m, x + kb, m);
+    for (int b = 0; b < kb; ++b)
+      for (int a = b; a < r; ++a) L(rest[static_cast<size_t>(a)], factored + b) = x[a + static_cast<Eigen::Index>(b) * m];
+    for (int a = kb; a < r; ++a) {
+      double q = 0;
+      for (int b = 0; b < kb; ++b) q += x[a + static_cast<Eigen::Index>(b) * m] * x[a + static_cast<Eigen::Index>(b) * m];
+      t[rest[static_cast<size_t>(a)]] -= q;
+    }
+    factored += kb;
+    rest.erase(rest.begin(), rest.begin() + kb);
+  }
+
+ private:
+  Eigen::MatrixXd X, G;
+};
+
+}  // namespace
+
+BoundedChoice best_view_bounded(const filter::Filter& belief, const std::vector<sensing::Observation>& views,
+                                const std::vector<CandidateView>& candidates, Rule rule, double settle_time) {
+  if (candidates.size() != views.size()) throw InputError("best_view_bounded: one candidate per view");
+  (void)view_score(0.0, 1.0, rule);  // InputError for the paper's rules
+  check_variances(views);
+  BoundedChoice out;
+  const size_t nv = views.size();
+  if (nv == 0) return out;
+  const UnionBlock u = union_of(views, belief.size());
+  const Eigen::VectorXd d = belief.marginal_variances();
+  std::vector<double> seconds(nv), bound(nv);
+  for (size_t v = 0; v < nv; ++v) {
+    seconds[v] = candidates[v].travel_time + settle_time;
+    double g = 0;
+    for (size_t k = 0; k < views[v].indices.size(); ++k)
+      g += 0.5 * std::log1p(std::max(0.0, d[views[v].indices[k]]) / views[v].variance[static_cast<Eigen::Index>(k)]);
+    bound[v] = view_score(g * (1 + 1e-9) + 1e-12, seconds[v], rule);
+  }
+  std::vector<int> order(nv);
+  for (size_t v = 0; v < nv; ++v) order[v] = static_cast<int>(v);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return bound[static_cast<size_t>(a)] > bound[static_cast<size_t>(b)]; });
+
+  ColumnCache cache;
+  cache.slot.assign(u.indices.size(), {-1, -1});
+  double best = -std::numeric_limits<double>::infinity();
+  // Views scored side by side: one until the first is done (nothing can be
+  // stopped before), then up to kBatch. Fixed sizes: the steps, and so the
+  // rounding of the gains, do not depend on the thread count.
+  constexpr size_t kBatch = 16;
+  // A view with none of its remaining points cached gets kSolvePanel of
+  // them solved per round: few, so that views are stopped after few
+  // columns (16: 5.7k columns in all, 64: 6.5k on planning_bench's views).
+  constexpr int kSolvePanel = 16, kCachedPanel = 256, kStride = 5;
+  std::vector<PartialFactor> live;
+  size_t next = 0;
+  const auto start = [&](int v) {
+    PartialFactor f;
+    f.view = v;
+    const std::vector<int>& w = u.where[static_cast<size_t>(v)];
+    const int m = static_cast<int>(w.size());
+    // Every kStride-th point first: a panel spread over the footprint
+    // conditions more of the rest than a compact one (the bound tightens
+    // sooner; 5.7k columns instead of 8.6k on planning_bench's views).
+    for (int o = 0; o < kStride; ++o)
+      for (int a = o; a < m; a += kStride) f.rest.push_back(a);
+    f.L.resize(m, m);
+    f.s = views[static_cast<size_t>(v)].variance.cwiseSqrt().cwiseInverse();
+    f.t.resize(m);
+    for (int a = 0; a < m; ++a) f.t[a] = 1.0 + std::max(0.0, d[u.indices[static_cast<size_t>(w[static_cast<size_t>(a)])]]) * f.s[a] * f.s[a];
+    ++out.scored;
+    live.push_back(std::move(f));
+  };
+  const auto finish = [&](const PartialFactor& f) {
+    ++out.completed;
+    const double score = view_score(f.done, seconds[static_cast<size_t>(f.view)], rule);
+    if (out.view < 0 || score > best || (score == best && f.view < out.view)) out.view = f.view, out.gain = f.done, best = score;
+  };
+  for (;;) {
+    const size_t room = out.view < 0 ? 1 : kBatch;
+    while (live.size() < room && next < nv && bound[static_cast<size_t>(order[next])] >= best) start(order[next++]);
+    if (live.empty()) break;
+    // The columns the views cannot go on without: a panel each of those
+    // that have none of their remaining points cached.
+    std::vector<int> cols;
+    for (PartialFactor& f : live) {
+      const std::vector<int>& w = u.where[static_cast<size_t>(f.view)];
+      std::stable_partition(f.rest.begin(), f.rest.end(), [&](int a) { return cache.has(w[static_cast<size_t>(a)]); });
+      if (f.rest.empty() || cache.has(w[static_cast<size_t>(f.rest[0])])) continue;
+      // Until one view is done nothing can be stopped: the first one's columns at once.
+      const size_t want = out.view < 0 ? f.rest.size() : static_cast<size_t>(kSolvePanel);
+      for (size_t k = 0; k < f.rest.size() && k < want; ++k) {
+        const int p = w[static_cast<size_t>(f.rest[k])];
+        if (cache.slot[static_cast<size_t>(p)].first >= 0) continue;
+        cache.slot[static_cast<size_t>(p)] = {static_cast<int>(cache.blocks.size()), static_cast<int>(cols.size())};
+        cols.push_back(u.indices[static_cast<size_t>(p)]);
+      }
+    }
+    if (!cols.empty()) {
+      cache.blocks.push_back(belief.cross_covariance(u.indices, cols));
+      out.columns += static_cast<long>(cols.size());
+    }
+    double flops = 0;
+    for (const PartialFactor& f : live) flops += std::pow(static_cast<double>(f.rest.size()), 2) * kCachedPanel;
+    const bool team = live.size() > 1 && flops > 2e7;
+    const fieldsense::detail::ThreadScope serial(!team);
+    std::exception_ptr error;  // an exception may not leave a parallel region
+#pragma omp parallel for schedule(dynamic, 1) if (team)
+    for (long k = 0; k < static_cast<long>(live.size()); ++k) {
+      try {
+        PartialFactor& f = live[static_cast<size_t>(k)];
+        f.step(u.where[static_cast<size_t>(f.view)], cache, kCachedPanel);
+      } catch (...) {
+#pragma omp critical
+        if (!error) error = std::current_exception();
+      }
+    }
+    if (error) std::rethrow_exception(error);
+    // Done views in index order (ties to the lower index), then the bound
+    // against the best so far.
+    std::vector<size_t> done_now;
+    for (size_t k = 0; k < live.size(); ++k)
+      if (live[k].rest.empty()) done_now.push_back(k);
+    std::sort(done_now.begin(), done_now.end(), [&](size_t a, size_t b) { return live[a].view < live[b].view; });
+    for (size_t k : done_now) finish(live[k]);
+    std::vector<PartialFactor> kept;
+    for (PartialFactor& f : live)
+      if (!f.rest.empty() && view_score(f.bound(), seconds[static_cast<size_t>(f.view)], rule) >= best) kept.push_back(std::move(f));
+    live = std::move(kept);
+  }
+  return out;
+}
+
 
 Rule parse_rule(const std::string& name) {
   if (name == "max_value") return Rule::kMaxValue;

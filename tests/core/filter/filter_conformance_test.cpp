@@ -4,6 +4,7 @@
 // continued without a checkpoint.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <limits>
 #include <memory>
 
@@ -137,6 +138,29 @@ TYPED_TEST(FilterConformance, RestoreRefusesAStateThatDoesNotFit) {
   FilterState nan_mean = a->checkpoint();
   nan_mean.mean[3] = std::numeric_limits<double>::quiet_NaN();
   EXPECT_THROW(b->restore(nan_mean), InputError);
+}
+
+// cross_covariance(rows, cols) is the covariance block of their union read
+// at rows × cols (rows and columns overlapping, in any order); an index
+// outside the state is refused.
+TYPED_TEST(FilterConformance, CrossCovarianceIsTheBlockOfTheUnion) {
+  const std::unique_ptr<Filter> f = TypeParam::make();
+  started(f);
+  drive(*f, 0, 7);  // after a prediction: the max-det filter holds its completion
+  const std::vector<int> rows = {3, 17, 0, 39, 8}, cols = {8, 21, 3};
+  const std::vector<int> all = {0, 3, 8, 17, 21, 39};
+  const Eigen::MatrixXd B = f->covariance_block(all), X = f->cross_covariance(rows, cols);
+  ASSERT_EQ(X.rows(), 5);
+  ASSERT_EQ(X.cols(), 3);
+  const auto at = [&](int i) { return static_cast<Eigen::Index>(std::find(all.begin(), all.end(), i) - all.begin()); };
+  const double scale = B.diagonal().maxCoeff();
+  for (size_t r = 0; r < rows.size(); ++r)
+    for (size_t c = 0; c < cols.size(); ++c)
+      EXPECT_NEAR(X(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)), B(at(rows[r]), at(cols[c])), 1e-9 * scale)
+          << rows[r] << ", " << cols[c];
+  EXPECT_GT(std::abs(X(0, 0)), 1e-3 * scale);  // (3, 8): correlated along the chain
+  EXPECT_THROW(f->cross_covariance({0, 40}, {1}), InputError);
+  EXPECT_THROW(f->cross_covariance({0}, {-1}), InputError);
 }
 
 // A clone moves on its own: the original's belief stays.

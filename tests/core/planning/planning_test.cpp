@@ -109,6 +109,50 @@ TEST(InformationGain, BitIdenticalWithOneAndTwoThreads) {
   for (size_t v = 0; v < one.size(); ++v) EXPECT_EQ(one[v], two[v]) << "view " << v;
 }
 
+// The bounded search picks the exhaustive search's view (best_view over
+// information_gains) with its exact gain, by either rule, on views of very
+// different sizes and travel times (where most are stopped by their bound)
+// and on views of one size (where the bound prunes less); the same choice
+// and gain with one thread and two.
+TEST(InformationGain, BoundedChoiceIsTheExhaustiveBest) {
+  const filter::InformationFilter& f = correlated_belief();
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> travel(0.5, 12.0);
+  for (const bool mixed : {true, false}) {
+    std::vector<Observation> views;
+    for (int v = 0; v < 30; ++v) {
+      const int size = mixed ? 5 + 7 * v % 150 : 90;
+      views.push_back(random_views(f.size(), 1, size, 100 + static_cast<unsigned>(v))[0]);
+    }
+    std::vector<CandidateView> cands(views.size());
+    for (auto& c : cands) c.travel_time = travel(rng);
+    const std::vector<double> gains = information_gains(f, views);
+    for (const Rule rule : {Rule::kMaxInformation, Rule::kInformationRate}) {
+      const int want = best_view(gains, cands, rule, 0.5);
+      const int saved = omp_get_max_threads();
+      omp_set_num_threads(1);
+      const BoundedChoice one = best_view_bounded(f, views, cands, rule, 0.5);
+      omp_set_num_threads(2);
+      const BoundedChoice two = best_view_bounded(f, views, cands, rule, 0.5);
+      omp_set_num_threads(saved);
+      const std::string what = std::string(mixed ? "mixed sizes, " : "one size, ") + to_string(rule);
+      EXPECT_EQ(one.view, want) << what;
+      EXPECT_NEAR(one.gain, gains[static_cast<size_t>(want)], 1e-10 * gains[static_cast<size_t>(want)]) << what;
+      EXPECT_EQ(two.view, one.view) << what;
+      EXPECT_EQ(two.gain, one.gain) << what;
+      EXPECT_GE(one.scored, one.completed);
+      EXPECT_LE(one.scored, static_cast<int>(views.size()));
+      if (mixed) {
+        EXPECT_LT(one.completed, 10) << what;  // the bound stops the rest
+        EXPECT_LT(one.columns, 2000) << what;
+      }
+    }
+  }
+  EXPECT_EQ(best_view_bounded(f, {}, {}, Rule::kMaxInformation).view, -1);
+  EXPECT_THROW(best_view_bounded(f, random_views(f.size(), 2, 10, 1), std::vector<CandidateView>(1), Rule::kMaxInformation), InputError);
+  EXPECT_THROW(best_view_bounded(f, random_views(f.size(), 1, 10, 1), std::vector<CandidateView>(1), Rule::kMaxUncertainty), InputError);
+}
+
 // The gain of a view once another is observed, against the dense
 // information form with both views' readings added (the chain rule
 // IG(v | g) = IG(g ∪ v) − IG(g)); a view given itself is its second,

@@ -87,6 +87,11 @@ class Filter {
   virtual Eigen::VectorXd marginal_variances() const = 0;
   /// P restricted to `indices` (in that order).
   virtual Eigen::MatrixXd covariance_block(const std::vector<int>& indices) const = 0;
+  /// P restricted to `rows` × `cols` (in those orders), e.g. the columns of
+  /// a few points read at every point some view sees. By default
+  /// covariance_times on the columns' unit vectors; InputError for an
+  /// index outside the state.
+  virtual Eigen::MatrixXd cross_covariance(const std::vector<int>& rows, const std::vector<int>& cols) const;
   /// log det P⁻¹.
   virtual double log_det_information() const = 0;
 
@@ -124,6 +129,8 @@ void check_measurement(const Eigen::SparseMatrix<double>& C, const Eigen::Vector
 /// NEES marginalizes the rest); throws InputError on a size mismatch or
 /// when none is finite.
 std::vector<int> known_entries(const Eigen::VectorXd& x_true, int n);
+/// Throws InputError naming `what` and the first index outside a state of n variables.
+void check_indices(const std::vector<int>& indices, int n, const char* what);
 /// The indices of a state of n variables that remove_variables(indices)
 /// keeps, ascending; throws InputError naming an index outside the state.
 std::vector<int> kept_entries(const std::vector<int>& indices, int n);

@@ -36,6 +36,7 @@ class DenseKalmanFilter final : public Filter {
   void update(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z) override;
   Eigen::VectorXd marginal_variances() const override { return P_.diagonal(); }
   Eigen::MatrixXd covariance_block(const std::vector<int>& indices) const override;
+  Eigen::MatrixXd cross_covariance(const std::vector<int>& rows, const std::vector<int>& cols) const override;
   double log_det_information() const override;
   double nees(const Eigen::VectorXd& x_true) const override;
   Eigen::MatrixXd covariance_times(const Eigen::MatrixXd& R) const override;

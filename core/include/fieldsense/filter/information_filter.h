@@ -87,6 +87,8 @@ class InformationFilter final : public Filter {
   void update(const Eigen::SparseMatrix<double>& C, const Eigen::VectorXd& V, const Eigen::VectorXd& z) override;
   Eigen::VectorXd marginal_variances() const override;
   Eigen::MatrixXd covariance_block(const std::vector<int>& indices) const override;
+  /// The columns' solves in chunks shared among the threads (as covariance_block).
+  Eigen::MatrixXd cross_covariance(const std::vector<int>& rows, const std::vector<int>& cols) const override;
   double log_det_information() const override;
   double nees(const Eigen::VectorXd& x_true) const override;
   Eigen::MatrixXd covariance_times(const Eigen::MatrixXd& R) const override;

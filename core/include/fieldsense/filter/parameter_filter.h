@@ -65,6 +65,7 @@ class ParameterFilter final : public Filter {
   bool update_is_exact() const override { return inner_->update_is_exact(); }
   Eigen::VectorXd marginal_variances() const override;
   Eigen::MatrixXd covariance_block(const std::vector<int>& indices) const override;
+  Eigen::MatrixXd cross_covariance(const std::vector<int>& rows, const std::vector<int>& cols) const override;
   double log_det_information() const override;
   double nees(const Eigen::VectorXd& x_true) const override;
   Eigen::MatrixXd covariance_times(const Eigen::MatrixXd& R) const override;

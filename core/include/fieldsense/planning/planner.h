@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cmath>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -111,5 +112,31 @@ double view_score(double gain, double seconds, Rule rule);
 /// to the lower index. −1 if there are no views.
 int best_view(const std::vector<double>& gains, const std::vector<CandidateView>& views, Rule rule,
               double settle_time = 0.5);
+
+/// What best_view_bounded found: the view best_view would pick from
+/// information_gains (the same view up to rounding; ties to the lower
+/// index) and its exact gain, and how much scoring it took.
+struct BoundedChoice {
+  int view = -1;                ///< index into the views; −1 if there are none
+  double gain = std::nan("");   ///< its exact information gain
+  int scored = 0;               ///< views whose exact scoring was started
+  int completed = 0;            ///< of those, scored to the end (the rest stopped by their bound)
+  long columns = 0;             ///< covariance columns solved for (of the union's points)
+};
+
+/// The best view by information (kMaxInformation) or information rate
+/// (kInformationRate, gain per second of travel_time + settle_time) without
+/// scoring every view. A view's gain is at most ½ Σ log(1 + P_ii / V_ii)
+/// (Hadamard's inequality, from the marginal variances); views are scored
+/// exactly in the order of that bound on their score, only while it can
+/// still beat the best score found, and a view's factorization stops as
+/// soon as its exact gain so far plus the same bound on the rest (the
+/// chain rule, on the conditioned remainder) cannot. Covariance columns are
+/// solved only for the points of views that get scored, each point once.
+/// `scored` and `completed` depend on the threads' timing; the choice and
+/// its gain do not. InputError for the paper's rules, a size mismatch or a
+/// bad variance or index.
+BoundedChoice best_view_bounded(const filter::Filter& belief, const std::vector<sensing::Observation>& views,
+                                const std::vector<CandidateView>& candidates, Rule rule, double settle_time = 0.5);
 
 }  // namespace fieldsense::planning

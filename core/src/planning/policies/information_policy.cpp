@@ -1,6 +1,7 @@
-// max_information and information_rate: every reachable view of the spread
-// candidate set scored by its exact information gain on the belief (in
-// parallel), the best by gain or by gain per second of travel and settle. A
+// max_information and information_rate: the reachable view of the spread
+// candidate set with the best exact information gain on the belief, or gain
+// per second of travel and settle (best_view_bounded: the views that
+// cannot win are not scored to the end). A
 // view's observation includes the frames its path captures, when the
 // problem says which; with persistent reading errors each reading counts by
 // the time since its point's previous one. With planning.lookahead 2 a view
@@ -35,11 +36,14 @@ class InformationPolicy final : public Policy {
       times.push_back(problem.now + v.travel_time + problem.settle_time);
       seen.push_back(sensing::combine(parts, times, problem.measured_at, problem.noise));
     }
-    const std::vector<double> gains = information_gains(*problem.belief, seen);
-    int best = best_view(gains, reachable, rule_, problem.settle_time);
-    if (options_.lookahead >= 2 && problem.travel_between && reachable.size() > 1)
-      best = two_step(problem, reachable, seen, settled, gains);
-    return ViewChoice{reachable[static_cast<size_t>(best)], gains[static_cast<size_t>(best)]};
+    if (options_.lookahead >= 2 && problem.travel_between && reachable.size() > 1) {
+      const std::vector<double> gains = information_gains(*problem.belief, seen);
+      const int best = two_step(problem, reachable, seen, settled, gains);
+      return ViewChoice{reachable[static_cast<size_t>(best)], gains[static_cast<size_t>(best)]};
+    }
+    // One step: the best view without scoring those that cannot win.
+    const BoundedChoice best = best_view_bounded(*problem.belief, seen, reachable, rule_, problem.settle_time);
+    return ViewChoice{reachable[static_cast<size_t>(best.view)], best.gain};
   }
 
  private:
