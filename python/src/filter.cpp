@@ -190,6 +190,8 @@ void bind_filter(py::module_& m) {
       .def("marginal_variances", &Filter::marginal_variances, py::call_guard<py::gil_scoped_release>(), "diag P, K².")
       .def("covariance_block", &Filter::covariance_block, py::arg("indices"), py::call_guard<py::gil_scoped_release>(),
            "P restricted to indices, in that order.")
+      .def("cross_covariance", &Filter::cross_covariance, py::arg("rows"), py::arg("cols"), py::call_guard<py::gil_scoped_release>(),
+           "P restricted to rows × cols, in those orders.")
       .def("log_det_information", &Filter::log_det_information, py::call_guard<py::gil_scoped_release>(), "log det P⁻¹.")
       .def("nees", &Filter::nees, py::arg("x_true"), py::call_guard<py::gil_scoped_release>(),
            "(x − x̂)ᵀ P⁻¹ (x − x̂); NaN entries of x_true are marginalized out.")

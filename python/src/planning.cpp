@@ -39,6 +39,26 @@ void bind_planning(py::module_& m) {
   m.def("information_gains", &information_gains, py::arg("belief"), py::arg("views"), py::call_guard<py::gil_scoped_release>(),
         "½ log det(I + V^{-1/2} C P Cᵀ V^{-1/2}) of each view (nats), from one covariance block over their union, in parallel.");
   m.def(
+      "best_view_bounded",
+      [](const filter::Filter& belief, const std::vector<sensing::Observation>& views, const std::vector<CandidateView>& candidates,
+         const std::string& rule, double settle_time) {
+        BoundedChoice c;
+        {
+          py::gil_scoped_release release;
+          c = best_view_bounded(belief, views, candidates, parse_rule(rule), settle_time);
+        }
+        py::dict d;
+        d["view"] = c.view;
+        d["gain"] = c.gain;
+        d["scored"] = c.scored;
+        d["completed"] = c.completed;
+        d["columns"] = c.columns;
+        return d;
+      },
+      py::arg("belief"), py::arg("views"), py::arg("candidates"), py::arg("rule") = "max_information", py::arg("settle_time") = 0.5,
+      "The best view by max_information or information_rate without scoring those that cannot win: "
+      "{view, gain, scored, completed, columns} (view -1 if there are none).");
+  m.def(
       "greedy_batch",
       [](const filter::Filter& belief, const std::vector<sensing::Observation>& views, int count) {
         BatchSelection s;

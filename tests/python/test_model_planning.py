@@ -120,6 +120,12 @@ def test_information_gains_equal_the_log_det_formula():
         s = 1 / np.sqrt(np.asarray(v.variance))
         S = np.eye(len(idx)) + s[:, None] * P[np.ix_(idx, idx)] * s[None, :]
         assert g == pytest.approx(0.5 * np.linalg.slogdet(S)[1], rel=1e-12)
+    cands = [planning.CandidateView(np.eye(4), travel_time=t) for t in (3.0, 0.5, 0.2)]
+    for rule, score in (("max_information", np.asarray(gains)), ("information_rate", np.asarray(gains) / (np.array([3.0, 0.5, 0.2]) + 0.5))):
+        best = planning.best_view_bounded(f, views, cands, rule)
+        assert best["view"] == int(np.argmax(score)) and best["gain"] == pytest.approx(gains[best["view"]], rel=1e-12)
+        assert 1 <= best["completed"] <= best["scored"] <= 3
+    assert np.allclose(f.cross_covariance([3, 0, 11], [7, 3]), P[np.ix_([3, 0, 11], [7, 3])], rtol=1e-12)
     chosen, batch_gains = planning.greedy_batch(f, views, 2)
     assert chosen[0] == int(np.argmax(gains)) and batch_gains[0] == pytest.approx(max(gains))
     assert planning.paper_target(f, "max_uncertainty") == int(np.argmax(np.diag(P)))
