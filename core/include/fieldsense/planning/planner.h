@@ -126,16 +126,17 @@ struct BoundedChoice {
 
 /// The best view by information (kMaxInformation) or information rate
 /// (kInformationRate, gain per second of travel_time + settle_time) without
-/// scoring every view. A view's gain is at most ½ Σ log(1 + P_ii / V_ii)
-/// (Hadamard's inequality, from the marginal variances); views are scored
-/// exactly in the order of that bound on their score, only while it can
-/// still beat the best score found, and a view's factorization stops as
-/// soon as its exact gain so far plus the same bound on the rest (the
-/// chain rule, on the conditioned remainder) cannot. Covariance columns are
-/// solved only for the points of views that get scored, each point once.
-/// `scored` and `completed` depend on the threads' timing; the choice and
-/// its gain do not. InputError for the paper's rules, a size mismatch or a
-/// bad variance or index.
+/// scoring every view to the end. A view's gain is at most
+/// ½ Σ log(1 + P_ii / V_ii) (Hadamard's inequality, from the marginal
+/// variances); views are taken in the order of that bound on their score,
+/// only while it can still beat the best score found. Each view's Cholesky
+/// is left-looking, a panel at a time on points whose covariance columns
+/// are solved, and stops as soon as its gain so far plus the same bound on
+/// the conditioned rest (the chain rule) cannot win. Columns
+/// (cross_covariance) are solved only where a view needs them, each point
+/// once. Batch and panel sizes are fixed: the steps, the counts and the
+/// result do not depend on the thread count. InputError for the paper's
+/// rules, a size mismatch or a bad variance or index.
 BoundedChoice best_view_bounded(const filter::Filter& belief, const std::vector<sensing::Observation>& views,
                                 const std::vector<CandidateView>& candidates, Rule rule, double settle_time = 0.5);
 
