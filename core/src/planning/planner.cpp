@@ -2,8 +2,6 @@
 
 #include "thread_scope.h"
 
-#include <omp.h>
-
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <limits>
@@ -404,13 +402,12 @@ BoundedChoice best_view_bounded(const filter::Filter& belief, const std::vector<
     std::vector<int> cols;
     for (PartialFactor& f : live) {
       const std::vector<int>& w = u.where[static_cast<size_t>(f.view)];
-      std::stable_partition(f.rest.begin(), f.rest.end(), [&](int a) { return cache.has(w[static_cast<size_t>(a)]); });
-      if (f.rest.empty() || cache.has(w[static_cast<size_t>(f.rest[0])])) continue;
+      if (std::any_of(f.rest.begin(), f.rest.end(), [&](int a) { return cache.has(w[static_cast<size_t>(a)]); })) continue;
       // Until one view is done nothing can be stopped: the first one's columns at once.
       const size_t want = out.view < 0 ? f.rest.size() : static_cast<size_t>(kSolvePanel);
       for (size_t k = 0; k < f.rest.size() && k < want; ++k) {
         const int p = w[static_cast<size_t>(f.rest[k])];
-        if (cache.slot[static_cast<size_t>(p)].first >= 0) continue;
+        if (cache.has(p)) continue;
         cache.slot[static_cast<size_t>(p)] = {static_cast<int>(cache.blocks.size()), static_cast<int>(cols.size())};
         cols.push_back(u.indices[static_cast<size_t>(p)]);
       }
