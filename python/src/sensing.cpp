@@ -62,7 +62,6 @@ void bind_sensing(py::module_& m) {
         read_kwargs(kw, "sensing", [&](runner::ConfigReader& r) {
           RaycastOptions::fields(r, o);
           NoiseModel::fields(r, o.noise);
-          r.field("pixel_match_depth", o.pixel_match_depth, 0.0, 1.0);  // the camera's key: what its readings keep
         });
         const Eigen::Isometry3d X = to_pose(X_WC, "raycast_visibility: X_WC");
         py::gil_scoped_release release;
@@ -70,8 +69,7 @@ void bind_sensing(py::module_& m) {
       },
       py::arg("scene"), py::arg("p_WP"), py::arg("normal_W"), py::arg("X_WC"), py::arg("camera") = PinholeCamera::ir_default(),
       "The points a camera at X_WC sees (in the frustum, facing it within max_incidence_deg, not occluded) and their\n"
-      "variances; keyword arguments are the config's sensing.* keys (max_incidence_deg, surface_tolerance, sigma) and\n"
-      "pixel_match_depth (camera.pixel_match_depth: also leave out the points whose nearest pixel sees another surface).");
+      "variances; keyword arguments are the config's sensing.* keys (max_incidence_deg, surface_tolerance, sigma).");
   m.def("paper_from_optical", [](const Eigen::Matrix4d& X_WC) { return from_pose(paper_from_optical(to_pose(X_WC, "paper_from_optical: X_WC"))); },
         py::arg("X_WC"), "The paper's sensor frame S (x along the view) of an optical camera pose.");
   m.def("optical_from_paper", [](const Eigen::Matrix4d& X_WS) { return from_pose(optical_from_paper(to_pose(X_WS, "optical_from_paper: X_WS"))); },

@@ -78,11 +78,6 @@ def test_the_scenario_builds_what_the_run_uses(small_scenario):
     seen = sensing.raycast_visibility(s.scene(t), P, N, view, cam.intrinsics)
     idx, z, var, _ = cam.measurement(frame, P, seen)
     assert len(idx) > 0
-    # Leaving out the points whose nearest pixel sees another surface keeps a subset.
-    matched = sensing.raycast_visibility(s.scene(t), P, N, view, cam.intrinsics, pixel_match_depth=0.005)
-    assert 0 < len(matched.indices) <= len(seen.indices) and set(matched.indices) <= set(seen.indices)
-    with pytest.raises(fieldsense.InputError, match="pixel_match_depth"):
-        sensing.raycast_visibility(s.scene(t), P, N, view, cam.intrinsics, pixel_match_depth=-1.0)
     # The camera's reading of a seen point is its true temperature within the noise and offset band.
     assert np.abs(z - truth.temperatures(P[idx], t)).max() < 2.0 + 6 * 0.08 + 30
 

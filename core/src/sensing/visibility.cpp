@@ -171,14 +171,6 @@ Observation raycast_visibility(const RaycastScene& scene, const geometry::Vertic
   const double cos_max = std::cos(options.max_incidence_deg * std::numbers::pi / 180);
   std::vector<char> seen(static_cast<size_t>(n), 0);
   std::vector<double> cosines(static_cast<size_t>(n), 0.0);
-  // The ray through the centre of the pixel p projects into hits near p.
-  const auto pixel_sees = [&](const Eigen::Vector3d& p) {
-    if (!(options.pixel_match_depth > 0)) return true;
-    const auto px = camera.project(X_CW * p);
-    if (!px) return false;
-    const Eigen::Vector3d dir = X_WC.linear() * camera.ray(std::floor(px->x()) + 0.5, std::floor(px->y()) + 0.5);
-    return std::abs(scene.first_hit(eye, dir, camera.near, camera.far) - dir.dot(p - eye)) <= options.pixel_match_depth;
-  };
 #pragma omp parallel for schedule(dynamic, 256) if (n > 4096)
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector3d p = p_WP.row(i).transpose();
@@ -190,7 +182,7 @@ Observation raycast_visibility(const RaycastScene& scene, const geometry::Vertic
     if (c < cos_max) continue;
     const double hit = scene.first_hit(eye, -to_cam / d, 0.0, d + options.surface_tolerance);
     // Seen when nothing lies on the ray before the point's neighbourhood.
-    if (hit >= d - options.surface_tolerance && pixel_sees(p)) {
+    if (hit >= d - options.surface_tolerance) {
       seen[static_cast<size_t>(i)] = 1;
       cosines[static_cast<size_t>(i)] = c;
     }

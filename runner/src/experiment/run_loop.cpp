@@ -363,12 +363,7 @@ RunLoop::RunLoop(const ScenarioConfig& config, const std::string& directory, std
       ur_(robot_options(config, *part_)),
       camera_options_(camera_options(config)),
       cam_(camera_options_, truth_, [this](double t) { return raycast_scene(t); }, [this] { return ur_.camera_pose(moving_ ? *moving_ : ur_.joints()); }),
-      vis_([&] {
-        // The visibility predicts the readings: it leaves out the points whose nearest pixel sees another surface.
-        sensing::RaycastOptions o = config.sensing;
-        o.pixel_match_depth = camera_options_.pixel_match_depth;
-        return o;
-      }()),
+      vis_(config.sensing),
       rng_(static_cast<uint64_t>(config.run.seed) * 7919u + 1),
       reach_([this](const Eigen::Isometry3d& X_WC) -> std::optional<double> {
         const robot::MoveResult m = ur_.plan_camera(X_WC);

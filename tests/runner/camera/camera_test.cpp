@@ -135,39 +135,6 @@ TEST(AssembleMeasurement, PixelsThatSeeAnotherSurfaceAreNotRead) {
   EXPECT_DOUBLE_EQ(n.z[0], mixed.z[0]);
 }
 
-// The visibility with the camera's pixel_match_depth predicts the readings:
-// across the torch's silhouette on the plate (points a tenth of a pixel
-// apart, along x and on a slant), the points it keeps are exactly those the
-// assembly reads from the frame; without it, the points whose nearest pixel
-// sees the torch are counted as seen too.
-TEST(AssembleMeasurement, VisibilityWithPixelMatchPredictsTheReadings) {
-  Rig rig(true);
-  const IrCameraOptions o = noiseless();
-  const ThermalFrame f = rig.capture(o);
-  const double pixel = 0.5 / o.intrinsics.fx;  // m per pixel on the plate
-  const int per_line = static_cast<int>(0.05 / (0.1 * pixel));
-  geometry::Vertices P(2 * per_line, 3), N(2 * per_line, 3);
-  for (int k = 0; k < per_line; ++k) {
-    const double x = 0.1 * pixel * k;
-    P.row(k) << x, 0, 0;
-    P.row(per_line + k) << x, 0.37 * x + 0.003, 0;
-  }
-  N.setZero();
-  N.col(2).setOnes();
-  const sensing::RaycastOptions plain;
-  sensing::RaycastOptions matched = plain;
-  matched.pixel_match_depth = o.pixel_match_depth;
-  const sensing::Observation seen = sensing::raycast_visibility(*rig.scene, P, N, rig.X_WC, o.intrinsics, plain);
-  const sensing::Observation predicted = sensing::raycast_visibility(*rig.scene, P, N, rig.X_WC, o.intrinsics, matched);
-  const Measurement m = assemble_measurement(f, o.intrinsics, P, seen, o, 0, rig.scene.get());
-  EXPECT_EQ(m.indices, predicted.indices);
-  // A few points on each line at the silhouette (within a pixel of it) are
-  // not read; the plate beyond it is.
-  EXPECT_GE(seen.indices.size(), predicted.indices.size() + 2);
-  EXPECT_LE(seen.indices.size(), predicted.indices.size() + 20);
-  EXPECT_GT(predicted.indices.size(), static_cast<size_t>(per_line / 2));
-}
-
 // The reading at a point's projection: a frame holding a quadratic field
 // of the pixel centres is read exactly by the 4 × 4 Catmull–Rom, a linear
 // one next to a NaN pixel by the 2 × 2 bilinear, and next to a NaN on the

@@ -60,14 +60,6 @@ struct RaycastOptions {
   /// under the surface (an AM part's lattice points at mid-layer, up to
   /// half a layer deep).
   double surface_tolerance = 0.0015;
-  /// When > 0, m: a seen point also needs the ray through the centre of the
-  /// pixel its projection falls in to hit within this distance of the
-  /// point's depth along that ray. A camera reads a point from its nearest
-  /// pixel, and at a silhouette that pixel can see the surface behind (the
-  /// readings leave such points out; with this the visibility predicts
-  /// what they read). Not a config key: the runner sets it from the
-  /// camera's.
-  double pixel_match_depth = 0;
   NoiseModel noise;
   /// The config keys under sensing (the noise's is NoiseModel::fields), with their ranges.
   template <typename V, typename O>
