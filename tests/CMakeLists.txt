@@ -37,6 +37,7 @@ fieldsense_add_test(core_geometry_test
     core/geometry/mesh_io_test.cpp
     core/geometry/mesh_part_test.cpp
     core/geometry/neighbour_graph_test.cpp
+    core/geometry/point_index_test.cpp
     core/geometry/subdivision_test.cpp
   LIBS fieldsense::core)
 

@@ -1,5 +1,6 @@
 #include "fieldsense/geometry/point_index.h"
 
+#include <Eigen/QR>
 #include <nanoflann.hpp>
 
 #include "fieldsense/error.h"
@@ -86,5 +87,31 @@ std::vector<int> PointIndex::within(const Eigen::Vector3d& p, double radius) con
 
 const Vertices& PointIndex::points() const { return impl_->pts; }
 int PointIndex::size() const { return static_cast<int>(impl_->pts.rows()); }
+
+Eigen::VectorXd gradient_norms(const Vertices& p, const Eigen::VectorXd& f, const std::vector<int>& among, const std::vector<int>& at, int k) {
+  const Eigen::Index n = p.rows();
+  if (f.size() != n) throw InputError("gradient_norms: " + std::to_string(f.size()) + " values for " + std::to_string(n) + " points");
+  if (k < 1) throw InputError("gradient_norms: k = " + std::to_string(k) + ": must be >= 1");
+  for (const std::vector<int>* list : {&among, &at})
+    for (int i : *list)
+      if (i < 0 || i >= n) throw InputError("gradient_norms: point index " + std::to_string(i) + " outside [0, " + std::to_string(n) + ")");
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(at.size()));
+  if (among.empty()) return g;
+  const PointIndex index(p(among, Eigen::all));
+  for (size_t r = 0; r < at.size(); ++r) {
+    const Eigen::Vector3d x = p.row(at[r]).transpose();
+    const std::vector<int> nb = index.knn(x, k);
+    // f(y) − f(x) ≈ ∇f · (y − x) over the neighbours, least squares.
+    Eigen::MatrixXd A(static_cast<Eigen::Index>(nb.size()), 3);
+    Eigen::VectorXd b(static_cast<Eigen::Index>(nb.size()));
+    for (size_t j = 0; j < nb.size(); ++j) {
+      const int q = among[static_cast<size_t>(nb[j])];
+      A.row(static_cast<Eigen::Index>(j)) = p.row(q) - x.transpose();
+      b[static_cast<Eigen::Index>(j)] = f[q] - f[at[r]];
+    }
+    g[static_cast<Eigen::Index>(r)] = A.completeOrthogonalDecomposition().solve(b).norm();
+  }
+  return g;
+}
 
 }  // namespace fieldsense::geometry

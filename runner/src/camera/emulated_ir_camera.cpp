@@ -124,7 +124,9 @@ void append(Measurement& into, const Measurement& more) {
 
 Measurement assemble_measurement(const ThermalFrame& frame, const sensing::PinholeCamera& camera, const geometry::Vertices& p_WP,
                                  const sensing::Observation& observed, const IrCameraOptions& noise, int radius,
-                                 const sensing::RaycastScene* scene) {
+                                 const sensing::RaycastScene* scene, const Eigen::VectorXd* gradient) {
+  if (gradient && gradient->size() != p_WP.rows())
+    throw InputError("assemble_measurement: " + std::to_string(gradient->size()) + " gradients for " + std::to_string(p_WP.rows()) + " points");
   Measurement m;
   const Eigen::Isometry3d X_CW = frame.X_WC.inverse();
   const Eigen::Vector3d eye = frame.X_WC.translation();
@@ -172,9 +174,18 @@ Measurement assemble_measurement(const ThermalFrame& frame, const sensing::Pinho
     }
     double value = sum / count, pixel_noise = netd2 / count;
     if (radius == 0) interpolate(frame, *px, usable, netd2, value, pixel_noise);
+    double depth_term = 0;
+    if (scene && gradient && noise.depth_gradient_factor > 0) {
+      const Eigen::Vector3d to_point = point - eye;
+      const double d = to_point.norm();
+      // The surface before the point (within the visibility's tolerance)
+      // or, for a point just above it, behind.
+      const double hit = scene->first_hit(eye, to_point / d, 0.0, d + noise.pixel_match_depth);
+      if (std::isfinite(hit)) depth_term = std::pow(noise.depth_gradient_factor * (*gradient)[i] * std::abs(d - hit), 2);
+    }
     m.indices.push_back(i);
     z.push_back(value);
-    var.push_back(observed.variance[static_cast<Eigen::Index>(k)] + pixel_noise + band2);
+    var.push_back(observed.variance[static_cast<Eigen::Index>(k)] + pixel_noise + band2 + depth_term);
   }
   m.z = Eigen::Map<Eigen::VectorXd>(z.data(), static_cast<Eigen::Index>(z.size()));
   m.variance = Eigen::Map<Eigen::VectorXd>(var.data(), static_cast<Eigen::Index>(var.size()));

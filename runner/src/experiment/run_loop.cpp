@@ -6,6 +6,7 @@
 // points and updates the belief.
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -23,6 +24,7 @@
 #include "fieldsense/error.h"
 #include "fieldsense/estimator.h"
 #include "fieldsense/filter/innovation.h"
+#include "fieldsense/geometry/point_index.h"
 #include "fieldsense/filter/noise_adaptation.h"
 #include "fieldsense/filter/parameter_filter.h"
 #include "fieldsense/planning/planner.h"
@@ -786,19 +788,35 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
   // The pixels that see another surface than a point's are not read for
   // it (the frame's scene: what the camera saw).
   const std::shared_ptr<const sensing::RaycastScene> frame_scene = raycast_scene(loop_.t);
-  camera::Measurement meas = camera::assemble_measurement(frame, cam_.intrinsics(), p, seen, camera_options_, 0, frame_scene.get());
-  const size_t robot_readings = meas.indices.size();
-  const int robot_saturated = meas.saturated;
-  // The static cameras' readings join the same update (a point two cameras
+  // The static cameras' frames join the same update (a point two cameras
   // read is two rows of C: their information adds).
+  std::vector<std::pair<camera::ThermalFrame, sensing::Observation>> statics;
   for (const auto& cam : static_cams_) {
     if (static_poses_.empty()) break;  // not placed before the first scene
-    const camera::ThermalFrame f = cam->capture(loop_.t);
+    camera::ThermalFrame f = cam->capture(loop_.t);
     sensing::Observation o = observe(f.X_WC, p, normals);
     for (size_t r = 0; r < o.indices.size(); ++r)
       o.variance[static_cast<Eigen::Index>(r)] *= persistence_of(o.indices[r]);
-    camera::append(meas, camera::assemble_measurement(f, cam->intrinsics(), p, o, camera_options_, 0, frame_scene.get()));
+    statics.emplace_back(std::move(f), std::move(o));
   }
+  // The belief mean's gradient at the seen points: a reading is taken at
+  // the surface, above a point under it (camera.depth_gradient_factor).
+  Eigen::VectorXd gradient = Eigen::VectorXd::Zero(n);
+  if (camera_options_.depth_gradient_factor > 0) {
+    std::vector<int> present, at = seen.indices;
+    for (int k = 0; k < n; ++k)
+      if (part_->present(ids[static_cast<size_t>(k)], loop_.t)) present.push_back(k);
+    for (const auto& s : statics) at.insert(at.end(), s.second.indices.begin(), s.second.indices.end());
+    std::sort(at.begin(), at.end());
+    at.erase(std::unique(at.begin(), at.end()), at.end());
+    gradient(at) = geometry::gradient_norms(p, belief_->mean(), present, at);
+  }
+  camera::Measurement meas = camera::assemble_measurement(frame, cam_.intrinsics(), p, seen, camera_options_, 0, frame_scene.get(), &gradient);
+  const size_t robot_readings = meas.indices.size();
+  const int robot_saturated = meas.saturated;
+  for (size_t c = 0; c < statics.size(); ++c)
+    camera::append(meas, camera::assemble_measurement(statics[c].first, static_cams_[c]->intrinsics(), p, statics[c].second, camera_options_, 0,
+                                                      frame_scene.get(), &gradient));
   double predicted_ig = predicted_gain;
   if (std::isnan(predicted_ig) && !seen.indices.empty()) predicted_ig = planning::information_gains(*belief_, {seen})[0];
   const SpMat C = sensing::observation_matrix(meas.indices, n);

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "../../core/geometry/test_meshes.h"
+#include "fieldsense/error.h"
 #include "fieldsense/runner/camera/thermal_camera.h"
 #include "two_level_truth.h"
 
@@ -133,6 +134,38 @@ TEST(AssembleMeasurement, PixelsThatSeeAnotherSurfaceAreNotRead) {
   const Measurement n = assemble_measurement(f, o.intrinsics, P, obs, off, 0, rig.scene.get());
   ASSERT_EQ(n.indices.size(), 2u);
   EXPECT_DOUBLE_EQ(n.z[0], mixed.z[0]);
+}
+
+// A point 1 mm under the plate's top, seen from 0.5 m above: its reading's
+// variance adds (factor × |∇T̂| × 1 mm)²; a point on the surface adds
+// nothing, and without the scene or the gradient neither does.
+TEST(AssembleMeasurement, APointUnderTheSurfaceAddsTheGradientOverItsDepth) {
+  Rig rig(false);
+  IrCameraOptions o = noiseless();
+  o.depth_gradient_factor = 0.25;
+  const ThermalFrame f = rig.capture(o);
+  geometry::Vertices P(2, 3);
+  P << 0.05, 0.02, -0.001, -0.04, 0.03, 0.0;
+  sensing::Observation obs;
+  obs.indices = {0, 1};
+  obs.variance = Eigen::VectorXd::Constant(2, 4.0);
+  const Eigen::VectorXd gradient = Eigen::VectorXd::Constant(2, 20000.0);  // K/m
+  const Measurement plain = assemble_measurement(f, o.intrinsics, P, obs, o, 0, rig.scene.get());
+  const Measurement deep = assemble_measurement(f, o.intrinsics, P, obs, o, 0, rig.scene.get(), &gradient);
+  ASSERT_EQ(plain.indices, (std::vector<int>{0, 1}));
+  ASSERT_EQ(deep.indices, plain.indices);
+  // The line of sight meets the plate 1 mm / cos(angle to the vertical) before the point.
+  const Eigen::Vector3d eye = rig.X_WC.translation(), p0 = P.row(0).transpose();
+  const double depth = 0.001 * (p0 - eye).norm() / (eye.z() - p0.z());
+  EXPECT_NEAR(deep.variance[0] - plain.variance[0], std::pow(0.25 * 20000.0 * depth, 2), 0.01);
+  EXPECT_NEAR(deep.variance[1], plain.variance[1], 1e-3);
+  EXPECT_DOUBLE_EQ(deep.z[0], plain.z[0]);
+  const Measurement no_scene = assemble_measurement(f, o.intrinsics, P, obs, o, 0, nullptr, &gradient);
+  EXPECT_DOUBLE_EQ(no_scene.variance[0], assemble_measurement(f, o.intrinsics, P, obs, o).variance[0]);
+  o.depth_gradient_factor = 0;
+  EXPECT_DOUBLE_EQ(assemble_measurement(f, o.intrinsics, P, obs, o, 0, rig.scene.get(), &gradient).variance[0], plain.variance[0]);
+  const Eigen::VectorXd short_gradient = Eigen::VectorXd::Zero(1);
+  EXPECT_THROW(assemble_measurement(f, o.intrinsics, P, obs, o, 0, rig.scene.get(), &short_gradient), InputError);
 }
 
 // The reading at a point's projection: a frame holding a quadratic field

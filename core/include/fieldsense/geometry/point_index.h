@@ -38,4 +38,12 @@ class PointIndex {
   std::unique_ptr<Impl> impl_;
 };
 
+/// The magnitude of a field's gradient at the points `at` of p, from its
+/// values f there: the least-squares plane through each point's `k`
+/// nearest among the points `among` (indices into p; the point itself may
+/// be one of them), in f's unit per metre. 0 where the neighbours span no
+/// direction. InputError on f's size or an index outside p.
+Eigen::VectorXd gradient_norms(const Vertices& p, const Eigen::VectorXd& f, const std::vector<int>& among, const std::vector<int>& at,
+                               int k = 9);
+
 }  // namespace fieldsense::geometry

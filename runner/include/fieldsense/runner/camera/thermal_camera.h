@@ -53,6 +53,11 @@ struct IrCameraOptions {
   /// the ray (else it sees another surface: over an edge, down a step);
   /// 0: every pixel around the projection reads it.
   double pixel_match_depth = 0.005;
+  /// A control point under the surface is read at the surface its line of
+  /// sight meets: the reading is off by the field's change over that depth.
+  /// With the scene and a gradient given to assemble_measurement, a
+  /// reading's variance adds (this × |∇T̂| × depth)²; 0: off.
+  double depth_gradient_factor = 0;
   unsigned seed = 1;
   /// The config keys under camera, with their ranges.
   template <typename V, typename O>
@@ -63,6 +68,7 @@ struct IrCameraOptions {
     v.field("range_max", o.range_max, 1.0, 1e4);
     v.field("moving_capture_period", o.moving_capture_period, 0.0, 60.0);
     v.field("pixel_match_depth", o.pixel_match_depth, 0.0, 1.0);
+    v.field("depth_gradient_factor", o.depth_gradient_factor, 0.0, 10.0);
   }
   /// The keys' ranges, then the intrinsics, range_min < range_max and the
   /// options that are not keys.
@@ -104,7 +110,11 @@ class EmulatedIrCamera final : public ThermalCamera {
 /// from the point sees another surface: it is neither interpolated over
 /// nor read (a point whose nearest pixel sees another surface is dropped).
 /// Variance: the visibility's model plus NETD² Σ w² (w the pixels'
-/// weights) + band²/3 (the frame's offset as if it were independent noise).
+/// weights) + band²/3 (the frame's offset as if it were independent noise)
+/// + (noise.depth_gradient_factor × gradient[i] × depth)² with `scene` and
+/// `gradient` (K/m per point of p_WP, e.g. the belief mean's): depth is the
+/// distance along the line of sight between the point and the first
+/// surface it meets.
 struct Measurement {
   std::vector<int> indices;  ///< state indices
   Eigen::VectorXd z, variance;
@@ -113,7 +123,7 @@ struct Measurement {
 Measurement assemble_measurement(const ThermalFrame& frame, const sensing::PinholeCamera& camera,
                                  const geometry::Vertices& p_WP, const sensing::Observation& observed,
                                  const IrCameraOptions& noise, int footprint_radius = 0,
-                                 const sensing::RaycastScene* scene = nullptr);
+                                 const sensing::RaycastScene* scene = nullptr, const Eigen::VectorXd* gradient = nullptr);
 /// `more`'s readings after `into`'s (indices, values, variances; saturated counts add).
 void append(Measurement& into, const Measurement& more);
 
