@@ -119,6 +119,8 @@ void append(Measurement& into, const Measurement& more) {
   into.z.tail(b) = more.z;
   into.variance.conservativeResize(a + b);
   into.variance.tail(b) = more.variance;
+  into.depth_variance.conservativeResize(a + b);
+  into.depth_variance.tail(b) = more.depth_variance;
   into.saturated += more.saturated;
 }
 
@@ -148,7 +150,7 @@ Measurement assemble_measurement(const ThermalFrame& frame, const sensing::Pinho
     const float val = frame.at(u, v);
     return std::isfinite(val) && val > lo && val < hi && sees_point(u, v);
   };
-  std::vector<double> z, var;
+  std::vector<double> z, var, depth_var;
   for (size_t k = 0; k < observed.indices.size(); ++k) {
     const int i = observed.indices[k];
     point = p_WP.row(i).transpose();
@@ -186,9 +188,11 @@ Measurement assemble_measurement(const ThermalFrame& frame, const sensing::Pinho
     m.indices.push_back(i);
     z.push_back(value);
     var.push_back(observed.variance[static_cast<Eigen::Index>(k)] + pixel_noise + band2 + depth_term);
+    depth_var.push_back(depth_term);
   }
   m.z = Eigen::Map<Eigen::VectorXd>(z.data(), static_cast<Eigen::Index>(z.size()));
   m.variance = Eigen::Map<Eigen::VectorXd>(var.data(), static_cast<Eigen::Index>(var.size()));
+  m.depth_variance = Eigen::Map<Eigen::VectorXd>(depth_var.data(), static_cast<Eigen::Index>(depth_var.size()));
   return m;
 }
 

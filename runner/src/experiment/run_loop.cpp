@@ -842,7 +842,7 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
   // (NoiseAdaptation: within model.adaptive_gate); with model.robust_dof the
   // update uses per-measurement variances (a pixel far off what the belief
   // and the sensor expect gets a larger one).
-  filter::Innovation innov;
+  filter::Innovation innov, learn;
   Eigen::VectorXd V_used = V;
   std::vector<int> fresh;
   if (!meas.indices.empty()) {
@@ -859,7 +859,11 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
         fresh.push_back(static_cast<int>(r));
       }
     }
-    adaptation_.observe(innov, group);
+    // The noise is learned against the sensor's variance: the depth term
+    // is the readings' own error, not the model's.
+    learn = innov;
+    learn.V -= meas.depth_variance;
+    adaptation_.observe(learn, group);
     noise_since_.setZero();
   }
   belief_->update(C, V_used, meas.z);
@@ -870,7 +874,7 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
   // r by Desroziers' diagnostic of the fresh readings' nominal update.
   if (!fresh.empty()) {
     filter::Innovation f;
-    f.nu = innov.nu(fresh), f.V = innov.V(fresh), f.D = innov.D(fresh, fresh);
+    f.nu = learn.nu(fresh), f.V = learn.V(fresh), f.D = learn.D(fresh, fresh);
     adaptation_.observe_measurement(f, r_factor(fresh));
   }
   ++loop_.captures;

@@ -158,6 +158,8 @@ TEST(AssembleMeasurement, APointUnderTheSurfaceAddsTheGradientOverItsDepth) {
   const Eigen::Vector3d eye = rig.X_WC.translation(), p0 = P.row(0).transpose();
   const double depth = 0.001 * (p0 - eye).norm() / (eye.z() - p0.z());
   EXPECT_NEAR(deep.variance[0] - plain.variance[0], std::pow(0.25 * 20000.0 * depth, 2), 0.01);
+  EXPECT_NEAR(deep.depth_variance[0], deep.variance[0] - plain.variance[0], 1e-9);  // kept apart for the noise learning
+  EXPECT_EQ(plain.depth_variance, Eigen::VectorXd::Zero(2));
   EXPECT_NEAR(deep.variance[1], plain.variance[1], 1e-3);
   EXPECT_DOUBLE_EQ(deep.z[0], plain.z[0]);
   const Measurement no_scene = assemble_measurement(f, o.intrinsics, P, obs, o, 0, nullptr, &gradient);

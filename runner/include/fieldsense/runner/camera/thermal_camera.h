@@ -118,6 +118,7 @@ class EmulatedIrCamera final : public ThermalCamera {
 struct Measurement {
   std::vector<int> indices;  ///< state indices
   Eigen::VectorXd z, variance;
+  Eigen::VectorXd depth_variance;  ///< K², the part of `variance` from the depth term (0 without it)
   int saturated = 0;         ///< observed points dropped because their pixels saturated
 };
 Measurement assemble_measurement(const ThermalFrame& frame, const sensing::PinholeCamera& camera,
