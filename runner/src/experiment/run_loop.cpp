@@ -24,9 +24,9 @@
 #include "fieldsense/error.h"
 #include "fieldsense/estimator.h"
 #include "fieldsense/filter/innovation.h"
-#include "fieldsense/geometry/point_index.h"
 #include "fieldsense/filter/noise_adaptation.h"
 #include "fieldsense/filter/parameter_filter.h"
+#include "fieldsense/geometry/point_index.h"
 #include "fieldsense/planning/planner.h"
 #include "fieldsense/planning/policy.h"
 #include "fieldsense/runner/camera/thermal_camera.h"
@@ -801,8 +801,10 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
   }
   // The belief mean's gradient at the seen points: a reading is taken at
   // the surface, above a point under it (camera.depth_gradient_factor).
-  Eigen::VectorXd gradient = Eigen::VectorXd::Zero(n);
-  if (camera_options_.depth_gradient_factor > 0) {
+  Eigen::VectorXd gradient;
+  const bool depth_term = camera_options_.depth_gradient_factor > 0;
+  if (depth_term) {
+    gradient = Eigen::VectorXd::Zero(n);
     std::vector<int> present, at = seen.indices;
     for (int k = 0; k < n; ++k)
       if (part_->present(ids[static_cast<size_t>(k)], loop_.t)) present.push_back(k);
@@ -811,12 +813,13 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
     at.erase(std::unique(at.begin(), at.end()), at.end());
     gradient(at) = geometry::gradient_norms(p, belief_->mean(), present, at);
   }
-  camera::Measurement meas = camera::assemble_measurement(frame, cam_.intrinsics(), p, seen, camera_options_, 0, frame_scene.get(), &gradient);
+  const Eigen::VectorXd* gradient_at = depth_term ? &gradient : nullptr;
+  camera::Measurement meas = camera::assemble_measurement(frame, cam_.intrinsics(), p, seen, camera_options_, 0, frame_scene.get(), gradient_at);
   const size_t robot_readings = meas.indices.size();
   const int robot_saturated = meas.saturated;
   for (size_t c = 0; c < statics.size(); ++c)
     camera::append(meas, camera::assemble_measurement(statics[c].first, static_cams_[c]->intrinsics(), p, statics[c].second, camera_options_, 0,
-                                                      frame_scene.get(), &gradient));
+                                                      frame_scene.get(), gradient_at));
   double predicted_ig = predicted_gain;
   if (std::isnan(predicted_ig) && !seen.indices.empty()) predicted_ig = planning::information_gains(*belief_, {seen})[0];
   const SpMat C = sensing::observation_matrix(meas.indices, n);
@@ -842,7 +845,8 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
   // (NoiseAdaptation: within model.adaptive_gate); with model.robust_dof the
   // update uses per-measurement variances (a pixel far off what the belief
   // and the sensor expect gets a larger one).
-  filter::Innovation innov, learn;
+  filter::Innovation innov, nominal;
+  const filter::Innovation* learn = &innov;  // what the noise is learned from
   Eigen::VectorXd V_used = V;
   std::vector<int> fresh;
   if (!meas.indices.empty()) {
@@ -861,9 +865,12 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
     }
     // The noise is learned against the sensor's variance: the depth term
     // is the readings' own error, not the model's.
-    learn = innov;
-    learn.V -= meas.depth_variance;
-    adaptation_.observe(learn, group);
+    if (depth_term) {
+      nominal = innov;
+      nominal.V -= meas.depth_variance;
+      learn = &nominal;
+    }
+    adaptation_.observe(*learn, group);
     noise_since_.setZero();
   }
   belief_->update(C, V_used, meas.z);
@@ -874,7 +881,7 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
   // r by Desroziers' diagnostic of the fresh readings' nominal update.
   if (!fresh.empty()) {
     filter::Innovation f;
-    f.nu = learn.nu(fresh), f.V = learn.V(fresh), f.D = learn.D(fresh, fresh);
+    f.nu = learn->nu(fresh), f.V = learn->V(fresh), f.D = learn->D(fresh, fresh);
     adaptation_.observe_measurement(f, r_factor(fresh));
   }
   ++loop_.captures;
