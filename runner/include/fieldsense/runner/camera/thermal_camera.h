@@ -56,8 +56,9 @@ struct IrCameraOptions {
   /// A control point under the surface is read at the surface its line of
   /// sight meets: the reading is off by the field's change over that depth.
   /// With the scene and a gradient given to assemble_measurement, a
-  /// reading's variance adds (this × |∇T̂| × depth)²; 0: off.
-  double depth_gradient_factor = 0;
+  /// reading's variance adds (this × |∇T̂| × depth)²; 0: off. The default
+  /// fits the walls' readings (docs/drivers.md).
+  double depth_gradient_factor = 0.12;
   unsigned seed = 1;
   /// The config keys under camera, with their ranges.
   template <typename V, typename O>
