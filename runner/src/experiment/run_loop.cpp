@@ -845,8 +845,7 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
   // (NoiseAdaptation: within model.adaptive_gate); with model.robust_dof the
   // update uses per-measurement variances (a pixel far off what the belief
   // and the sensor expect gets a larger one).
-  filter::Innovation innov, nominal;
-  const filter::Innovation* learn = &innov;  // what the noise is learned from
+  filter::Innovation innov;
   Eigen::VectorXd V_used = V;
   std::vector<int> fresh;
   if (!meas.indices.empty()) {
@@ -864,13 +863,10 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
       }
     }
     // The noise is learned against the sensor's variance: the depth term
-    // is the readings' own error, not the model's.
-    if (depth_term) {
-      nominal = innov;
-      nominal.V -= meas.depth_variance;
-      learn = &nominal;
-    }
-    adaptation_.observe(*learn, group);
+    // is the readings' own error, not the model's. From here innov.V is
+    // that variance (V keeps the full one).
+    innov.V -= meas.depth_variance;
+    adaptation_.observe(innov, group);
     noise_since_.setZero();
   }
   belief_->update(C, V_used, meas.z);
@@ -881,7 +877,7 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
   // r by Desroziers' diagnostic of the fresh readings' nominal update.
   if (!fresh.empty()) {
     filter::Innovation f;
-    f.nu = learn->nu(fresh), f.V = learn->V(fresh), f.D = learn->D(fresh, fresh);
+    f.nu = innov.nu(fresh), f.V = innov.V(fresh), f.D = innov.D(fresh, fresh);
     adaptation_.observe_measurement(f, r_factor(fresh));
   }
   ++loop_.captures;
@@ -904,7 +900,7 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
     double sum = 0;
     int kept = 0;
     for (int r = 0; r < innov.dof(); ++r) {
-      const double t = innov.nu[r] * innov.nu[r] / (innov.D(r, r) + innov.V[r]);
+      const double t = innov.nu[r] * innov.nu[r] / (innov.D(r, r) + V[r]);
       if (g > 0 && !(t < g * g)) continue;
       sum += t, ++kept;
     }
@@ -912,7 +908,7 @@ void RunLoop::capture_and_update(double predicted_gain, double travel_time) {
   }
   rec.innovation_mean = innov.dof() ? innov.nu.mean() : NAN;
   rec.innovation_rms = innov.dof() ? std::sqrt(innov.nu.squaredNorm() / innov.dof()) : NAN;
-  rec.predicted_rms = innov.dof() ? std::sqrt((innov.D.diagonal() + innov.V).mean()) : NAN;
+  rec.predicted_rms = innov.dof() ? std::sqrt((innov.D.diagonal() + V).mean()) : NAN;
   rec.noise_scale = adaptation_.scale(0), rec.torch_noise_scale = adaptation_.scale(1);
   rec.measurement_variance = adaptation_.measurement_variance();
   rec.measurement_error_mean = meas_err_mean, rec.measurement_error_rms = meas_err_rms;
