@@ -45,7 +45,7 @@ model:
   adaptive_max_change: 2.0
   adaptive_measurement: true
   adaptive_measurement_variance: 0.0  # K²
-  adaptive_gate: 4.0           # σ: readings beyond it are not learned from (0: none)
+  adaptive_gate: 8.0           # σ: readings beyond it are not learned from (0: none)
   robust_dof: 0.0              # > 0: per-measurement variances by variational Bayes with this many dof (0: off)
   cvode:
     relative_tolerance: 0.0001

@@ -35,7 +35,7 @@ struct NoiseAdaptationOptions {
   /// > 0: a measurement whose innovation is beyond this many standard
   /// deviations of its own (|νᵢ| ≥ gate √Sᵢᵢ, S = D + V nominal) is left out
   /// of the α and r estimates; 0: every measurement counts.
-  double gate = 4;
+  double gate = 8;
   /// The config keys (in the model section), with their ranges.
   template <typename V, typename O>
   static void fields(V& v, O& o) {
