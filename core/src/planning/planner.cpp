@@ -205,6 +205,56 @@ std::vector<double> information_gains(const filter::Filter& belief, const std::v
   return gains;
 }
 
+namespace {
+
+// Σ_j (σ_j − σ_j|w) over the block B's points, σ|w after observing the
+// points at w with variances var: the posterior variances are
+// B_jj − ‖L⁻¹ B_wj‖², L Lᵀ = B_ww + V.
+double error_reduction_from_block(const Eigen::MatrixXd& B, const Eigen::VectorXd& sigma, const std::vector<int>& w,
+                                  const Eigen::VectorXd& var) {
+  const Eigen::Index m = static_cast<Eigen::Index>(w.size()), n = B.rows();
+  if (m == 0) return 0.0;
+  Eigen::MatrixXd S(m, m), X(m, n);
+  for (Eigen::Index a = 0; a < m; ++a) X.row(a) = B.row(w[static_cast<size_t>(a)]);
+  for (Eigen::Index b = 0; b < m; ++b) S.col(b) = X.col(w[static_cast<size_t>(b)]);
+  S.diagonal() += var;
+  if (!filter::detail::blas::potrf_lower(S)) throw NumericalError("error reduction: C P Cᵀ + V is not positive definite");
+  filter::detail::blas::trsm_lower('L', 'N', 1.0, S, X);
+  double sum = 0;
+  for (Eigen::Index j = 0; j < n; ++j) {
+    const double post = B(j, j) - X.col(j).squaredNorm();
+    sum += sigma[j] - std::sqrt(std::max(post, 0.0));
+  }
+  return sum;
+}
+
+}  // namespace
+
+std::vector<double> error_reductions(const filter::Filter& belief, const std::vector<sensing::Observation>& views) {
+  check_variances(views);
+  const UnionBlock u = union_of(views, belief.size());
+  std::vector<double> out(views.size(), 0.0);
+  if (u.indices.empty()) return out;
+  const Eigen::MatrixXd B = belief.covariance_block(u.indices);
+  const Eigen::VectorXd sigma = B.diagonal().cwiseMax(0.0).cwiseSqrt();
+  const long nv = static_cast<long>(views.size());
+  double flops = 0;  // ~m²·|U| each (the triangular solve)
+  for (const auto& w : u.where) flops += std::pow(static_cast<double>(w.size()), 2) * static_cast<double>(u.indices.size());
+  const fieldsense::detail::ThreadScope serial(!(flops > 2e7));
+  std::exception_ptr error;
+#pragma omp parallel for schedule(dynamic, 1) if (flops > 2e7)
+  for (long v = 0; v < nv; ++v) {
+    try {
+      out[static_cast<size_t>(v)] = error_reduction_from_block(B, sigma, u.where[static_cast<size_t>(v)], views[static_cast<size_t>(v)].variance);
+    } catch (...) {
+#pragma omp critical
+      if (!error) error = std::current_exception();
+    }
+  }
+  if (error) std::rethrow_exception(error);
+  return out;
+}
+
 Eigen::MatrixXd conditional_information_gains(const filter::Filter& belief, const std::vector<sensing::Observation>& given,
                                               const std::vector<sensing::Observation>& views) {
   check_variances(given);
@@ -340,6 +390,7 @@ BoundedChoice best_view_bounded(const filter::Filter& belief, const std::vector<
                                 const std::vector<CandidateView>& candidates, Rule rule, double settle_time) {
   if (candidates.size() != views.size()) throw InputError("best_view_bounded: one candidate per view");
   (void)view_score(0.0, 1.0, rule);  // InputError for the paper's rules
+  if (rule == Rule::kErrorRate) throw InputError("best_view_bounded: rule error_rate is not scored by information (error_reductions, best_view)");
   check_variances(views);
   BoundedChoice out;
   const size_t nv = views.size();
@@ -453,7 +504,8 @@ Rule parse_rule(const std::string& name) {
   if (name == "max_uncertainty") return Rule::kMaxUncertainty;
   if (name == "max_information") return Rule::kMaxInformation;
   if (name == "information_rate") return Rule::kInformationRate;
-  throw InputError("rule = " + name + ": must be one of max_value, max_uncertainty, max_information, information_rate");
+  if (name == "error_rate") return Rule::kErrorRate;
+  throw InputError("rule = " + name + ": must be one of max_value, max_uncertainty, max_information, information_rate, error_rate");
 }
 
 std::string to_string(Rule r) {
@@ -462,6 +514,7 @@ std::string to_string(Rule r) {
     case Rule::kMaxUncertainty: return "max_uncertainty";
     case Rule::kMaxInformation: return "max_information";
     case Rule::kInformationRate: return "information_rate";
+    case Rule::kErrorRate: return "error_rate";
   }
   return "?";
 }
@@ -485,7 +538,7 @@ int paper_target(const filter::Filter& belief, Rule rule, const std::vector<int>
 }
 
 double view_score(double gain, double seconds, Rule rule) {
-  if (rule == Rule::kInformationRate) return gain / std::max(seconds, 1e-9);
+  if (rule == Rule::kInformationRate || rule == Rule::kErrorRate) return gain / std::max(seconds, 1e-9);
   if (rule != Rule::kMaxInformation) throw InputError("best_view: rule " + to_string(rule) + " does not score views");
   return gain;
 }

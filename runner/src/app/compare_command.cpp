@@ -445,7 +445,7 @@ int compare_scenario(CommandContext& ctx, const CompareArgs& a, const std::strin
   bool any = false;
   std::ostringstream red;
   for (const std::string& f : filters)
-  for (const std::string policy : {"max_information", "information_rate"}) {
+  for (const std::string policy : {"max_information", "information_rate", "error_rate"}) {
     const std::string p = label(policy, f);
     if (!st.count(p)) continue;
     for (const std::string base_policy : {"max_uncertainty", "fixed", "fixed_best"}) {

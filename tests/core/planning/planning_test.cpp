@@ -109,6 +109,76 @@ TEST(InformationGain, BitIdenticalWithOneAndTwoThreads) {
   for (size_t v = 0; v < one.size(); ++v) EXPECT_EQ(one[v], two[v]) << "view " << v;
 }
 
+// The expected error reduction against the dense Kalman update: P from the
+// dense inverse of the information matrix, P' = P − P Cᵀ (C P Cᵀ + V)⁻¹ C P
+// per view, Σ (√P_ii − √P'_ii) over the union of the views' points.
+TEST(ErrorReduction, EqualsTheDenseKalmanUpdate) {
+  const filter::InformationFilter& f = correlated_belief();
+  const int n = f.size();
+  const std::vector<Observation> views = random_views(n, 6, 60, 5);
+  const std::vector<double> red = error_reductions(f, views);
+  const Eigen::MatrixXd P = Eigen::MatrixXd(f.information()).inverse();
+  std::vector<int> u;
+  for (const auto& v : views) u.insert(u.end(), v.indices.begin(), v.indices.end());
+  std::sort(u.begin(), u.end());
+  u.erase(std::unique(u.begin(), u.end()), u.end());
+  for (size_t v = 0; v < views.size(); ++v) {
+    const Eigen::Index m = static_cast<Eigen::Index>(views[v].indices.size());
+    Eigen::MatrixXd C = Eigen::MatrixXd::Zero(m, n);
+    for (Eigen::Index k = 0; k < m; ++k) C(k, views[v].indices[static_cast<size_t>(k)]) = 1.0;
+    const Eigen::MatrixXd S = C * P * C.transpose() + Eigen::MatrixXd(views[v].variance.asDiagonal());
+    const Eigen::MatrixXd Pp = P - P * C.transpose() * S.llt().solve(C * P);
+    double ref = 0;
+    for (int i : u) ref += std::sqrt(P(i, i)) - std::sqrt(Pp(i, i));
+    EXPECT_NEAR(red[v], ref, 1e-8 * ref) << "view " << v;
+    // More than the view's own points: the correlations reach beyond it.
+    double own = 0;
+    for (int i : views[v].indices) own += std::sqrt(P(i, i)) - std::sqrt(Pp(i, i));
+    EXPECT_GT(ref, own * (1 + 1e-6)) << "view " << v;
+  }
+  EXPECT_THROW(error_reductions(f, {Observation{{n}, Eigen::VectorXd::Ones(1)}}), InputError);
+  EXPECT_THROW(error_reductions(f, {Observation{{0}, Eigen::VectorXd::Zero(1)}}), InputError);
+  EXPECT_TRUE(error_reductions(f, {}).empty());
+}
+
+TEST(ErrorReduction, BitIdenticalWithOneAndTwoThreads) {
+  const filter::InformationFilter& f = correlated_belief();
+  const std::vector<Observation> views = random_views(f.size(), 40, 80, 9);
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const std::vector<double> one = error_reductions(f, views);
+  omp_set_num_threads(2);
+  const std::vector<double> two = error_reductions(f, views);
+  omp_set_num_threads(saved);
+  ASSERT_EQ(one.size(), two.size());
+  for (size_t v = 0; v < one.size(); ++v) EXPECT_EQ(one[v], two[v]) << "view " << v;
+}
+
+// Where the two criteria part: on a diagonal belief a view of one point of
+// variance 2,500 K² against a view of ten of 40 K² (readings of 4 K²). The
+// information gain prefers the ten (10 · ½ log 11 = 12.0 against ½ log 626
+// = 3.22), the error reduction the one (50 − √(2500·4/2504) = 48.0 K
+// against 10 (√40 − √(160/44)) = 44.2 K).
+TEST(ErrorReduction, WeighsAPointByHowFarOffItCanBe) {
+  filter::DenseKalmanFilter f;
+  Eigen::VectorXd var = Eigen::VectorXd::Constant(11, 40.0);
+  var[0] = 2500;
+  f.add_variables(Eigen::VectorXd::Constant(11, 1000), var);
+  Observation one{{0}, Eigen::VectorXd::Constant(1, 4.0)}, ten;
+  for (int i = 1; i <= 10; ++i) ten.indices.push_back(i);
+  ten.variance = Eigen::VectorXd::Constant(10, 4.0);
+  const std::vector<double> ig = information_gains(f, {one, ten}), red = error_reductions(f, {one, ten});
+  EXPECT_NEAR(ig[0], 0.5 * std::log(626.0), 1e-12);
+  EXPECT_NEAR(ig[1], 5 * std::log(11.0), 1e-12);
+  EXPECT_NEAR(red[0], 50 - std::sqrt(2500.0 * 4 / 2504), 1e-12);
+  EXPECT_NEAR(red[1], 10 * (std::sqrt(40.0) - std::sqrt(160.0 / 44)), 1e-12);
+  const std::vector<CandidateView> views(2);
+  EXPECT_EQ(best_view(ig, views, Rule::kInformationRate), 1);
+  EXPECT_EQ(best_view(red, views, Rule::kErrorRate), 0);
+  EXPECT_EQ(parse_rule("error_rate"), Rule::kErrorRate);
+  EXPECT_THROW(best_view_bounded(f, {one, ten}, views, Rule::kErrorRate), InputError);
+}
+
 // The bounded search picks the exhaustive search's view (best_view over
 // information_gains) with its exact gain, by either rule, on views of very
 // different sizes and travel times (where most are stopped by their bound)

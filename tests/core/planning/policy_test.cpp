@@ -72,7 +72,7 @@ struct RingProblem {
 
 TEST(Policy, EveryNameMakesItsPolicyAndOthersAreRefused) {
   for (const std::string& name : policy_names()) EXPECT_EQ(make_policy(name)->name(), name);
-  EXPECT_EQ(policy_names().size(), 6u);
+  EXPECT_EQ(policy_names().size(), 7u);
   try {
     make_policy("hottest");
     ADD_FAILURE() << "accepted";
@@ -119,6 +119,32 @@ TEST(Policy, InformationPoliciesPickTheClosedFormBest) {
   const std::optional<ViewChoice> rate = make_policy("information_rate")->choose(r.problem);
   EXPECT_NEAR(rate->predicted_gain / (rate->view.travel_time + r.problem.settle_time), best_rate, 1e-12);
   EXPECT_GT(best_ig, 0.0);
+}
+
+// error_rate: the argmax of the closed-form error reduction per second,
+// Σ (σᵢ − √(σᵢ² V / (σᵢ² + V))) over the points seen (the belief is
+// diagonal: nothing else changes); it reports the chosen view's gain, and
+// plans one view ahead only.
+TEST(Policy, ErrorRatePicksTheClosedFormBest) {
+  RingProblem r;
+  r.problem.current_view = sensing::look_at(Eigen::Vector3d(0, 0, 0.5), Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX());
+  const Eigen::VectorXd var = r.belief.marginal_variances();
+  const auto reduction = [&](const Eigen::Isometry3d& X_WC) {
+    double e = 0;
+    for (int k : r.seen(X_WC).indices) e += std::sqrt(var[k]) - std::sqrt(var[k] * kVar / (var[k] + kVar));
+    return e;
+  };
+  double best = -1;
+  for (const auto& v : spread_candidates(r.problem, ViewOptions{}))
+    best = std::max(best, reduction(v.X_WC) / (*r.problem.reach(v.X_WC) + r.problem.settle_time));
+  const std::optional<ViewChoice> c = make_policy("error_rate")->choose(r.problem);
+  ASSERT_TRUE(c);
+  EXPECT_NEAR(reduction(c->view.X_WC) / (c->view.travel_time + r.problem.settle_time), best, 1e-12);
+  EXPECT_NEAR(c->predicted_gain, r.gain(c->view.X_WC), 1e-12);
+  EXPECT_GT(best, 0.0);
+  ViewOptions two;
+  two.lookahead = 2;
+  EXPECT_THROW(make_policy("error_rate", two), InputError);
 }
 
 // planning.lookahead 2: the first view of the best two-view plan, by brute

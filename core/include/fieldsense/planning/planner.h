@@ -72,6 +72,19 @@ std::vector<CandidateView> filter_views(const std::vector<CandidateView>& views,
 /// results do not depend on the thread count).
 std::vector<double> information_gains(const filter::Filter& belief, const std::vector<sensing::Observation>& views);
 
+/// The expected error reduction of each view, K: Σ_{i∈U} (σ_i − σ_i|v)
+/// over the union U of every view's points, σ_i the marginal standard
+/// deviation and σ_i|v the one after the view's readings (exact: the
+/// Kalman update of the block over U, P_UU − P_Uv (P_vv + V)⁻¹ P_vU, from
+/// one Cholesky and one triangular solve per view). A Gaussian error's
+/// expected magnitude is √(2/π) σ, so this is the drop of the summed
+/// expected absolute errors over U, over √(2/π); unlike the information
+/// gain it weighs a point by how far off it can be, not by the ratio of
+/// its variances. Each view is computed by one thread with a fixed
+/// operation order: bit-identical for any thread count. InputError for a
+/// bad variance or index.
+std::vector<double> error_reductions(const filter::Filter& belief, const std::vector<sensing::Observation>& views);
+
 /// Exact gains of each view given that another is observed first:
 /// G(g, v) = IG(views[v] | given[g]) = IG(given[g] ∪ views[v]) − IG(given[g])
 /// (the chain rule; the two views' readings with independent noise, a
@@ -92,7 +105,7 @@ struct BatchSelection {
 BatchSelection greedy_batch(const filter::Filter& belief, const std::vector<sensing::Observation>& views, int count);
 
 /// The scores the policies rank by (policy.h has the policies themselves).
-enum class Rule { kMaxValue, kMaxUncertainty, kMaxInformation, kInformationRate };
+enum class Rule { kMaxValue, kMaxUncertainty, kMaxInformation, kInformationRate, kErrorRate };
 Rule parse_rule(const std::string& name);  ///< "max_value", ...; InputError naming the value otherwise
 std::string to_string(Rule r);
 
@@ -104,7 +117,8 @@ std::vector<int> paper_targets(const filter::Filter& belief, Rule rule, const st
 int paper_target(const filter::Filter& belief, Rule rule, const std::vector<int>& eligible = {});
 
 /// What best_view ranks by: `gain` (kMaxInformation) or gain per second of
-/// `seconds` (kInformationRate); InputError for the paper's rules.
+/// `seconds` (kInformationRate, and kErrorRate, whose gain is the error
+/// reduction); InputError for the paper's rules.
 double view_score(double gain, double seconds, Rule rule);
 
 /// Index of the best view by information (kMaxInformation: argmax IG) or

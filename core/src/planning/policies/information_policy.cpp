@@ -1,7 +1,8 @@
 // max_information and information_rate: the reachable view of the spread
 // candidate set with the best exact information gain on the belief, or gain
 // per second of travel and settle (best_view_bounded: the views that
-// cannot win are not scored to the end). A
+// cannot win are not scored to the end); error_rate: the best expected
+// error reduction per second (error_reductions, every view scored). A
 // view's observation includes the frames its path captures, when the
 // problem says which; with persistent reading errors each reading counts by
 // the time since its point's previous one. With planning.lookahead 2 a view
@@ -17,7 +18,10 @@ namespace {
 
 class InformationPolicy final : public Policy {
  public:
-  InformationPolicy(const ViewOptions& options, Rule rule) : options_(options), rule_(rule) {}
+  InformationPolicy(const ViewOptions& options, Rule rule) : options_(options), rule_(rule) {
+    if (rule_ == Rule::kErrorRate && options_.lookahead >= 2)
+      throw InputError("planning.lookahead = " + std::to_string(options_.lookahead) + ": error_rate plans one view ahead (1)");
+  }
   std::string name() const override { return to_string(rule_); }
 
   std::optional<ViewChoice> choose(const PlanningProblem& problem) override {
@@ -40,6 +44,12 @@ class InformationPolicy final : public Policy {
       const std::vector<double> gains = information_gains(*problem.belief, seen);
       const int best = two_step(problem, reachable, seen, settled, gains);
       return ViewChoice{reachable[static_cast<size_t>(best)], gains[static_cast<size_t>(best)]};
+    }
+    if (rule_ == Rule::kErrorRate) {
+      // Every view's expected error reduction per second; the gain reported
+      // is the chosen view's information gain.
+      const int best = best_view(error_reductions(*problem.belief, seen), reachable, rule_, problem.settle_time);
+      return ViewChoice{reachable[static_cast<size_t>(best)], information_gains(*problem.belief, {seen[static_cast<size_t>(best)]})[0]};
     }
     // One step: the best view without scoring those that cannot win.
     const BoundedChoice best = best_view_bounded(*problem.belief, seen, reachable, rule_, problem.settle_time);
@@ -96,6 +106,9 @@ std::unique_ptr<Policy> make_max_information(const ViewOptions& options) {
 }
 std::unique_ptr<Policy> make_information_rate(const ViewOptions& options) {
   return std::make_unique<InformationPolicy>(options, Rule::kInformationRate);
+}
+std::unique_ptr<Policy> make_error_rate(const ViewOptions& options) {
+  return std::make_unique<InformationPolicy>(options, Rule::kErrorRate);
 }
 
 }  // namespace fieldsense::planning::policies

@@ -38,7 +38,7 @@ inline const EnumNames<Visibility> kVisibilityNames = {{Visibility::kRaycast, "r
 /// The experiment around the estimator: robot B, its camera, planning and
 /// the run itself (docs/config.md).
 struct RunConfig {
-  std::string policy = "max_information";  ///< fixed | random | max_value | max_uncertainty | max_information | information_rate
+  std::string policy = "max_information";  ///< fixed | random | max_value | max_uncertainty | max_information | information_rate | error_rate
   int seed = 1;
   double end_time = 0;                     ///< s; 0: when the tool path ends
   int checkpoint_every = 10;               ///< captures between checkpoints (run --resume); 0: none
