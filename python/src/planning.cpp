@@ -38,6 +38,9 @@ void bind_planning(py::module_& m) {
 
   m.def("information_gains", &information_gains, py::arg("belief"), py::arg("views"), py::call_guard<py::gil_scoped_release>(),
         "½ log det(I + V^{-1/2} C P Cᵀ V^{-1/2}) of each view (nats), from one covariance block over their union, in parallel.");
+  m.def("error_reductions", &error_reductions, py::arg("belief"), py::arg("views"), py::call_guard<py::gil_scoped_release>(),
+        "Σ (σ_i − σ_i|v) of each view over the union U of the views' points (K): the drop of the summed marginal standard "
+        "deviations its readings give, exact, in parallel (error_rate's score).");
   m.def(
       "best_view_bounded",
       [](const filter::Filter& belief, const std::vector<sensing::Observation>& views, const std::vector<CandidateView>& candidates,

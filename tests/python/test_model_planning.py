@@ -120,6 +120,13 @@ def test_information_gains_equal_the_log_det_formula():
         s = 1 / np.sqrt(np.asarray(v.variance))
         S = np.eye(len(idx)) + s[:, None] * P[np.ix_(idx, idx)] * s[None, :]
         assert g == pytest.approx(0.5 * np.linalg.slogdet(S)[1], rel=1e-12)
+    # The expected error reduction: the dense Kalman update's marginal standard deviations over the union.
+    u = sorted({i for v in views for i in v.indices})
+    for r, v in zip(planning.error_reductions(f, views), views):
+        C = np.zeros((len(v.indices), P.shape[0]))
+        C[np.arange(len(v.indices)), v.indices] = 1
+        Pp = P - P @ C.T @ np.linalg.solve(C @ P @ C.T + np.diag(v.variance), C @ P)
+        assert r == pytest.approx(sum(np.sqrt(P[i, i]) - np.sqrt(Pp[i, i]) for i in u), rel=1e-10)
     cands = [planning.CandidateView(np.eye(4), travel_time=t) for t in (3.0, 0.5, 0.2)]
     for rule, score in (("max_information", np.asarray(gains)), ("information_rate", np.asarray(gains) / (np.array([3.0, 0.5, 0.2]) + 0.5))):
         best = planning.best_view_bounded(f, views, cands, rule)
@@ -142,7 +149,7 @@ def test_views_and_a_policy_choose_through_python_callbacks():
     assert (c.target, c.travel_time) == (3, 1.5) and np.allclose(c.X_WC, views[0].X_WC)
     v = planning.paper_view(np.array([0.01, 0.0, 0.0]), center, 0.3)
     assert np.linalg.norm(v.X_WC[:3, 3] - [0.01, 0, 0]) == pytest.approx(0.3)
-    assert "max_information" in planning.policy_names()
+    assert "max_information" in planning.policy_names() and "error_rate" in planning.policy_names()
     f, P = dense_belief()
     positions = np.array([[0.001 * i, 0.0, 0.0] for i in range(f.size)])
 
