@@ -89,6 +89,21 @@ void BM_ScoreViews(benchmark::State& state) {
 BENCHMARK(BM_ScoreViews)->ArgNames({"threads", "views"})->ArgsProduct({{1, 2}, {100, 1000}})->Unit(benchmark::kMillisecond)
     ->UseRealTime()->Iterations(1);
 
+// The expected error reduction of every view (error_rate's score): per view
+// a triangular solve against the whole union's block, |v|²·|U| flops, where
+// the gain needs |v|³/3.
+void BM_ErrorReductions(benchmark::State& state) {
+  set_blas_threads(1);
+  omp_set_num_threads(static_cast<int>(state.range(0)));
+  const auto& f = belief();
+  const std::vector<sensing::Observation> v(views().begin(), views().begin() + state.range(1));
+  for (auto _ : state) benchmark::DoNotOptimize(planning::error_reductions(f, v));
+  state.counters["views"] = static_cast<double>(v.size());
+  fieldsense::bench::report_peak_rss(state);
+}
+BENCHMARK(BM_ErrorReductions)->ArgNames({"threads", "views"})->ArgsProduct({{1, 2}, {100}})->Unit(benchmark::kMillisecond)
+    ->UseRealTime()->Iterations(1);
+
 // The belief once a frame has read the lattice's left half (every point,
 // variance 4 K²): the views there have little left to give, as in a run.
 const filter::Filter& belief_after_capture() {
