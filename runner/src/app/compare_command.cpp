@@ -182,7 +182,7 @@ void draw_bars(CommandContext& ctx, const fs::path& stem, int width, const std::
 
 struct CompareArgs {
   std::vector<std::string> configs;
-  std::string out, policies = "fixed,random,max_value,max_uncertainty,max_information,information_rate", filters;
+  std::string out, policies = "fixed,random,max_value,max_uncertainty,max_information,information_rate,error_rate", filters;
   std::vector<std::string> set;
   int seeds = 3, jobs = 0;
   bool quiet = false, allow_short = false;
