@@ -136,9 +136,30 @@ void BM_BestViewBounded(benchmark::State& state) {
   state.counters["scored"] = best.scored;
   state.counters["completed"] = best.completed;
   state.counters["columns"] = static_cast<double>(best.columns);
+  state.counters["gain"] = best.gain;
   fieldsense::bench::report_peak_rss(state);
 }
 BENCHMARK(BM_BestViewBounded)->ArgNames({"threads", "views", "after"})->ArgsProduct({{1, 2}, {1000}, {0, 1}})
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
+
+// The same search with a relative gap (per mille): a view whose score is
+// at least 1/(1 + gap) of the best, with fewer columns solved.
+void BM_BestViewWithinGap(benchmark::State& state) {
+  set_blas_threads(1);
+  omp_set_num_threads(static_cast<int>(state.range(0)));
+  const filter::Filter& f = state.range(2) ? belief_after_capture() : static_cast<const filter::Filter&>(belief());
+  const std::vector<sensing::Observation> v(views().begin(), views().begin() + state.range(1));
+  const std::vector<planning::CandidateView> c(v.size());
+  planning::BoundedChoice best;
+  for (auto _ : state) best = planning::best_view_bounded(f, v, c, planning::Rule::kMaxInformation, 0.5, 1e-3 * static_cast<double>(state.range(3)));
+  state.counters["views"] = static_cast<double>(v.size());
+  state.counters["scored"] = best.scored;
+  state.counters["completed"] = best.completed;
+  state.counters["columns"] = static_cast<double>(best.columns);
+  state.counters["gain"] = best.gain;
+  fieldsense::bench::report_peak_rss(state);
+}
+BENCHMARK(BM_BestViewWithinGap)->ArgNames({"threads", "views", "after", "gap_permille"})->ArgsProduct({{1, 2}, {1000}, {0, 1}, {5, 10, 30}})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
 // Every view scored on the belief after the capture (the bounded search's peer there).

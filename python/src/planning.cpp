@@ -44,11 +44,11 @@ void bind_planning(py::module_& m) {
   m.def(
       "best_view_bounded",
       [](const filter::Filter& belief, const std::vector<sensing::Observation>& views, const std::vector<CandidateView>& candidates,
-         const std::string& rule, double settle_time) {
+         const std::string& rule, double settle_time, double relative_gap) {
         BoundedChoice c;
         {
           py::gil_scoped_release release;
-          c = best_view_bounded(belief, views, candidates, parse_rule(rule), settle_time);
+          c = best_view_bounded(belief, views, candidates, parse_rule(rule), settle_time, relative_gap);
         }
         py::dict d;
         d["view"] = c.view;
@@ -59,7 +59,9 @@ void bind_planning(py::module_& m) {
         return d;
       },
       py::arg("belief"), py::arg("views"), py::arg("candidates"), py::arg("rule") = "max_information", py::arg("settle_time") = 0.5,
-      "The best view by max_information or information_rate without scoring those that cannot win: "
+      py::arg("relative_gap") = 0.0,
+      "The best view by max_information or information_rate without scoring those that cannot win (relative_gap g > 0: "
+      "by more than a factor 1 + g): "
       "{view, gain, scored, completed, columns} (view -1 if there are none).");
   m.def(
       "greedy_batch",

@@ -387,8 +387,10 @@ struct PartialFactor {
 }  // namespace
 
 BoundedChoice best_view_bounded(const filter::Filter& belief, const std::vector<sensing::Observation>& views,
-                                const std::vector<CandidateView>& candidates, Rule rule, double settle_time) {
+                                const std::vector<CandidateView>& candidates, Rule rule, double settle_time, double relative_gap) {
   if (candidates.size() != views.size()) throw InputError("best_view_bounded: one candidate per view");
+  if (!(relative_gap >= 0 && relative_gap <= 1))
+    throw InputError("best_view_bounded: relative gap " + std::to_string(relative_gap) + ": must be in [0, 1]");
   (void)view_score(0.0, 1.0, rule);  // InputError for the paper's rules
   if (rule == Rule::kErrorRate) throw InputError("best_view_bounded: rule error_rate is not scored by information (error_reductions, best_view)");
   check_variances(views);
@@ -412,6 +414,9 @@ BoundedChoice best_view_bounded(const filter::Filter& belief, const std::vector<
   ColumnCache cache;
   cache.slot.assign(u.indices.size(), {-1, -1});
   double best = -std::numeric_limits<double>::infinity();
+  // What a view's bound must reach to be scored on: the best (scores are
+  // ≥ 0), raised by the gap.
+  const auto bar = [&] { return best > 0 ? best * (1 + relative_gap) : best; };
   // Views scored side by side: one until the first is done (nothing can be
   // stopped before), then up to kBatch. Fixed sizes: the steps, and so the
   // rounding of the gains, do not depend on the thread count.
@@ -446,7 +451,7 @@ BoundedChoice best_view_bounded(const filter::Filter& belief, const std::vector<
   };
   for (;;) {
     const size_t room = out.view < 0 ? 1 : kBatch;
-    while (live.size() < room && next < nv && bound[static_cast<size_t>(order[next])] >= best) start(order[next++]);
+    while (live.size() < room && next < nv && bound[static_cast<size_t>(order[next])] >= bar()) start(order[next++]);
     if (live.empty()) break;
     // The columns the views cannot go on without: a panel each of those
     // that have none of their remaining points cached.
@@ -492,7 +497,7 @@ BoundedChoice best_view_bounded(const filter::Filter& belief, const std::vector<
     for (size_t k : done_now) finish(live[k]);
     std::vector<PartialFactor> kept;
     for (PartialFactor& f : live)
-      if (!f.rest.empty() && view_score(f.bound(), seconds[static_cast<size_t>(f.view)], rule) >= best) kept.push_back(std::move(f));
+      if (!f.rest.empty() && view_score(f.bound(), seconds[static_cast<size_t>(f.view)], rule) >= bar()) kept.push_back(std::move(f));
     live = std::move(kept);
   }
   return out;

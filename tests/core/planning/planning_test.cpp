@@ -223,6 +223,79 @@ TEST(InformationGain, BoundedChoiceIsTheExhaustiveBest) {
   EXPECT_THROW(best_view_bounded(f, random_views(f.size(), 1, 10, 1), std::vector<CandidateView>(1), Rule::kMaxUncertainty), InputError);
 }
 
+// With a relative gap g the choice scores at least 1/(1 + g) of the
+// exhaustive best, its gain is that view's exact gain, fewer columns are
+// solved as g grows, and the result does not depend on the thread count.
+TEST(InformationGain, BoundedChoiceWithinTheRelativeGap) {
+  const filter::InformationFilter& f = correlated_belief();
+  std::mt19937 rng(12);
+  std::uniform_real_distribution<double> travel(0.5, 12.0);
+  for (const bool mixed : {true, false}) {
+    std::vector<Observation> views;
+    for (int v = 0; v < 30; ++v) views.push_back(random_views(f.size(), 1, mixed ? 5 + 7 * v % 150 : 90, 200 + static_cast<unsigned>(v))[0]);
+    std::vector<CandidateView> cands(views.size());
+    for (auto& c : cands) c.travel_time = travel(rng);
+    const std::vector<double> gains = information_gains(f, views);
+    for (const Rule rule : {Rule::kMaxInformation, Rule::kInformationRate}) {
+      const auto score = [&](int v) { return view_score(gains[static_cast<size_t>(v)], cands[static_cast<size_t>(v)].travel_time + 0.5, rule); };
+      const double best = score(best_view(gains, cands, rule, 0.5));
+      long columns = best_view_bounded(f, views, cands, rule, 0.5).columns;
+      for (const double gap : {0.01, 0.05, 0.2}) {
+        const std::string what = std::string(mixed ? "mixed sizes, " : "one size, ") + to_string(rule) + ", gap " + std::to_string(gap);
+        const int saved = omp_get_max_threads();
+        omp_set_num_threads(1);
+        const BoundedChoice one = best_view_bounded(f, views, cands, rule, 0.5, gap);
+        omp_set_num_threads(2);
+        const BoundedChoice two = best_view_bounded(f, views, cands, rule, 0.5, gap);
+        omp_set_num_threads(saved);
+        ASSERT_GE(one.view, 0) << what;
+        EXPECT_GE(score(one.view) * (1 + gap), best * (1 - 1e-12)) << what;
+        EXPECT_NEAR(one.gain, gains[static_cast<size_t>(one.view)], 1e-10 * one.gain) << what;
+        EXPECT_LE(one.columns, columns) << what;
+        columns = one.columns;
+        EXPECT_EQ(two.view, one.view) << what;
+        EXPECT_EQ(two.gain, one.gain) << what;
+      }
+    }
+  }
+  const std::vector<Observation> v = random_views(f.size(), 2, 10, 1);
+  EXPECT_THROW(best_view_bounded(f, v, std::vector<CandidateView>(2), Rule::kMaxInformation, 0.5, -0.01), InputError);
+  EXPECT_THROW(best_view_bounded(f, v, std::vector<CandidateView>(2), Rule::kMaxInformation, 0.5, 1.5), InputError);
+}
+
+// Where the gap changes the choice: view a's four points are tied
+// together (their differences read to 1 K²), so its a-priori bound (from
+// the marginal variances) is far above its gain; view b's three
+// independent points have bound = gain, between a's gain and bound. Scored
+// first, a is the best found; b is scored on only while its bound beats
+// that by more than the gap.
+TEST(InformationGain, RelativeGapStopsAtAViewWithinIt) {
+  filter::DenseKalmanFilter f;
+  f.add_variables(Eigen::VectorXd::Constant(7, 1000), Eigen::VectorXd::Constant(7, 100));
+  std::vector<Eigen::Triplet<double>> t;
+  for (int r = 0; r < 3; ++r) t.emplace_back(r, r, 1.0), t.emplace_back(r, r + 1, -1.0);
+  SpMat C(3, 7);
+  C.setFromTriplets(t.begin(), t.end());
+  f.update(C, Eigen::VectorXd::Constant(3, 1.0), C * f.mean());
+  const Observation a{{0, 1, 2, 3}, Eigen::VectorXd::Constant(4, 4.0)}, b{{4, 5, 6}, Eigen::VectorXd::Constant(3, 16.0)};
+  const std::vector<double> g = information_gains(f, {a, b});
+  const Eigen::VectorXd d = f.marginal_variances();
+  double bound_a = 0;
+  for (int i = 0; i < 4; ++i) bound_a += 0.5 * std::log1p(d[i] / 4);
+  ASSERT_NEAR(g[1], 1.5 * std::log1p(100.0 / 16), 1e-12);  // b's bound is its gain
+  ASSERT_GT(bound_a, g[1]);
+  ASSERT_LT(g[0] * 1.7, bound_a);
+  ASSERT_GT(g[0] * 1.7, g[1]);
+  const std::vector<CandidateView> cands(2);
+  EXPECT_EQ(best_view_bounded(f, {a, b}, cands, Rule::kMaxInformation).view, 1);
+  const double need = g[1] / g[0] - 1;  // the gap beyond which b is not scored
+  EXPECT_EQ(best_view_bounded(f, {a, b}, cands, Rule::kMaxInformation, 0.5, need * 0.98).view, 1);
+  const BoundedChoice within = best_view_bounded(f, {a, b}, cands, Rule::kMaxInformation, 0.5, std::min(1.0, need * 1.02));
+  EXPECT_EQ(within.view, 0);
+  EXPECT_EQ(within.scored, 1);
+  EXPECT_NEAR(within.gain, g[0], 1e-12 * g[0]);
+}
+
 // The gain of a view once another is observed, against the dense
 // information form with both views' readings added (the chain rule
 // IG(v | g) = IG(g ∪ v) − IG(g)); a view given itself is its second,

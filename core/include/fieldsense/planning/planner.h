@@ -149,9 +149,14 @@ struct BoundedChoice {
 /// the conditioned rest (the chain rule) cannot win. Columns
 /// (cross_covariance) are solved only where a view needs them, each point
 /// once. Batch and panel sizes are fixed: the steps, the counts and the
-/// result do not depend on the thread count. InputError for the paper's
-/// rules, a size mismatch or a bad variance or index.
+/// result do not depend on the thread count. With a relative gap g > 0 a
+/// view is scored only while its bound exceeds (1 + g) × the best score
+/// found (branch and bound's relative gap): the choice's score is at least
+/// 1/(1 + g) of the best, its gain exact; g = 0 is the exact best.
+/// InputError for the paper's rules, error_rate, a size mismatch, a bad
+/// variance or index, or a gap outside [0, 1].
 BoundedChoice best_view_bounded(const filter::Filter& belief, const std::vector<sensing::Observation>& views,
-                                const std::vector<CandidateView>& candidates, Rule rule, double settle_time = 0.5);
+                                const std::vector<CandidateView>& candidates, Rule rule, double settle_time = 0.5,
+                                double relative_gap = 0.0);
 
 }  // namespace fieldsense::planning

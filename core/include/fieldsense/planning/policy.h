@@ -49,6 +49,10 @@ struct ViewOptions {
   /// `lookahead_views` best views by the one-step score.
   int lookahead = 1;
   int lookahead_views = 8;
+  /// max_information, information_rate (one step): the relative gap of
+  /// best_view_bounded. 0: the exact best view; g > 0: a view whose score
+  /// is at least 1/(1 + g) of the best, found with fewer columns.
+  double relative_gap = 0.0;
   /// The config keys under planning, with their ranges.
   template <typename V, typename O>
   static void fields(V& v, O& o) {
@@ -59,6 +63,7 @@ struct ViewOptions {
     v.field("fixed_view", o.fixed_view, -1, 9999);
     v.field("lookahead", o.lookahead, 1, 2);
     v.field("lookahead_views", o.lookahead_views, 1, 1000);
+    v.field("relative_gap", o.relative_gap, 0.0, 1.0);
   }
   /// Throws InputError naming the key ("planning.standoff = 0: must be
   /// finite and in (0, 2]").

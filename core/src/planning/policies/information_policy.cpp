@@ -52,7 +52,7 @@ class InformationPolicy final : public Policy {
       return ViewChoice{reachable[static_cast<size_t>(best)], information_gains(*problem.belief, {seen[static_cast<size_t>(best)]})[0]};
     }
     // One step: the best view without scoring those that cannot win.
-    const BoundedChoice best = best_view_bounded(*problem.belief, seen, reachable, rule_, problem.settle_time);
+    const BoundedChoice best = best_view_bounded(*problem.belief, seen, reachable, rule_, problem.settle_time, options_.relative_gap);
     return ViewChoice{reachable[static_cast<size_t>(best.view)], best.gain};
   }
 
