@@ -360,6 +360,18 @@ def main():
                 how += f"; 1 → 2 threads {b1.median / b2.median:.2f}×"
             target(f"best of 1,000 views × 484 points on a 10k-point belief, {what}, 2 threads", "≤ 0.5 s",
                    fmt_time(b2.median), b2.median <= 500, how)
+    for after, what in ((0, "the same views and belief"), (1, "the belief after a frame of half the lattice")):
+        exact = find(rows, "BestViewBounded", threads=2, views=1000, after=after)
+        for gap in (10, 30):
+            g2 = find(rows, "BestViewWithinGap", threads=2, views=1000, after=after, gap_permille=gap)
+            if not g2:
+                continue
+            how = (f"planning_bench BestViewWithinGap after={after} gap_permille={gap}: a view within {gap / 10:g} % of the best "
+                   f"(planning.relative_gap {gap / 1000:g}), {g2.counter('scored'):.0f} views scored, {g2.counter('columns'):,.0f} covariance columns")
+            if exact and exact.counter("gain"):
+                how += f"; its gain {g2.counter('gain') / exact.counter('gain'):.4f} × the exact best's, {exact.median / g2.median:.1f}× faster than the exact search"
+            target(f"best of 1,000 views × 484 points on a 10k-point belief within a {gap / 10:g} % gap, {what}, 2 threads", "≤ 0.5 s",
+                   fmt_time(g2.median), g2.median <= 500, how)
     for order, what in ((1, "in raster order (a camera's)"), (0, "at random points (worst case)")):
         q2 = find(rows, "TableQueries", threads=2, order=order) or find(rows, "TableQueries", threads=1, order=order)
         if q2:
