@@ -132,6 +132,8 @@ def test_information_gains_equal_the_log_det_formula():
         best = planning.best_view_bounded(f, views, cands, rule)
         assert best["view"] == int(np.argmax(score)) and best["gain"] == pytest.approx(gains[best["view"]], rel=1e-12)
         assert 1 <= best["completed"] <= best["scored"] <= 3
+        within = planning.best_view_bounded(f, views, cands, rule, relative_gap=0.5)
+        assert score[within["view"]] * 1.5 >= score.max() * (1 - 1e-12) and within["columns"] <= best["columns"]
     assert np.allclose(f.cross_covariance([3, 0, 11], [7, 3]), P[np.ix_([3, 0, 11], [7, 3])], rtol=1e-12)
     chosen, batch_gains = planning.greedy_batch(f, views, 2)
     assert chosen[0] == int(np.argmax(gains)) and batch_gains[0] == pytest.approx(max(gains))
