@@ -121,17 +121,17 @@ const filter::Filter& belief_after_capture() {
   return *f;
 }
 
-// The best view by information found with bounds (best_view_bounded): the
-// same choice as scoring every view, on the belief above (after: 1) or on
-// the one every view's footprint resembles (after: 0).
-void BM_BestViewBounded(benchmark::State& state) {
+// The best view by information found with bounds (best_view_bounded), on
+// the belief after a frame of half the lattice (after: 1) or on the one
+// every view's footprint resembles (after: 0), within a relative gap.
+void best_view_bench(benchmark::State& state, double gap) {
   set_blas_threads(1);
   omp_set_num_threads(static_cast<int>(state.range(0)));
   const filter::Filter& f = state.range(2) ? belief_after_capture() : static_cast<const filter::Filter&>(belief());
   const std::vector<sensing::Observation> v(views().begin(), views().begin() + state.range(1));
   const std::vector<planning::CandidateView> c(v.size());
   planning::BoundedChoice best;
-  for (auto _ : state) best = planning::best_view_bounded(f, v, c, planning::Rule::kMaxInformation);
+  for (auto _ : state) best = planning::best_view_bounded(f, v, c, planning::Rule::kMaxInformation, 0.5, gap);
   state.counters["views"] = static_cast<double>(v.size());
   state.counters["scored"] = best.scored;
   state.counters["completed"] = best.completed;
@@ -139,26 +139,15 @@ void BM_BestViewBounded(benchmark::State& state) {
   state.counters["gain"] = best.gain;
   fieldsense::bench::report_peak_rss(state);
 }
+
+// The exact choice: the same as scoring every view.
+void BM_BestViewBounded(benchmark::State& state) { best_view_bench(state, 0.0); }
 BENCHMARK(BM_BestViewBounded)->ArgNames({"threads", "views", "after"})->ArgsProduct({{1, 2}, {1000}, {0, 1}})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
-// The same search with a relative gap (per mille): a view whose score is
-// at least 1/(1 + gap) of the best, with fewer columns solved.
-void BM_BestViewWithinGap(benchmark::State& state) {
-  set_blas_threads(1);
-  omp_set_num_threads(static_cast<int>(state.range(0)));
-  const filter::Filter& f = state.range(2) ? belief_after_capture() : static_cast<const filter::Filter&>(belief());
-  const std::vector<sensing::Observation> v(views().begin(), views().begin() + state.range(1));
-  const std::vector<planning::CandidateView> c(v.size());
-  planning::BoundedChoice best;
-  for (auto _ : state) best = planning::best_view_bounded(f, v, c, planning::Rule::kMaxInformation, 0.5, 1e-3 * static_cast<double>(state.range(3)));
-  state.counters["views"] = static_cast<double>(v.size());
-  state.counters["scored"] = best.scored;
-  state.counters["completed"] = best.completed;
-  state.counters["columns"] = static_cast<double>(best.columns);
-  state.counters["gain"] = best.gain;
-  fieldsense::bench::report_peak_rss(state);
-}
+// Within a relative gap (per mille): a view whose score is at least
+// 1/(1 + gap) of the best, with fewer columns solved.
+void BM_BestViewWithinGap(benchmark::State& state) { best_view_bench(state, 1e-3 * static_cast<double>(state.range(3))); }
 BENCHMARK(BM_BestViewWithinGap)->ArgNames({"threads", "views", "after", "gap_permille"})->ArgsProduct({{1, 2}, {1000}, {0, 1}, {5, 10, 30}})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 

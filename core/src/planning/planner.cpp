@@ -155,6 +155,26 @@ void check_variances(const std::vector<sensing::Observation>& views) {
                          std::to_string(v.indices[static_cast<size_t>(k)]) + " must be finite and > 0");
 }
 
+// body(v) for every v in [0, n): on a team when `team`, else serially with
+// BLAS on one thread too (OpenBLAS' OpenMP build follows the calling
+// thread's team size), so the result does not depend on it. An exception
+// may not leave a parallel region: the first one is rethrown after it.
+template <typename Body>
+void for_each_view(long n, bool team, const Body& body) {
+  const fieldsense::detail::ThreadScope serial(!team);
+  std::exception_ptr error;
+#pragma omp parallel for schedule(dynamic, 1) if (team)
+  for (long v = 0; v < n; ++v) {
+    try {
+      body(v);
+    } catch (...) {
+#pragma omp critical
+      if (!error) error = std::current_exception();
+    }
+  }
+  if (error) std::rethrow_exception(error);
+}
+
 // gains[v] = the gain of views[v] (at u.where[first + v]) on the block B,
 // in parallel when the factorizations are worth it.
 void score_views(const Eigen::MatrixXd& B, const UnionBlock& u, size_t first, const std::vector<sensing::Observation>& views,
@@ -163,20 +183,9 @@ void score_views(const Eigen::MatrixXd& B, const UnionBlock& u, size_t first, co
   // One team only when the views' factorizations are worth it (~m³/3 flops each).
   double flops = 0;
   for (long v = 0; v < nv; ++v) flops += std::pow(static_cast<double>(u.where[first + static_cast<size_t>(v)].size()), 3) / 3;
-  // Serial: BLAS on one thread too (OpenBLAS' OpenMP build follows the
-  // calling thread's team size), so the result does not depend on it.
-  const fieldsense::detail::ThreadScope serial(!(flops > 2e7));
-  std::exception_ptr error;  // an exception may not leave a parallel region
-#pragma omp parallel for schedule(dynamic, 1) if (flops > 2e7)
-  for (long v = 0; v < nv; ++v) {
-    try {
-      gains[v] = gain_from_block(B, u.where[first + static_cast<size_t>(v)], views[static_cast<size_t>(v)].variance);
-    } catch (...) {
-#pragma omp critical
-      if (!error) error = std::current_exception();
-    }
-  }
-  if (error) std::rethrow_exception(error);
+  for_each_view(nv, flops > 2e7, [&](long v) {
+    gains[v] = gain_from_block(B, u.where[first + static_cast<size_t>(v)], views[static_cast<size_t>(v)].variance);
+  });
 }
 
 // B conditioned on observing the points at w with variances var:
@@ -240,18 +249,9 @@ std::vector<double> error_reductions(const filter::Filter& belief, const std::ve
   const long nv = static_cast<long>(views.size());
   double flops = 0;  // ~m²·|U| each (the triangular solve)
   for (const auto& w : u.where) flops += std::pow(static_cast<double>(w.size()), 2) * static_cast<double>(u.indices.size());
-  const fieldsense::detail::ThreadScope serial(!(flops > 2e7));
-  std::exception_ptr error;
-#pragma omp parallel for schedule(dynamic, 1) if (flops > 2e7)
-  for (long v = 0; v < nv; ++v) {
-    try {
-      out[static_cast<size_t>(v)] = error_reduction_from_block(B, sigma, u.where[static_cast<size_t>(v)], views[static_cast<size_t>(v)].variance);
-    } catch (...) {
-#pragma omp critical
-      if (!error) error = std::current_exception();
-    }
-  }
-  if (error) std::rethrow_exception(error);
+  for_each_view(nv, flops > 2e7, [&](long v) {
+    out[static_cast<size_t>(v)] = error_reduction_from_block(B, sigma, u.where[static_cast<size_t>(v)], views[static_cast<size_t>(v)].variance);
+  });
   return out;
 }
 
@@ -474,20 +474,10 @@ BoundedChoice best_view_bounded(const filter::Filter& belief, const std::vector<
     }
     double flops = 0;
     for (const PartialFactor& f : live) flops += std::pow(static_cast<double>(f.rest.size()), 2) * kCachedPanel;
-    const bool team = live.size() > 1 && flops > 2e7;
-    const fieldsense::detail::ThreadScope serial(!team);
-    std::exception_ptr error;  // an exception may not leave a parallel region
-#pragma omp parallel for schedule(dynamic, 1) if (team)
-    for (long k = 0; k < static_cast<long>(live.size()); ++k) {
-      try {
-        PartialFactor& f = live[static_cast<size_t>(k)];
-        f.step(u.where[static_cast<size_t>(f.view)], cache, kCachedPanel);
-      } catch (...) {
-#pragma omp critical
-        if (!error) error = std::current_exception();
-      }
-    }
-    if (error) std::rethrow_exception(error);
+    for_each_view(static_cast<long>(live.size()), live.size() > 1 && flops > 2e7, [&](long k) {
+      PartialFactor& f = live[static_cast<size_t>(k)];
+      f.step(u.where[static_cast<size_t>(f.view)], cache, kCachedPanel);
+    });
     // Done views in index order (ties to the lower index), then the bound
     // against the best so far.
     std::vector<size_t> done_now;
