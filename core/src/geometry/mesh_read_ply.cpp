@@ -152,6 +152,14 @@ MeshReadResult read_ply(const std::string& path, double factor) {
     }
     return ascii.number(tokens[tok_pos++]);
   };
+  // A list length or vertex index as an integer: ASCII data may hold any
+  // number there, and one beyond int64's range may not be converted.
+  auto as_integer = [&](double v, const std::string& what, const std::string& element, int64_t index) -> int64_t {
+    if (!(std::isfinite(v) && std::abs(v) < 9.0e18))
+      throw InputError(path + ": PLY " + element + " " + std::to_string(index) + ": " + what + " " + std::to_string(v) +
+                       " is not an integer in range");
+    return static_cast<int64_t>(v);
+  };
   std::vector<int64_t> idx;
   for (const PlyElement& e : elements) {
     const bool is_vertex = e.name == "vertex";
@@ -174,12 +182,12 @@ MeshReadResult read_ply(const std::string& path, double factor) {
         const PlyProperty& prop = e.props[p];
         if (prop.is_list) {
           const double nd = next_value(prop.count_type, e.name, i);
-          const int64_t n = static_cast<int64_t>(nd);
           if (nd < 0) throw InputError(path + ": PLY " + e.name + " " + std::to_string(i) + ": negative list length");
+          const int64_t n = as_integer(nd, "list length", e.name, i);
           if (static_cast<int>(p) == ilist) idx.clear();
           for (int64_t k = 0; k < n; ++k) {
             const double v = next_value(prop.type, e.name, i);
-            if (static_cast<int>(p) == ilist) idx.push_back(static_cast<int64_t>(v));
+            if (static_cast<int>(p) == ilist) idx.push_back(as_integer(v, "vertex index", e.name, i));
           }
         } else {
           const double v = next_value(prop.type, e.name, i);

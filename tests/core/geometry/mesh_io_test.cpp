@@ -184,6 +184,12 @@ TEST_F(MeshIo, BadInputNamesFileAndElement) {
   expect_error(file("big.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n9223372036854775807 0 1 2\n"),
                {"big.off", "line 6", "face 0 declares 9223372036854775807 vertices but lists 3"});
   expect_error(file("huge.off", "OFF\n3 42222222222222222222222 0\n"), {"huge.off", "line 2", "'42222222222222222222222' is out of range"});
+  // An ASCII index or list length beyond int64's range (found by fuzz_mesh: the conversion was undefined).
+  const std::string ascii_head = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                 "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+                                 "0 0 0\n1 0 0\n0 1 0\n";
+  expect_error(file("bigindex.ply", ascii_head + "3 0 1 888888888888888888888888888\n"), {"bigindex.ply", "face 0", "vertex index", "not an integer in range"});
+  expect_error(file("biglist.ply", ascii_head + "1e30 0 1 2\n"), {"biglist.ply", "face 0", "list length", "not an integer in range"});
   std::string ply = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
                     "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
   ply += std::string(20, '\0');  // 3 vertices need 36 bytes
